@@ -1,0 +1,242 @@
+"""Seabed: breakout progress, immediate breakout, release transient, keel contact, soils.
+
+Pure array functions (PHYSICS.md S1-S6 and [V18] eq. 10). Every argument broadcasts,
+so batches of shape ``(n_runs,)`` pass straight through; nothing is mutated in place
+and no Python loop runs over the batch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "SOILS",
+    "soil_kp",
+    "net_uplift",
+    "breakout_progress_rate",
+    "breakout_time",
+    "immediate_breakout",
+    "residual_suction",
+    "keel_contact_force",
+]
+
+#: Soil factor k_p ranges (low, high) [-] of [V18] eq. (10), after Sawicki & Mierczynski:
+#: breakout force F = (1 + k_p) G.
+SOILS = {"coarse_sand": (0.05, 0.10), "fine_sand": (0.15, 0.20), "clay": (0.25, 0.45)}
+
+_WHICH = {"low": 0, "high": 1}
+
+
+def soil_kp(name, which="mid"):
+    """Soil factor k_p for a named soil ([V18] eq. 10).
+
+    Parameters
+    ----------
+    name : str
+        One of ``"coarse_sand"``, ``"fine_sand"``, ``"clay"``.
+    which : str
+        ``"low"``, ``"mid"`` (midpoint of the range) or ``"high"``.
+
+    Returns
+    -------
+    float
+        Soil factor k_p [-].
+
+    Raises
+    ------
+    ValueError
+        For an unknown soil name or range selector.
+    """
+    if name not in SOILS:
+        raise ValueError(f"unknown soil {name!r}; choose one of {', '.join(SOILS)}")
+    low, high = SOILS[name]
+    if which == "mid":
+        return 0.5 * (low + high)
+    if which not in _WHICH:
+        raise ValueError(f"unknown range selector {which!r}; choose one of low, mid, high")
+    return (low, high)[_WHICH[which]]
+
+
+def net_uplift(buoyancy, weight):
+    """Net uplift pulling an attached object off the seabed, S = max(0, B - W) (S1).
+
+    Parameters
+    ----------
+    buoyancy : array-like
+        Total buoyancy (hull steel and bags) [N].
+    weight : array-like
+        Total weight (hull, fabric, gas) [N].
+
+    Returns
+    -------
+    numpy.ndarray
+        Net vertical uplift, >= 0 [N].
+    """
+    return np.maximum(np.asarray(buoyancy, dtype=float) - np.asarray(weight, dtype=float), 0.0)
+
+
+def breakout_progress_rate(uplift, s_ref, t_ref, s0=0.0, n=1.0):
+    """Breakout progress ("critical impulse") rate, xi_dot = [max(0, S - S0)/(S_ref - S0)]^n / t_ref (S2).
+
+    Breakout happens when the integral xi reaches 1.
+
+    Parameters
+    ----------
+    uplift : array-like
+        Net uplift S [N].
+    s_ref : array-like
+        Reference uplift S_ref = k_p G that breaks out in t_ref [N], > s0.
+    t_ref : array-like
+        Breakout time under S_ref [s] (100 s in [V18], after Foda 1982).
+    s0 : array-like
+        Threshold below which no progress is made [N] (0 in the paper calibration;
+        > 0 gives a Sawicki-type threshold).
+    n : array-like
+        Sensitivity exponent [-]: 1 Darcy-type, about 14 mimics Liu's F ~ T^-0.07.
+
+    Returns
+    -------
+    numpy.ndarray
+        Progress rate [1/s], >= 0.
+
+    Notes
+    -----
+    ASSUMED (S2): the critical-impulse form itself, chosen to be consistent with the
+    Foda / Mei gap-opening physics; none of the sources gives this law.
+    """
+    s0 = np.asarray(s0, dtype=float)
+    excess = np.maximum(np.asarray(uplift, dtype=float) - s0, 0.0)
+    return (excess / (np.asarray(s_ref, dtype=float) - s0)) ** np.asarray(n, dtype=float) / np.asarray(
+        t_ref, dtype=float
+    )
+
+
+def breakout_time(uplift, s_ref, t_ref, s0=0.0, n=1.0):
+    """Breakout time under a constant uplift, t_b = t_ref [(S_ref - S0)/(S - S0)]^n (S2).
+
+    Counted from the moment S first exceeds S0 (see S5 for the paper's t = 0 convention).
+
+    Parameters
+    ----------
+    uplift : array-like
+        Constant net uplift S [N].
+    s_ref : array-like
+        Reference uplift S_ref [N].
+    t_ref : array-like
+        Breakout time under S_ref [s].
+    s0 : array-like
+        Progress threshold S0 [N].
+    n : array-like
+        Sensitivity exponent [-].
+
+    Returns
+    -------
+    numpy.ndarray
+        Breakout time [s]; ``inf`` when S <= S0 (no breakout ever).
+
+    Notes
+    -----
+    ASSUMED (S2), see :func:`breakout_progress_rate`. Combine with
+    :func:`immediate_breakout` (S3) for the instantaneous limit.
+    """
+    s0 = np.asarray(s0, dtype=float)
+    excess = np.asarray(uplift, dtype=float) - s0
+    positive = excess > 0.0
+    ratio = (np.asarray(s_ref, dtype=float) - s0) / np.where(positive, excess, 1.0)
+    t_b = np.asarray(t_ref, dtype=float) * ratio ** np.asarray(n, dtype=float)
+    return np.where(positive, t_b, np.inf)
+
+
+def immediate_breakout(uplift, s_ref, factor=2.0):
+    """Immediate breakout test, S >= S_imm = factor * S_ref (S3).
+
+    When true, set the progress xi to 1 at once.
+
+    Parameters
+    ----------
+    uplift : array-like
+        Net uplift S [N].
+    s_ref : array-like
+        Reference uplift S_ref = k_p G [N].
+    factor : array-like
+        S_imm / S_ref [-] (ASSUMED default 2, i.e. S_imm = 2 k_p G).
+
+    Returns
+    -------
+    numpy.ndarray of bool
+        True where the uplift tears the object out immediately.
+    """
+    return np.asarray(uplift, dtype=float) >= np.asarray(factor, dtype=float) * np.asarray(s_ref, dtype=float)
+
+
+def residual_suction(time, breakout_time, uplift_at_breakout, tau_s=0.0):
+    """Residual seabed suction after breakout, R(t) = S(t_b) exp(-(t - t_b)/tau_s) (S4).
+
+    Before t_b the full value S(t_b) is returned (the object is still held; while
+    attached the constraint S1 applies instead). With ``tau_s = 0`` the suction is a
+    step: S(t_b) for t < t_b and 0 from t_b on, which reproduces [V18]'s removal of
+    the suction term at t_b.
+
+    Parameters
+    ----------
+    time : array-like
+        Current time [s].
+    breakout_time : array-like
+        Breakout time t_b [s]; ``numpy.inf`` while not broken out.
+    uplift_at_breakout : array-like
+        Net uplift at breakout S(t_b) [N].
+    tau_s : array-like
+        Decay time constant, >= 0 [s] (0-5 s ASSUMED).
+
+    Returns
+    -------
+    numpy.ndarray
+        Downward residual suction force on the object, >= 0 [N].
+
+    Notes
+    -----
+    ASSUMED (S4): exponential release; tau_s is not known from any source.
+    """
+    t = np.asarray(time, dtype=float)
+    t_b = np.asarray(breakout_time, dtype=float)
+    tau_s = np.asarray(tau_s, dtype=float)
+    elapsed = np.maximum(t - t_b, 0.0)  # 0 before breakout and while t_b = inf
+    smooth = np.exp(-elapsed / np.where(tau_s > 0.0, tau_s, 1.0))
+    step = (t < t_b).astype(float)
+    return np.asarray(uplift_at_breakout, dtype=float) * np.where(tau_s > 0.0, smooth, step)
+
+
+def keel_contact_force(penetration, penetration_rate, stiffness=2.0e6, damping=2.0e5):
+    """Unilateral seabed contact force on a keel point, spring-damper without pulling (S6).
+
+    F = max(0, k delta + c delta_dot) for delta > 0, else 0, acting upward (out of
+    the seabed). Apply it at every keel contact point (bow and stern corners, say);
+    the arguments broadcast over points.
+
+    Parameters
+    ----------
+    penetration : array-like
+        Penetration delta of the keel point below the seabed, z_keel - H, positive
+        into the soil [m].
+    penetration_rate : array-like
+        d delta/dt, positive when moving into the soil [m/s].
+    stiffness : array-like
+        Contact stiffness k [N/m] (2e6 ASSUMED).
+    damping : array-like
+        Contact damping c [N s/m] (2e5 ASSUMED).
+
+    Returns
+    -------
+    numpy.ndarray
+        Upward contact force, >= 0 [N]. In the NED equations it enters as -F along z_n.
+
+    Notes
+    -----
+    ASSUMED (S6): no re-embedment, i.e. no suction after re-landing; the damper
+    cannot pull the keel down while it rebounds (force floored at 0).
+    """
+    delta = np.asarray(penetration, dtype=float)
+    force = np.asarray(stiffness, dtype=float) * delta + np.asarray(damping, dtype=float) * np.asarray(
+        penetration_rate, dtype=float
+    )
+    return np.where(delta > 0.0, np.maximum(force, 0.0), 0.0)
