@@ -1,0 +1,110 @@
+"""Summary metrics of a run (PHYSICS.md section 10), one dict per run of a batch."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["summarize", "time_to_band", "SUMMARY_KEYS"]
+
+#: Keys every summary has (in this order in summary.json).
+SUMMARY_KEYS = (
+    "termination_reason", "end_time_s", "breakout_time_s", "required_lift_force_n",
+    "max_ascent_rate_m_s", "max_abs_pitch_deg", "max_abs_pitch_rate_deg_s", "overshoot_m",
+    "time_to_target_s", "steady_state_error_m", "target_depth_m", "water_depth_m",
+    "final_depth_m", "integral_square_error_m2_s", "ascent_rate_limit_exceeded", "pitch_limit_exceeded",
+)
+
+
+def time_to_band(time, depth, target, band):
+    """First time after which the depth stays within ``band`` of ``target``.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+        Sample times, shape (n_out,) [s].
+    depth : numpy.ndarray
+        Depths, shape (n_runs, n_out) [m].
+    target : float
+        Target depth [m].
+    band : float
+        Half-width of the band [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Time per run [s]; NaN where the run does not end inside the band.
+    """
+    outside = np.abs(depth - target) > band
+    n_out = depth.shape[1]
+    # index of the last sample outside the band (-1 if none)
+    last_out = np.where(outside.any(axis=1), n_out - 1 - np.argmax(outside[:, ::-1], axis=1), -1)
+    result = np.full(depth.shape[0], np.nan)
+    inside_at_end = ~outside[:, -1]
+    first_in = last_out + 1
+    ok = inside_at_end & (first_in < n_out)
+    result[ok] = time[first_in[ok]]
+    return result
+
+
+def _num(value):
+    value = float(value)
+    return None if not math.isfinite(value) else value
+
+
+def summarize(result, scenario, params):
+    """Metrics of each run of a :class:`~refloat.simulate.SimulationResult`.
+
+    Parameters
+    ----------
+    result : refloat.simulate.SimulationResult
+        Solver output.
+    scenario : refloat.scenario.Scenario
+        The scenario (targets, limits).
+    params : object
+        Plant parameters (unused by the paper-mode metrics; kept for the physical mode).
+
+    Returns
+    -------
+    list of dict
+        One dict per run with ``SUMMARY_KEYS``; non-finite values become ``None``.
+        ``time_to_target_s`` is the first time after which the depth stays within
+        ``simulation.target_band_m`` of the target; ``steady_state_error_m`` is the mean
+        absolute depth error over the last 10 % of the run; ``overshoot_m`` is how far the
+        vessel rose above its target (>= 0).
+    """
+    sim = scenario.simulation
+    target = scenario.site.target_depth_m
+    depth_col = result.state_names.index("depth")
+    depth = result.states[:, :, depth_col]
+    t = result.time
+    ttt = time_to_band(t, depth, target, sim.target_band_m)
+    tail = t >= 0.9 * t[-1]
+    sse = np.mean(np.abs(depth[:, tail] - target), axis=1)
+    dt_out = t[1] - t[0] if t.size > 1 else 0.0
+    ise = np.sum((depth - target) ** 2, axis=1) * dt_out
+    overshoot = np.maximum(0.0, target - result.extrema["min_depth"])
+    max_pitch = np.degrees(result.extrema["max_abs_theta"])
+    max_rate = result.extrema["max_ascent_rate"]
+    out = []
+    for i in range(result.n_runs):
+        out.append({
+            "termination_reason": str(result.termination_reason[i]),
+            "end_time_s": _num(result.end_time[i]),
+            "breakout_time_s": _num(result.breakout_time[i]),
+            "required_lift_force_n": float(scenario.required_lift_force_n),
+            "max_ascent_rate_m_s": _num(max_rate[i]),
+            "max_abs_pitch_deg": _num(max_pitch[i]),
+            "max_abs_pitch_rate_deg_s": _num(np.degrees(result.extrema["max_abs_q"][i])),
+            "overshoot_m": _num(overshoot[i]),
+            "time_to_target_s": _num(ttt[i]),
+            "steady_state_error_m": _num(sse[i]),
+            "target_depth_m": float(target),
+            "water_depth_m": float(scenario.site.water_depth_m),
+            "final_depth_m": _num(depth[i, -1]),
+            "integral_square_error_m2_s": _num(ise[i]),
+            "ascent_rate_limit_exceeded": bool(max_rate[i] > sim.ascent_rate_limit_m_s),
+            "pitch_limit_exceeded": bool(max_pitch[i] > sim.pitch_limit_deg),
+        })
+    return out

@@ -1,0 +1,361 @@
+"""Scenarios: the parameter layer, validated by pydantic.
+
+A scenario is a TOML file (or a packaged name such as ``velayudhan2018-250m``) holding
+everything a run needs: site, vessel, bags, hydrodynamics, seabed, actuators,
+controller and simulation settings. Keys carry their unit as a suffix (``mass_kg``,
+``water_depth_m``); inside the library everything is SI without suffixes.
+
+Unknown keys are rejected with the closest valid key suggested, numbers are
+bounds-checked, and cross-field rules (e.g. the target must lie above the seabed)
+are checked, so that a bad file fails before any simulation starts.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from refloat.errors import ScenarioError
+
+__all__ = [
+    "Scenario",
+    "load_scenario",
+    "list_packaged",
+    "packaged_text",
+    "scenario_hash",
+    "validate_file",
+    "SOIL_BREAKOUT_FACTORS",
+]
+
+#: Breakout factor k_p ranges by soil, [V18] eq. (10) after Sawicki & Mierczynski (2003) [-].
+SOIL_BREAKOUT_FACTORS = {
+    "coarse_sand": (0.05, 0.10),
+    "fine_sand": (0.15, 0.20),
+    "clay": (0.25, 0.45),
+}
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class Site(_Section):
+    """Where the wreck lies."""
+
+    water_depth_m: float = Field(gt=0, le=11_000, description="Depth of the seabed below the surface [m].")
+    target_depth_m: float = Field(10.0, ge=0, description="Depth to bring the vessel's origin to [m] (L7, ASSUMED 10 m).")
+    water_density_kg_m3: float = Field(1025.0, gt=900, lt=1100, description="Sea-water density [kg/m^3].")
+    gravity_m_s2: float = Field(9.81, gt=9.7, lt=9.9, description="Gravitational acceleration [m/s^2].")
+    atmospheric_pressure_pa: float = Field(101_325.0, gt=50_000, lt=120_000, description="Surface pressure [Pa].")
+    water_temperature_k: float = Field(283.0, gt=260, lt=320, description="Water and (isothermal) gas temperature [K].")
+
+
+class Vessel(_Section):
+    """The sunken body (the [V18] pontoon by default)."""
+
+    mass_kg: float = Field(gt=0, description="Dry mass of the hull [kg].")
+    length_m: float = Field(gt=0, description="Length, also the reference length l of eq. (8) [m].")
+    breadth_m: float = Field(gt=0, description="Breadth [m].")
+    height_m: float = Field(1.5, gt=0, description="Hull height H_p [m] (ASSUMED 1.5 m for the pontoon).")
+    displacement_m3: float = Field(gt=0, description="Volume of water displaced by the hull structure [m^3].")
+    pitch_inertia_kg_m2: float = Field(gt=0, description="Rigid-body pitch inertia I_yy about the origin [kg m^2].")
+    cg_x_m: float = Field(0.0, description="Centre of gravity, forward of the origin [m].")
+    cg_z_m: float = Field(0.0, description="Centre of gravity, below the origin (z down) [m].")
+    cb_x_m: float = Field(0.0, description="Hull centre of buoyancy, forward of the origin [m].")
+    cb_z_m: float = Field(0.0, description="Hull centre of buoyancy, below the origin (z down) [m].")
+    compressibility_n_m: float = Field(0.0, ge=0, description="Hull buoyancy change per metre of depth, mu of eq. (3) [N/m].")
+
+
+class Bags(_Section):
+    """The lift bags, lumped as one centre of lift in paper mode."""
+
+    count: int = Field(6, ge=1, le=200, description="Number of bags [-].")
+    diameter_m: float = Field(1.129, gt=0, description="Bag diameter [m].")
+    length_m: float = Field(1.8, gt=0, description="Bag length (height of the vertical cylinder) [m].")
+    kind: Literal["open", "closed"] = Field("open", description="Open-bottom (spills when full) or closed (relief valve).")
+    gas: Literal["air", "nitrogen"] = "air"
+    lift_x_m: float = Field(0.10, description="Centre of lift forward of the origin x_L [m] (ASSUMED, sets the trim).")
+    lift_z_m: float = Field(-0.75, le=0, description="Centre of lift below the origin (negative = above) z_L [m].")
+    initial_gas_volume_m3: float = Field(0.0, ge=0, description="Gas already in the bags at t = 0 [m^3].")
+
+
+class Hydrodynamics(_Section):
+    """Non-dimensional hydrodynamic derivatives of eq. (8), corrected as in PHYSICS.md H2."""
+
+    reference_speed_m_s: float = Field(1.0, gt=0, description="Reference speed U of eq. (8) (ASSUMED 1 m/s).")
+    z_wdot: float = Field(-0.0157, le=0, description="Z'_wdot, heave added mass [-].")
+    z_qdot: float = Field(-0.00041, description="Z'_qdot [-].")
+    m_wdot: float = Field(-0.00053, description="M'_wdot [-].")
+    m_qdot: float = Field(-0.00079, le=0, description="M'_qdot, pitch added inertia [-].")
+    z_w: float = Field(-0.043938, le=0, description="Z'_w, heave damping [-] (printed Z'_v in [V18]).")
+    z_q: float = Field(-0.017455, description="Z'_q [-] (printed Z'_qdot in [V18]).")
+    m_w: float = Field(-0.011175, description="M'_w [-] (printed M'_v; the DSRV set has +0.011175).")
+    m_q: float = Field(-0.01131, le=0, description="M'_q, pitch damping [-] (printed M'_qdot in [V18]).")
+
+
+class Seabed(_Section):
+    """Suction breakout (paper mode: eq. 9-12 with S5)."""
+
+    soil: Literal["coarse_sand", "fine_sand", "clay", "custom"] = Field("custom", description="Soil preset of eq. (10); 'custom' uses breakout_factor.")
+    breakout_factor: float | None = Field(0.3, ge=0, le=2.0, description="k_p of eq. (9) [-]; omitted = mid-range of the soil preset.")
+    breakout_time_s: float = Field(100.0, ge=0, description="Time at which the suction lets go if the lift exceeds the wet weight [s].")
+    breakout_time_origin: Literal["start", "load"] = Field("start", description="'start': t_b counted from t = 0 ([V18]); 'load': from when the lift first exceeds the wet weight.")
+
+    @model_validator(mode="after")
+    def _resolve_breakout_factor(self):
+        if self.breakout_factor is None:
+            if self.soil == "custom":
+                raise ValueError("seabed.breakout_factor: required when soil = 'custom'; give k_p or choose a soil preset (coarse_sand, fine_sand, clay)")
+            low, high = SOIL_BREAKOUT_FACTORS[self.soil]
+            object.__setattr__(self, "breakout_factor", 0.5 * (low + high))
+        return self
+
+
+class Actuators(_Section):
+    """Gas inflow and purge limits (paper mode: volumetric rates at local pressure)."""
+
+    max_fill_rate_m3_s: float = Field(0.1, gt=0, description="Largest inflow rate at local pressure [m^3/s] (ASSUMED).")
+    max_purge_rate_m3_s: float = Field(8.0, gt=0, description="Largest purge rate at local pressure [m^3/s] (ASSUMED; ~150 kg/s at 250 m).")
+
+
+class SmcSettings(_Section):
+    """Sliding-mode controller (eq. 28-29, PHYSICS.md C2)."""
+
+    heave_pole: float = Field(-0.1, lt=0, description="Closed-loop heave pole [1/s]; the depth pole is 0 and the pitch pair stays at its open-loop value.")
+    eta_m_s: float = Field(0.4, gt=0, description="Reaching rate eta: the ascent speed far from the target [m/s].")
+    boundary_layer_m: float = Field(100.0, gt=0, description="Boundary-layer thickness phi [m]; inside it the approach is exponential with tau = phi/eta.")
+    design_depth: Literal["initial", "target"] = Field("initial", description="Depth at which the gas density of the design model is taken.")
+
+
+class PidSettings(_Section):
+    """Purge-valve PID on the excess gas volume (PHYSICS.md C4, V8)."""
+
+    kp_1_m3: float = Field(1.0, ge=0, description="Proportional gain: valve opening per m^3 of gas beyond the SMC's demand [1/m^3].")
+    ki_1_m3_s: float = Field(0.5, ge=0, description="Integral gain [1/(m^3 s)].")
+    kd_s_m3: float = Field(0.0, ge=0, description="Derivative gain [s/m^3].")
+    derivative_filter_s: float = Field(0.2, ge=0, description="Time constant of the first-order filter on the derivative [s].")
+
+
+class SupervisorSettings(_Section):
+    """Supervisory Mamdani fuzzy controller ([V18] section 3.3, Table 1)."""
+
+    variant: Literal["prod-probor", "min-max"] = Field("prod-probor", description="Inference operators: prod/probor ([V18]'s best) or min/max.")
+    depth_error_scale_m: float = Field(1000.0, gt=0, description="Depth error mapped to the edge (+/-1) of the normalised universe [m].")
+    rate_scale_m_s: float = Field(0.3, gt=0, description="Depth-error rate mapped to +/-1 [m/s].")
+    rate_sign: Literal[1, -1] = Field(1, description="+1: rate input = d(z_e)/dt = -ascent rate (correct); -1 feeds +ascent rate (unstable, for demonstration).")
+    fis_file: str | None = Field(None, description="Replace the packaged supervisor by a MATLAB .fis or fuzzylite .fll file.")
+    lookup_table_points: int = Field(0, ge=0, le=2001, description="0 = exact inference; N > 1 = bilinear lookup table on an N x N grid (faster for big batches).")
+
+
+class Controller(_Section):
+    """Which controller runs and how often."""
+
+    type: Literal["supervisor", "smc", "pid", "uncontrolled"] = "supervisor"
+    sample_time_s: float = Field(0.1, gt=0, le=10, description="Controller sample time (zero-order hold) [s].")
+    smc: SmcSettings = SmcSettings()
+    pid: PidSettings = PidSettings()
+    supervisor: SupervisorSettings = SupervisorSettings()
+
+
+class Simulation(_Section):
+    """Integration settings."""
+
+    duration_s: float = Field(2000.0, gt=0, le=1e6, description="End time [s].")
+    time_step_s: float = Field(0.05, gt=0, le=1.0, description="Fixed RK4 step [s]; must divide the controller sample time.")
+    output_interval_s: float = Field(1.0, gt=0, description="Interval of the written time series [s].")
+    seed: int = Field(0, ge=0, description="Root seed of every random stream.")
+    target_band_m: float = Field(1.0, gt=0, description="Half-width of the band used for time_to_target_s [m].")
+    ascent_rate_limit_m_s: float = Field(0.6, gt=0, description="L1 safety limit [m/s].")
+    pitch_limit_deg: float = Field(15.0, gt=0, description="L2 safety limit [deg].")
+
+
+class Scenario(_Section):
+    """A complete lift scenario."""
+
+    name: str = Field("custom", description="Scenario name.")
+    description: str = ""
+    mode: Literal["paper", "physical"] = Field("paper", description="'paper' replicates [V18]; 'physical' closes its gaps.")
+    site: Site
+    vessel: Vessel
+    bags: Bags = Bags()
+    hydrodynamics: Hydrodynamics = Hydrodynamics()
+    seabed: Seabed = Seabed()
+    actuators: Actuators = Actuators()
+    controller: Controller = Controller()
+    simulation: Simulation = Simulation()
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        site = self.site
+        if site.target_depth_m >= site.water_depth_m:
+            raise ValueError(
+                f"site.target_depth_m: the target ({site.target_depth_m:g} m) must be shallower than the seabed "
+                f"(site.water_depth_m = {site.water_depth_m:g} m); lower target_depth_m or check water_depth_m"
+            )
+        sim = self.simulation
+        ratio = self.controller.sample_time_s / sim.time_step_s
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"simulation.time_step_s: {sim.time_step_s:g} s must divide controller.sample_time_s = "
+                f"{self.controller.sample_time_s:g} s; choose e.g. {self.controller.sample_time_s / max(1, round(ratio)):g}"
+            )
+        if sim.output_interval_s < sim.time_step_s:
+            raise ValueError("simulation.output_interval_s: must be at least simulation.time_step_s")
+        return self
+
+    # --- derived quantities (properties, not defaults: STYLE.md 2.5) -------------------
+    @property
+    def wet_weight_n(self):
+        """Submerged weight G = W - B of the hull [N] (eq. 9)."""
+        g, rho = self.site.gravity_m_s2, self.site.water_density_kg_m3
+        return self.vessel.mass_kg * g - rho * g * self.vessel.displacement_m3
+
+    @property
+    def required_lift_force_n(self):
+        """Total lift force F = (1 + k_p) G needed for breakout [N] (eq. 9)."""
+        return (1.0 + self.seabed.breakout_factor) * self.wet_weight_n
+
+    def to_toml_dict(self):
+        """Plain dict in file layout (units in keys), for writing as TOML."""
+        return self.model_dump(mode="json", exclude_none=True)
+
+
+# --- loading, errors -------------------------------------------------------------------
+
+
+def _fields_at(model_cls, loc):
+    """Valid keys of the section that ``loc`` points into (for 'did you mean')."""
+    cls = model_cls
+    for part in loc[:-1]:
+        field = cls.model_fields.get(part) if isinstance(part, str) else None
+        if field is None or not (isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel)):
+            return []
+        cls = field.annotation
+    return list(cls.model_fields)
+
+
+def _format_error(err):
+    loc = [p for p in err["loc"] if not isinstance(p, int)]
+    path = ".".join(str(p) for p in loc) or "scenario"
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        valid = _fields_at(Scenario, loc)
+        close = difflib.get_close_matches(str(loc[-1]), valid, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else f"valid keys here: {', '.join(valid)}"
+        return f"{path}: unknown key; {hint}"
+    if kind == "missing":
+        return f"{path}: required field is missing; add it (see 'refloat scenarios show velayudhan2018-250m')"
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        text = msg[len("Value error, "):]
+        return text if ":" in text.split(" ")[0] else f"{path}: {text}"
+    got = err.get("input")
+    got_txt = f" (got {got!r})" if got is not None and not isinstance(got, dict) else ""
+    return f"{path}: {msg.lower()}{got_txt}"
+
+
+def _problems(exc: ValidationError):
+    return [_format_error(e) for e in exc.errors()]
+
+
+def _parse(data, source):
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_problems(exc), source) from None
+
+
+def _read_toml(path: Path):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError([f"cannot read the file ({exc.__class__.__name__}); check it is a UTF-8 TOML text file"], str(path)) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"malformed TOML: {exc}; fix the syntax at that line"], str(path)) from None
+
+
+def list_packaged():
+    """Names of the scenarios shipped with refloat."""
+    folder = resources.files("refloat") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def packaged_text(name):
+    """TOML text of a packaged scenario."""
+    if name not in list_packaged():
+        close = difflib.get_close_matches(name, list_packaged(), n=1)
+        hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(list_packaged())}"
+        raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
+    return (resources.files("refloat") / "scenarios" / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def load_scenario(name_or_path, overrides=None):
+    """Load a scenario from a packaged name or a TOML path.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        Packaged name (see :func:`list_packaged`) or path to a ``.toml`` file.
+    overrides : dict, optional
+        Nested dict merged over the file's content before validation
+        (e.g. ``{"mode": "physical"}``).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        With one line per problem, each naming the field and the fix.
+    """
+    text_name = str(name_or_path)
+    path = Path(text_name)
+    if text_name in list_packaged() and not path.exists():
+        data = tomllib.loads(packaged_text(text_name))
+        source = text_name
+    elif path.suffix == ".toml" or path.exists():
+        data = _read_toml(path)
+        source = str(path)
+    else:
+        packaged_text(text_name)  # raises with a suggestion
+    if overrides:
+        data = _merge(data, overrides)
+    return _parse(data, source)
+
+
+def validate_file(name_or_path):
+    """All problems of a scenario, as a list of one-line messages (empty when valid)."""
+    try:
+        load_scenario(name_or_path)
+    except ScenarioError as exc:
+        return exc.problems
+    return []
+
+
+def _merge(base, extra):
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def scenario_hash(scenario: Scenario):
+    """SHA-256 of the scenario's canonical JSON (for manifests)."""
+    canonical = json.dumps(scenario.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()
