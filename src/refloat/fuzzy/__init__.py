@@ -9,7 +9,9 @@ Main entry points
 """
 
 from .errors import FisFormatError
-from .fis import parse_fis, read_fis, write_fis
+from .fis import format_fis, parse_fis, read_fis, write_fis
+from .fll import format_fll, parse_fll, read_fll, write_fll
+from .io import describe, read_any, write_any
 from .mf import evaluate_mf
 from .supervisor import PAPER_VARIANTS, paper_supervisor
 from .system import FuzzySystem, MembershipFunction, Rule, Variable
@@ -21,7 +23,15 @@ __all__ = [
     "PAPER_VARIANTS",
     "Rule",
     "Variable",
+    "describe",
     "evaluate_mf",
+    "format_fis",
+    "format_fll",
+    "parse_fll",
+    "read_any",
+    "read_fll",
+    "write_any",
+    "write_fll",
     "paper_supervisor",
     "parse_fis",
     "read_fis",

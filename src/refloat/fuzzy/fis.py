@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 from .errors import FisFormatError
-from .mf import MF_FUNCTIONS, SUGENO_TYPES, check_params
+from .mf import MF_FUNCTIONS, MF_N_PARAMS, SUGENO_TYPES, check_params
 from .system import (AGG_METHODS, AND_METHODS, IMP_METHODS, MAMDANI_DEFUZZ, OR_METHODS,
                      SUGENO_DEFUZZ, FuzzySystem, MembershipFunction, Rule, Variable)
 
@@ -238,11 +238,11 @@ def _variables(sections, kind, count, source, fis_type, last_line, n_inputs):
     ln_count, n = count
     found = [s for s in sections if s["kind"] == kind]
     label = kind.title()
-    indices = [s["index"] for s in found]
-    if indices != list(range(1, len(found) + 1)):
-        bad = next(s for i, s in enumerate(found, 1) if s["index"] != i)
-        raise FisFormatError(source, bad["line"], f"expected [{label}{indices.index(bad['index']) + 1}] "
-                                                  f"here, found [{label}{bad['index']}] (sections must be numbered 1, 2, ...)")
+    for i, s in enumerate(found, 1):
+        if s["index"] != i:  # readfis reads sections in order and ignores the number
+            logger.warning("%s line %d: section [%s%d] is the %d. %s section; reading it as [%s%d]",
+                           source, s["line"], label, s["index"], i, kind, label, i)
+            s["index"] = i
     if len(found) != n:
         where = ln_count if len(found) > n else (found[-1]["entries"][-1][0] if found and found[-1]["entries"] else last_line)
         raise FisFormatError(source, where, f"Num{label}s={n} but the file has {len(found)} [{label}N] "
@@ -264,7 +264,9 @@ def _variables(sections, kind, count, source, fis_type, last_line, n_inputs):
             raise FisFormatError(source, s["line"], f"{where} has no Range=[low high] line")
         ln_r, rng = keys["range"]
         rvals = _numbers(rng.strip().strip("[]"), source, ln_r, "Range")
-        if len(rvals) != 2 or not rvals[0] < rvals[1]:
+        # a Sugeno output's range is only used for the no-rule-fired midpoint: low == high is fine
+        sugeno_out = fis_type == "sugeno" and kind == "output"
+        if len(rvals) != 2 or not (rvals[0] < rvals[1] or (sugeno_out and rvals[0] == rvals[1])):
             raise FisFormatError(source, ln_r, f"Range must be [low high] with low < high, got '{rng}'")
         if "nummfs" not in keys:
             raise FisFormatError(source, s["line"], f"{where} has no NumMFs= line")
@@ -288,6 +290,13 @@ def _variables(sections, kind, count, source, fis_type, last_line, n_inputs):
                 raise FisFormatError(source, lineno, f"unknown membership function type '{mf_type}'{hint} "
                                                      f"(supported: {_SUPPORTED_MF}; custom MATLAB MF functions cannot be run)")
             vals = _numbers(params, source, lineno, f"MF{k} parameters")
+            need = n_inputs + 1 if mf_type_l == "linear" else MF_N_PARAMS[mf_type_l]
+            if len(vals) > need:
+                # MATLAB's MF functions read params(1:need) and ignore the rest (old
+                # toolbox files pad every MF to 4 parameters)
+                logger.warning("%s line %d: '%s' uses %d parameters; ignoring the extra %s",
+                               source, lineno, mf_type_l, need, vals[need:])
+                vals = vals[:need]
             problem = check_params(mf_type_l, vals, n_inputs)
             if problem:
                 raise FisFormatError(source, lineno, problem)

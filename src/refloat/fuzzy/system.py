@@ -254,7 +254,8 @@ class FuzzySystem:
         for role, variables in (("input", self.inputs), ("output", self.outputs)):
             for j, var in enumerate(variables, 1):
                 lo, hi = var.range
-                if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                ok_equal = role == "output" and self.kind == "sugeno" and lo == hi
+                if not (np.isfinite(lo) and np.isfinite(hi) and (lo < hi or ok_equal)):
                     _fail(src, f"{role} {j} '{var.name}': range [{lo:g} {hi:g}] must be finite with low < high")
                 for k, mf in enumerate(var.mfs, 1):
                     where = f"{role} {j} '{var.name}' MF{k} '{mf.name}'"
