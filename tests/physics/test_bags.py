@@ -105,17 +105,35 @@ def test_gas_column_height_and_pressure():
     assert_allclose(p, ambient_pressure(350.0 + V_MAX / 2 / AREA), rtol=1e-15)
 
 
-def test_section5_table_volume_for_1_3_g():
-    # PHYSICS.md section 5: rho_air and V for 1.3 G at 250/300/350 m (air density at p_w(depth));
-    # the table is rounded to 3 significant figures -> tolerance half a unit of the last digit
-    lift = 1.3 * G_WET
-    for depth, rho_air, v_expected in ((250.0, 32.2, 10.61), (300.0, 38.4, 10.68), (350.0, 44.5, 10.74)):
-        rho_g = gas_density(ambient_pressure(depth), T, M)
-        # 44.57 at 350 m is printed as 44.5 (truncated, not rounded): allow 0.075 instead of 0.05
-        assert_allclose(rho_g, rho_air, atol=0.075)
-        v = lift / ((RHO_SEA - rho_g) * GRAVITY)
-        assert_allclose(bag_buoyancy(v, rho_g * v), lift, rtol=1e-13)
-        assert_allclose(v, v_expected, atol=0.005)
+def test_section5_table():
+    # PHYSICS.md section 5 table. Every entry is reproduced to half a unit of its last printed digit
+    # with T = 283.15 K; with T = 283 K (G3, constants.T_WATER) three entries come out one unit off
+    # (rho_air 44.57 at 350 m, air mass 341.6 kg at 250 m, V neutral 8.265 m^3 at 350 m).
+    t_table = 283.15
+    rows = {
+        # depth: (p [bar], rho_air, V for 1.3 G, bags, air mass [kg], V neutral)
+        250.0: (26.15, 32.2, 10.61, 5.89, 341.0, 8.16),
+        300.0: (31.18, 38.4, 10.68, 5.93, 410.0, 8.21),
+        350.0: (36.21, 44.5, 10.74, 5.96, 479.0, 8.26),
+    }
+    for depth, (p_bar, rho_air, v_lift, n_bags, m_air, v_neutral) in rows.items():
+        p = ambient_pressure(depth)
+        rho_g = gas_density(p, t_table, M)
+        v = 1.3 * G_WET / ((RHO_SEA - rho_g) * GRAVITY)
+        # the lift of that volume with its gas weight (B1) is 1.3 G: round-off only
+        assert_allclose(bag_buoyancy(v, rho_g * v), 1.3 * G_WET, rtol=1e-13)
+        assert_allclose(p / 1e5, p_bar, atol=0.005 + 1e-9)
+        assert_allclose(rho_g, rho_air, atol=0.05 + 1e-9)
+        assert_allclose(v, v_lift, atol=0.005 + 1e-9)
+        assert_allclose(v / V_MAX, n_bags, atol=0.005 + 1e-9)  # 5.925 at 300 m sits on the rounding edge
+        assert_allclose(rho_g * v, m_air, atol=0.5)
+        assert_allclose(G_WET / ((RHO_SEA - rho_g) * GRAVITY), v_neutral, atol=0.005 + 1e-9)
+    # surface row: rho 1.25, neutral volume 7.92 m^3 holding 9.9 kg
+    rho0 = gas_density(ambient_pressure(0.0), t_table, M)
+    v0 = G_WET / ((RHO_SEA - rho0) * GRAVITY)
+    assert_allclose(rho0, 1.25, atol=0.005)
+    assert_allclose(v0, 7.92, atol=0.005)
+    assert_allclose(rho0 * v0, 9.9, atol=0.05)
 
 
 def test_bag_buoyancy_includes_gas_weight():
