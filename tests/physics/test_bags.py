@@ -1,6 +1,8 @@
 """Tests for refloat.physics.bags (PHYSICS.md G4, G4c, G5, G6, V7, B1, B2)."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
@@ -235,3 +237,20 @@ def test_point_of_action_internal_vs_slung():
     assert_allclose(za, [-0.75 + 0.6, -0.75], rtol=1e-15)
     xb, zb = bag_point_of_action(0.1, -0.75, np.zeros((4, 6)), True)
     assert xb.shape == zb.shape == (4, 6)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    mass=st.floats(0.0, 1e4),
+    depth=st.floats(0.0, 1000.0),
+    area=st.floats(0.05, 5.0),
+    v_max=st.floats(0.01, 10.0),
+)
+def test_open_bag_spill_property(mass, depth, area, v_max):
+    v, kept, spilled = open_bag_spill(mass, depth, area, v_max, T, M)
+    assert np.isfinite(v) and np.isfinite(kept) and np.isfinite(spilled)
+    assert 0.0 <= v <= v_max and kept >= 0.0 and spilled >= 0.0
+    # mass bookkeeping exact up to one rounding of the subtraction
+    assert_allclose(kept + spilled, mass, rtol=1e-15, atol=0)
+    # the retained gas satisfies the interface law p(d_top + V/A) V = m R_s T (round-off, 1e-12)
+    assert_allclose(open_bag_pressure(v, depth, area) * v, kept * R_S * T, rtol=1e-12, atol=1e-300)

@@ -1,6 +1,8 @@
 """Tests for refloat.physics.drag (PHYSICS.md H1 physical mode, H3, H4)."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from refloat.constants import GRAVITY, RHO_SEA
@@ -157,3 +159,14 @@ def test_boyle_heave_stiffness_matches_finite_difference():
     p0 = ambient_pressure(z0)
     # central difference: O(dz^2) truncation ~1e-12 relative; cancellation ~1e-9 relative: 1e-7
     assert_allclose(boyle_heave_stiffness(mrt / p0, p0), fd, rtol=1e-7)
+
+
+@settings(max_examples=300, deadline=None)
+@given(w=st.floats(-3.0, 3.0), q=st.floats(-1.0, 1.0))
+def test_crossflow_property_against_piecewise_gauss_legendre(w, q):
+    z, m = crossflow_drag(w, q, B, L, cd=CD)
+    z_ref, m_ref = reference_integrals(w, q)
+    scale = K * (abs(w) + abs(q) * L / 2) ** 2 * L**2  # size of the largest terms involved
+    # both evaluations are exact up to round-off relative to that scale
+    assert abs(z - z_ref) <= 1e-12 * scale + 1e-300
+    assert abs(m - m_ref) <= 1e-12 * scale + 1e-300

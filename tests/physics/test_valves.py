@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from refloat.constants import GRAVITY, MOLAR_MASS_AIR, P_ATM, RHO_SEA
@@ -200,3 +202,24 @@ def test_farrell_velocity_estimate_exact_for_constant_ascent():
     v = farrell_velocity_estimate(p[:-1], p[1:], dt)
     # pressure is linear in depth, so differencing recovers w_up to round-off of ~3e6 Pa values
     assert_allclose(v, w_up, rtol=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    p_up=st.floats(0.0, 5e7),
+    p_dn=st.floats(0.0, 5e7),
+    area=st.floats(0.0, 1.0),
+    temperature=st.floats(200.0, 700.0),
+    gamma=st.floats(1.05, 1.67),
+)
+def test_orifice_property_finite_bounded_by_choked_flow(p_up, p_dn, area, temperature, gamma):
+    got = orifice_mass_flow(p_up, p_dn, area, 0.65, temperature, M, gamma)
+    assert np.isfinite(got) and got >= 0.0
+    if p_dn >= p_up:
+        assert got == 0.0
+    r_s = specific_gas_constant(M)
+    choked = (
+        0.65 * area * p_up * np.sqrt(gamma / (r_s * temperature)) * (2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
+    )
+    # the choked flow is the maximum over all back pressures (round-off margin 1e-12)
+    assert got <= choked * (1 + 1e-12)

@@ -581,7 +581,7 @@ def bag_point_of_action(x_bag, z_ref, column_height, internal):
     column_height : array-like
         Gas column height h [m].
     internal : array-like of bool
-        True for an internal bag, False for a slung bag.
+        True for an internal bag, False for a slung bag [-].
 
     Returns
     -------

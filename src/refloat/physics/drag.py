@@ -140,15 +140,15 @@ def _strip_integrals(w, q, length):
     # no root inside the hull: f keeps the sign of w, the integrand is sign(w) f^2 (a polynomial)
     i0_poly = np.sign(w) * (w * w * length + q * q * length**3 / 12.0)
     i1_poly = -np.abs(w) * q * length**3 / 6.0
-    # root inside: substitute f, with antiderivatives G = |f|^3/3 of |f|f and H = f^3|f|/4 of f|f|f;
-    # here |q| > 2|w|/L, so no cancellation and q != 0
-    q_s = np.where(sign_change, q, 1.0)
-    f_bow = w - q * half
-    f_stern = w + q * half
-    d_g = (np.abs(f_bow) ** 3 - np.abs(f_stern) ** 3) / 3.0
-    d_h = (f_bow**3 * np.abs(f_bow) - f_stern**3 * np.abs(f_stern)) / 4.0
-    i0_root = -d_g / q_s
-    i1_root = -(w * d_g - d_h) / (q_s * q_s)
+    # root inside (|w| < |q| L/2, hence q != 0): with s = w/(q L/2) in (-1, 1), integrating the two
+    # polynomial pieces on either side of the root x = w/q and simplifying gives
+    #   I0 = q|q| (L/2)^3 (2 s + 2 s^3/3),   I1 = -q|q| (L/2)^4 (3 + 6 s^2 - s^4)/6,
+    # which match the polynomial branch at |s| = 1 and never divide by a small q
+    q_half = np.where(sign_change, q * half, 1.0)
+    s = np.where(sign_change, w / q_half, 0.0)
+    qq = q * np.abs(q)
+    i0_root = qq * half**3 * (2.0 * s + 2.0 * s**3 / 3.0)
+    i1_root = -qq * half**4 * (3.0 + 6.0 * s * s - s**4) / 6.0
     return np.where(sign_change, i0_root, i0_poly), np.where(sign_change, i1_root, i1_poly)
 
 

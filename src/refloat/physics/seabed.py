@@ -33,9 +33,9 @@ def soil_kp(name, which="mid"):
     Parameters
     ----------
     name : str
-        One of ``"coarse_sand"``, ``"fine_sand"``, ``"clay"``.
+        One of ``"coarse_sand"``, ``"fine_sand"``, ``"clay"`` [-].
     which : str
-        ``"low"``, ``"mid"`` (midpoint of the range) or ``"high"``.
+        ``"low"``, ``"mid"`` (midpoint of the range) or ``"high"`` [-].
 
     Returns
     -------
@@ -143,7 +143,8 @@ def breakout_time(uplift, s_ref, t_ref, s0=0.0, n=1.0):
     excess = np.asarray(uplift, dtype=float) - s0
     positive = excess > 0.0
     ratio = (np.asarray(s_ref, dtype=float) - s0) / np.where(positive, excess, 1.0)
-    t_b = np.asarray(t_ref, dtype=float) * ratio ** np.asarray(n, dtype=float)
+    with np.errstate(over="ignore"):  # a vanishing excess overflows to inf: "never", which is right
+        t_b = np.asarray(t_ref, dtype=float) * ratio ** np.asarray(n, dtype=float)
     return np.where(positive, t_b, np.inf)
 
 
@@ -164,7 +165,7 @@ def immediate_breakout(uplift, s_ref, factor=2.0):
     Returns
     -------
     numpy.ndarray of bool
-        True where the uplift tears the object out immediately.
+        True where the uplift tears the object out immediately [-].
     """
     return np.asarray(uplift, dtype=float) >= np.asarray(factor, dtype=float) * np.asarray(s_ref, dtype=float)
 
@@ -201,7 +202,8 @@ def residual_suction(time, breakout_time, uplift_at_breakout, tau_s=0.0):
     t_b = np.asarray(breakout_time, dtype=float)
     tau_s = np.asarray(tau_s, dtype=float)
     elapsed = np.maximum(t - t_b, 0.0)  # 0 before breakout and while t_b = inf
-    smooth = np.exp(-elapsed / np.where(tau_s > 0.0, tau_s, 1.0))
+    with np.errstate(over="ignore"):  # elapsed/tau_s -> inf only for a vanishing tau_s: exp gives 0
+        smooth = np.exp(-elapsed / np.where(tau_s > 0.0, tau_s, 1.0))
     step = (t < t_b).astype(float)
     return np.asarray(uplift_at_breakout, dtype=float) * np.where(tau_s > 0.0, smooth, step)
 

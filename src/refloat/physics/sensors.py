@@ -186,7 +186,7 @@ def sample_and_hold(time, last_sample_time, held_value, new_value, interval, tol
     sample_time : numpy.ndarray
         Time stamp of the held value [s].
     due : numpy.ndarray of bool
-        True where a new sample was taken.
+        True where a new sample was taken [-].
     """
     t = np.asarray(time, dtype=float)
     last = np.asarray(last_sample_time, dtype=float)

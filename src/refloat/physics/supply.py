@@ -155,7 +155,7 @@ def limit_total_flow(flows, max_total, axis=-1):
         Aggregate limit mdot_in,max [kg/s] (8 kg/s ASSUMED default in A4); must broadcast
         against ``flows`` with ``axis`` removed.
     axis : int
-        Axis of ``flows`` that enumerates the bags.
+        Axis of ``flows`` that enumerates the bags [-].
 
     Returns
     -------
@@ -177,7 +177,7 @@ def supply_mass_rate(inflows, axis=-1):
     inflows : array-like
         Per-bag injected mass flows, bags along ``axis`` [kg/s].
     axis : int
-        Axis that enumerates the bags.
+        Axis that enumerates the bags [-].
 
     Returns
     -------
