@@ -1,5 +1,7 @@
 """Tests for refloat.physics.drag (PHYSICS.md H1 physical mode, H3, H4)."""
 
+import itertools
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -36,7 +38,7 @@ def reference_integrals(w, q):
     if q != 0 and abs(w / q) < L / 2:
         edges = [-L / 2, w / q, L / 2]
     i0 = i1 = 0.0
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         x = 0.5 * (b - a) * nodes + 0.5 * (a + b)
         rel = w - x * q
         i0 += 0.5 * (b - a) * np.sum(weights * np.abs(rel) * rel)

@@ -218,8 +218,7 @@ def test_orifice_property_finite_bounded_by_choked_flow(p_up, p_dn, area, temper
     if p_dn >= p_up:
         assert got == 0.0
     r_s = specific_gas_constant(M)
-    choked = (
-        0.65 * area * p_up * np.sqrt(gamma / (r_s * temperature)) * (2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
-    )
+    big_gamma = (2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
+    choked = 0.65 * area * p_up * np.sqrt(gamma / (r_s * temperature)) * big_gamma
     # the choked flow is the maximum over all back pressures (round-off margin 1e-12)
     assert got <= choked * (1 + 1e-12)
