@@ -17,6 +17,7 @@ parameters, rules indexing missing sets, type-2 systems.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import re
 import tempfile
@@ -128,7 +129,7 @@ def _int(value: str, source: str, line: int, key: str) -> int:
         f = float(_unquote(value))
     except ValueError:
         raise FisFormatError(source, line, f"{key} must be a whole number, got '{value}'") from None
-    if f != int(f) or f < 0:
+    if not math.isfinite(f) or f != int(f) or f < 0:
         raise FisFormatError(source, line, f"{key} must be a whole number >= 0, got '{value}'")
     return int(f)
 
@@ -244,8 +245,7 @@ def _variables(sections, kind, count, source, fis_type, last_line, n_inputs):
                            source, s["line"], label, s["index"], i, kind, label, i)
             s["index"] = i
     if len(found) != n:
-        where = ln_count if len(found) > n else (found[-1]["entries"][-1][0] if found and found[-1]["entries"] else last_line)
-        raise FisFormatError(source, where, f"Num{label}s={n} but the file has {len(found)} [{label}N] "
+        raise FisFormatError(source, ln_count, f"Num{label}s={n} but the file has {len(found)} [{label}N] "
                                             "sections (fix the count, or the file is truncated)")
     variables = []
     for s in found:
@@ -332,7 +332,7 @@ def _rules(section, inputs, outputs, source, fis_type):
             raise FisFormatError(source, lineno, "rule connective must be 1 (AND) or 2 (OR)")
         for role, idx, variables in (("input", ante, inputs), ("output", cons, outputs)):
             for j, (i, var) in enumerate(zip(idx, variables), 1):
-                if i != int(i):
+                if not math.isfinite(i) or i != int(i):
                     raise FisFormatError(source, lineno, f"rule index {i:g} for {role} {j} is not a whole number")
                 if abs(int(i)) > len(var.mfs):
                     raise FisFormatError(source, lineno, f"rule uses MF {abs(int(i))} of {role} {j} '{var.name}', "

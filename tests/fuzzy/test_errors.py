@@ -1,0 +1,155 @@
+"""Malformed files give one FisFormatError naming the line; nothing else escapes."""
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from refloat.fuzzy import FisFormatError, format_fis, paper_supervisor, parse_fis, parse_fll, read_fis
+from refloat.fuzzy import format_fll
+
+TIPPER = """[System]
+Name='tipper'
+Type='mamdani'
+Version=2.0
+NumInputs=2
+NumOutputs=1
+NumRules=3
+AndMethod='min'
+OrMethod='max'
+ImpMethod='min'
+AggMethod='max'
+DefuzzMethod='centroid'
+
+[Input1]
+Name='service'
+Range=[0 10]
+NumMFs=3
+MF1='poor':'gaussmf',[1.5 0]
+MF2='good':'gaussmf',[1.5 5]
+MF3='excellent':'gaussmf',[1.5 10]
+
+[Input2]
+Name='food'
+Range=[0 10]
+NumMFs=2
+MF1='rancid':'trapmf',[0 0 1 3]
+MF2='delicious':'trapmf',[7 9 10 10]
+
+[Output1]
+Name='tip'
+Range=[0 30]
+NumMFs=3
+MF1='cheap':'trimf',[0 5 10]
+MF2='average':'trimf',[10 15 20]
+MF3='generous':'trimf',[20 25 30]
+
+[Rules]
+1 1, 1 (1) : 2
+2 0, 2 (1) : 1
+3 2, 3 (1) : 2
+"""
+
+
+@pytest.fixture(autouse=True)
+def _quiet(caplog):
+    caplog.set_level(logging.ERROR, logger="refloat.fuzzy")
+
+
+def test_tipper_parses():
+    sys = parse_fis(TIPPER, "tipper.fis")
+    # hand check at service = 5, food = 5: only rule 2 fires (good = 1) -> symmetric 'average' -> 15
+    assert sys.evaluate([[5.0, 5.0]])[0, 0] == pytest.approx(15.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("edit, line, words", [
+    (lambda t: t[: t.index("[Output1]")], 6, "NumOutputs=1 but the file has 0 [OutputN] sections"),
+    (lambda t: t[: t.index("[Rules]")], 36, "file ends without a '[Rules]' section"),
+    (lambda t: t.replace("NumInputs=2", "NumInputs=3"), 5, "NumInputs=3 but the file has 2"),
+    (lambda t: t.replace("NumMFs=2", "NumMFs=4"), 25, "NumMFs=4"),
+    (lambda t: t.replace("'trapmf',[0 0 1 3]", "'foomf',[0 0 1 3]"), 26,
+     "unknown membership function type 'foomf' (supported: trimf, trapmf"),
+    (lambda t: t.replace("[1.5 5]", "[1.5 five]"), 19, "'five' is not a number"),
+    (lambda t: t.replace("3 2, 3 (1) : 2", "4 2, 3 (1) : 2"), 40, "uses MF 4 of input 1 'service'"),
+    (lambda t: t.replace("2 0, 2 (1) : 1", "2 0 1, 2 (1) : 1"), 39, "3 antecedent"),
+    (lambda t: t.replace("(1) : 1", "(1) : 3"), 39, "connective must be 1 (AND) or 2 (OR)"),
+    (lambda t: t.replace("[0 5 10]", "[0 5]"), 33, "'trimf' needs 3 parameters, got 2"),
+    (lambda t: t.replace("[10 15 20]", "[15 10 20]"), 34, "a <= b <= c"),
+    (lambda t: t.replace("AggMethod='max'", "AggMethod='mymax'"), 11, "unsupported AggMethod 'mymax'"),
+    (lambda t: t.replace("Range=[0 30]", "Range=[30 0]"), 31, "low < high"),
+    (lambda t: "junk\n" + t, 1, "expected '[System]'"),
+    (lambda t: t.replace("Type='mamdani'", "Type='tsk2'"), 3, "unknown system Type 'tsk2'"),
+])
+def test_malformed_gives_one_line_error(edit, line, words):
+    with pytest.raises(FisFormatError) as info:
+        parse_fis(edit(TIPPER), "tipper.fis")
+    msg = str(info.value)
+    assert msg.startswith(f"tipper.fis line {line}: "), msg
+    assert words in msg
+    assert "\n" not in msg
+    assert isinstance(info.value, ValueError)
+
+
+def test_missing_file_is_a_format_error(tmp_path):
+    with pytest.raises(FisFormatError, match="cannot read file"):
+        read_fis(tmp_path / "nope.fis")
+
+
+_SEEDS = [TIPPER, format_fis(paper_supervisor("min-max"))]
+for _name in ("kalmik-openfz__FuzzyP1.fis", "Max11mus-LAB5__Sugeno.fis", "ITTcs-fuzzylab__tipper.fis",
+              "kzafeiroudi-Neurofuzzy__my_fuzzy_system.fis", "dioxfile-FARS-FRIS__sirf.fis"):
+    _p = Path("/work/shared/fis-corpus") / _name
+    if _p.exists():
+        _SEEDS.append(_p.read_bytes().decode("utf-8", "replace"))
+
+_CHARS = st.sampled_from(list("0123456789-.e []=:,()'\"%\n") + ["MF", "NaN", "inf", "trimf", "[Rules]",
+                                                                   "[Input3]", "1e308", "-1"])
+
+
+@st.composite
+def _mutated(draw):
+    text = draw(st.sampled_from(_SEEDS))
+    lines = text.splitlines()
+    for _ in range(draw(st.integers(1, 3))):
+        op = draw(st.sampled_from(["delete", "duplicate", "swap", "char", "truncate", "insert"]))
+        if not lines:
+            break
+        i = draw(st.integers(0, len(lines) - 1))
+        if op == "delete":
+            del lines[i]
+        elif op == "duplicate":
+            lines.insert(i, lines[i])
+        elif op == "swap":
+            j = draw(st.integers(0, len(lines) - 1))
+            lines[i], lines[j] = lines[j], lines[i]
+        elif op == "char" and lines[i]:
+            k = draw(st.integers(0, len(lines[i]) - 1))
+            lines[i] = lines[i][:k] + draw(_CHARS) + lines[i][k + 1:]
+        elif op == "truncate":
+            lines = lines[:i]
+        else:
+            lines.insert(i, draw(st.text(alphabet="0123456789 ,.()[]:='abMF-", max_size=20)))
+    return "\n".join(lines)
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_mutated())
+def test_mutated_files_raise_only_format_errors(text):
+    try:
+        system = parse_fis(text, "mutant.fis")
+    except FisFormatError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("mutant.fis")
+        return
+    # whatever loads must evaluate without any other exception (warnings are errors here)
+    lo = np.array([v.range[0] for v in system.inputs])
+    hi = np.array([v.range[1] for v in system.inputs])
+    x = lo + (hi - lo) * np.linspace(0, 1, 7)[:, None]
+    y = system.evaluate(x)
+    assert y.shape == (7, system.n_outputs)
+    try:
+        parse_fll(format_fll(system), "mutant.fll")
+    except FisFormatError:
+        pass
