@@ -15,7 +15,7 @@ import numpy as np
 from refloat.metrics import summarize
 from refloat.simulate import SimulationResult, integrate
 
-__all__ = ["RunResult", "run_scenario", "SIGNALS"]
+__all__ = ["RunResult", "run_scenario", "run_batch", "SIGNALS"]
 
 logger = logging.getLogger(__name__)
 
@@ -53,15 +53,6 @@ class RunResult:
         return self.summaries[0]
 
 
-def _paper_pieces(scenario, controller_kind):
-    from refloat.control.supervisor import build_controller
-    from refloat.models import paper
-
-    params = paper.params_from_scenario(scenario)
-    ctrl = build_controller(scenario, params, controller_kind)
-    return paper, params, ctrl
-
-
 def run_scenario(scenario, controller=None, n_runs=1, progress=None):
     """Simulate a scenario.
 
@@ -82,23 +73,65 @@ def run_scenario(scenario, controller=None, n_runs=1, progress=None):
     RunResult
         Results with one summary per run.
     """
-    if scenario.mode != "paper":
+    return run_batch(scenario, [scenario] * n_runs, controller, progress=progress)
+
+
+def run_batch(design, plants, controller=None, seeds=None, progress=None):
+    """Simulate a batch of plants, all under a controller designed for ``design``.
+
+    The controller (gains, feedforward, limits it assumes) comes from the nominal
+    ``design`` scenario, as it would in a real lift plan; each run's plant comes from its
+    own scenario, so uncertain parameters act on the plant only. All plants must share
+    the mode and the simulation settings.
+
+    Parameters
+    ----------
+    design : refloat.scenario.Scenario
+        Nominal scenario the controller is designed on.
+    plants : sequence of refloat.scenario.Scenario
+        One scenario per run.
+    controller : str, optional
+        Controller kind overriding ``design.controller.type``.
+    seeds : sequence of int, optional
+        One seed per run for the random streams (sensor noise, currents); default
+        ``design.simulation.seed`` for all.
+    progress : callable, optional
+        ``progress(fraction)``.
+
+    Returns
+    -------
+    RunResult
+        One summary per run, in the order of ``plants``.
+    """
+    from refloat.control.supervisor import build_controller
+    from refloat.models import paper
+
+    if design.mode != "paper":
         from refloat.errors import RefloatError
 
         raise RefloatError("mode: physical mode is not available in this version; use mode = 'paper'")
-    model, params, ctrl = _paper_pieces(scenario, controller)
+    sim = design.simulation
+    for plant in plants:
+        if plant.simulation != sim or plant.mode != design.mode:
+            raise ValueError("plants in one batch must share the mode and the [simulation] settings")
+    n_runs = len(plants)
+    nominal = paper.params_from_scenario(design)
+    if all(plant is design for plant in plants):
+        params = nominal
+    else:
+        params = paper.stack_params([paper.params_from_scenario(plant) for plant in plants])
+    ctrl = build_controller(design, nominal, controller)
     ctrl.reset(n_runs)
-    x0 = model.initial_state(params, n_runs, scenario.bags.initial_gas_volume_m3)
+    x0 = paper.initial_state(nominal, n_runs, np.array([plant.bags.initial_gas_volume_m3 for plant in plants]))
 
     def control(t, x):
-        meas = model.measure(x, params)
-        commands, internal = ctrl.step(t, meas, model.to_paper_frame(x, params))
+        meas = paper.measure(x, params)
+        commands, internal = ctrl.step(t, meas, paper.to_paper_frame(x, params))
         internal["fill_rate"] = commands[:, 0]
         internal["purge_rate"] = commands[:, 1]
         return commands, internal
 
     control.sample_time = ctrl.sample_time
-    sim = scenario.simulation
-    result = integrate(model, params, x0, control, sim.duration_s, sim.time_step_s, sim.output_interval_s, SIGNALS, progress)
-    summaries = summarize(result, scenario, params)
-    return RunResult(scenario, ctrl.kind, result, summaries, params)
+    result = integrate(paper, params, x0, control, sim.duration_s, sim.time_step_s, sim.output_interval_s, SIGNALS, progress)
+    summaries = summarize(result, design, params)
+    return RunResult(design, ctrl.kind, result, summaries, params)

@@ -50,7 +50,7 @@ from refloat.physics.hydrostatics import bag_lift, hull_buoyancy, wet_weight
 
 __all__ = [
     "DEPTH", "DRIFT", "THETA", "W", "Q", "VOLUME", "ATTACHED", "T_LOAD", "N_STATES",
-    "STATE_NAMES", "PaperParams", "params_from_scenario", "linear_model", "rhs",
+    "STATE_NAMES", "PaperParams", "stack_params", "params_from_scenario", "linear_model", "rhs",
     "initial_state", "neutral_volume", "trim_angle", "update_discrete", "observe", "measure", "to_paper_frame",
 ]
 
@@ -141,6 +141,46 @@ def params_from_scenario(scenario):
         breakout_from_load=s.seabed.breakout_time_origin == "load", max_fill=s.actuators.max_fill_rate_m3_s,
         max_purge=s.actuators.max_purge_rate_m3_s, derivatives=deriv, mass_matrix_inv=np.linalg.inv(mass_matrix),
     )
+
+
+def stack_params(params_list):
+    """One :class:`PaperParams` whose numeric fields are arrays over a batch of plants.
+
+    Used by Monte Carlo studies: each run has its own plant while the solver still
+    advances all of them in one array. Fields equal across runs stay scalars.
+
+    Parameters
+    ----------
+    params_list : sequence of PaperParams
+        One per run.
+
+    Returns
+    -------
+    PaperParams
+        Fields of shape (n_runs,) (mass matrix (n_runs, 2, 2)) where they differ.
+    """
+    import dataclasses
+
+    first = params_list[0]
+    values = {}
+    for f in dataclasses.fields(PaperParams):
+        items = [getattr(p, f.name) for p in params_list]
+        if f.name == "derivatives":
+            values[f.name] = Derivatives(**{
+                k: (np.array([getattr(d, k) for d in items]) if len({getattr(d, k) for d in items}) > 1 else getattr(first.derivatives, k))
+                for k in Derivatives.__dataclass_fields__
+            })
+        elif f.name == "mass_matrix_inv":
+            stacked = np.stack(items)
+            values[f.name] = stacked if np.ptp(stacked, axis=0).max() > 0 else first.mass_matrix_inv
+        elif isinstance(items[0], (bool, np.bool_)):
+            if len(set(items)) > 1:
+                raise ValueError(f"{f.name}: cannot vary within one batch")
+            values[f.name] = items[0]
+        else:
+            arr = np.asarray(items, dtype=float)
+            values[f.name] = arr if np.ptp(arr) > 0 else items[0]
+    return PaperParams(**values)
 
 
 def gas_density_at(depth, p):
@@ -304,10 +344,10 @@ def rhs(t, x, u, p):
         + (p.x_b * hull_b + p.lift_x * lift - p.x_g * weight) * cos_t
         + d.m_w * w + d.m_q * q - p.mass * p.z_g * w * q
     )
-    minv = p.mass_matrix_inv
+    minv = p.mass_matrix_inv  # (2, 2), or (n_runs, 2, 2) for a batch of plants
     dx = np.zeros_like(x)
-    dx[:, W] = free * (minv[0, 0] * heave_force + minv[0, 1] * pitch_moment)
-    dx[:, Q] = free * (minv[1, 0] * heave_force + minv[1, 1] * pitch_moment)
+    dx[:, W] = free * (minv[..., 0, 0] * heave_force + minv[..., 0, 1] * pitch_moment)
+    dx[:, Q] = free * (minv[..., 1, 0] * heave_force + minv[..., 1, 1] * pitch_moment)
     depth_rate = free * w * cos_t  # eq. (17), R2 with u = 0
     dx[:, DEPTH] = depth_rate
     dx[:, DRIFT] = free * w * sin_t

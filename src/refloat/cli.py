@@ -1,0 +1,282 @@
+"""The ``refloat`` command line: a thin shell over the library.
+
+Every user error (bad scenario, corrupt fuzzy file, impossible plan) prints one line
+``error: ...`` naming the field and the fix, exits with code 2, and writes nothing.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import sys
+from pathlib import Path
+
+import click
+
+from refloat import __version__
+from refloat.errors import RefloatError
+
+__all__ = ["main"]
+
+logger = logging.getLogger("refloat")
+
+
+def _fail(message, code=2):
+    click.echo(f"error: {message}", err=True)
+    sys.exit(code)
+
+
+def handle_errors(func):
+    """Turn refloat's user errors into one line on stderr and exit code 2."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except RefloatError as exc:
+            _fail(str(exc))
+        except ValueError as exc:  # e.g. refloat.fuzzy.FisFormatError, bad numbers
+            _fail(str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__)
+        except OSError as exc:
+            _fail(f"{exc.filename or ''}: {exc.strerror or exc}; check the path and permissions")
+        except KeyboardInterrupt:
+            _fail("interrupted", 130)
+
+    return wrapper
+
+
+class _Progress:
+    """A click progress bar on stderr when stderr is a terminal; silent otherwise."""
+
+    def __init__(self, label):
+        self.label = label
+        self.bar = None
+        self.done = 0
+
+    def __enter__(self):
+        if sys.stderr.isatty():
+            self.bar = click.progressbar(length=100, label=self.label, file=sys.stderr)
+            self.bar.__enter__()
+        return self
+
+    def __call__(self, fraction):
+        if self.bar is not None:
+            target = int(fraction * 100)
+            if target > self.done:
+                self.bar.update(target - self.done)
+                self.done = target
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+
+
+def _load(scenario, mode=None):
+    from refloat.scenario import load_scenario
+
+    return load_scenario(scenario, {"mode": mode} if mode else None)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="refloat")
+@click.option("-v", "--verbose", count=True, help="Log more (-v info, -vv debug).")
+def main(verbose):
+    """Simulate and control raising a sunken vessel with lift bags (Velayudhan 2018 and beyond)."""
+    if verbose:
+        logging.basicConfig(level=logging.DEBUG if verbose > 1 else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+
+
+@main.command()
+@click.argument("scenario", default="velayudhan2018-250m")
+@click.option("--mode", type=click.Choice(["paper", "physical"]), help="Override the scenario's mode.")
+@click.option("--controller", type=click.Choice(["supervisor", "smc", "pid", "uncontrolled"]), help="Override the controller.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), help="Output folder [default: results/SCENARIO].")
+@click.option("--no-figures", is_flag=True, help="Skip the figures.")
+@handle_errors
+def run(scenario, mode, controller, out_dir, no_figures):
+    """Run SCENARIO (a packaged name or a .toml file) and write results.
+
+    Writes timeseries.csv, summary.json, scenario.toml, figures/*.png and manifest.json.
+    """
+    from refloat.results import write_run
+    from refloat.run import run_scenario
+
+    sc = _load(scenario, mode)
+    out_dir = out_dir or Path("results") / sc.name
+    with _Progress(f"{sc.name} ({sc.mode})") as bar:
+        result = run_scenario(sc, controller, progress=bar)
+    s = result.summary
+    if s["termination_reason"] == "diverged":
+        _fail(f"simulation of {sc.name} diverged at t = {s['end_time_s']:.1f} s (non-finite state); "
+              "reduce simulation.time_step_s or check the scenario's numbers", 3)
+    write_run(result, out_dir, figures=not no_figures, command=" ".join(["refloat", *sys.argv[1:]]))
+    click.echo(_summary_text(sc, result.controller, s))
+    click.echo(f"wrote {out_dir}/")
+
+
+def _summary_text(sc, controller, s):
+    def f(v, fmt):
+        return "—" if v is None else format(v, fmt)
+
+    return "\n".join([
+        f"{sc.name}: {sc.mode} mode, {controller} controller, ended by {s['termination_reason']} at {f(s['end_time_s'], '.0f')} s",
+        f"  breakout {f(s['breakout_time_s'], '.1f')} s, required lift {s['required_lift_force_n']:.2f} N",
+        f"  max ascent rate {f(s['max_ascent_rate_m_s'], '.3f')} m/s (limit {sc.simulation.ascent_rate_limit_m_s:g}), "
+        f"max |pitch| {f(s['max_abs_pitch_deg'], '.2f')} deg (limit {sc.simulation.pitch_limit_deg:g})",
+        f"  time to target {f(s['time_to_target_s'], '.0f')} s, overshoot {f(s['overshoot_m'], '.3f')} m, "
+        f"steady-state error {f(s['steady_state_error_m'], '.3f')} m",
+    ])
+
+
+@main.group(invoke_without_command=True)
+@click.pass_context
+def scenarios(ctx):
+    """List the packaged scenarios (or 'show NAME')."""
+    if ctx.invoked_subcommand is None:
+        from refloat.scenario import list_packaged, load_scenario
+
+        for name in list_packaged():
+            click.echo(f"{name:24s} {load_scenario(name).description}")
+
+
+@scenarios.command("show")
+@click.argument("name")
+@handle_errors
+def scenarios_show(name):
+    """Print a packaged scenario as TOML (a starting point for your own file)."""
+    from refloat.scenario import packaged_text
+
+    click.echo(packaged_text(name), nl=False)
+
+
+@main.command()
+@click.argument("file")
+@handle_errors
+def validate(file):
+    """Check a scenario file and print every problem at once."""
+    from refloat.scenario import validate_file
+
+    problems = validate_file(file)
+    if problems:
+        for p in problems:
+            click.echo(f"{file}: {p}", err=True)
+        sys.exit(2)
+    click.echo(f"{file}: ok")
+
+
+@main.command()
+@click.argument("paper", default="velayudhan2018")
+@click.option("--mode", type=click.Choice(["paper", "physical", "both"]), default="paper", show_default=True)
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results/reproduce"), show_default=True)
+@handle_errors
+def reproduce(paper, mode, out_dir):
+    """Run a paper's cases and compare refloat's figures with the paper's."""
+    from refloat.reproduce import reproduce as run_reproduction
+
+    modes = ("paper", "physical") if mode == "both" else (mode,)
+    if "physical" in modes:
+        modes = ("paper", *[m for m in modes if m != "paper"])
+    run_reproduction(paper, out_dir, modes, progress=lambda label: click.echo(f"running {label} ...", err=True))
+    click.echo((out_dir / "reproduction.md").read_text(encoding="utf-8"))
+    click.echo(f"wrote {out_dir}/reproduction.md and reproduction.json")
+
+
+@main.command()
+@click.argument("scenario", default="velayudhan2018-250m")
+@click.option("--mode", type=click.Choice(["paper", "physical"]), help="Override the scenario's mode.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results/compare"), show_default=True)
+@handle_errors
+def compare(scenario, mode, out_dir):
+    """Run the baselines (uncontrolled, smc, pid) and the supervisor on one scenario."""
+    from refloat.compare import compare as run_compare
+
+    sc = _load(scenario, mode)
+    text = run_compare(sc, out_dir, progress=lambda label: click.echo(f"running {label} ...", err=True))
+    click.echo(text)
+    click.echo(f"wrote {out_dir}/compare.json, compare.md and compare.png")
+
+
+# ----------------------------------------------------------------------------- fis
+@main.group()
+def fis():
+    """Fuzzy inference systems: MATLAB .fis and fuzzylite .fll files."""
+
+
+@fis.command("show")
+@click.argument("file")
+@handle_errors
+def fis_show(file):
+    """Describe a .fis/.fll file (or 'velayudhan2018' for the packaged supervisor)."""
+    from refloat import fuzzy
+
+    click.echo(fuzzy.describe(_read_fis(file)))
+
+
+def _read_fis(file):
+    from refloat import fuzzy
+
+    if file in ("velayudhan2018", "velayudhan2018-prod-probor"):
+        return fuzzy.paper_supervisor("prod-probor")
+    if file == "velayudhan2018-min-max":
+        return fuzzy.paper_supervisor("min-max")
+    return fuzzy.read_any(file)
+
+
+@fis.command("eval")
+@click.argument("file")
+@click.argument("inputs", nargs=-1, required=True, type=float)
+@handle_errors
+def fis_eval(file, inputs):
+    """Evaluate FILE at one input vector X1 X2 ..."""
+    import numpy as np
+
+    system = _read_fis(file)
+    if len(inputs) != system.n_inputs:
+        raise RefloatError(f"inputs: {file} has {system.n_inputs} input(s), got {len(inputs)} value(s)")
+    y = system.evaluate(np.asarray(inputs, dtype=float)[None, :])[0]
+    click.echo(" ".join(f"{v:.10g}" for v in y))
+
+
+@fis.command("surface")
+@click.argument("file")
+@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True)
+@click.option("--inputs", "input_indices", nargs=2, type=int, default=(0, 1), show_default=True, help="Two input indices.")
+@click.option("--output", "output_index", type=int, default=0, show_default=True)
+@handle_errors
+def fis_surface(file, out_path, input_indices, output_index):
+    """Plot the control surface of FILE to a PNG."""
+    from refloat import fuzzy
+
+    fuzzy.plot_surface(_read_fis(file), out_path, input_indices=tuple(input_indices), output_index=output_index)
+    click.echo(f"wrote {out_path}")
+
+
+@fis.command("convert")
+@click.argument("src")
+@click.argument("dest", type=click.Path(dir_okay=False, path_type=Path))
+@handle_errors
+def fis_convert(src, dest):
+    """Convert between .fis and .fll (by the files' extensions)."""
+    from refloat import fuzzy
+
+    fuzzy.write_any(_read_fis(src), dest)
+    click.echo(f"wrote {dest}")
+
+
+def _register_optional_commands():
+    import importlib
+    import importlib.util
+
+    if importlib.util.find_spec("refloat.cli_mc") is None:  # Monte Carlo commands live in their own module
+        return
+    cli_mc = importlib.import_module("refloat.cli_mc")
+    for name in ("montecarlo", "sweep"):
+        cmd = getattr(cli_mc, name, None)
+        if cmd is not None:
+            main.add_command(cmd, name)
+
+
+_register_optional_commands()
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

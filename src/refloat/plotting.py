@@ -1,0 +1,232 @@
+"""Figures of a run: the counterparts of [V18] Figs. 5-7 and 9-13, labelled with units.
+
+matplotlib is imported inside the functions (Agg backend), so importing refloat never
+needs a display. Each function takes ``ax=None`` and returns the figure it drew on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["paper_figures", "plot_time_series", "plot_membership_functions", "plot_control_surface"]
+
+_LABELS = {
+    "ze": "depth error $z_e$ (normalised) [-]",
+    "w": "depth-error rate $\\dot z_e$ (normalised) [-]",
+    "u": "control action $u$ [-]",
+}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_membership_functions(system, variable, kind="input", scale=None, unit=None, ax=None):
+    """Membership functions of one fuzzy variable with linguistic labels ([V18] Figs. 5-6).
+
+    Parameters
+    ----------
+    system : refloat.fuzzy.FuzzySystem
+        The fuzzy system.
+    variable : int
+        Index of the variable.
+    kind : {"input", "output"}
+        Which list the index refers to.
+    scale : float, optional
+        Physical value of the normalised +1 (adds a secondary axis in ``unit``).
+    unit : str, optional
+        Unit of ``scale``.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    from refloat.fuzzy import evaluate_mf
+
+    plt = _pyplot()
+    var = (system.inputs if kind == "input" else system.outputs)[variable]
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.4, 3.2), layout="constrained")
+    else:
+        fig = ax.figure
+    x = np.linspace(var.range[0], var.range[1], 401)
+    for mf in var.mfs:
+        mu = evaluate_mf(mf.kind, mf.params, x)
+        (line,) = ax.plot(x, mu, label=mf.name)
+        peak = x[np.argmax(mu)]
+        ax.text(peak, 1.03, mf.name, ha="center", va="bottom", fontsize=8, color=line.get_color())
+    ax.set_ylim(0, 1.15)
+    ax.set_xlim(*var.range)
+    ax.set_ylabel("membership degree [-]")
+    ax.set_xlabel(_LABELS.get(var.name, f"{var.name} [-]"))
+    if scale is not None:
+        sec = ax.secondary_xaxis("top", functions=(lambda v: v * scale, lambda v: v / scale))
+        sec.set_xlabel(f"{ {'ze': 'depth error', 'w': 'depth-error rate'}.get(var.name, var.name)} [{unit}]")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def plot_control_surface(system, n=41, ax=None):
+    """Control surface u(z_e, rate) of a two-input system ([V18] Fig. 7).
+
+    Parameters
+    ----------
+    system : refloat.fuzzy.FuzzySystem
+        Two-input, one-output system.
+    n : int
+        Grid points per input.
+    ax : matplotlib.axes.Axes (3-D), optional
+        Axes to draw on.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    plt = _pyplot()
+    a, b = system.inputs[0], system.inputs[1]
+    x1, x2 = np.meshgrid(np.linspace(*a.range, n), np.linspace(*b.range, n))
+    u = system.evaluate(np.column_stack([x1.ravel(), x2.ravel()]))[:, 0].reshape(x1.shape)
+    if ax is None:
+        fig = plt.figure(figsize=(6.4, 4.8), layout="constrained")
+        ax = fig.add_subplot(projection="3d")
+    else:
+        fig = ax.figure
+    ax.plot_surface(x1, x2, u, cmap="coolwarm", edgecolor="none")
+    ax.set_xlabel(_LABELS.get(a.name, a.name), fontsize=8)
+    ax.set_ylabel(_LABELS.get(b.name, b.name), fontsize=8)
+    ax.set_zlabel(_LABELS.get(system.outputs[0].name, "u"), fontsize=8)
+    return fig
+
+
+def plot_time_series(time, series, ylabel, title=None, labels=None, limit=None, limit_label=None, ax=None):
+    """One or several time series against time, optionally with a limit line.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+        Times [s].
+    series : sequence of numpy.ndarray
+        Curves, each the shape of ``time``.
+    ylabel : str
+        Axis label with unit.
+    title : str, optional
+        Title.
+    labels : sequence of str, optional
+        Legend entries.
+    limit : float or sequence of float, optional
+        Horizontal limit line(s) (e.g. 0.6 m/s).
+    limit_label : str, optional
+        Legend entry of the limit.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    plt = _pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
+    else:
+        fig = ax.figure
+    for i, y in enumerate(series):
+        ax.plot(time, y, label=None if labels is None else labels[i], lw=1.4)
+    if limit is not None:
+        for j, lim in enumerate(np.atleast_1d(limit)):
+            ax.axhline(lim, color="k", ls="--", lw=0.9, label=limit_label if j == 0 else None)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    if labels is not None or limit_label is not None:
+        ax.legend(fontsize=8)
+    return fig
+
+
+def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_scales=None):
+    """Write the [V18] figure set for one or more runs (overlaid) into ``out_dir``.
+
+    Parameters
+    ----------
+    results : sequence of refloat.run.RunResult
+        Runs to overlay (e.g. the three depths, or the controllers of a comparison).
+    out_dir : pathlib.Path
+        Folder for the PNG files (must exist).
+    labels : sequence of str, optional
+        Legend entries, one per result.
+    supervisor : refloat.fuzzy.FuzzySystem, optional
+        Supervisor whose membership functions and surface to draw (Figs. 5-7).
+    supervisor_scales : tuple of float, optional
+        Physical values of the normalised +1 of (depth error [m], rate [m/s]).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    plt = _pyplot()
+    written = []
+
+    def save(fig, name):
+        path = out_dir / name
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+
+    if supervisor is not None:
+        scales = supervisor_scales or (None, None)
+        fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.6), layout="constrained")
+        plot_membership_functions(supervisor, 0, "input", scales[0], "m", ax=axes[0])
+        plot_membership_functions(supervisor, 1, "input", scales[1], "m/s", ax=axes[1])
+        fig.suptitle("Fig. 5: input membership functions", fontsize=10)
+        save(fig, "fig05_membership_inputs.png")
+        fig = plot_membership_functions(supervisor, 0, "output")
+        fig.suptitle("Fig. 6: output membership functions", fontsize=10)
+        save(fig, "fig06_membership_output.png")
+        fig = plot_control_surface(supervisor)
+        fig.suptitle("Fig. 7: control action u against depth error and its rate", fontsize=10)
+        save(fig, "fig07_control_surface.png")
+
+    labels = labels or [r.scenario.name for r in results]
+    first = results[0]
+    sim0 = first.scenario.simulation
+
+    def curves(fn):
+        return [fn(r) for r in results]
+
+    def col(r, name):
+        return r.simulation.states[0, :, r.simulation.state_names.index(name)]
+
+    t = first.simulation.time
+    height = curves(lambda r: r.scenario.site.water_depth_m - col(r, "depth"))
+    targets = [r.scenario.site.water_depth_m - r.scenario.site.target_depth_m for r in results]
+    fig = plot_time_series(t, height, "height above the seabed [m]", "Fig. 9: vertical position from the sea bottom", labels,
+                           limit=sorted(set(targets)), limit_label="target")
+    save(fig, "fig09_height.png")
+    ascent = curves(lambda r: -col(r, "w") * np.cos(col(r, "theta")) * (1 - col(r, "attached")))
+    fig = plot_time_series(t, ascent, "ascent rate [m/s]", "Fig. 10: ascent velocity", labels,
+                           limit=sim0.ascent_rate_limit_m_s, limit_label=f"limit {sim0.ascent_rate_limit_m_s:g} m/s")
+    save(fig, "fig10_ascent_rate.png")
+    pitch = curves(lambda r: np.degrees(col(r, "theta")))
+    fig = plot_time_series(t, pitch, "pitch [deg]", "Fig. 11: pitch angle", labels,
+                           limit=[sim0.pitch_limit_deg, -sim0.pitch_limit_deg], limit_label=f"limit ±{sim0.pitch_limit_deg:g}°")
+    save(fig, "fig11_pitch.png")
+    rate = curves(lambda r: np.degrees(col(r, "q")))
+    fig = plot_time_series(t, rate, "pitch rate [deg/s]", "Fig. 12: pitch rate", labels)
+    save(fig, "fig12_pitch_rate.png")
+    net = curves(lambda r: r.simulation.signals["fill_rate"][0] - r.simulation.signals["purge_rate"][0])
+    fig = plot_time_series(t, net, "net gas flow at local pressure [m$^3$/s]",
+                           "Fig. 13: net flow in (+) and out (−) of the lift bags", labels)
+    save(fig, "fig13_net_flow.png")
+    return written

@@ -1,0 +1,239 @@
+"""Writing results atomically, with a manifest.
+
+An output folder is first assembled in a hidden temporary sibling folder, then moved
+into place file by file with ``os.replace`` (atomic on one file system), the manifest
+last. A failure at any point leaves either the previous complete output or nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import io
+import json
+import os
+import platform
+import shutil
+import sys
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+import refloat
+from refloat.metrics import SUMMARY_KEYS
+from refloat.scenario import scenario_hash
+
+__all__ = ["atomic_write_text", "staged_output", "write_run", "timeseries_table", "manifest"]
+
+
+def atomic_write_text(path, text):
+    """Write text to ``path`` through a temporary file and a rename.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination.
+    text : str
+        Content (UTF-8).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def staged_output(out_dir):
+    """Context manager yielding a staging folder that replaces ``out_dir``'s files on success.
+
+    Files written into the staging folder are moved into ``out_dir`` (created if
+    needed) only when the block exits without an exception; ``manifest.json`` moves last.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        Final output folder.
+
+    Yields
+    ------
+    pathlib.Path
+        The staging folder.
+    """
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.staging-", dir=out_dir.parent))
+    try:
+        yield stage
+        out_dir.mkdir(parents=True, exist_ok=True)
+        files = sorted(p for p in stage.rglob("*") if p.is_file())
+        files.sort(key=lambda p: p.name == "manifest.json")
+        for src in files:
+            dest = out_dir / src.relative_to(stage)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dest)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _sha256(path):
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def manifest(scenario, files, stage, extra=None):
+    """Manifest dict: versions, scenario hash, seed, file hashes.
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.Scenario
+        The scenario run.
+    files : sequence of pathlib.Path
+        Files in ``stage`` to list with their SHA-256.
+    stage : pathlib.Path
+        Folder the paths are relative to.
+    extra : dict, optional
+        More entries (command, controller, ...).
+
+    Returns
+    -------
+    dict
+        JSON-serialisable manifest.
+    """
+    data = {
+        "refloat_version": refloat.__version__,
+        "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+        "scenario_name": scenario.name,
+        "scenario_hash_sha256": scenario_hash(scenario),
+        "mode": scenario.mode,
+        "seed": scenario.simulation.seed,
+        "files": {str(Path(f).relative_to(stage)): _sha256(f) for f in files},
+    }
+    if extra:
+        data.update(extra)
+    return data
+
+
+#: Columns of timeseries.csv: (name, unit, function of (RunResult, run index) -> array).
+def _ts_columns(result, i):
+    sim = result.simulation
+    names = sim.state_names
+    st = sim.states[i]
+
+    def c(name):
+        return st[:, names.index(name)]
+
+    depth = c("depth")
+    attached = c("attached")
+    ascent = -c("w") * np.cos(c("theta")) * (1 - attached) + 0.0  # + 0.0 turns -0 into 0
+    sig = sim.signals
+    return [
+        ("time_s", sim.time),
+        ("depth_m", depth),
+        ("height_above_seabed_m", result.scenario.site.water_depth_m - depth),
+        ("ascent_rate_m_s", ascent),
+        ("pitch_deg", np.degrees(c("theta"))),
+        ("pitch_rate_deg_s", np.degrees(c("q"))),
+        ("horizontal_drift_m", c("drift")),
+        ("gas_volume_m3", c("volume")),
+        ("attached", attached),
+        ("fill_rate_m3_s", sig["fill_rate"][i]),
+        ("purge_rate_m3_s", sig["purge_rate"][i]),
+        ("net_flow_m3_s", sig["fill_rate"][i] - sig["purge_rate"][i]),
+        ("fuzzy_u", sig["fuzzy_u"][i]),
+        ("volume_demand_m3", sig["volume_demand"][i]),
+        ("valve_opening", sig["valve_opening"][i]),
+    ]
+
+
+def timeseries_table(result, run=0):
+    """CSV text of one run's time series, up to the time the run ended.
+
+    Parameters
+    ----------
+    result : refloat.run.RunResult
+        The run.
+    run : int
+        Index in the batch.
+
+    Returns
+    -------
+    str
+        CSV with a header of ``name_unit`` columns.
+    """
+    cols = _ts_columns(result, run)
+    end = result.simulation.end_time[run]
+    keep = cols[0][1] <= end + 1e-9
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow([name for name, _ in cols])
+    data = np.column_stack([np.asarray(v, dtype=float)[keep] for _, v in cols])
+    for row in data:
+        writer.writerow([f"{v + 0.0:.6g}" for v in row])
+    return buf.getvalue()
+
+
+def write_run(result, out_dir, figures=True, command=None):
+    """Write ``timeseries.csv``, ``summary.json``, ``figures/*.png`` and ``manifest.json``.
+
+    Parameters
+    ----------
+    result : refloat.run.RunResult
+        A single run (the first of a batch is written).
+    out_dir : str or pathlib.Path
+        Output folder.
+    figures : bool
+        Also draw the [V18] figure set.
+    command : str, optional
+        Command line recorded in the manifest.
+
+    Returns
+    -------
+    pathlib.Path
+        The output folder.
+    """
+    out_dir = Path(out_dir)
+    with staged_output(out_dir) as stage:
+        (stage / "timeseries.csv").write_text(timeseries_table(result), encoding="utf-8")
+        summary = {k: result.summary[k] for k in SUMMARY_KEYS}
+        summary.update({k: v for k, v in result.summary.items() if k not in summary})
+        summary = {"scenario": result.scenario.name, "mode": result.scenario.mode, "controller": result.controller, **summary}
+        (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        (stage / "scenario.toml").write_text(_scenario_toml(result.scenario), encoding="utf-8")
+        if figures:
+            from refloat.plotting import paper_figures
+
+            (stage / "figures").mkdir()
+            sup = _supervisor_of(result)
+            paper_figures([result], stage / "figures", supervisor=sup[0], supervisor_scales=sup[1])
+        files = sorted(p for p in stage.rglob("*") if p.is_file())
+        data = manifest(result.scenario, files, stage, {"controller": result.controller, "command": command})
+        (stage / "manifest.json").write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    return out_dir
+
+
+def _supervisor_of(result):
+    c = result.scenario.controller
+    if result.controller != "supervisor":
+        return None, None
+    from refloat.control.supervisor import load_supervisor_system
+
+    settings = c.supervisor.model_copy(update={"lookup_table_points": 0})
+    return load_supervisor_system(settings), (c.supervisor.depth_error_scale_m, c.supervisor.rate_scale_m_s)
+
+
+def _scenario_toml(scenario):
+    import tomli_w
+
+    return tomli_w.dumps(scenario.to_toml_dict())
