@@ -11,12 +11,15 @@ from refloat.physics.bags import (
     bag_buoyancy,
     bag_point_of_action,
     closed_bag_state,
+    closed_bag_volume_rate,
     gas_column_height,
     gas_temperature_rate,
     open_bag_full_mass,
     open_bag_pressure,
     open_bag_spill,
+    open_bag_spill_rate,
     open_bag_volume,
+    open_bag_volume_rate,
     polytropic_pressure,
     polytropic_temperature,
     relief_valve_area,
@@ -254,3 +257,63 @@ def test_open_bag_spill_property(mass, depth, area, v_max):
     assert_allclose(kept + spilled, mass, rtol=1e-15, atol=0)
     # the retained gas satisfies the interface law p(d_top + V/A) V = m R_s T (round-off, 1e-12)
     assert_allclose(open_bag_pressure(v, depth, area) * v, kept * R_S * T, rtol=1e-12, atol=1e-300)
+
+
+def test_open_bag_volume_rate_matches_finite_difference_and_g7():
+    m0, mdot, d0, ddot = 40.0, 0.8, 300.0, -0.45  # filling while rising at 0.45 m/s
+    t0, tdot = 283.0, -0.02
+    h = 1e-3
+
+    def volume(t):
+        return open_bag_volume(m0 + mdot * t, d0 + ddot * t, AREA, t0 + tdot * t, M)
+
+    fd = (volume(h) - volume(-h)) / (2 * h)
+    v = volume(0.0)
+    got = open_bag_volume_rate(
+        v, d0, AREA, mdot, ddot, t0, M, mass=m0, temperature_rate=tdot, volume_max=V_MAX
+    )
+    # central difference: truncation O(h^2) ~1e-9 relative, cancellation ~1e-13/h: 1e-8
+    assert_allclose(got, fd, rtol=1e-8)
+    # G7 without the gas-column term differs by the factor 1 + rho g h_gas / p (computed exactly)
+    p = open_bag_pressure(v, d0, AREA)
+    g7 = mdot / gas_density(p, t0, M) + v * RHO_SEA * GRAVITY * (-ddot) / p + v * tdot / t0
+    assert_allclose(got * (1 + RHO_SEA * GRAVITY * v / AREA / p), g7, rtol=1e-12)
+
+
+def test_open_bag_volume_rate_full_bag():
+    # full bag: cannot grow (spills) but shrinks at once under a net purge
+    assert open_bag_volume_rate(V_MAX, 300.0, AREA, 1.0, -0.5, T, M, volume_max=V_MAX) == 0.0
+    assert open_bag_volume_rate(V_MAX, 300.0, AREA, -1.0, 0.0, T, M, volume_max=V_MAX) < 0.0
+
+
+def test_spill_rate_keeps_a_full_bag_exactly_full_during_ascent():
+    d0, w_up, mdot_in = 350.0, 0.5, 0.3
+
+    def rhs(t, y):
+        depth = d0 - w_up * t
+        return [mdot_in - open_bag_spill_rate(y[0], mdot_in, depth, -w_up, AREA, V_MAX, T, M)]
+
+    m_start = open_bag_full_mass(d0, AREA, V_MAX, T, M)
+    sol = solve_ivp(rhs, (0.0, 200.0), [m_start], rtol=1e-11, atol=1e-10, max_step=1.0)
+    # a full bag stays exactly full: m(t) = m_full(d(t)) (linear in t); ODE tolerance 1e-11 -> 1e-8
+    assert_allclose(sol.y[0], open_bag_full_mass(d0 - w_up * sol.t, AREA, V_MAX, T, M), rtol=1e-8)
+    # spill of a full bag with no inflow is the Boyle expansion rho g V_max w_up / (R_s T)
+    spill = open_bag_spill_rate(m_start, 0.0, d0, -w_up, AREA, V_MAX, T, M)
+    assert_allclose(spill, RHO_SEA * GRAVITY * V_MAX * w_up / (R_S * T), rtol=1e-14)
+    # a partially filled bag, or a full bag purged faster than it expands, does not spill
+    assert open_bag_spill_rate(0.5 * m_start, 1.0, d0, -w_up, AREA, V_MAX, T, M) == 0.0
+    assert open_bag_spill_rate(m_start, -5.0, d0, -w_up, AREA, V_MAX, T, M) == 0.0
+
+
+def test_closed_bag_volume_rate_matches_finite_difference():
+    m0, mdot, d0, ddot, h = 100.0, 0.5, 300.0, -0.4, 1e-3
+
+    def state(t):
+        return closed_bag_state(m0 + mdot * t, d0 + ddot * t, 5.0, T, M)
+
+    v, p = state(0.0)
+    fd = (state(h)[0] - state(-h)[0]) / (2 * h)
+    # central difference on a smooth slack bag: 1e-8 relative
+    assert_allclose(closed_bag_volume_rate(v, p, mdot, ddot, T, 5.0, M), fd, rtol=1e-8)
+    v_full, p_full = closed_bag_state(1e4, d0, 5.0, T, M)
+    assert closed_bag_volume_rate(v_full, p_full, mdot, ddot, T, 5.0, M) == 0.0

@@ -22,7 +22,10 @@ __all__ = [
     "open_bag_pressure",
     "open_bag_full_mass",
     "open_bag_spill",
+    "open_bag_volume_rate",
+    "open_bag_spill_rate",
     "closed_bag_state",
+    "closed_bag_volume_rate",
     "relief_valve_area",
     "relief_valve_mass_flow",
     "polytropic_temperature",
@@ -264,6 +267,161 @@ def open_bag_spill(
     return volume, mass_retained, mass - mass_retained
 
 
+def open_bag_volume_rate(
+    volume,
+    depth_top,
+    area,
+    mass_rate,
+    depth_rate,
+    temperature,
+    molar_mass,
+    mass=0.0,
+    temperature_rate=0.0,
+    volume_max=np.inf,
+    compressibility=1.0,
+    rho_water=RHO_SEA,
+    gravity=GRAVITY,
+    p_atm=P_ATM,
+):
+    """Exact rate of change of an open-bottom bag's gas volume (time derivative of G4).
+
+    Differentiating p_w(d_top + V/A) V = Z m R_s T gives::
+
+        dV/dt = (Z R_s (T dm/dt + m dT/dt) - rho g V d(d_top)/dt) / (p + rho g V / A),
+
+    p = p_w(d_top + V/A). With d(d_top)/dt = -w_up this is G7
+    (dm/dt / rho_g + V rho g w_up / p) with the gas-column correction included. A full
+    bag (V >= V_max) cannot grow: a positive rate is 0 there and the excess leaves as
+    spill (:func:`open_bag_spill_rate`); a negative rate (net purge) passes.
+
+    Parameters
+    ----------
+    volume : array-like
+        Current gas volume [m^3].
+    depth_top : array-like
+        Depth of the bag top [m].
+    area : array-like
+        Horizontal cross-section of the bag [m^2].
+    mass_rate : array-like
+        Net gas mass rate dm/dt (inflow minus purge, spill excluded) [kg/s].
+    depth_rate : array-like
+        Rate of change of the bag-top depth, -w_up [m/s].
+    temperature : array-like
+        Gas temperature [K].
+    molar_mass : array-like
+        Molar mass of the gas [kg/mol].
+    mass : array-like
+        Gas mass [kg]; only needed with a non-zero ``temperature_rate``.
+    temperature_rate : array-like
+        Gas temperature rate dT/dt [K/s] (0 for the isothermal default).
+    volume_max : array-like
+        Bag volume V_max [m^3]; ``inf`` for no cap.
+    compressibility : array-like
+        Compressibility factor Z [-].
+    rho_water : float
+        Sea-water density [kg/m^3].
+    gravity : float
+        Gravitational acceleration [m/s^2].
+    p_atm : float
+        Atmospheric pressure [Pa].
+
+    Returns
+    -------
+    numpy.ndarray
+        Volume rate dV/dt [m^3/s].
+    """
+    volume = np.asarray(volume, dtype=float)
+    rg = rho_water * gravity
+    p = open_bag_pressure(volume, depth_top, area, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
+    zr = np.asarray(compressibility, dtype=float) * specific_gas_constant(np.asarray(molar_mass, dtype=float))
+    numerator = (
+        zr
+        * (
+            np.asarray(temperature, dtype=float) * np.asarray(mass_rate, dtype=float)
+            + np.asarray(mass, dtype=float) * np.asarray(temperature_rate, dtype=float)
+        )
+        - rg * volume * np.asarray(depth_rate, dtype=float)
+    )
+    rate = numerator / (p + rg * volume / np.asarray(area, dtype=float))
+    # a full bag cannot grow (the excess spills) but shrinks at once when it loses gas
+    return np.where((volume >= np.asarray(volume_max, dtype=float)) & (rate > 0.0), 0.0, rate)
+
+
+def open_bag_spill_rate(
+    mass,
+    mass_rate,
+    depth_top,
+    depth_rate,
+    area,
+    volume_max,
+    temperature,
+    molar_mass,
+    compressibility=1.0,
+    full_tolerance=1e-9,
+    rho_water=RHO_SEA,
+    gravity=GRAVITY,
+    p_atm=P_ATM,
+):
+    """Continuous-time spill rate of a full open-bottom bag (G5 as a rate, for ODE right-hand sides).
+
+    A full bag holds m_full = p_w(d_mouth) V_max/(Z R_s T); while it stays full, gas
+    leaves at the mouth at max(0, dm/dt - dm_full/dt), with
+    dm_full/dt = rho g V_max d(d_top)/dt / (Z R_s T) (negative during an ascent: the
+    Boyle expansion spills). A bag that is not full does not spill.
+
+    Parameters
+    ----------
+    mass : array-like
+        Gas mass [kg].
+    mass_rate : array-like
+        Net gas mass rate without spill (inflow minus purge and relief) [kg/s].
+    depth_top : array-like
+        Depth of the bag top [m].
+    depth_rate : array-like
+        Rate of change of the bag-top depth, -w_up [m/s].
+    area : array-like
+        Horizontal cross-section of the bag [m^2].
+    volume_max : array-like
+        Bag volume V_max [m^3].
+    temperature : array-like
+        Gas temperature [K] (held constant: isothermal default).
+    molar_mass : array-like
+        Molar mass of the gas [kg/mol].
+    compressibility : array-like
+        Compressibility factor Z [-].
+    full_tolerance : float
+        Relative margin below m_full at which the bag counts as full [-], so that
+        integration round-off does not switch the spill off.
+    rho_water : float
+        Sea-water density [kg/m^3].
+    gravity : float
+        Gravitational acceleration [m/s^2].
+    p_atm : float
+        Atmospheric pressure [Pa].
+
+    Returns
+    -------
+    numpy.ndarray
+        Spill mass rate out of the bag, >= 0 [kg/s].
+
+    Notes
+    -----
+    ASSUMED (G5): the spill is instantaneous, i.e. as fast as needed to hold
+    m <= m_full. Combine with :func:`open_bag_spill` as a projection after each step
+    to remove accumulated integration drift.
+    """
+    kw = dict(compressibility=compressibility, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
+    m_full = open_bag_full_mass(depth_top, area, volume_max, temperature, molar_mass, **kw)
+    zrt = (
+        np.asarray(compressibility, dtype=float)
+        * specific_gas_constant(np.asarray(molar_mass, dtype=float))
+        * np.asarray(temperature, dtype=float)
+    )
+    dm_full = rho_water * gravity * np.asarray(volume_max, dtype=float) * np.asarray(depth_rate, dtype=float) / zrt
+    full = np.asarray(mass, dtype=float) >= m_full * (1.0 - full_tolerance)
+    return np.where(full, np.maximum(np.asarray(mass_rate, dtype=float) - dm_full, 0.0), 0.0)
+
+
 def closed_bag_state(
     mass,
     depth_centroid,
@@ -324,6 +482,72 @@ def closed_bag_state(
     volume = np.minimum(mrt / p_water, volume_max)
     pressure = np.maximum(p_water, mrt / volume_max)
     return volume, pressure
+
+
+def closed_bag_volume_rate(
+    volume,
+    pressure,
+    mass_rate,
+    depth_rate,
+    temperature,
+    volume_max,
+    molar_mass,
+    mass=0.0,
+    temperature_rate=0.0,
+    compressibility=1.0,
+    rho_water=RHO_SEA,
+    gravity=GRAVITY,
+):
+    """Rate of change of a closed bag's gas volume (time derivative of G4c).
+
+    Slack: V = Z m R_s T / p_w(d_c), so
+    dV/dt = (Z R_s (T dm/dt + m dT/dt) - rho g V d(d_c)/dt) / p. Full: 0.
+
+    Parameters
+    ----------
+    volume : array-like
+        Gas volume from :func:`closed_bag_state` [m^3].
+    pressure : array-like
+        Gas pressure from :func:`closed_bag_state` [Pa].
+    mass_rate : array-like
+        Net gas mass rate [kg/s].
+    depth_rate : array-like
+        Rate of change of the centroid depth, -w_up [m/s].
+    temperature : array-like
+        Gas temperature [K].
+    volume_max : array-like
+        Bag volume when full [m^3].
+    molar_mass : array-like
+        Molar mass of the gas [kg/mol].
+    mass : array-like
+        Gas mass [kg]; only needed with a non-zero ``temperature_rate``.
+    temperature_rate : array-like
+        Gas temperature rate [K/s].
+    compressibility : array-like
+        Compressibility factor Z [-].
+    rho_water : float
+        Sea-water density [kg/m^3].
+    gravity : float
+        Gravitational acceleration [m/s^2].
+
+    Returns
+    -------
+    numpy.ndarray
+        Volume rate dV/dt [m^3/s].
+
+    Notes
+    -----
+    ASSUMED (G4c): inextensible envelope, so a full bag's volume is fixed even as
+    its pressure rises above ambient.
+    """
+    volume = np.asarray(volume, dtype=float)
+    zr = np.asarray(compressibility, dtype=float) * specific_gas_constant(np.asarray(molar_mass, dtype=float))
+    numerator = zr * (
+        np.asarray(temperature, dtype=float) * np.asarray(mass_rate, dtype=float)
+        + np.asarray(mass, dtype=float) * np.asarray(temperature_rate, dtype=float)
+    ) - rho_water * gravity * volume * np.asarray(depth_rate, dtype=float)
+    rate = numerator / np.asarray(pressure, dtype=float)
+    return np.where(volume >= np.asarray(volume_max, dtype=float), 0.0, rate)
 
 
 def relief_valve_area(overpressure, area_max, dp_set=10_000.0, dp_band=2_000.0):
