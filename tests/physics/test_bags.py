@@ -317,3 +317,27 @@ def test_closed_bag_volume_rate_matches_finite_difference():
     assert_allclose(closed_bag_volume_rate(v, p, mdot, ddot, T, 5.0, M), fd, rtol=1e-8)
     v_full, p_full = closed_bag_state(1e4, d0, 5.0, T, M)
     assert closed_bag_volume_rate(v_full, p_full, mdot, ddot, T, 5.0, M) == 0.0
+
+
+def test_batch_pipeline_runs_by_bags_without_mutating_inputs():
+    # (n_runs, n_bags) chain as the physical-mode rhs will use it: G4/G5 -> V1/V2 -> V3 -> B1
+    n_runs, n_bags = 4, 6
+    mass = np.linspace(1.0, 90.0, n_runs * n_bags).reshape(n_runs, n_bags)
+    depth_top = np.linspace(250.0, 350.0, n_runs)[:, None] + np.zeros(n_bags)
+    opening = np.full((n_runs, n_bags), 0.5)
+    saved = [mass.copy(), depth_top.copy(), opening.copy()]
+    v, kept, spilled = open_bag_spill(mass, depth_top, AREA, V_MAX, T, M)
+    h = gas_column_height(v, AREA)
+    p_gas = open_bag_pressure(v, depth_top, AREA)
+    rho_g = gas_density(p_gas, T, M)
+    p_up = p_gas - rho_g * GRAVITY * h
+    p_dn = ambient_pressure(depth_top)
+    mdot = orifice_mass_flow(p_up, p_dn, opening * np.pi / 4 * 0.2**2, 0.65, T, M, 1.4)
+    lift = bag_buoyancy(v, kept).sum(axis=-1)
+    assert mdot.shape == (n_runs, n_bags) and lift.shape == (n_runs,)
+    assert np.all(np.isfinite(mdot)) and np.all(mdot >= 0.0)
+    for before, after in zip(saved, [mass, depth_top, opening], strict=True):
+        assert np.array_equal(before, after)
+    # the first run's row equals the same computation done run by run (no cross-talk), exactly
+    v0, _, _ = open_bag_spill(mass[0], depth_top[0], AREA, V_MAX, T, M)
+    assert np.array_equal(v0, v[0])
