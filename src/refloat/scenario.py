@@ -23,6 +23,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from refloat.errors import ScenarioError
+from refloat.uncertainty import Distribution  # issue 5: [uncertainty] table
 
 __all__ = [
     "Scenario",
@@ -190,6 +191,23 @@ class Scenario(_Section):
     actuators: Actuators = Actuators()
     controller: Controller = Controller()
     simulation: Simulation = Simulation()
+    # --- begin [uncertainty] (issue 5, refloat.uncertainty) ---------------------------------
+    uncertainty: dict[str, Distribution] = Field(
+        default_factory=dict,
+        description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
+    )
+
+    @model_validator(mode="after")
+    def _check_uncertainty_paths(self):
+        if self.uncertainty:
+            from refloat.uncertainty import check_uncertainty
+
+            problems = check_uncertainty(self.uncertainty, type(self))
+            if problems:
+                more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+                raise ValueError(problems[0] + more)
+        return self
+    # --- end [uncertainty] -------------------------------------------------------------------
 
     @model_validator(mode="after")
     def _cross_checks(self):
