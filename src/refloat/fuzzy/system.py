@@ -370,7 +370,11 @@ class FuzzySystem:
         else:
             out["strategy"] = "rules"
             out["rule_rows"] = [(r, ext[s]) for s, rs in groups for r in rs]
-        out["work"] = y.size * max(len(groups), 1) * 8
+        # scikit-fuzzy inserts the points where each set crosses its clip level, so
+        # its max-min centroid is exact for the piecewise-linear sets: do the same
+        out["exact_pl"] = (self.integration == "trapezoid" and imp == "min" and agg == "max"
+                           and self.defuzz_method == "centroid")
+        out["work"] = y.size * max(len(groups), 1) * 8 * (len(groups) + 2 if out["exact_pl"] else 1)
         return out
 
     # ------------------------------------------------------------- evaluation
@@ -474,6 +478,9 @@ class FuzzySystem:
         for k, spec in enumerate(c["outputs"]):
             if self.kind == "sugeno":
                 out[:, k] = self._sugeno(x, w, spec)
+            elif spec.get("exact_pl") and spec["groups"]:
+                big_w = np.maximum.reduceat(w[:, spec["perm"]], spec["starts"], axis=1)
+                out[:, k] = _pl_maxmin_centroid(big_w, spec["sets"], spec["y"], spec["mid"])
             else:
                 out[:, k] = self._defuzz(self._aggregate(w, spec), spec)
             out[~fired, k] = spec["mid"]
@@ -627,3 +634,38 @@ def _bisector(mu, y, mode):
         t_lin = np.where(a > 0, need / np.where(a > 0, a, 1.0), 0.0)
     t = np.where(np.abs(slope) > 1e-300, t_quad, t_lin)
     return y[k] + np.clip(t, 0.0, h)
+
+
+def _pl_maxmin_centroid(big_w, sets, y, mid):
+    """Exact centroid of ``max_s min(W_s, L_s(y))`` for piecewise-linear sets ``L_s``.
+
+    Within each grid segment the breakpoints are the segment ends plus every point
+    where a set crosses its clip level ``W_s`` (as scikit-fuzzy's
+    ``interp_universe``); the aggregate is integrated as piecewise linear through
+    them (crossings of two different sets are not added, as in scikit-fuzzy).
+    """
+    n, n_sets = big_w.shape
+    a, b = sets[:, :-1], sets[:, 1:]                      # (S, K) segment end values
+    x0, x1 = y[:-1], y[1:]
+    h = x1 - x0
+    wv = big_w[:, :, None]                                 # (n, S, 1)
+    crosses = (a[None] - wv) * (b[None] - wv) < 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = x0 + h * (wv - a[None]) / (b - a)[None]
+    t = np.where(crosses, t, np.nan)                       # (n, S, K)
+    pts = np.concatenate([np.broadcast_to(x0, (n, 1, x0.size)), t], axis=1)
+    pts = np.sort(pts, axis=1)                             # NaN last
+    pts = np.where(np.isnan(pts), x1, pts)
+    pts = np.concatenate([pts, np.broadcast_to(x1, (n, 1, x1.size))], axis=1)  # (n, S+2, K)
+    frac = (pts - x0) / h                                  # (n, S+2, K)
+    val = np.zeros_like(pts)
+    for s in range(n_sets):
+        line = a[s] + (b[s] - a[s]) * frac
+        np.maximum(val, np.minimum(big_w[:, s, None, None], line), out=val)
+    dx = np.diff(pts, axis=1)
+    v1, v2 = val[:, :-1], val[:, 1:]
+    p1, p2 = pts[:, :-1], pts[:, 1:]
+    area = (dx * (v1 + v2) / 2.0).sum(axis=(1, 2))
+    moment = (dx / 6.0 * (p1 * (2 * v1 + v2) + p2 * (v1 + 2 * v2))).sum(axis=(1, 2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(area > 0, moment / np.where(area > 0, area, 1.0), mid)
