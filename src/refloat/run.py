@@ -127,8 +127,7 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None):
     def control(t, x):
         meas = paper.measure(x, params)
         commands, internal = ctrl.step(t, meas, paper.to_paper_frame(x, params))
-        internal["fill_rate"] = commands[:, 0]
-        internal["purge_rate"] = commands[:, 1]
+        internal.update(paper.flows(x, commands, params))
         return commands, internal
 
     control.sample_time = ctrl.sample_time

@@ -105,16 +105,14 @@ class Seabed(_Section):
     """Suction breakout (paper mode: eq. 9-12 with S5)."""
 
     soil: Literal["coarse_sand", "fine_sand", "clay", "custom"] = Field("custom", description="Soil preset of eq. (10); 'custom' uses breakout_factor.")
-    breakout_factor: float | None = Field(0.3, ge=0, le=2.0, description="k_p of eq. (9) [-]; omitted = mid-range of the soil preset.")
+    breakout_factor: float | None = Field(None, ge=0, le=2.0, description="k_p of eq. (9) [-]; omitted: mid-range of the soil preset, or [V18]'s 0.3 for 'custom'.")
     breakout_time_s: float = Field(100.0, ge=0, description="Time at which the suction lets go if the lift exceeds the wet weight [s].")
     breakout_time_origin: Literal["start", "load"] = Field("start", description="'start': t_b counted from t = 0 ([V18]); 'load': from when the lift first exceeds the wet weight.")
 
     @model_validator(mode="after")
     def _resolve_breakout_factor(self):
         if self.breakout_factor is None:
-            if self.soil == "custom":
-                raise ValueError("seabed.breakout_factor: required when soil = 'custom'; give k_p or choose a soil preset (coarse_sand, fine_sand, clay)")
-            low, high = SOIL_BREAKOUT_FACTORS[self.soil]
+            low, high = SOIL_BREAKOUT_FACTORS.get(self.soil, (0.3, 0.3))
             object.__setattr__(self, "breakout_factor", 0.5 * (low + high))
         return self
 

@@ -153,7 +153,8 @@ class LiftController:
         Returns
         -------
         commands : numpy.ndarray
-            ``[fill_rate, purge_rate]`` at local pressure, shape (n_runs, 2) [m^3/s].
+            ``[fill_rate, purge_opening]``, shape (n_runs, 2): inflow demand at local
+            pressure [m^3/s] and purge-valve opening command [-].
         signals : dict of numpy.ndarray
             Internal signals for logging: ``fuzzy_u`` [-], ``volume_demand`` [m^3],
             ``valve_opening`` [-].
@@ -186,13 +187,13 @@ class LiftController:
             purging = fuzzy_u < 0
             opening = self.pid.step(excess, 0.0, active=purging)
             fill = np.where(filling, authority * gap_fill, 0.0)
-            purge = np.where(purging, authority * opening * p.max_purge, 0.0)
+            purge = np.where(purging, authority * opening, 0.0)
         elif self.kind == "smc":
             fill = gap_fill
         elif self.kind == "pid":
             opening = self.pid.step(excess, 0.0, active=~attached)
             fill = np.where(attached, p.max_fill, 0.0)
-            purge = np.where(attached, 0.0, opening * p.max_purge)
+            purge = np.where(attached, 0.0, opening)
         else:  # uncontrolled
             fill = np.where(attached, p.max_fill, 0.0)
         commands = np.column_stack([fill, purge])

@@ -34,7 +34,8 @@ index  name        meaning                                        unit
 7      t_load      time the lift first exceeded the wet weight    s
 =====  ==========  =============================================  ======
 
-Input layout, shape ``(n_runs, 2)``: ``[fill_rate, purge_rate]`` at local pressure [m^3/s].
+Input layout, shape ``(n_runs, 2)``: ``[fill_rate, purge_opening]``: the inflow at local
+pressure [m^3/s] and the purge-valve opening [-] (1 = the purge limit ``max_purge``).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ from refloat.physics.hydrostatics import bag_lift, hull_buoyancy, wet_weight
 __all__ = [
     "DEPTH", "DRIFT", "THETA", "W", "Q", "VOLUME", "ATTACHED", "T_LOAD", "N_STATES",
     "STATE_NAMES", "PaperParams", "stack_params", "params_from_scenario", "linear_model", "rhs",
-    "initial_state", "neutral_volume", "trim_angle", "update_discrete", "observe", "measure", "to_paper_frame",
+    "initial_state", "flows", "neutral_volume", "trim_angle", "update_discrete", "observe", "measure", "to_paper_frame",
 ]
 
 DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, T_LOAD = range(8)
@@ -319,7 +320,7 @@ def rhs(t, x, u, p):
     x : numpy.ndarray
         State, shape ``(n_runs, N_STATES)`` (see module docstring).
     u : numpy.ndarray
-        ``[fill_rate, purge_rate]`` at local pressure, shape ``(n_runs, 2)`` [m^3/s].
+        ``[fill_rate, purge_opening]``, shape ``(n_runs, 2)`` [m^3/s, -].
     p : PaperParams
         Plant parameters.
 
@@ -352,7 +353,7 @@ def rhs(t, x, u, p):
     dx[:, DEPTH] = depth_rate
     dx[:, DRIFT] = free * w * sin_t
     dx[:, THETA] = free * q  # eq. (18)
-    dx[:, VOLUME] = u[:, 0] - u[:, 1] + boyle_expansion_rate(vol, pressure, -depth_rate, p.rho, p.gravity)
+    dx[:, VOLUME] = u[:, 0] - u[:, 1] * p.max_purge + boyle_expansion_rate(vol, pressure, -depth_rate, p.rho, p.gravity)
     return dx
 
 
@@ -446,6 +447,26 @@ def update_discrete(t, x, p):
     x[resettled, W] = 0.0
     surfaced = free & (depth <= 0.0)
     return x, {"breakout": breakout, "surfaced": surfaced, "resettled": resettled}
+
+
+def flows(x, u, p):
+    """Gas flows at local pressure for logging (Fig. 13).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        State, shape ``(n_runs, N_STATES)``.
+    u : numpy.ndarray
+        ``[fill_rate, purge_opening]``, shape ``(n_runs, 2)``.
+    p : PaperParams
+        Plant parameters.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``fill_rate`` and ``purge_rate`` [m^3/s].
+    """
+    return {"fill_rate": u[:, 0], "purge_rate": u[:, 1] * p.max_purge}
 
 
 #: The solver's name for :func:`measure`.
