@@ -557,9 +557,12 @@ class _Pool:
             for fut in futures:
                 fut.cancel()
 
-    def close(self):
+    def close(self, interrupted=False):
         if self.owned:
-            self.executor.shutdown(wait=True, cancel_futures=True)
+            if interrupted:  # do not wait for running chunks: stop the processes we started
+                for proc in list(getattr(self.executor, "_processes", {}).values()):
+                    proc.terminate()
+            self.executor.shutdown(wait=not interrupted, cancel_futures=True)
         if self.closer is not None:
             self.closer()
 
@@ -651,6 +654,7 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
         progress(runs_done, plan.n_runs)
     pool = _make_executor(executor, scheduler, n_workers) if payloads else _InProcess()
     computed = 0
+    interrupted = False
     try:
         for result in pool.map_completed(run_chunk, payloads):
             _write_chunk(chunk_dir, result, study_hash)
@@ -661,10 +665,11 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
             if progress is not None:
                 progress(runs_done, plan.n_runs)
     except KeyboardInterrupt:
+        interrupted = True
         raise StudyInterrupted(f"interrupted after {runs_done} of {plan.n_runs} runs; rerun the same command to resume") from None
     finally:
         if hasattr(pool, "close"):
-            pool.close()
+            pool.close(interrupted)
     elapsed_compute = time.perf_counter() - t0
     frame, depth, time_s = _collect(chunk_dir, study_hash, plan.n_runs)
     risk = risk_summary(frame, plan)

@@ -1,0 +1,126 @@
+"""Click commands ``montecarlo`` and ``sweep`` (registered by :mod:`refloat.cli`)."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from refloat.errors import RefloatError
+
+__all__ = ["montecarlo", "sweep"]
+
+_MODE = click.Choice(["paper", "physical"])
+_CONTROLLER = click.Choice(["supervisor", "smc", "pid", "uncontrolled"])
+
+
+def _common(f):
+    f = click.option("--seed", type=int, default=None, help="Root seed of the study (default: the scenario's simulation.seed).")(f)
+    f = click.option("--mode", type=_MODE, default=None, help="Override the scenario's mode.")(f)
+    f = click.option("--controller", type=_CONTROLLER, default=None, help="Override the scenario's controller.type.")(f)
+    f = click.option("--batch-size", type=click.IntRange(min=1), default=None,
+                     help="Runs per chunk (one vectorised solver call each); does not change the results.")(f)
+    f = click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+                     help="Local worker processes (1 = run in this process).")(f)
+    f = click.option("--scheduler", default=None, metavar="ADDRESS",
+                     help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (needs refloat[mc]).")(f)
+    f = click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")(f)
+    return f
+
+
+class _Bar:
+    """click progress bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self, total):
+        self.bar = None
+        self.last = 0
+        if sys.stderr.isatty():
+            self.bar = click.progressbar(length=total, label="runs", file=sys.stderr, show_pos=True, show_eta=True)
+            self.bar.__enter__()
+
+    def __call__(self, done, total):
+        if self.bar is not None and done > self.last:
+            self.bar.update(done - self.last)
+        self.last = done
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+
+
+def _execute(plan, out, batch_size, workers, scheduler, no_figures):
+    from refloat.montecarlo import StudyInterrupted, run_study
+
+    bar = _Bar(plan.n_runs)
+    try:
+        result = run_study(plan, out, batch_size=batch_size, workers=workers, scheduler=scheduler,
+                           progress=bar, figures=not no_figures)
+    except (StudyInterrupted, KeyboardInterrupt):
+        bar.close()
+        click.echo("\ninterrupted; rerun the same command to resume", err=True)
+        sys.exit(130)
+    finally:
+        bar.close()
+    risk = result["risk"]
+    click.echo(f"{result['n_runs']} runs ({result['computed']} computed, {result['reused']} reused) in {result['elapsed_s']:.1f} s -> {out}")
+    for name, f in risk["failures"].items():
+        lo, hi = f["wilson95"]
+        click.echo(f"  {name:<20} {f['count']:>7}  {100 * f['probability']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %")
+
+
+def _fail(exc):
+    click.echo(f"error: {exc}", err=True)
+    sys.exit(2)
+
+
+@click.command()
+@click.argument("scenario")
+@click.option("--runs", "n_runs", type=click.IntRange(min=1), default=1000, show_default=True, help="Number of runs N.")
+@click.option("--out", type=click.Path(file_okay=False), default=None,
+              help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
+@_common
+def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures):
+    """Monte Carlo risk study of SCENARIO over its [uncertainty] table.
+
+    Writes OUT/runs.parquet and runs.csv (one row per run), risk.json and report.md
+    (probability of each failure with Wilson 95 % intervals) and fan, histogram and
+    sensitivity figures. Results depend only on the scenario, --runs, --seed and
+    --mode, never on --batch-size, --workers or --scheduler.
+    """
+    from refloat.montecarlo import montecarlo_plan
+    from refloat.scenario import load_scenario
+
+    try:
+        scen = load_scenario(scenario)
+        plan = montecarlo_plan(scen, n_runs, scen.simulation.seed if seed is None else seed, mode, controller)
+        _execute(plan, out or f"montecarlo-{scen.name}", batch_size, workers, scheduler, no_figures)
+    except RefloatError as exc:
+        _fail(exc)
+
+
+@click.command()
+@click.argument("scenario")
+@click.option("--set", "sets", multiple=True, required=True, metavar="PATH=V1,V2,...",
+              help="Values of one scenario field (dotted path); repeat for a Cartesian product.")
+@click.option("--runs-per-point", type=click.IntRange(min=0), default=0, show_default=True,
+              help="0: one nominal run per point; R > 0: a Monte Carlo study of R runs per point.")
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="Output folder (default: sweep-<scenario>).")
+@_common
+def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures):
+    """Parameter sweep of SCENARIO over the Cartesian product of the --set values.
+
+    Example: refloat sweep velayudhan2018-250m --set bags.count=5,6,7
+    --set actuators.max_purge_rate_m3_s=4,8 --set site.water_depth_m=250,300,350.
+    Each point is a lift plan of its own (the controller is designed on it); the
+    tables are those of 'refloat montecarlo' plus a 'point' column and one column per
+    swept field.
+    """
+    from refloat.montecarlo import sweep_plan
+    from refloat.scenario import load_scenario
+
+    try:
+        scen = load_scenario(scenario)
+        plan = sweep_plan(scen, list(sets), runs_per_point, scen.simulation.seed if seed is None else seed, mode, controller)
+        _execute(plan, out or f"sweep-{scen.name}", batch_size, workers, scheduler, no_figures)
+    except RefloatError as exc:
+        _fail(exc)
