@@ -278,7 +278,9 @@ def _format_error(err):
 
 
 def _problems(exc: ValidationError):
-    return [_format_error(e) for e in exc.errors()]
+    # unknown keys first: a typo'd key is the cause of the 'missing' report that follows it
+    errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+    return [_format_error(e) for e in errors]
 
 
 def _parse(data, source):
