@@ -22,7 +22,8 @@ refloat or its tests.  The script therefore runs in two steps, in two venvs:
 
 A third mode, ``bench`` (also in the fuzzylite venv), times fuzzylite on the
 paper supervisor for ``benchmarks/bench_fuzzy.py``:
-``python scripts/make_fuzzy_golden.py bench FLL N SEED``.  It prints one JSON line.
+``python scripts/make_fuzzy_golden.py bench FLL INPUTS.npy OUTPUTS.npy``; it
+prints one JSON line with the timing.
 """
 
 from __future__ import annotations
@@ -115,24 +116,28 @@ def evaluate() -> None:
     (GOLDEN / "fuzzylite.json").write_text(json.dumps(out), encoding="utf-8")
 
 
-def bench(fll_path: str, n: int, seed: int) -> None:
-    """Time fuzzylite's vectorised engine on ``n`` random inputs in [-1, 1]^2."""
+def bench(fll_path: str, inputs_npy: str, outputs_npy: str) -> None:
+    """Time fuzzylite's vectorised engine (best of 2) on the inputs in ``inputs_npy``.
+
+    Writes the outputs to ``outputs_npy`` and prints one JSON line with the timing.
+    """
     import time
 
     import fuzzylite as fl
     import numpy as np
 
     engine = _engine(fll_path)
-    x = np.random.default_rng(seed).uniform(-1, 1, size=(n, 2))
+    x = np.load(inputs_npy)
     best = float("inf")
     for _ in range(2):
         engine.input_values = x
         t0 = time.perf_counter()
         engine.process()
         best = min(best, time.perf_counter() - t0)
-    y = np.asarray(engine.output_values).reshape(n, -1)
-    print(json.dumps({"fuzzylite": fl.__version__, "n": n, "seconds": best,
-                      "outputs": y[:, 0].tolist()}))
+    y = np.asarray(engine.output_values).reshape(len(x), -1)
+    np.save(outputs_npy, y)
+    print(json.dumps({"fuzzylite": fl.__version__, "numpy": np.__version__, "n": len(x),
+                      "seconds": best}))
 
 
 if __name__ == "__main__":
@@ -142,6 +147,6 @@ if __name__ == "__main__":
     elif mode == "evaluate":
         evaluate()
     elif mode == "bench":
-        bench(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
+        bench(sys.argv[2], sys.argv[3], sys.argv[4])
     else:
         sys.exit(__doc__)

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _kernels
 from .errors import FisFormatError
 from .mf import MF_FUNCTIONS, SUGENO_TYPES, check_params
 
@@ -66,6 +67,7 @@ SUGENO_DEFUZZ = ("wtaver", "wtsum")
 INTEGRATIONS = ("discrete", "midpoint", "trapezoid")
 
 _CHUNK_BYTES = 4 * 2**20  # bound on the largest temporary of one chunk (cache-friendly)
+_KERNEL_MIN_BATCH = 64  # below this the numpy paths are as fast as a kernel call
 _POLY_MAX_GROUP = 12  # probor polynomial trick: bounded cancellation (< 2**12 eps)
 
 
@@ -374,6 +376,13 @@ class FuzzySystem:
         # its max-min centroid is exact for the piecewise-linear sets: do the same
         out["exact_pl"] = (self.integration == "trapezoid" and imp == "min" and agg == "max"
                            and self.defuzz_method == "centroid")
+        live_rules = np.concatenate([r for _, r in groups]) if groups else np.zeros(0, int)
+        group_of = np.concatenate([[g] * len(r) for g, (_, r) in enumerate(groups)]).astype(int) \
+            if groups else np.zeros(0, int)
+        order = np.argsort(live_rules, kind="stable")  # rules back in file order
+        out["live"], out["live_rows"] = live_rules[order], group_of[order]
+        # numba path: everything but the sum-of-products GEMM and scikit-fuzzy's exact PL centroid
+        out["kernel"] = bool(groups) and not out["exact_pl"] and not (agg == "sum" and imp == "prod")
         out["work"] = y.size * max(len(groups), 1) * 8 * (len(groups) + 2 if out["exact_pl"] else 1)
         return out
 
@@ -406,7 +415,11 @@ class FuzzySystem:
                            "evalfis does (it only warns)", self.name)
         n = x.shape[0]
         result = np.empty((n, self.n_outputs))
-        work = max([o.get("work", 8) for o in c["outputs"]] + [8 * max(c["n_rules"], 1)])
+        use_kernel = n >= _KERNEL_MIN_BATCH and any(o.get("kernel") for o in c["outputs"]) \
+            and _kernels.available()
+        work = max([8 * 4 * max(c["n_rules"], 1)] + [
+            8 * 2 * o["y"].size if (use_kernel and o.get("kernel")) else o.get("work", 8)
+            for o in c["outputs"]])
         chunk = max(1, _CHUNK_BYTES // work)
         for start in range(0, n, chunk):
             result[start:start + chunk] = self._evaluate_chunk(x[start:start + chunk])
@@ -478,6 +491,8 @@ class FuzzySystem:
         for k, spec in enumerate(c["outputs"]):
             if self.kind == "sugeno":
                 out[:, k] = self._sugeno(x, w, spec)
+            elif spec["kernel"] and n >= _KERNEL_MIN_BATCH and _kernels.available():
+                out[:, k] = self._kernel_output(w, spec)
             elif spec.get("exact_pl") and spec["groups"]:
                 big_w = np.maximum.reduceat(w[:, spec["perm"]], spec["starts"], axis=1)
                 out[:, k] = _pl_maxmin_centroid(big_w, spec["sets"], spec["y"], spec["mid"])
@@ -485,6 +500,20 @@ class FuzzySystem:
                 out[:, k] = self._defuzz(self._aggregate(w, spec), spec)
             out[~fired, k] = spec["mid"]
         return out
+
+    def _kernel_output(self, w, spec):
+        imp_min = self.imp_method == "min"
+        fused = self.defuzz_method == "centroid" and self.integration in ("discrete", "midpoint")
+        if self.agg_method == "max":  # max_r imp(w_r, mu_s) = imp(max_r w_r, mu_s) per set
+            big_w = np.maximum.reduceat(w[:, spec["perm"]], spec["starts"], axis=1)
+            cols, rows = big_w, np.arange(len(spec["groups"]))
+        else:
+            cols, rows = w[:, spec["live"]], spec["live_rows"]
+        if fused:
+            res = _kernels.aggregate(cols, rows, spec["sets"], imp_min, self.agg_method, y=spec["y"])
+            return np.where(np.isnan(res), spec["mid"], res)
+        mu = _kernels.aggregate(cols, rows, spec["sets"], imp_min, self.agg_method)
+        return self._defuzz(mu, spec)
 
     def _sugeno(self, x, w, spec):
         levels = x @ spec["coef"][:, :-1].T + spec["coef"][:, -1]

@@ -1,0 +1,128 @@
+"""Optional numba kernels for the Mamdani aggregation (the ``fast`` extra).
+
+The kernels fuse implication, aggregation and (optionally) the discrete centroid
+per sample, so neither the ``(n, rules, points)`` nor the ``(n, points)``
+intermediate is stored; rules are folded in file order as in ``fis.c``.
+``fastmath`` lets LLVM vectorise and contract the loops: results differ from
+the numpy path by rounding only (~1e-16).
+Import is lazy: without numba, or with ``REFLOAT_NUMBA=0`` in the environment,
+:func:`available` returns False and the engine uses its numpy paths.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+
+logger = logging.getLogger(__name__)
+
+_STATE: dict = {}
+
+
+def available() -> bool:
+    """Whether the numba kernels can be used (compiled on first use, cached on disk)."""
+    if "ok" not in _STATE:
+        if os.environ.get("REFLOAT_NUMBA", "1") == "0":
+            _STATE["ok"] = False
+        else:
+            try:
+                _STATE["kernels"] = _build()
+                _STATE["ok"] = True
+            except Exception as exc:  # numba missing or broken: numpy fallback
+                logger.debug("numba kernels unavailable (%s); using numpy", exc)
+                _STATE["ok"] = False
+    return _STATE["ok"]
+
+
+def aggregate(w, rows, sets, imp_min: bool, agg: str, y=None, out=None):
+    """Aggregate, and optionally take the discrete centroid, one sample per thread.
+
+    Computes ``mu[i, p] = AGG_r IMP(w[i, r], sets[rows[r], p])`` (AGG folded over r
+    in order).  With ``y`` given, returns the centroids ``sum_p y_p mu_p / sum_p
+    mu_p`` (NaN where the area is 0) without storing ``mu``; otherwise fills
+    and returns ``out`` (shape ``(n, P)``).
+
+    Parameters
+    ----------
+    w : numpy.ndarray, shape (n, R)
+        Firing strengths (or per-set reduced strengths).
+    rows : numpy.ndarray of int, shape (R,)
+        Row of ``sets`` used by each column of ``w``.
+    sets : numpy.ndarray, shape (S, P)
+        Output sets sampled on the grid.
+    imp_min : bool
+        Implication ``min`` (True) or ``prod`` (False).
+    agg : {"max", "sum", "probor"}
+        Aggregation.
+    y : numpy.ndarray, shape (P,), optional
+        Output grid, for the fused centroid.
+    out : numpy.ndarray, shape (n, P), optional
+        Storage for ``mu`` when ``y`` is None.
+    """
+    k = _STATE["kernels"]
+    code = {"max": 0, "sum": 1, "probor": 2}[agg]
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    sets = np.ascontiguousarray(sets, dtype=np.float64)
+    n, p_count = w.shape[0], sets.shape[1]
+    if y is not None:
+        res = np.empty(n)
+        k(w, rows, sets, imp_min, code, np.ascontiguousarray(y, dtype=np.float64), True,
+          np.empty((1, p_count)), res)
+        return res
+    if out is None:
+        out = np.empty((n, p_count))
+    k(w, rows, sets, imp_min, code, np.zeros(p_count), False, out, np.empty(0))
+    return out
+
+
+def _build():
+    import numba
+
+    @numba.njit(parallel=True, cache=True, fastmath=True)
+    def kernel(w, rows, sets, imp_min, agg, y, centroid, out, res):  # pragma: no cover
+        n, n_rules = w.shape
+        p_count = sets.shape[1]
+        for i in numba.prange(n):
+            acc = np.zeros(p_count)
+            for r in range(n_rules):
+                wr = w[i, r]
+                if wr == 0.0:  # imp(0, mu) = 0 leaves max/sum/probor unchanged: exact skip
+                    continue
+                row = sets[rows[r]]
+                if imp_min:
+                    if agg == 0:
+                        for p in range(p_count):
+                            acc[p] = max(acc[p], min(wr, row[p]))
+                    elif agg == 1:
+                        for p in range(p_count):
+                            acc[p] += min(wr, row[p])
+                    else:
+                        for p in range(p_count):
+                            v = min(wr, row[p])
+                            acc[p] = acc[p] + v - acc[p] * v
+                else:
+                    if agg == 0:
+                        for p in range(p_count):
+                            acc[p] = max(acc[p], wr * row[p])
+                    elif agg == 1:
+                        for p in range(p_count):
+                            acc[p] += wr * row[p]
+                    else:
+                        for p in range(p_count):
+                            v = wr * row[p]
+                            acc[p] = acc[p] + v - acc[p] * v
+            if centroid:
+                num = 0.0
+                den = 0.0
+                for p in range(p_count):  # sequential sums, as fis.c
+                    den += acc[p]
+                    num += acc[p] * y[p]
+                res[i] = num / den if den > 0.0 else np.nan
+            else:
+                for p in range(p_count):
+                    out[i, p] = acc[p]
+
+    return kernel
