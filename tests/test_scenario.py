@@ -85,7 +85,7 @@ def test_unknown_soil_is_rejected(tmp_path):
 
 
 def test_time_step_must_divide_sample_time(tmp_path):
-    path = _mutated(tmp_path, "time_step_s = 0.05", "time_step_s = 0.03")
+    path = _mutated(tmp_path, "time_step_s = 0.1", "time_step_s = 0.03")
     with pytest.raises(ScenarioError, match="simulation.time_step_s"):
         load_scenario(path)
 
