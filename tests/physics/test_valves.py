@@ -221,4 +221,4 @@ def test_orifice_property_finite_bounded_by_choked_flow(p_up, p_dn, area, temper
     big_gamma = (2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
     choked = 0.65 * area * p_up * np.sqrt(gamma / (r_s * temperature)) * big_gamma
     # the choked flow is the maximum over all back pressures (round-off margin 1e-12)
-    assert got <= choked * (1 + 1e-12)
+    assert got <= choked * (1 + 1e-12) + 1e-300  # absolute slack: subnormal areas round differently
