@@ -1,7 +1,9 @@
 """Optional numba kernels for the Mamdani aggregation (the ``fast`` extra).
 
 The kernels fuse implication, aggregation and (optionally) the discrete centroid
-per sample, so neither the ``(n, rules, points)`` nor the ``(n, points)``
+per sample (serially: a busy shared machine makes
+threaded kernels slower, and batch studies parallelise across processes), so
+neither the ``(n, rules, points)`` nor the ``(n, points)``
 intermediate is stored; rules are folded in file order as in ``fis.c``.
 ``fastmath`` lets LLVM vectorise and contract the loops: results differ from
 the numpy path by rounding only (~1e-16).
@@ -81,11 +83,11 @@ def aggregate(w, rows, sets, imp_min: bool, agg: str, y=None, out=None):
 def _build():
     import numba
 
-    @numba.njit(parallel=True, cache=True, fastmath=True)
+    @numba.njit(cache=True, fastmath=True)
     def kernel(w, rows, sets, imp_min, agg, y, centroid, out, res):  # pragma: no cover
         n, n_rules = w.shape
         p_count = sets.shape[1]
-        for i in numba.prange(n):
+        for i in range(n):
             acc = np.zeros(p_count)
             for r in range(n_rules):
                 wr = w[i, r]

@@ -60,21 +60,31 @@ class LookupTable:
         if x.ndim != 2 or x.shape[1] != self.n_inputs:
             raise ValueError(f"{self.name}: lookup table expects shape (n, {self.n_inputs}), got {x.shape}")
         t = self.table
-        sizes = np.array(t.shape[:-1])
-        u = (x - self.lo) / (self.hi - self.lo) * (sizes - 1)
-        u = np.clip(u, 0.0, sizes - 1)
-        i = np.minimum(u.astype(np.intp), sizes - 2)
-        f = u - i
+        sizes = t.shape[:-1]
+        n_out = t.shape[-1]
+        flat = t.reshape(-1, n_out)
+        cols = []
+        for j, size in enumerate(sizes):  # per input: cell index and fraction (1-D, contiguous)
+            u = (x[:, j] - self.lo[j]) * ((size - 1) / (self.hi[j] - self.lo[j]))
+            np.clip(u, 0.0, size - 1, out=u)
+            i = np.minimum(u.astype(np.intp), size - 2)
+            cols.append((i, u - i))
+        out = np.empty((x.shape[0], n_out))
         if self.n_inputs == 1:
-            a, b = t[i[:, 0]], t[i[:, 0] + 1]
-            return a + f[:, :1] * (b - a)
-        i0, i1 = i[:, 0], i[:, 1]
-        f0, f1 = f[:, :1], f[:, 1:]
-        c00, c01 = t[i0, i1], t[i0, i1 + 1]
-        c10, c11 = t[i0 + 1, i1], t[i0 + 1, i1 + 1]
-        top = c00 + f1 * (c01 - c00)
-        bottom = c10 + f1 * (c11 - c10)
-        return top + f0 * (bottom - top)
+            (i, f), = cols
+            for k in range(n_out):
+                a = flat[:, k].take(i)
+                out[:, k] = a + f * (flat[:, k].take(i + 1) - a)
+            return out
+        (i0, f0), (i1, f1) = cols
+        base = i0 * sizes[1] + i1
+        for k in range(n_out):
+            col = np.ascontiguousarray(flat[:, k])
+            c00, c01 = col.take(base), col.take(base + 1)
+            c10, c11 = col.take(base + sizes[1]), col.take(base + sizes[1] + 1)
+            top = c00 + f1 * (c01 - c00)
+            out[:, k] = top + f0 * (c10 + f1 * (c11 - c10) - top)
+        return out
 
 
 def compile_lookup(system: FuzzySystem, resolution: int | tuple = 257, n_random: int = 20000,
