@@ -23,6 +23,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from refloat.errors import ScenarioError
+from refloat.scenario_physical import PhysicalSettings  # issue 3: [physical] sections
 from refloat.uncertainty import Distribution  # issue 5: [uncertainty] table
 
 __all__ = [
@@ -190,6 +191,7 @@ class Scenario(_Section):
     actuators: Actuators = Actuators()
     controller: Controller = Controller()
     simulation: Simulation = Simulation()
+    physical: PhysicalSettings = PhysicalSettings()
     # --- begin [uncertainty] (issue 5, refloat.uncertainty) ---------------------------------
     uncertainty: dict[str, Distribution] = Field(
         default_factory=dict,

@@ -1,0 +1,296 @@
+"""Physical-mode scenario sections (``[physical]`` and its sub-tables) and the pre-run plan check.
+
+Every key carries its unit; every number is bounds-checked; unknown keys are rejected
+(``extra="forbid"``). The defaults are the PHYSICS.md section 12 parameter set for the
+[V18] pontoon; values marked ASSUMED are modelling choices (see ``docs/physical-mode.md``).
+
+``check_physical_plan(scenario)`` looks at a physical-mode scenario before it runs and
+reports impossible or doubtful plans:
+
+* errors (:class:`refloat.errors.RefloatError`, one line naming the quantity) when the
+  run cannot do what it is for - the bags cannot hold the breakout gas at the seabed, or
+  the gas on board is less than the breakout needs;
+* warnings (:class:`PhysicalPlanWarning` through :func:`warnings.warn`) when it may work
+  badly - purge capacity below the Boyle expansion at the ascent limit, an inflow limit
+  that takes longer than the simulated time, a valve lag too short for the time step.
+
+``run_batch`` calls it with ``strict=False``: errors are then also issued as warnings
+and the run goes on to a defined ``termination_reason`` (``supply_exhausted``,
+``resettled``, ``end_time``), so a bad plan is reported before the run and its outcome is
+still simulated. ``refloat validate`` style callers use ``strict=True``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+__all__ = [
+    "PhysicalSettings",
+    "HullSettings",
+    "ValveSettings",
+    "SupplySettings",
+    "GeneratorCharge",
+    "PhysicalSeabed",
+    "CurrentSettings",
+    "SensorSettings",
+    "GasSettings",
+    "BagSpec",
+    "PhysicalControllerOverrides",
+    "PhysicalPlanWarning",
+    "check_physical_plan",
+    "bag_layout",
+]
+
+
+class PhysicalPlanWarning(UserWarning):
+    """A physical-mode plan that can run but may not work as intended."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class HullSettings(_Section):
+    """Rigid body and hydrodynamics of the hull (H1, H3, H4, R1)."""
+
+    pitch_inertia_kg_m2: float = Field(3.97e4, gt=0, description="Rigid-body pitch inertia about CO [kg m^2] (thin-walled 6x3x1.5 m box shell, section 12).")
+    added_mass_plate: float = Field(0.757, ge=0, le=3, description="Rectangular-plate heave added-mass coefficient C_A [-] (DNV table, L/B = 2, ASSUMED).")
+    added_mass_bag: float = Field(0.5, ge=0, le=3, description="Bag added-mass coefficient C_A,bag [-] (ASSUMED).")
+    pitch_strip_factor: float = Field(0.8, ge=0, le=2, description="Strip factor of the pitch added inertia [-] (H1).")
+    surge_added_mass_fraction: float = Field(0.1, ge=0, le=2, description="Surge added mass / (rho L B H_p) [-] (H1, ASSUMED).")
+    drag_heave: float = Field(1.2, ge=0, le=5, description="Cross-flow drag coefficient of the hull C_D,z [-] (flat plate broadside, ASSUMED).")
+    drag_bag: float = Field(0.85, ge=0, le=5, description="Bag drag coefficient C_D,bag [-] (short cylinder end-on, ASSUMED).")
+    drag_surge: float = Field(1.1, ge=0, le=5, description="Surge drag coefficient C_D,x [-] (ASSUMED).")
+    linear_damping_fraction: float = Field(0.01, ge=0, le=1, description="Linear damping as a fraction of critical, heave, pitch and surge [-] (H4, ASSUMED).")
+    surge: bool = Field(False, description="Let surge u be free (R1 with the Munk moment); False fixes u = 0 as [V18].")
+
+
+class ValveSettings(_Section):
+    """Purge valves, one on top of every bag (V1-V7)."""
+
+    diameter_m: float = Field(0.2, gt=0, le=2, description="Purge-valve bore [m] (20 cm, sized by the section 12 feasibility run).")
+    discharge_coefficient: float = Field(0.65, gt=0, le=1, description="Discharge coefficient C_d [-] (V6, ASSUMED).")
+    time_constant_s: float = Field(0.2, gt=0, le=30, description="Actuator lag tau_v [s] (V6).")
+    stroke_time_s: float = Field(0.5, gt=0, le=60, description="Full-stroke time T_stroke; rate limit 1/T_stroke [s] (ASSUMED).")
+    relief_set_pa: float = Field(10_000.0, gt=0, description="Closed-bag relief-valve set overpressure [Pa] (V7, ~1 msw).")
+    relief_band_pa: float = Field(2_000.0, gt=0, description="Overpressure above the set point at which the relief valve is fully open [Pa] (ASSUMED).")
+    relief_diameter_m: float = Field(0.1, gt=0, le=1, description="Relief-valve bore of a closed bag [m] (ASSUMED).")
+
+
+class GeneratorCharge(_Section):
+    """One discrete, non-throttleable gas-generator charge (A3) feeding the supply plenum."""
+
+    mass_kg: float = Field(gt=0, description="Gas mass of the charge m_c [kg].")
+    burn_time_s: float = Field(15.0, gt=0, description="Burn duration t_burn [s] (SuSy: ~15 s).")
+    fire_time_s: float = Field(0.0, ge=0, description="Ignition time [s].")
+
+
+class SupplySettings(_Section):
+    """Gas supply: reservoir (plenum) with a choked injector and a finite budget (A1, A2, A4)."""
+
+    mass_kg: float = Field(700.0, ge=0, description="Gas on board at t = 0, in the reservoir [kg] (A4, ASSUMED 700 kg).")
+    pressure_pa: float = Field(2.0e7, gt=0, le=1e8, description="Reservoir pressure at t = 0 [Pa] (200 bar, ASSUMED); sets the reservoir volume.")
+    temperature_k: float | None = Field(None, gt=200, lt=400, description="Reservoir temperature (isothermal blow-down) [K]; default the water temperature.")
+    injector_diameter_m: float = Field(0.025, gt=0, le=0.5, description="Injector bore A_in,max [m] (ASSUMED: ~15 kg/s choked at 200 bar).")
+    injector_discharge_coefficient: float = Field(0.65, gt=0, le=1)
+    max_inflow_kg_s: float = Field(8.0, gt=0, description="Aggregate inflow limit mdot_in,max [kg/s] (A4, ASSUMED).")
+    charges: list[GeneratorCharge] = Field(default_factory=list, description="Gas-generator charges feeding the plenum (A3).")
+    distribution: Literal["capacity", "equal"] = Field("capacity", description="Split of the inflow over the bags: in proportion to remaining capacity, or equally.")
+
+
+class PhysicalSeabed(_Section):
+    """Breakout progress and contact (S1-S6); k_p and the soil come from ``[seabed]``."""
+
+    breakout_exponent: float = Field(1.0, gt=0, le=30, description="n of S2: 1 Darcy-type, ~14 Liu-type [-].")
+    progress_threshold_fraction: float = Field(0.0, ge=0, lt=1, description="S0 as a fraction of S_ref = k_p G [-] (0 in the paper calibration).")
+    reference_time_s: float | None = Field(None, gt=0, description="t_ref of S2 [s]; default seabed.breakout_time_s (100 s).")
+    immediate_factor: float = Field(2.0, gt=1, description="S_imm / S_ref of S3 [-] (ASSUMED 2).")
+    release_time_constant_s: float = Field(2.0, ge=0, le=60, description="tau_s of the residual-suction decay S4 [s] (ASSUMED; 0 = [V18] step).")
+    contact_stiffness_n_m: float = Field(2.0e6, ge=0, description="Keel contact spring k (S6) per keel point [N/m] (ASSUMED).")
+    contact_damping_n_s_m: float = Field(2.0e5, ge=0, description="Keel contact damper c (S6) per keel point [N s/m] (ASSUMED).")
+
+
+class CurrentSettings(_Section):
+    """Horizontal current: constant plus first-order Gauss-Markov speed and direction (E1)."""
+
+    speed_m_s: float = Field(0.0, ge=0, le=5, description="Mean current speed [m/s].")
+    direction_deg: float = Field(0.0, description="Direction the current flows towards, from the vessel's x_n axis [deg].")
+    speed_sigma_m_s: float = Field(0.0, ge=0, le=2, description="Stationary std of the speed [m/s].")
+    direction_sigma_deg: float = Field(0.0, ge=0, le=180, description="Stationary std of the direction [deg].")
+    mu_1_s: float = Field(0.01, ge=0, le=10, description="Inverse correlation time of the Gauss-Markov process [1/s].")
+    update_interval_s: float = Field(1.0, gt=0, le=60, description="Interval of the current update (exact GM step) [s].")
+
+
+class SensorSettings(_Section):
+    """Pressure-derived depth and differenced ascent rate (E3, V8)."""
+
+    pressure_noise_pa: float = Field(50.0, ge=0, description="Pressure noise sigma_p [Pa] (5 mm of water, ASSUMED).")
+    pressure_resolution_pa: float = Field(10.0, ge=0, description="Transducer resolution [Pa] (ASSUMED).")
+    sample_time_s: float = Field(0.1, gt=0, le=10, description="Pressure sample interval [s]; a multiple of controller.sample_time_s.")
+    rate_filter_s: float = Field(0.5, ge=0, le=60, description="Low-pass time constant of the differenced ascent rate [s] (ASSUMED).")
+
+
+class GasSettings(_Section):
+    """Bag gas thermodynamics (G2, G3, G6)."""
+
+    polytropic_exponent: float = Field(1.0, ge=1.0, le=1.67, description="n of p V^n = const along the ascent (1 = isothermal default, 1.4 = adiabatic) [-].")
+    compressibility: float = Field(1.0, gt=0.5, lt=1.5, description="Compressibility factor Z [-] (1 = ideal gas, ASSUMED).")
+
+
+class BagSpec(_Section):
+    """One bag of an explicit ``[[physical.bags]]`` list."""
+
+    x_m: float = Field(description="Attachment point forward of the origin [m].")
+    z_m: float = Field(-0.75, description="Attachment point below the origin (negative = above) [m].")
+    diameter_m: float = Field(1.129, gt=0, le=20)
+    length_m: float = Field(1.8, gt=0, le=50, description="Height of the vertical cylinder [m].")
+    kind: Literal["open", "closed"] = "open"
+    sling_m: float = Field(0.0, ge=0, le=100, description="Sling length between attachment and bag mouth [m].")
+
+
+class PhysicalControllerOverrides(_Section):
+    """Physical-mode overrides of the ``[controller]`` settings (merged before the controller is built)."""
+
+    pid_kp_1_m3: float | None = Field(None, ge=0)
+    pid_ki_1_m3_s: float | None = Field(None, ge=0)
+    smc_eta_m_s: float | None = Field(None, gt=0)
+    smc_boundary_layer_m: float | None = Field(None, gt=0)
+
+
+class PhysicalSettings(_Section):
+    """Everything the physical mode adds to a scenario (PHYSICS.md sections 2-10)."""
+
+    hull: HullSettings = HullSettings()
+    valves: ValveSettings = ValveSettings()
+    supply: SupplySettings = SupplySettings()
+    seabed: PhysicalSeabed = PhysicalSeabed()
+    current: CurrentSettings = CurrentSettings()
+    sensors: SensorSettings = SensorSettings()
+    gas: GasSettings = GasSettings()
+    bags: list[BagSpec] | None = Field(None, description="Explicit bags; default: [bags].count equal bags spread along the length around bags.lift_x_m.")
+    controller: PhysicalControllerOverrides = PhysicalControllerOverrides()
+    time_step_s: float | None = Field(None, gt=0, le=0.5, description="Physical-mode RK4 step [s]; default simulation.time_step_s. Keep tau_v >= 0.4 dt.")
+
+    @model_validator(mode="after")
+    def _check(self):
+        dt = self.time_step_s
+        if dt is not None and self.valves.time_constant_s < 0.4 * dt:
+            raise ValueError(
+                f"physical.valves.time_constant_s: {self.valves.time_constant_s:g} s is below 0.4 x the step "
+                f"({dt:g} s) and RK4 would be unstable; raise it or lower physical.time_step_s"
+            )
+        return self
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def bag_layout(scenario):
+    """Bag list of a scenario: the explicit ``[[physical.bags]]`` or the default spread.
+
+    Default (ASSUMED): ``bags.count`` equal bags of ``[bags]`` dimensions attached at
+    ``z = bags.lift_z_m``, evenly spread over the hull length at spacing L/N and centred
+    on ``bags.lift_x_m`` (staggered across the breadth so their diameters fit; only x
+    matters in the 3-DOF model), so equal fills put the centre of lift at x_L.
+
+    Returns
+    -------
+    list of BagSpec
+    """
+    if scenario.physical.bags:
+        return list(scenario.physical.bags)
+    b, n, length = scenario.bags, scenario.bags.count, scenario.vessel.length_m
+    spacing = length / n
+    return [
+        BagSpec(x_m=b.lift_x_m + (j - 0.5 * (n - 1)) * spacing, z_m=b.lift_z_m, diameter_m=b.diameter_m,
+                length_m=b.length_m, kind=b.kind)
+        for j in range(n)
+    ]
+
+
+def check_physical_plan(scenario, strict=False):
+    """Plausibility of a physical-mode plan before the run.
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.Scenario
+        The scenario (any mode; the checks use the physical settings).
+    strict : bool
+        True raises :class:`~refloat.errors.RefloatError` on the first error; False issues
+        errors as :class:`PhysicalPlanWarning` too.
+
+    Returns
+    -------
+    list of str
+        Every problem found (errors first), one line each naming the quantity.
+    """
+    from refloat.constants import GASES, R_UNIVERSAL
+
+    s, ph = scenario, scenario.physical
+    rho, g, p_atm = s.site.water_density_kg_m3, s.site.gravity_m_s2, s.site.atmospheric_pressure_pa
+    temp = s.site.water_temperature_k
+    molar = GASES[s.bags.gas]["molar_mass"]
+    r_s = R_UNIVERSAL / molar
+    depth = s.site.water_depth_m
+    bags = bag_layout(s)
+    capacity = sum(math.pi / 4 * b.diameter_m**2 * b.length_m for b in bags)
+    p_sea = p_atm + rho * g * depth
+    rho_g = p_sea / (r_s * temp)
+    g_wet = s.wet_weight_n
+    kp = s.seabed.breakout_factor
+    f_need = (1.0 + kp) * g_wet
+    v_need = f_need / ((rho - rho_g) * g)
+    m_need = rho_g * v_need
+    errors, notes = [], []
+    if v_need > capacity:
+        errors.append(
+            f"bags: {len(bags)} bags hold {capacity:.2f} m³ but breakout at {depth:g} m needs {v_need:.2f} m³ "
+            f"((1 + k_p) G = {f_need / 1000:.1f} kN); add bags or reduce seabed.breakout_factor"
+        )
+    budget = ph.supply.mass_kg + sum(c.mass_kg for c in ph.supply.charges)
+    if budget < m_need:
+        errors.append(
+            f"physical.supply.mass_kg: {budget:.0f} kg of gas on board but breakout at {depth:g} m needs "
+            f"{m_need:.0f} kg; raise physical.supply.mass_kg or add physical.supply.charges"
+        )
+    # purge capacity against the Boyle expansion at the ascent limit, near the target
+    # (where the expansion rate is largest) with the bags at their neutral fill
+    d_t = s.site.target_depth_m
+    p_t = p_atm + rho * g * d_t
+    rho_gt = p_t / (r_s * temp)
+    v_neutral = g_wet / ((rho - rho_gt) * g)
+    w_lim = s.simulation.ascent_rate_limit_m_s
+    expansion = v_neutral * rho * g * w_lim / p_t  # [m^3/s]
+    h = min(b.length_m for b in bags) * min(1.0, v_neutral / capacity)
+    dp = (rho - rho_gt) * g * h
+    area = math.pi / 4 * ph.valves.diameter_m**2
+    flow = len(bags) * ph.valves.discharge_coefficient * area * math.sqrt(2.0 * rho_gt * dp) / rho_gt
+    if flow < expansion:
+        notes.append(
+            f"physical.valves.diameter_m: {len(bags)} purge valves of {ph.valves.diameter_m:g} m vent "
+            f"{flow:.2f} m³/s at {d_t:g} m but the Boyle expansion at {w_lim:g} m/s is {expansion:.2f} m³/s; "
+            "the ascent cannot be held below the limit - use larger valves"
+        )
+    inflow = min(ph.supply.max_inflow_kg_s, s.actuators.max_fill_rate_m3_s * rho_g)
+    if inflow > 0 and m_need / inflow > s.simulation.duration_s:
+        notes.append(
+            f"physical.supply.max_inflow_kg_s: filling {m_need:.0f} kg at {inflow:.2f} kg/s takes "
+            f"{m_need / inflow:.0f} s, longer than simulation.duration_s = {s.simulation.duration_s:g} s"
+        )
+    dt = ph.time_step_s or s.simulation.time_step_s
+    if ph.valves.time_constant_s < 0.4 * dt:
+        notes.append(
+            f"physical.valves.time_constant_s: {ph.valves.time_constant_s:g} s < 0.4 x time step {dt:g} s; "
+            "RK4 is unstable for the valve lag - set physical.time_step_s smaller"
+        )
+    if strict and errors:
+        from refloat.errors import RefloatError
+
+        raise RefloatError(errors[0])
+    for text in errors + notes:
+        warnings.warn(text, PhysicalPlanWarning, stacklevel=2)
+    return errors + notes
