@@ -146,3 +146,21 @@ def test_reproduce_writes_side_by_side_table(runner, tmp_path):
         assert 1200 <= s["time_to_target_s"] <= 2000, name
         assert abs(s["required_lift_force_n"] - 103_341.68) / 103_341.68 < 1e-4
     assert "| velayudhan2018-350m | max ascent rate [m/s] (limit 0.6) | 0.45 |" in (out / "reproduction.md").read_text()
+
+
+def test_diverged_run_is_reported_not_written(runner, tmp_path, monkeypatch):
+    import refloat.run
+
+    real = refloat.run.run_scenario
+
+    def poisoned(scenario, controller=None, n_runs=1, progress=None):
+        result = real(scenario, controller, n_runs, progress)
+        result.summaries[0]["termination_reason"] = "diverged"
+        return result
+
+    monkeypatch.setattr(refloat.run, "run_scenario", poisoned)
+    out = tmp_path / "out"
+    res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=20.0)), "--out", str(out)])
+    assert res.exit_code == 3
+    assert "diverged" in res.output and "time_step_s" in res.output
+    assert not out.exists()

@@ -176,3 +176,12 @@ def test_min_max_variant_also_meets_the_limits():
     sc = load_scenario("velayudhan2018-350m", {"controller": {"supervisor": {"variant": "min-max"}}})
     s = run_scenario(sc).summary
     assert s["overshoot_m"] <= 0.1 and s["max_ascent_rate_m_s"] < 0.6 and s["max_abs_pitch_deg"] < 15.0
+
+
+def test_non_finite_state_ends_the_run_as_diverged(plant):
+    x0 = _free_state(plant, 100.0, paper.neutral_volume(100.0, plant), n=2)
+    x0[1, paper.VOLUME] = np.nan  # a poisoned run in the batch
+    res = integrate(paper, plant, x0, _Hold(), 10.0, 0.1, 1.0)
+    assert list(res.termination_reason) == ["end_time", "diverged"]
+    assert res.end_time[1] == pytest.approx(0.1)
+    assert np.isfinite(res.states[0][:, paper.CONTINUOUS]).all()  # the healthy run goes on
