@@ -45,6 +45,9 @@ def test_unknown_path_names_the_closest_valid_one():
         ("seabed", UNI, "uncertainty.seabed: 'seabed' is a section, not a numeric field; name a field such as 'seabed."),
         ("simulation.duration_s", {"dist": "uniform", "low": 100, "high": 200}, "uncertainty.simulation.duration_s: cannot be uncertain"),
         ("controller.smc.eta_m_s", {"dist": "uniform", "low": 0.3, "high": 0.5}, "controller is designed on the nominal scenario"),
+        ("physical.controller.smc_eta_m_s", {"dist": "uniform", "low": 0.3, "high": 0.5}, "controller is designed on the nominal scenario"),
+        ("physical.time_step_s", {"dist": "uniform", "low": 0.01, "high": 0.05}, "shares the integration and sampling grids"),
+        ("physical.valves.discharge_coefficient", {"dist": "uniform", "low": 0.5, "high": 1.2}, "must be <= 1 but dist = 'uniform' can go above"),
         ("seabed.breakout_factor", {"dist": "normal", "mean": 0.3, "sd": 0.1}, "must be >= 0 but dist = 'normal' can go below; use dist = 'truncnormal'"),
         ("vessel.mass_kg", {"dist": "uniform", "low": 0.0, "high": 10.0}, "must be > 0 but dist = 'uniform' can go below"),
         ("seabed.breakout_factor", {"dist": "uniform", "low": 0.1, "high": 3.0}, "must be <= 2 but dist = 'uniform' can go above"),
@@ -81,7 +84,20 @@ def test_valid_supports_accepted():
 def test_packaged_scenarios_carry_a_default_table(name):
     assert name in list_packaged()
     table = load_scenario(name).uncertainty
-    assert "seabed.breakout_factor" in table and len(table) >= 5
+    # k_p, drag, valve discharge coefficient, current speed, sensor noise (issue 5)
+    for path in ("seabed.breakout_factor", "physical.hull.drag_heave", "physical.valves.discharge_coefficient",
+                 "physical.current.speed_m_s", "physical.sensors.pressure_noise_pa"):
+        assert path in table
+
+
+def test_physical_entries_are_ignored_in_paper_mode():
+    from refloat.uncertainty import active_table
+
+    table = load_scenario("velayudhan2018-250m").uncertainty
+    active, ignored = active_table(table, "paper")
+    assert "physical.hull.drag_heave" in ignored and "physical.hull.drag_heave" not in active
+    assert "seabed.breakout_factor" in active
+    assert active_table(table, "physical") == (table, [])
 
 
 def test_toml_round_trip_keeps_the_table(tmp_path):

@@ -191,8 +191,22 @@ class StudyPlan:
             "kind": self.kind, "scenario": self.scenario.name, "mode": self.scenario.mode,
             "controller": self.controller or self.scenario.controller.type, "n_runs": self.n_runs,
             "seed": self.seed, "study_hash": self.study_hash, "swept": self.swept,
-            "uncertain": sorted(self.scenario.uncertainty),
+            "uncertain": sorted(self.active_uncertainty), "ignored_uncertain": self.ignored_uncertainty,
         }
+
+    @property
+    def active_uncertainty(self):
+        """The uncertainty entries that act in this study's mode."""
+        from refloat.uncertainty import active_table
+
+        return active_table(self.scenario.uncertainty, self.scenario.mode)[0]
+
+    @property
+    def ignored_uncertainty(self):
+        """Uncertain paths the mode's plant does not use (``physical.*`` in paper mode)."""
+        from refloat.uncertainty import active_table
+
+        return active_table(self.scenario.uncertainty, self.scenario.mode)[1]
 
 
 def _jsonable(obj):
@@ -385,7 +399,7 @@ def run_chunk(task):
     """
     from refloat.run import run_batch
     from refloat.scenario import Scenario
-    from refloat.uncertainty import apply_values, sample_values
+    from refloat.uncertainty import active_table, apply_values, sample_values
 
     t0 = time.perf_counter()
     base = Scenario.model_validate(task["scenario"])
@@ -394,8 +408,9 @@ def run_chunk(task):
     seeds = run_seeds(task["seed"], start, stop)
     n = stop - start
     sampled = {}
-    if task["sample"] and design.uncertainty:
-        sampled = sample_values(design.uncertainty, seeds)
+    table = active_table(design.uncertainty, design.mode)[0] if task["sample"] else {}
+    if table:
+        sampled = sample_values(table, seeds)
         plants = [apply_values(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
     else:
         plants = [design] * n
@@ -797,7 +812,7 @@ def failure_margins(frame, scenario):
 
 def input_columns(frame, plan):
     """Uncertain (sampled) and swept numeric input columns that actually vary."""
-    names = list(plan.swept) + sorted(plan.scenario.uncertainty)
+    names = list(plan.swept) + sorted(plan.active_uncertainty)
     out = []
     for name in dict.fromkeys(names):
         if name in frame.columns:
@@ -924,6 +939,8 @@ def report_markdown(risk, plan, figures=None):
     lines += [f"- mode: `{st['mode']}`, controller: `{st['controller']}`",
               f"- runs: {risk['n_runs']}, root seed: {st['seed']}, study hash: `{st['study_hash'][:16]}`",
               f"- uncertain inputs: {', '.join(f'`{p}`' for p in st['uncertain']) or 'none (runs differ only in their random streams)'}"]
+    if st.get("ignored_uncertain"):
+        lines.append(f"- ignored in {st['mode']} mode (not used by its plant): {', '.join(f'`{p}`' for p in st['ignored_uncertain'])}")
     if st["swept"]:
         lines.append(f"- swept: {', '.join(f'`{p}`' for p in st['swept'])} ({len(plan.groups)} points)")
     timing = risk.get("timing") or {}

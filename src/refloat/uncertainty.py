@@ -21,9 +21,13 @@ Validation (at load time, before any simulation):
 
 * the path must name a numeric field of the scenario; an unknown path is an error that
   names the closest valid one;
-* ``simulation.*`` and ``controller.*`` cannot be uncertain: every run of a batch shares
-  the simulation settings, and the controller is designed on the nominal scenario, so a
+* ``simulation.*``, ``controller.*``, ``physical.controller.*`` and the physical-mode
+  step and sampling intervals cannot be uncertain: every run of a batch shares the
+  integration grids, and the controller is designed on the nominal scenario, so a
   sampled controller setting would have no effect (use ``refloat sweep`` for those);
+* ``physical.*`` entries are ignored (and reported as such) in paper mode, whose plant
+  does not use them; list entries (``physical.bags``, ``physical.supply.charges``) have
+  no dotted path and cannot be uncertain;
 * the distribution's support must lie inside the field's bounds (e.g. a ``normal`` on a
   field that must be > 0 is rejected: use ``truncnormal`` with ``low``). Sampled values
   are therefore never clipped; a sample that still breaks a cross-field rule (e.g. a
@@ -40,6 +44,7 @@ another uncertain parameter does not change it, nor does the order of the table.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import types
 import typing
@@ -62,6 +67,7 @@ __all__ = [
     "uniform_deviates",
     "sample_values",
     "apply_values",
+    "active_table",
     "STREAM_TAG",
 ]
 
@@ -69,11 +75,38 @@ __all__ = [
 #: engine's own streams, which are seeded with the run seed alone).
 STREAM_TAG = 0x4D43_5041  # "MCPA"
 
-#: Sections whose fields cannot carry uncertainty, with the reason.
+_SHARED = "every run of a batch shares the integration and sampling grids; vary them with 'refloat sweep --set'"
+_DESIGN = "the controller is designed on the nominal scenario, so a sampled setting has no effect; vary it with 'refloat sweep --set'"
+
+#: Path prefixes whose fields cannot carry uncertainty, with the reason.
 _FORBIDDEN = {
-    "simulation": "every run of a batch shares the [simulation] settings; vary them with 'refloat sweep --set'",
-    "controller": "the controller is designed on the nominal scenario, so a sampled setting has no effect; vary it with 'refloat sweep --set'",
+    "simulation": _SHARED,
+    "controller": _DESIGN,
+    "physical.controller": _DESIGN,
+    "physical.time_step_s": _SHARED,
+    "physical.sensors.sample_time_s": _SHARED,
+    "physical.current.update_interval_s": _SHARED,
 }
+
+
+def _forbidden(path):
+    """Reason why ``path`` cannot be uncertain, or None."""
+    for prefix, reason in _FORBIDDEN.items():
+        if path == prefix or path.startswith(prefix + "."):
+            return reason
+    return None
+
+
+def active_table(table, mode):
+    """Entries of an uncertainty table that act in ``mode``, and the ignored paths.
+
+    ``physical.*`` fields are not used by the paper-mode plant, so in paper mode they
+    are left out (and listed as ignored) rather than sampled to no effect.
+    """
+    if mode == "physical":
+        return dict(table), []
+    active = {p: d for p, d in table.items() if not p.startswith("physical.")}
+    return active, sorted(set(table) - set(active))
 
 
 class _Dist(BaseModel):
@@ -302,6 +335,11 @@ def numeric_paths(model_cls=None, include_forbidden=False):
     dict
         ``{path: (kind, field_info)}`` with kind ``'float'`` or ``'int'``.
     """
+    return dict(_numeric_paths(model_cls, include_forbidden))
+
+
+@functools.lru_cache(maxsize=8)
+def _numeric_paths(model_cls=None, include_forbidden=False):
     if model_cls is None:
         from refloat.scenario import Scenario as model_cls
     out = {}
@@ -309,7 +347,7 @@ def numeric_paths(model_cls=None, include_forbidden=False):
         kind = _numeric_kind(field.annotation)
         if kind is None:
             continue
-        if not include_forbidden and path.split(".")[0] in _FORBIDDEN:
+        if not include_forbidden and _forbidden(path):
             continue
         out[path] = (kind, field)
     return out
@@ -332,9 +370,8 @@ def _bounds(field):
 def _check_one(path, dist, paths, all_fields):
     where = f"uncertainty.{path}"
     if path not in paths:
-        head = path.split(".")[0]
-        if head in _FORBIDDEN and path in all_fields:
-            return f"{where}: cannot be uncertain: {_FORBIDDEN[head]}"
+        if _forbidden(path) and path in all_fields:
+            return f"{where}: cannot be uncertain: {_forbidden(path)}"
         sections = {p.split(".")[0] for p in all_fields}
         if path in sections or any(p.startswith(path + ".") for p in all_fields):
             example = next(p for p in paths if p.startswith(path + ".")) if any(p.startswith(path + ".") for p in paths) else next(iter(paths))
@@ -475,7 +512,7 @@ def apply_values(scenario, values, run=None):
 
     data = scenario.model_dump()
     data["uncertainty"] = {}
-    kinds = numeric_paths(type(scenario), include_forbidden=True)
+    kinds = _numeric_paths(type(scenario), include_forbidden=True)
     for path, value in values.items():
         node = data
         parts = path.split(".")
