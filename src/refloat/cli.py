@@ -71,10 +71,34 @@ class _Progress:
             self.bar.__exit__(*exc)
 
 
-def _load(scenario, mode=None):
-    from refloat.scenario import load_scenario
+def _parse_sets(pairs):
+    """``["seabed.breakout_factor=0.35", ...]`` -> nested override dict (values parsed as TOML)."""
+    import tomllib
 
-    return load_scenario(scenario, {"mode": mode} if mode else None)
+    overrides = {}
+    for pair in pairs:
+        path, sep, raw = pair.partition("=")
+        if not sep or not path.strip():
+            raise RefloatError(f"--set {pair}: expected FIELD=VALUE, e.g. --set seabed.breakout_factor=0.35")
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw  # bare words are strings: --set controller.type=pid
+        node = overrides
+        keys = path.strip().split(".")
+        for key in keys[:-1]:
+            node = node.setdefault(key, {})
+        node[keys[-1]] = value
+    return overrides
+
+
+def _load(scenario, mode=None, sets=()):
+    from refloat.scenario import _merge, load_scenario
+
+    overrides = _parse_sets(sets)
+    if mode:
+        overrides = _merge(overrides, {"mode": mode})
+    return load_scenario(scenario, overrides or None)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -92,8 +116,9 @@ def main(verbose):
 @click.option("--controller", type=click.Choice(["supervisor", "smc", "pid", "uncontrolled"]), help="Override the controller.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), help="Output folder [default: results/SCENARIO].")
 @click.option("--no-figures", is_flag=True, help="Skip the figures.")
+@click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE", help="Override a scenario field, e.g. --set seabed.breakout_factor=0.35 (repeatable).")
 @handle_errors
-def run(scenario, mode, controller, out_dir, no_figures):
+def run(scenario, mode, controller, out_dir, no_figures, sets):
     """Run SCENARIO (a packaged name or a .toml file) and write results.
 
     Writes timeseries.csv, summary.json, scenario.toml, figures/*.png and manifest.json.
@@ -101,7 +126,7 @@ def run(scenario, mode, controller, out_dir, no_figures):
     from refloat.results import write_run
     from refloat.run import run_scenario
 
-    sc = _load(scenario, mode)
+    sc = _load(scenario, mode, sets)
     out_dir = out_dir or Path("results") / sc.name
     with _Progress(f"{sc.name} ({sc.mode})") as bar:
         result = run_scenario(sc, controller, progress=bar)
