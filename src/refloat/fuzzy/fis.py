@@ -137,10 +137,14 @@ def _int(value: str, source: str, line: int, key: str) -> int:
 def parse_fis(text: str, source: str = "<fis>") -> FuzzySystem:
     """Parse the text of a ``.fis`` file (see :func:`read_fis`)."""
     sections: list[dict] = []  # {"kind", "index", "line", "entries": [(line, text)]}
+    options: dict = {}  # refloat's own settings, from a '% refloat:' comment
     current = None
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = raw.strip()
         if not line or line.startswith("%"):
+            m = re.match(r"%\s*refloat:\s*integration=(\w+)\s+n_points=(\d+)", line)
+            if m:
+                options = {"integration": m.group(1), "n_points": int(m.group(2))}
             continue
         header = _HEADER.search(line)
         if header and (header.start() == 0 or current is None):
@@ -219,7 +223,7 @@ def parse_fis(text: str, source: str = "<fis>") -> FuzzySystem:
         return FuzzySystem(name=name, kind=fis_type, inputs=inputs, outputs=outputs, rules=rules,
                            and_method=methods["AndMethod"], or_method=methods["OrMethod"],
                            imp_method=methods["ImpMethod"], agg_method=methods["AggMethod"],
-                           defuzz_method=methods["DefuzzMethod"])
+                           defuzz_method=methods["DefuzzMethod"], **options)
     except FisFormatError as exc:  # semantic checks without a line: point at [System]
         raise FisFormatError(source, exc.line or system["line"], exc.problem) from None
 
@@ -354,7 +358,11 @@ def format_fis(system: FuzzySystem) -> str:
     Parameters are written with full double precision (``repr``) so that a
     write/read round trip reproduces the system exactly.
     """
-    lines = ["[System]", f"Name='{system.name}'", f"Type='{system.kind}'", "Version=2.0",
+    head = []
+    if system.integration != "discrete" or int(system.n_points) != 101:
+        # MATLAB ignores % lines; refloat reads its settings back from this one
+        head.append(f"% refloat: integration={system.integration} n_points={int(system.n_points)}")
+    lines = head + ["[System]", f"Name='{system.name}'", f"Type='{system.kind}'", "Version=2.0",
              f"NumInputs={system.n_inputs}", f"NumOutputs={system.n_outputs}",
              f"NumRules={len(system.rules)}", f"AndMethod='{system.and_method}'",
              f"OrMethod='{system.or_method}'", f"ImpMethod='{system.imp_method}'",

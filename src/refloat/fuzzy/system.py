@@ -67,7 +67,7 @@ SUGENO_DEFUZZ = ("wtaver", "wtsum")
 INTEGRATIONS = ("discrete", "midpoint", "trapezoid")
 
 _CHUNK_BYTES = 4 * 2**20  # bound on the largest temporary of one chunk (cache-friendly)
-_KERNEL_MIN_BATCH = 64  # below this the numpy paths are as fast as a kernel call
+_KERNEL_MIN_BATCH = 2  # a kernel call costs a few microseconds more than numpy for one row
 _POLY_MAX_GROUP = 12  # probor polynomial trick: bounded cancellation (< 2**12 eps)
 
 
@@ -544,7 +544,7 @@ class FuzzySystem:
             if imp == "min":
                 return np.minimum(big_w[:, :, None], sets[None, :, :]).max(axis=1)
             return (big_w[:, :, None] * sets[None, :, :]).max(axis=1)
-        if n * spec["perm"].size <= 256 and agg == "probor":
+        if n * spec["perm"].size * p <= 500_000 and agg == "probor":
             # tiny batches: one broadcast over (n, rules, points) is cheapest
             wr = w[:, spec["perm"], None]
             rs = spec["rule_sets"][None, :, :]
