@@ -1,0 +1,121 @@
+"""Benchmark: Monte Carlo runs per second, batched, against looping single runs.
+
+Usage::
+
+    python benchmarks/bench_montecarlo.py --runs 10000 --workers 2 [--mode physical]
+
+* The study is ``velayudhan2018-250m`` with only the uncertain k_p, drag and valve
+  coefficient of its default ``[uncertainty]`` table kept (in paper mode there is no
+  drag or valve coefficient: the heave/pitch damping derivatives ``z_w``, ``m_q`` and
+  the purge-rate limit stand in for them; the script says which paths it used).
+* ``--mode`` defaults to ``physical`` when the engine supports it, else ``paper``
+  (printed).
+* The study runs through :func:`refloat.montecarlo.run_study` exactly as
+  ``refloat montecarlo`` does (chunking, chunk files, tables, risk.json; figures off),
+  so the time includes all of that.
+* "Looping single runs" is ``run_batch(design, [plant_i], seeds=[seed_i])`` for
+  ``--single`` sampled plants in this process, averaged and **extrapolated** to N runs
+  (running 10 000 single runs would take hours).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+
+KEEP_KEYWORDS = ("breakout_factor", "drag", "discharge", "valve_cd", "z_w", "m_q", "purge")
+
+
+def _physical_available():
+    from refloat.errors import RefloatError
+    from refloat.run import run_batch
+    from refloat.scenario import load_scenario
+
+    try:
+        sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 1.0}})
+        run_batch(sc, [sc])
+    except (RefloatError, NotImplementedError):
+        return False
+    return True
+
+
+def _scenario(mode, duration):
+    import tomllib
+
+    from refloat.scenario import _parse, packaged_text
+
+    data = tomllib.loads(packaged_text("velayudhan2018-250m"))
+    data["mode"] = mode
+    if duration:
+        data["simulation"]["duration_s"] = duration
+    table = data.get("uncertainty", {})
+    data["uncertainty"] = {k: v for k, v in table.items() if any(w in k.lower() for w in KEEP_KEYWORDS)}
+    return _parse(data, "velayudhan2018-250m")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=10_000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--batch-size", type=int, default=None)
+    parser.add_argument("--mode", choices=["paper", "physical"], default=None)
+    parser.add_argument("--duration", type=float, default=None, help="override simulation.duration_s [s]")
+    parser.add_argument("--single", type=int, default=3, help="single runs timed for the loop estimate")
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+
+    from refloat.montecarlo import montecarlo_plan, run_seeds, run_study
+    from refloat.run import run_batch
+    from refloat.uncertainty import apply_values, sample_values
+
+    mode = args.mode or ("physical" if _physical_available() else "paper")
+    if args.mode is None and mode == "paper":
+        print("physical mode is not available in this version: benchmarking paper mode", file=sys.stderr)
+    sc = _scenario(mode, args.duration)
+    plan = montecarlo_plan(sc, args.runs, args.seed)
+    print(f"mode {mode}, {args.runs} runs of {sc.simulation.duration_s:g} s (dt {sc.simulation.time_step_s:g} s), "
+          f"{args.workers} worker(s), uncertain: {', '.join(sorted(sc.uncertainty))}")
+
+    # looping single runs of the same engine (extrapolated)
+    seeds = run_seeds(args.seed, 0, args.single)
+    values = sample_values(sc.uncertainty, seeds)
+    single = []
+    for j in range(args.single):
+        plant = apply_values(sc, {p: v[j] for p, v in values.items()}, run=j)
+        t0 = time.perf_counter()
+        run_batch(sc, [plant], seeds=[seeds[j]])
+        single.append(time.perf_counter() - t0)
+    t_single = sum(single) / len(single)
+    loop_s = t_single * args.runs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = run_study(plan, os.path.join(tmp, "study"), batch_size=args.batch_size, workers=args.workers, figures=False)
+        study_s = time.perf_counter() - t0
+    assert result["n_runs"] == args.runs and result["computed"] == args.runs
+    rate = args.runs / study_s
+    doc = {
+        "mode": mode, "runs": args.runs, "workers": args.workers, "batch_size": args.batch_size,
+        "duration_s": sc.simulation.duration_s, "study_s": study_s, "runs_per_s": rate,
+        "single_run_s": t_single, "single_runs_timed": args.single, "loop_extrapolated_s": loop_s,
+        "speedup_vs_loop": loop_s / study_s, "speedup_vs_loop_per_core": loop_s / study_s / max(1, args.workers),
+        "uncertain": sorted(sc.uncertainty), "cpu_count": os.cpu_count(), "python": platform.python_version(),
+        "load_average_1min_at_end": os.getloadavg()[0],
+    }
+    print(f"study: {study_s:.1f} s -> {rate:.1f} runs/s")
+    print(f"single run: {t_single:.2f} s (mean of {args.single}); loop of {args.runs} extrapolated: {loop_s:.0f} s")
+    print(f"speed-up vs looping single runs: {doc['speedup_vs_loop']:.1f}x ({doc['speedup_vs_loop_per_core']:.1f}x per worker)")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(doc, fh, indent=2)
+    return doc
+
+
+if __name__ == "__main__":
+    main()
