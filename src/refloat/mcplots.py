@@ -64,12 +64,12 @@ def fan_chart(time_s, quantiles, target_depth_m=None, water_depth_m=None, ax=Non
     return fig
 
 
-#: (column, axis label, limit attribute or constant, limit label)
+#: (column, axis label, limit key, limit label, limit unit)
 _HISTS = (
-    ("max_ascent_rate_m_s", "Largest ascent rate [m/s]", "ascent_rate_limit_m_s", "limit"),
-    ("max_abs_pitch_deg", "Largest |pitch| [deg]", "pitch_limit_deg", "limit"),
-    ("overshoot_m", "Overshoot above the target [m]", "broach_overshoot_m", "broaching"),
-    ("time_to_target_s", "Time to reach the target band [s]", None, None),
+    ("max_ascent_rate_m_s", "Largest ascent rate [m/s]", "ascent_rate_limit_m_s", "limit", "m/s"),
+    ("max_abs_pitch_deg", "Largest |pitch| [deg]", "pitch_limit_deg", "limit", "deg"),
+    ("overshoot_m", "Overshoot above the target [m]", "broach_overshoot_m", "broaching above", "m"),
+    ("time_to_target_s", "Time to reach the target band [s]", None, None, None),
 )
 
 
@@ -92,7 +92,7 @@ def metric_histograms(frame, limits, fig=None):
     if fig is None:
         fig = plt.figure(figsize=(9, 6))
     axes = fig.subplots(2, 2).ravel()
-    for ax, (col, label, lim_key, lim_label) in zip(axes, _HISTS):
+    for ax, (col, label, lim_key, lim_label, unit) in zip(axes, _HISTS):
         values = frame[col].to_numpy(dtype=float) if col in frame.columns else np.array([])
         finite = values[np.isfinite(values)]
         if finite.size:
@@ -100,7 +100,7 @@ def metric_histograms(frame, limits, fig=None):
         else:
             ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center")
         if lim_key is not None and lim_key in limits:
-            ax.axvline(limits[lim_key], color="tab:red", lw=1.5, label=f"{lim_label} {limits[lim_key]:g}")
+            ax.axvline(limits[lim_key], color="tab:red", lw=1.5, label=f"{lim_label} {limits[lim_key]:g} {unit}")
             ax.legend(fontsize=8)
         missing = values.size - finite.size
         ax.set_xlabel(label + (f"  ({missing} undefined)" if missing else ""))
