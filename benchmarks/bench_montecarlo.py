@@ -80,7 +80,7 @@ def main(argv=None):
     sc = _scenario(mode, args.duration)
     plan = montecarlo_plan(sc, args.runs, args.seed)
     print(f"mode {mode}, {args.runs} runs of {sc.simulation.duration_s:g} s (dt {sc.simulation.time_step_s:g} s), "
-          f"{args.workers} worker(s), uncertain: {', '.join(sorted(sc.uncertainty))}")
+          f"{args.workers} worker(s), uncertain: {', '.join(sorted(plan.active_uncertainty))}")
 
     # looping single runs of the same engine (extrapolated)
     seeds = run_seeds(args.seed, 0, args.single)
@@ -105,7 +105,7 @@ def main(argv=None):
         "duration_s": sc.simulation.duration_s, "study_s": study_s, "runs_per_s": rate,
         "single_run_s": t_single, "single_runs_timed": args.single, "loop_extrapolated_s": loop_s,
         "speedup_vs_loop": loop_s / study_s, "speedup_vs_loop_per_core": loop_s / study_s / max(1, args.workers),
-        "uncertain": sorted(sc.uncertainty), "cpu_count": os.cpu_count(), "python": platform.python_version(),
+        "uncertain": sorted(plan.active_uncertainty), "ignored": plan.ignored_uncertainty, "cpu_count": os.cpu_count(), "python": platform.python_version(),
         "load_average_1min_at_end": os.getloadavg()[0],
     }
     print(f"study: {study_s:.1f} s -> {rate:.1f} runs/s")
