@@ -80,6 +80,55 @@ def aggregate(w, rows, sets, imp_min: bool, agg: str, y=None, out=None):
     return out
 
 
+def mamdani(ext, cols, conn, and_prod, or_probor, weights, rule_group, group_rows, sets,
+            imp_min, agg, y=None, out=None):
+    """Firing strengths, implication, aggregation and (optionally) centroid, fused per sample.
+
+    Parameters
+    ----------
+    ext : numpy.ndarray, shape (n_inputs, n, C)
+        Per input ``[mu_1..mu_m, 1 - mu_1..1 - mu_m, 1, 0]`` (padded to ``C``).
+    cols : numpy.ndarray of int, shape (n_inputs, R)
+        Column of ``ext`` for each rule and input (NOT and don't care resolved).
+    conn : numpy.ndarray of int, shape (R,)
+        1 = AND, 2 = OR.
+    and_prod, or_probor : bool
+        AND is ``prod`` (else ``min``); OR is ``probor`` (else ``max``).
+    weights : numpy.ndarray, shape (R,)
+        Rule weights.
+    rule_group : numpy.ndarray of int, shape (R,)
+        Consequent group of each rule for this output, -1 if it does not drive it.
+    group_rows : numpy.ndarray of int, shape (G,)
+        Row of ``sets`` for each group.
+    sets : numpy.ndarray, shape (S, P)
+        Output sets (and complements) sampled on the grid.
+    imp_min : bool
+        Implication ``min`` (else ``prod``).
+    agg : {"max", "sum", "probor"}
+        Aggregation; for ``max`` the strengths are reduced per group first.
+    y : numpy.ndarray, shape (P,), optional
+        Output grid: return centroids (NaN for zero area) instead of the sets.
+    out : numpy.ndarray, shape (n, P), optional
+        Storage for the aggregated sets when ``y`` is None.
+    """
+    k = _STATE["fused"]
+    code = {"max": 0, "sum": 1, "probor": 2}[agg]
+    n, p_count = ext.shape[1], sets.shape[1]
+    args = (np.ascontiguousarray(ext, dtype=np.float64), np.ascontiguousarray(cols, dtype=np.int64),
+            np.ascontiguousarray(conn, dtype=np.int64), bool(and_prod), bool(or_probor),
+            np.ascontiguousarray(weights, dtype=np.float64), np.ascontiguousarray(rule_group, dtype=np.int64),
+            np.ascontiguousarray(group_rows, dtype=np.int64), np.ascontiguousarray(sets, dtype=np.float64),
+            bool(imp_min), code)
+    if y is not None:
+        res = np.empty(n)
+        k(*args, np.ascontiguousarray(y, dtype=np.float64), True, np.empty((1, p_count)), res)
+        return res
+    if out is None:
+        out = np.empty((n, p_count))
+    k(*args, np.zeros(p_count), False, out, np.empty(0))
+    return out
+
+
 def _build():
     import numba
 
@@ -127,4 +176,88 @@ def _build():
                 for p in range(p_count):
                     out[i, p] = acc[p]
 
+    tiny = 2.0 ** -54  # fl(1 - v) == 1 for 0 <= v <= tiny: such a probor factor is exactly 1
+
+    @numba.njit(cache=True, fastmath=True)
+    def fused(ext, cols, conn, and_prod, or_probor, weights, rule_group, group_rows, sets,
+              imp_min, agg, y, centroid, out, res):  # pragma: no cover - compiled
+        n_in, n, _ = ext.shape
+        n_rules = cols.shape[1]
+        n_groups = group_rows.shape[0]
+        p_count = sets.shape[1]
+        rowmax = np.zeros(n_groups)
+        for g in range(n_groups):
+            rowmax[g] = sets[group_rows[g]].max()
+        acc = np.empty(p_count)
+        big = np.empty(n_groups)
+        for i in range(n):
+            for p in range(p_count):
+                acc[p] = 1.0 if agg == 2 else 0.0  # probor accumulates prod(1 - v)
+            for g in range(n_groups):
+                big[g] = 0.0
+            for r in range(n_rules):
+                g = rule_group[r]
+                if g < 0:
+                    continue
+                if conn[r] == 1:
+                    wr = 1.0
+                    for j in range(n_in):
+                        d = ext[j, i, cols[j, r]]
+                        wr = wr * d if and_prod else min(wr, d)
+                else:
+                    wr = 0.0
+                    for j in range(n_in):
+                        d = ext[j, i, cols[j, r]]
+                        wr = wr + d - wr * d if or_probor else max(wr, d)
+                wr *= weights[r]
+                if wr == 0.0:  # imp(0, mu) = 0 changes no aggregate: exact skip
+                    continue
+                if agg == 0:
+                    big[g] = max(big[g], wr)
+                    continue
+                row = sets[group_rows[g]]
+                if agg == 1:
+                    if imp_min:
+                        for p in range(p_count):
+                            acc[p] += min(wr, row[p])
+                    else:
+                        for p in range(p_count):
+                            acc[p] += wr * row[p]
+                else:
+                    top = min(wr, rowmax[g]) if imp_min else wr * rowmax[g]
+                    if top <= tiny:
+                        continue
+                    if imp_min:
+                        for p in range(p_count):
+                            acc[p] *= 1.0 - min(wr, row[p])
+                    else:
+                        for p in range(p_count):
+                            acc[p] *= 1.0 - wr * row[p]
+            if agg == 0:
+                for g in range(n_groups):
+                    wg = big[g]
+                    if wg == 0.0:
+                        continue
+                    row = sets[group_rows[g]]
+                    if imp_min:
+                        for p in range(p_count):
+                            acc[p] = max(acc[p], min(wg, row[p]))
+                    else:
+                        for p in range(p_count):
+                            acc[p] = max(acc[p], wg * row[p])
+            elif agg == 2:
+                for p in range(p_count):
+                    acc[p] = 1.0 - acc[p]
+            if centroid:
+                num = 0.0
+                den = 0.0
+                for p in range(p_count):
+                    den += acc[p]
+                    num += acc[p] * y[p]
+                res[i] = num / den if den > 0.0 else np.nan
+            else:
+                for p in range(p_count):
+                    out[i, p] = acc[p]
+
+    _STATE["fused"] = fused
     return kernel

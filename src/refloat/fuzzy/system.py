@@ -315,6 +315,16 @@ class FuzzySystem:
             cols_and.append(np.array([col(rules[r].antecedent[j], 2 * m) for r in c["and_idx"]], dtype=int))
             cols_or.append(np.array([col(rules[r].antecedent[j], 2 * m + 1) for r in c["or_idx"]], dtype=int))
         c["cols_and"], c["cols_or"] = cols_and, cols_or
+        # for the fused kernel: one column table over [mu, 1 - mu, 1, 0] of every input
+        c["conn"] = conn
+        c["ext_width"] = max([2 * len(v.mfs) + 2 for v in self.inputs])
+        full = np.zeros((self.n_inputs, len(rules)), dtype=np.int64)
+        for j, var in enumerate(self.inputs):
+            m = len(var.mfs)
+            for r, rule in enumerate(rules):
+                i = rule.antecedent[j]
+                full[j, r] = i - 1 if i > 0 else (m - i - 1 if i < 0 else (2 * m if rule.connective == 1 else 2 * m + 1))
+        c["cols_full"] = full
         c["unit_weights"] = bool(np.all(c["weights"] == 1.0))
         # an input needs the [mu, 1 - mu, 1, 0] extension only for NOT / don't care
         c["plain"] = [all(r.antecedent[j] > 0 for r in rules) and c["or_idx"].size == 0
@@ -371,7 +381,10 @@ class FuzzySystem:
             out["powers"] = [ext[s][None, :] ** np.arange(len(r) + 1)[:, None] for s, r in groups]
         else:
             out["strategy"] = "rules"
-            out["rule_rows"] = [(r, ext[s]) for s, rs in groups for r in rs]
+            # rules in file order, as fis.c folds them (matters for ties in mom/som/lom)
+            order = np.sort(np.concatenate([rs for _, rs in groups]))
+            row_of = {int(r): ext[s] for s, rs in groups for r in rs}
+            out["rule_rows"] = [(int(r), row_of[int(r)]) for r in order]
         # scikit-fuzzy inserts the points where each set crosses its clip level, so
         # its max-min centroid is exact for the piecewise-linear sets: do the same
         out["exact_pl"] = (self.integration == "trapezoid" and imp == "min" and agg == "max"
@@ -381,6 +394,9 @@ class FuzzySystem:
             if groups else np.zeros(0, int)
         order = np.argsort(live_rules, kind="stable")  # rules back in file order
         out["live"], out["live_rows"] = live_rules[order], group_of[order]
+        rule_group = np.full(len(self.rules), -1, dtype=np.int64)
+        rule_group[live_rules] = group_of
+        out["rule_group"] = rule_group
         # numba path: everything but the sum-of-products GEMM and scikit-fuzzy's exact PL centroid
         out["kernel"] = bool(groups) and not out["exact_pl"] and not (agg == "sum" and imp == "prod")
         out["work"] = y.size * max(len(groups), 1) * 8 * (len(groups) + 2 if out["exact_pl"] else 1)
@@ -482,9 +498,32 @@ class FuzzySystem:
             return w
         return w * c["weights"]
 
+    def _ext_stack(self, x):
+        """Per-input ``[mu, 1 - mu, 1, 0]``, stacked to ``(n_inputs, n, C)`` for the kernel."""
+        c = self._compiled
+        n = x.shape[0]
+        ext = np.zeros((self.n_inputs, n, c["ext_width"]))
+        for j, spec in enumerate(c["inputs"]):
+            xj = x[:, j:j + 1]
+            if spec[0] == "gauss":
+                t = (xj - spec[2]) / spec[1]
+                mu = np.exp(-0.5 * t * t)
+            else:
+                mu = np.empty((n, len(spec[1])))
+                for k, (fn, p) in enumerate(spec[1]):
+                    mu[:, k] = fn(xj[:, 0], p)
+            m = mu.shape[1]
+            ext[j, :, :m] = mu
+            ext[j, :, m:2 * m] = 1.0 - mu
+            ext[j, :, 2 * m] = 1.0
+        return ext
+
     def _evaluate_chunk(self, x):
         c = self._compiled
         n = x.shape[0]
+        if (self.kind == "mamdani" and n >= _KERNEL_MIN_BATCH and c["n_rules"]
+                and all(o["kernel"] for o in c["outputs"]) and _kernels.available()):
+            return self._evaluate_fused(x)
         w = self.firing_strengths(x)
         fired = w.sum(axis=1) > 0
         out = np.empty((n, self.n_outputs))
@@ -499,6 +538,22 @@ class FuzzySystem:
             else:
                 out[:, k] = self._defuzz(self._aggregate(w, spec), spec)
             out[~fired, k] = spec["mid"]
+        return out
+
+    def _evaluate_fused(self, x):
+        c = self._compiled
+        ext = self._ext_stack(x)
+        out = np.empty((x.shape[0], self.n_outputs))
+        fused = self.defuzz_method == "centroid" and self.integration in ("discrete", "midpoint")
+        for k, spec in enumerate(c["outputs"]):
+            args = (ext, c["cols_full"], c["conn"], self.and_method == "prod", self.or_method == "probor",
+                    c["weights"], spec["rule_group"], np.arange(len(spec["groups"])), spec["sets"],
+                    self.imp_method == "min", self.agg_method)
+            if fused:
+                res = _kernels.mamdani(*args, y=spec["y"])
+                out[:, k] = np.where(np.isnan(res), spec["mid"], res)
+            else:
+                out[:, k] = self._defuzz(_kernels.mamdani(*args), spec)
         return out
 
     def _kernel_output(self, w, spec):
