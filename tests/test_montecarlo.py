@@ -330,3 +330,35 @@ def test_interrupted_study_resumes_to_exactly_n_runs(tmp_path, sig):
     runs = _runs(out)
     assert len(runs) == n and runs["run"].is_unique and list(runs["run"]) == list(range(n))
     assert list(runs["seed"]) == run_seeds(5, 0, n)
+
+
+def _children(pid):
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(p) for p in fh.read().split()]
+    except OSError:
+        return []
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs /proc to find the worker processes")
+def test_killed_worker_is_reported_and_the_study_resumes(tmp_path):
+    toml = _toml(tmp_path, duration=120.0)
+    out = tmp_path / "study"
+    n = 24
+    cmd = _cli(str(toml), "--runs", str(n), "--seed", "8", "--batch-size", "3", "--workers", "2", "--no-figures", "--out", str(out))
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    chunks = out / "chunks"
+    _wait_for(lambda: chunks.exists() and len(list(chunks.glob("chunk-*.parquet"))) >= 1, 120, "a chunk")
+    workers = _children(proc.pid)
+    assert workers, "no worker processes found"
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:  # the study finished before the kill took effect: nothing to resume
+        pytest.skip("study finished before the worker was killed")
+    assert proc.returncode == 2 and "a worker process died" in err and "Traceback" not in err
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    runs = _runs(out)
+    assert len(runs) == n and list(runs["run"]) == list(range(n))
+    assert list(runs["seed"]) == run_seeds(8, 0, n)

@@ -383,6 +383,14 @@ def _summary_types():
 
 
 def run_chunk(task):
+    """Simulate one chunk of a study; user errors come back as picklable RefloatError."""
+    try:
+        return _run_chunk(task)
+    except RefloatError as exc:  # ScenarioError does not survive pickling to another process
+        raise RefloatError(str(exc)) from None
+
+
+def _run_chunk(task):
     """Simulate one chunk of a study (top-level so that executors can pickle it).
 
     Parameters
@@ -567,7 +575,11 @@ class _Pool:
         futures = [self.executor.submit(fn, t) for t in tasks]
         try:
             for fut in cf.as_completed(futures):
-                yield fut.result()
+                try:
+                    result = fut.result()
+                except cf.BrokenExecutor:
+                    raise RefloatError("a worker process died; the finished chunks are kept: rerun the same command to resume") from None
+                yield result
         finally:
             for fut in futures:
                 fut.cancel()
