@@ -131,6 +131,18 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None):
         return commands, internal
 
     control.sample_time = ctrl.sample_time
-    result = integrate(paper, params, x0, control, sim.duration_s, sim.time_step_s, sim.output_interval_s, SIGNALS, progress)
+    # --- simulation.backend = "numba": compiled paper-mode loop (refloat.kernels.paper_numba) ---
+    result = None
+    if sim.backend == "numba":
+        from refloat.kernels import simulate_paper_numba
+
+        try:
+            result = simulate_paper_numba(design, params, ctrl, x0, sim.duration_s, sim.time_step_s,
+                                          sim.output_interval_s, SIGNALS, progress)
+        except NotImplementedError as exc:  # a supervisor the kernel does not implement
+            logger.info("%s; using the numpy engine", exc)
+    if result is None:
+        result = integrate(paper, params, x0, control, sim.duration_s, sim.time_step_s, sim.output_interval_s, SIGNALS, progress)
+    # --- end of the backend switch ---
     summaries = summarize(result, design, params)
     return RunResult(design, ctrl.kind, result, summaries, params)
