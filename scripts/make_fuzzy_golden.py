@@ -111,6 +111,11 @@ def evaluate() -> None:
                 y = y.T
             out["cases"][name] = {"inputs": case["inputs"], "outputs": y.tolist(),
                                   "resolution": case["resolution"]}
+            if sum(len(b.rules) for b in engine.rule_blocks) <= 100:
+                # the engine as fuzzylite itself writes it, to test refloat's .fll reader
+                fl.settings.decimals = 17
+                out["cases"][name]["fll_by_fuzzylite"] = fl.FllExporter().to_string(engine)
+                fl.settings.decimals = 3
         except Exception as exc:  # record fuzzylite's refusal, the test skips the case
             out["cases"][name] = {"skipped": f"fuzzylite failed: {type(exc).__name__}: {exc}"}
     (GOLDEN / "fuzzylite.json").write_text(json.dumps(out), encoding="utf-8")

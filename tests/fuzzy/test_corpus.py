@@ -119,3 +119,23 @@ def test_matches_pyfuzzylite(case):
     err = np.abs(got - want) / _span(system)
     assert np.nanmax(err) <= 1e-9
     assert not np.isnan(want).any()
+
+
+def _fll_cases():
+    if not GOLDEN.exists():
+        return []
+    cases = json.loads(GOLDEN.read_text())["cases"]
+    return sorted(k for k, v in cases.items() if "fll_by_fuzzylite" in v)
+
+
+@pytest.mark.parametrize("case", _fll_cases())
+def test_reads_fll_written_by_fuzzylite(case):
+    """fuzzylite's own FllExporter output (no refloat comments) reads back with fuzzylite semantics."""
+    data = json.loads(GOLDEN.read_text())["cases"][case]
+    system = parse_fll(data["fll_by_fuzzylite"], f"{case}.fll")
+    assert system.integration == "midpoint"
+    assert system.kind == "sugeno" or system.n_points == data["resolution"]
+    x = np.array(data["inputs"])
+    want = np.array(data["outputs"], dtype=float)
+    # exported with 17 decimals: same numbers, so agreement to ~1e-13 (1e-9 of range required)
+    assert np.max(np.abs(system.evaluate(x) - want) / _span(system)) <= 1e-9

@@ -143,6 +143,8 @@ def test_evaluate_shapes_and_chunking(monkeypatch):
     assert sys.evaluate([0.5]).shape == (1, 1)
     with pytest.raises(ValueError, match="shape"):
         sys.evaluate(np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        sys.evaluate([[np.nan]])
 
 
 def test_invalid_system_is_refused():

@@ -423,6 +423,8 @@ class FuzzySystem:
         if x.ndim != 2 or x.shape[1] != self.n_inputs:
             raise ValueError(f"{self.name}: evaluate expects an array of shape (n, {self.n_inputs}), "
                              f"got {x.shape}")
+        if not np.isfinite(x).all():
+            raise ValueError(f"{self.name}: inputs must be finite numbers (found NaN or inf)")
         c = self._compiled
         if not c.get("warned") and x.size and (
                 np.any(x < c["in_lo"]) or np.any(x > c["in_hi"])):
