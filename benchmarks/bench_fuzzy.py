@@ -6,13 +6,13 @@ Run (from the repository root, refloat's venv)::
         --fl-python /work/venv-fl/bin/python --skfuzzy-n 400
 
 * refloat exact engine: ``FuzzySystem.evaluate`` (MATLAB's 101-point discrete
-  centroid), best of 3 after a warm-up call (which also compiles the optional
+  centroid), best of 7 after a warm-up call (which also compiles the optional
   numba kernel).
 * pyfuzzylite 8 (GPL, numpy < 2) cannot share refloat's process; it runs in its
   own venv through ``scripts/make_fuzzy_golden.py bench`` on the same inputs
   (``.npy``) and the ``.fll`` refloat exports at fuzzylite's midpoint rule with
   resolution 101; its fastest path is the vectorised ``engine.process()`` on
-  arrays (best of 2, timed inside its process, so import/startup is excluded).
+  arrays (best of 3, timed inside its process, so import/startup is excluded).
   refloat is compared against it at the same convention
   (``integration="midpoint"``, ``n_points=101``).
 * scikit-fuzzy ``ControlSystemSimulation`` (min-max only: it has no prod/probor)
@@ -112,10 +112,10 @@ def main(argv=None):
             r: dict = {}
             sup = paper_supervisor(variant)
             sup.evaluate(x[:1000])  # warm-up (numba compile)
-            r["refloat_s"], y_exact = _best(lambda: sup.evaluate(x))
+            r["refloat_s"], y_exact = _best(lambda: sup.evaluate(x), repeat=7)
             sup_mid = paper_supervisor(variant, integration="midpoint", n_points=101)
             sup_mid.evaluate(x[:1000])
-            r["refloat_midpoint_s"], y_mid = _best(lambda: sup_mid.evaluate(x))
+            r["refloat_midpoint_s"], y_mid = _best(lambda: sup_mid.evaluate(x), repeat=7)
             if args.fl_python:
                 info, y_fl = _fuzzylite(args.fl_python, sup_mid, x, work)
                 r["fuzzylite_s"] = info["seconds"]

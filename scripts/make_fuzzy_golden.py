@@ -122,7 +122,7 @@ def evaluate() -> None:
 
 
 def bench(fll_path: str, inputs_npy: str, outputs_npy: str) -> None:
-    """Time fuzzylite's vectorised engine (best of 2) on the inputs in ``inputs_npy``.
+    """Time fuzzylite's vectorised engine (best of 3) on the inputs in ``inputs_npy``.
 
     Writes the outputs to ``outputs_npy`` and prints one JSON line with the timing.
     """
@@ -134,7 +134,7 @@ def bench(fll_path: str, inputs_npy: str, outputs_npy: str) -> None:
     engine = _engine(fll_path)
     x = np.load(inputs_npy)
     best = float("inf")
-    for _ in range(2):
+    for _ in range(3):
         engine.input_values = x
         t0 = time.perf_counter()
         engine.process()
