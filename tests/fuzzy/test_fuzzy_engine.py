@@ -152,3 +152,15 @@ def test_invalid_system_is_refused():
         _one_rule(agg_method="median")
     with pytest.raises(FisFormatError, match="has no membership function 2"):
         _one_rule(consequent=2)
+
+
+def test_output_arrays_are_public_copies():
+    sys = _two_rules("probor")
+    arr = sys.output_arrays(0)
+    assert set(arr) == {"y", "sets", "live", "live_rows", "mid"}
+    np.testing.assert_allclose(arr["y"], np.arange(101) / 100, rtol=0, atol=1e-15)  # lo + step*k
+    # rule 1 drives set B, rule 2 its complement: two rows, rules in file order
+    assert arr["sets"].shape == (2, 101) and list(arr["live"]) == [0, 1]
+    np.testing.assert_allclose(arr["sets"][arr["live_rows"][1]], arr["y"], rtol=0, atol=1e-15)
+    arr["y"][:] = 0  # a copy: the system is unchanged
+    assert sys.output_arrays(0)["y"][-1] == 1.0

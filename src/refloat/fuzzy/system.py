@@ -221,6 +221,24 @@ class FuzzySystem:
         """Return a copy with some fields changed (e.g. ``and_method="prod"``)."""
         return dataclasses.replace(self, **changes)
 
+    def output_arrays(self, k: int = 0) -> dict:
+        """Precomputed arrays of Mamdani output ``k``, for external compiled kernels.
+
+        Returns
+        -------
+        dict
+            ``y`` (output grid, shape (P,)), ``sets`` (sampled consequent sets and
+            complements actually used, shape (G, P)), ``live`` (indices of the rules
+            driving this output, in file order), ``live_rows`` (row of ``sets`` for
+            each of them) and ``mid`` (range midpoint, the no-fire value).  Copies;
+            stable public names for what :meth:`evaluate` uses internally.
+        """
+        if self.kind != "mamdani":
+            raise ValueError(f"{self.name}: output_arrays is for Mamdani systems")
+        spec = self._compiled["outputs"][k]
+        return {"y": spec["y"].copy(), "sets": spec["sets"].copy(), "live": spec["live"].copy(),
+                "live_rows": spec["live_rows"].copy(), "mid": float(spec["mid"])}
+
     def __eq__(self, other):
         if not isinstance(other, FuzzySystem):
             return NotImplemented
