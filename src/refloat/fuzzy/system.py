@@ -333,9 +333,15 @@ class FuzzySystem:
             cols_and.append(np.array([col(rules[r].antecedent[j], 2 * m) for r in c["and_idx"]], dtype=int))
             cols_or.append(np.array([col(rules[r].antecedent[j], 2 * m + 1) for r in c["or_idx"]], dtype=int))
         c["cols_and"], c["cols_or"] = cols_and, cols_or
-        # for the fused kernel: one column table over [mu, 1 - mu, 1, 0] of every input
+        c["unit_weights"] = bool(np.all(c["weights"] == 1.0))
+        # an input needs the [mu, 1 - mu, 1, 0] extension only for NOT / don't care
+        c["plain"] = [all(r.antecedent[j] > 0 for r in rules) and c["or_idx"].size == 0
+                      for j in range(self.n_inputs)]
+        # for the fused kernel: one column table over [mu, 1 - mu, 1, 0] of every input,
+        # or over mu alone when no rule uses NOT, don't care or OR
         c["conn"] = conn
-        c["ext_width"] = max([2 * len(v.mfs) + 2 for v in self.inputs])
+        c["ext_plain"] = all(c["plain"])
+        c["ext_width"] = max([(len(v.mfs) if c["ext_plain"] else 2 * len(v.mfs) + 2) for v in self.inputs])
         full = np.zeros((self.n_inputs, len(rules)), dtype=np.int64)
         for j, var in enumerate(self.inputs):
             m = len(var.mfs)
@@ -343,10 +349,6 @@ class FuzzySystem:
                 i = rule.antecedent[j]
                 full[j, r] = i - 1 if i > 0 else (m - i - 1 if i < 0 else (2 * m if rule.connective == 1 else 2 * m + 1))
         c["cols_full"] = full
-        c["unit_weights"] = bool(np.all(c["weights"] == 1.0))
-        # an input needs the [mu, 1 - mu, 1, 0] extension only for NOT / don't care
-        c["plain"] = [all(r.antecedent[j] > 0 for r in rules) and c["or_idx"].size == 0
-                      for j in range(self.n_inputs)]
         c["outputs"] = [self._compile_output(k) for k in range(self.n_outputs)]
         return c
 
@@ -453,9 +455,12 @@ class FuzzySystem:
         result = np.empty((n, self.n_outputs))
         use_kernel = n >= _KERNEL_MIN_BATCH and any(o.get("kernel") for o in c["outputs"]) \
             and _kernels.available()
-        work = max([8 * 4 * max(c["n_rules"], 1)] + [
-            8 * 2 * o["y"].size if (use_kernel and o.get("kernel")) else o.get("work", 8)
-            for o in c["outputs"]])
+        if use_kernel and self.kind == "mamdani" and all(o["kernel"] for o in c["outputs"]):
+            work = 8 * self.n_inputs * c["ext_width"] * 2  # fused: only the input degrees
+        else:
+            work = max([8 * 4 * max(c["n_rules"], 1)] + [
+                8 * 2 * o["y"].size if (use_kernel and o.get("kernel")) else o.get("work", 8)
+                for o in c["outputs"]])
         chunk = max(1, _CHUNK_BYTES // work)
         for start in range(0, n, chunk):
             result[start:start + chunk] = self._evaluate_chunk(x[start:start + chunk])
@@ -522,7 +527,8 @@ class FuzzySystem:
         """Per-input ``[mu, 1 - mu, 1, 0]``, stacked to ``(n_inputs, n, C)`` for the kernel."""
         c = self._compiled
         n = x.shape[0]
-        ext = np.zeros((self.n_inputs, n, c["ext_width"]))
+        ext = (np.empty if c["ext_plain"] and len({len(v.mfs) for v in self.inputs}) == 1
+               else np.zeros)((self.n_inputs, n, c["ext_width"]))
         for j, spec in enumerate(c["inputs"]):
             xj = x[:, j:j + 1]
             if spec[0] == "gauss":
@@ -534,8 +540,9 @@ class FuzzySystem:
                     mu[:, k] = fn(xj[:, 0], p)
             m = mu.shape[1]
             ext[j, :, :m] = mu
-            ext[j, :, m:2 * m] = 1.0 - mu
-            ext[j, :, 2 * m] = 1.0
+            if not c["ext_plain"]:
+                ext[j, :, m:2 * m] = 1.0 - mu
+                ext[j, :, 2 * m] = 1.0
         return ext
 
     def _evaluate_chunk(self, x):
