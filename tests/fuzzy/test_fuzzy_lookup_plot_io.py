@@ -62,3 +62,17 @@ def test_read_write_any_and_describe(tmp_path):
         read_any(tmp_path / "sup.txt")
     text = describe(sup)
     assert "49 rule(s)" in text and "if ze is PB and w is NB then u is ZE" in text
+
+
+def test_systems_and_tables_pickle(tmp_path):
+    """Batch studies ship the supervisor to worker processes."""
+    import pickle
+
+    sup = paper_supervisor()
+    lut = compile_lookup(sup, resolution=33)
+    x = np.random.default_rng(1).uniform(-1, 1, (20, 2))
+    sup2, lut2 = pickle.loads(pickle.dumps((sup, lut)))
+    assert sup2 == sup
+    np.testing.assert_array_equal(sup2.evaluate(x), sup.evaluate(x))
+    np.testing.assert_array_equal(lut2.evaluate(x), lut.evaluate(x))
+    assert "49 rule(s)" in repr(sup) and len(repr(lut)) < 200

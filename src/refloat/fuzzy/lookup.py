@@ -13,7 +13,7 @@ random points, and returns it; nothing is printed.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,11 +41,11 @@ class LookupTable:
     """
 
     name: str
-    lo: np.ndarray
-    hi: np.ndarray
-    table: np.ndarray
-    max_error: float
-    max_abs_error: np.ndarray
+    lo: np.ndarray = field(repr=False)
+    hi: np.ndarray = field(repr=False)
+    table: np.ndarray = field(repr=False)
+    max_error: float = 0.0
+    max_abs_error: np.ndarray = field(default=None, repr=False)
 
     @property
     def n_inputs(self) -> int:

@@ -149,7 +149,7 @@ def _fail(source, problem, line=None):
     raise FisFormatError(source, line, problem)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class FuzzySystem:
     """A Mamdani or Sugeno fuzzy inference system with MATLAB semantics.
 
@@ -220,6 +220,12 @@ class FuzzySystem:
     def replace(self, **changes) -> "FuzzySystem":
         """Return a copy with some fields changed (e.g. ``and_method="prod"``)."""
         return dataclasses.replace(self, **changes)
+
+    def __repr__(self):
+        return (f"FuzzySystem({self.name!r}, {self.kind}, {self.n_inputs} input(s), "
+                f"{self.n_outputs} output(s), {len(self.rules)} rule(s), AND={self.and_method}, "
+                f"OR={self.or_method}, IMP={self.imp_method}, AGG={self.agg_method}, "
+                f"DEFUZZ={self.defuzz_method}, n_points={self.n_points}, integration={self.integration!r})")
 
     def output_arrays(self, k: int = 0) -> dict:
         """Precomputed arrays of Mamdani output ``k``, for external compiled kernels.
