@@ -153,3 +153,53 @@ def test_mutated_files_raise_only_format_errors(text):
         parse_fll(format_fll(system), "mutant.fll")
     except FisFormatError:
         pass
+
+
+def _fll_seeds():
+    seeds = []
+    for text in _SEEDS:
+        try:
+            seeds.append(format_fll(parse_fis(text, "seed.fis")))
+        except FisFormatError:  # negated consequents cannot be written to .fll
+            pass
+    return seeds
+
+
+_FLL_SEEDS = _fll_seeds()
+
+
+@st.composite
+def _mutated_fll(draw):
+    lines = draw(st.sampled_from(_FLL_SEEDS)).splitlines()
+    for _ in range(draw(st.integers(1, 3))):
+        if not lines:
+            break
+        i = draw(st.integers(0, len(lines) - 1))
+        op = draw(st.sampled_from(["delete", "duplicate", "char", "truncate", "word"]))
+        if op == "delete":
+            del lines[i]
+        elif op == "duplicate":
+            lines.insert(i, lines[i])
+        elif op == "char" and lines[i]:
+            k = draw(st.integers(0, len(lines[i]) - 1))
+            lines[i] = lines[i][:k] + draw(st.sampled_from(list("0.-:# x") + ["nan", "not", "or"])) + lines[i][k + 1:]
+        elif op == "truncate":
+            lines = lines[:i]
+        else:
+            lines.insert(i, draw(st.sampled_from(["  term: z Ramp 1 1", "  rule: if a is b then c is d",
+                                                  "RuleBlock: two", "  defuzzifier: Foo", "  range: 1",
+                                                  "  aggregation: DrasticSum", "  term: z Discrete 0 1 1 0"])))
+    return "\n".join(lines)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_mutated_fll())
+def test_mutated_fll_raise_only_format_errors(text):
+    try:
+        system = parse_fll(text, "mutant.fll")
+    except FisFormatError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("mutant.fll")
+        return
+    lo = np.array([v.range[0] for v in system.inputs])
+    hi = np.array([v.range[1] for v in system.inputs])
+    assert system.evaluate(lo + (hi - lo) * np.linspace(0, 1, 5)[:, None]).shape == (5, system.n_outputs)
