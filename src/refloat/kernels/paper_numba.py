@@ -24,9 +24,12 @@ arrays, so the kernel is compiled once (and cached on disk) for every scenario.
 
 Results agree with the numpy engine to round-off (~1e-15 relative per operation): the
 expressions are the same, but numpy's ``matmul`` (BLAS), pairwise sums and SIMD
-``exp``/``cos`` may round differently, and the numpy fuzzy engine folds the probor
-aggregation in a batch-size-dependent order, whereas the kernel folds the rules in file
-order (as MATLAB's ``fis.c``).
+``exp``/``cos`` may round differently. The kernel aggregates the rules as the numpy
+fuzzy engine does for one sample (probor as ``1 - prod(1 - v)``, rules grouped by
+consequent set; ``max`` over the rules of a set first, which is exact); for larger
+batches the engine switches to other, equivalent orders (its numba kernel folds
+``a + v - a v`` in file order, as MATLAB's ``fis.c``), so a batch's numpy reference
+differs from its single runs by round-off too.
 
 Supported supervisors: a Mamdani :class:`~refloat.fuzzy.FuzzySystem` with one output,
 ``gaussmf``/``trimf``/``trapmf`` inputs (any output sets: they are sampled on the grid
@@ -203,7 +206,8 @@ def compile_supervisor(system):
         raise NotImplementedError("numba backend: supervisor " + ", ".join(why) + " is not implemented")
     kinds, pars, counts = _input_mf_arrays(system)
     # the engine's own compiled output arrays: grid, sampled (or complemented) sets, and
-    # the rules driving the output in file order with their set row
+    # the rules driving the output grouped by consequent set (the engine's order for one
+    # sample), each with its set row
     spec = system._compiled["outputs"][0]
     rules = system.rules
     fz.update(
@@ -215,8 +219,8 @@ def compile_supervisor(system):
         if rules else np.zeros((0, system.n_inputs), dtype=np.int64),
         conn=np.array([r.connective for r in rules], dtype=np.int64),
         rule_w=np.array([r.weight for r in rules], dtype=float),
-        live=np.ascontiguousarray(spec["live"], dtype=np.int64),
-        live_rows=np.ascontiguousarray(spec["live_rows"], dtype=np.int64),
+        live=np.ascontiguousarray(spec["perm"], dtype=np.int64),
+        live_rows=np.repeat(np.arange(len(spec["groups"]), dtype=np.int64), [len(r) for _, r in spec["groups"]]),
         sets=np.ascontiguousarray(spec["sets"], dtype=float).reshape(-1, spec["y"].size),
         y=np.ascontiguousarray(spec["y"], dtype=float), mid=float(spec["mid"]),
     )
@@ -349,7 +353,7 @@ def _mf_value(kind, par, v, all_gauss):
     return _nanmin(rise, fall)
 
 def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, live, live_rows, sets, y,
-                mid, mu, w, acc):
+                 mid, mu, w, acc, bw):
     n_in = in_count.shape[0]
     for j in range(n_in):
         v = x0 if j == 0 else x1
@@ -388,33 +392,52 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
     n_p = y.shape[0]
     for p in range(n_p):
         acc[p] = 0.0
-    for k in range(live.shape[0]):
-        wr = w[live[k]]
-        if wr == 0.0:  # imp(0, mu) = 0 leaves max/sum/probor unchanged: exact skip
-            continue
-        row = sets[live_rows[k]]
-        if imp_c == 0:
-            if agg_c == 0:
+    if agg_c == 0:
+        # max_r imp(w_r, mu_s) = imp(max_r w_r, mu_s) over the rules of one set s (min, and
+        # rounded prod, are monotone in w): exact, and 1/(rules per set) of the work
+        for si in range(bw.shape[0]):
+            bw[si] = 0.0
+        for k in range(live.shape[0]):
+            bw[live_rows[k]] = _nanmax(bw[live_rows[k]], w[live[k]])
+        for si in range(bw.shape[0]):
+            ws = bw[si]
+            if ws == 0.0:
+                continue
+            row = sets[si]
+            if imp_c == 0:
                 for p in range(n_p):
-                    acc[p] = max(acc[p], min(wr, row[p]))
-            elif agg_c == 1:
+                    acc[p] = max(acc[p], min(ws, row[p]))
+            else:
+                for p in range(n_p):
+                    acc[p] = max(acc[p], ws * row[p])
+    elif agg_c == 1:  # sum
+        for k in range(live.shape[0]):
+            wr = w[live[k]]
+            if wr == 0.0:  # imp(0, mu) = 0 adds nothing: exact skip
+                continue
+            row = sets[live_rows[k]]
+            if imp_c == 0:
                 for p in range(n_p):
                     acc[p] += min(wr, row[p])
             else:
                 for p in range(n_p):
-                    v = min(wr, row[p])
-                    acc[p] = acc[p] + v - acc[p] * v
-        else:
-            if agg_c == 0:
-                for p in range(n_p):
-                    acc[p] = max(acc[p], wr * row[p])
-            elif agg_c == 1:
-                for p in range(n_p):
                     acc[p] += wr * row[p]
+    else:  # probor: 1 - prod_r (1 - imp(w_r, mu)), as the engine computes one sample
+        for p in range(n_p):
+            acc[p] = 1.0
+        for k in range(live.shape[0]):
+            wr = w[live[k]]
+            if wr == 0.0:  # a factor 1 - 0 = 1: exact skip
+                continue
+            row = sets[live_rows[k]]
+            if imp_c == 0:
+                for p in range(n_p):
+                    acc[p] = acc[p] * (1.0 - min(wr, row[p]))
             else:
                 for p in range(n_p):
-                    v = wr * row[p]
-                    acc[p] = acc[p] + v - acc[p] * v
+                    acc[p] = acc[p] * (1.0 - wr * row[p])
+        for p in range(n_p):
+            acc[p] = 1.0 - acc[p]
     num = 0.0
     den = 0.0
     for p in range(n_p):
@@ -464,7 +487,7 @@ def _pid_step(C, i, pid, measurement, active):
     return _clip(out, low, high)
 
 def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn, rule_w,
-               live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, cache, u, sig):
+                live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache, u, sig):
     """LiftController.step + flows for run i; writes u (2) and sig (5 KNOWN_SIGNALS)."""
     depth, theta, wv, q, vol, att = x[0], x[2], x[3], x[4], x[5], x[6]
     attached = att > 0.5
@@ -503,7 +526,7 @@ def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count
         else:
             if fz_mode == 1:
                 fuzzy_u = _fuzzy_exact(z_in, r_in, codes, in_kind, in_par, in_count, ant, conn, rule_w,
-                                      live, live_rows, sets, y, mid, mu, w, acc)
+                                       live, live_rows, sets, y, mid, mu, w, acc, bw)
             else:
                 fuzzy_u = _fuzzy_lut(z_in, r_in, lut_lo, lut_hi, lut)
             cache[0] = z_in
@@ -544,6 +567,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
         mu = np.empty((in_kind.shape[0], n_mf))
         w = np.empty(max(ant.shape[0], 1))
         acc = np.empty(y.shape[0])
+        bw = np.empty(max(sets.shape[0], 1))
         cache = np.full(3, np.nan)
         u = np.zeros(2)
         sig = np.zeros(5)
@@ -557,7 +581,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
             t = k * dt
             if k % ctrl_every == 0:
                 _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn,
-                           rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, cache,
+                           rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache,
                            u, sig)
             if k % out_every == 0:
                 for c in range(8):
@@ -618,6 +642,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
         mu = np.empty((in_kind.shape[0], n_mf))
         w = np.empty(max(ant.shape[0], 1))
         acc = np.empty(y.shape[0])
+        bw = np.empty(max(sets.shape[0], 1))
         cache = np.empty(3)
         for c in range(3):
             cache[c] = carry[i, 5 + c]
@@ -630,7 +655,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
             t = k * dt
             if k % ctrl_every == 0:
                 _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn,
-                           rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, cache,
+                           rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache,
                            u, sig)
             if k % out_every == 0:
                 for c in range(8):
