@@ -190,6 +190,8 @@ def _build():
             rowmax[g] = sets[group_rows[g]].max()
         acc = np.empty(p_count)
         big = np.empty(n_groups)
+        pend = np.empty((n_groups, n_rules))  # probor: strengths waiting per set
+        cnt = np.zeros(n_groups, dtype=np.int64)
         for i in range(n):
             for p in range(p_count):
                 acc[p] = 1.0 if agg == 2 else 0.0  # probor accumulates prod(1 - v)
@@ -225,14 +227,41 @@ def _build():
                             acc[p] += wr * row[p]
                 else:
                     top = min(wr, rowmax[g]) if imp_min else wr * rowmax[g]
-                    if top <= tiny:
+                    if top > tiny:  # else every factor 1 - v rounds to exactly 1
+                        pend[g, cnt[g]] = wr
+                        cnt[g] += 1
+            if agg == 2:
+                # probor: acc = prod (1 - v).  Rules sharing a set are multiplied in
+                # blocks of four per pass over the grid (one load of acc and of the set
+                # row per block instead of per rule): rounding-level reassociation only.
+                for g in range(n_groups):
+                    k = cnt[g]
+                    if k == 0:
                         continue
-                    if imp_min:
-                        for p in range(p_count):
-                            acc[p] *= 1.0 - min(wr, row[p])
-                    else:
-                        for p in range(p_count):
-                            acc[p] *= 1.0 - wr * row[p]
+                    row = sets[group_rows[g]]
+                    t = 0
+                    while t + 4 <= k:
+                        w0, w1, w2, w3 = pend[g, t], pend[g, t + 1], pend[g, t + 2], pend[g, t + 3]
+                        if imp_min:
+                            for p in range(p_count):
+                                m = row[p]
+                                acc[p] *= ((1.0 - min(w0, m)) * (1.0 - min(w1, m))) * \
+                                    ((1.0 - min(w2, m)) * (1.0 - min(w3, m)))
+                        else:
+                            for p in range(p_count):
+                                m = row[p]
+                                acc[p] *= ((1.0 - w0 * m) * (1.0 - w1 * m)) * ((1.0 - w2 * m) * (1.0 - w3 * m))
+                        t += 4
+                    while t < k:
+                        w0 = pend[g, t]
+                        if imp_min:
+                            for p in range(p_count):
+                                acc[p] *= 1.0 - min(w0, row[p])
+                        else:
+                            for p in range(p_count):
+                                acc[p] *= 1.0 - w0 * row[p]
+                        t += 1
+                    cnt[g] = 0
             if agg == 0:
                 for g in range(n_groups):
                     wg = big[g]
