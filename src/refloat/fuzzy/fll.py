@@ -164,7 +164,11 @@ def format_fll(system: FuzzySystem) -> str:
             if r.connective == 2:  # OR over nothing never fires: contributes nothing
                 lines.append("  # rule with no antecedent and OR connective omitted (never fires)")
                 continue
-            props.append(f"{in_ids[0][0]} is any {in_ids[0][1][0]}")
+            with_terms = [(vid, tids) for vid, tids in in_ids if tids]
+            if not with_terms:
+                raise FisFormatError(src, None, "a rule with no antecedent needs an input with at least "
+                                                "one term to be written to .fll")
+            props.append(f"{with_terms[0][0]} is any {with_terms[0][1][0]}")
         concl = [f"{vid} is {tids[i - 1]}" for (vid, tids), i in zip(out_ids, r.consequent) if i > 0]
         if not concl:
             lines.append("  # rule with no consequent omitted")
