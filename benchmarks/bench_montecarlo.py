@@ -5,9 +5,9 @@ Usage::
     python benchmarks/bench_montecarlo.py --runs 10000 --workers 2 [--mode physical]
 
 * The study is ``velayudhan2018-250m`` with only the uncertain k_p, drag and valve
-  coefficient of its default ``[uncertainty]`` table kept (in paper mode there is no
-  drag or valve coefficient: the heave/pitch damping derivatives ``z_w``, ``m_q`` and
-  the purge-rate limit stand in for them; the script says which paths it used).
+  coefficient of its default ``[uncertainty]`` table kept (``KEEP``; in paper mode there
+  is no drag or valve coefficient: the heave/pitch damping derivatives ``z_w``, ``m_q``
+  and the purge-rate limit stand in for them; the script prints the paths it used).
 * ``--mode`` defaults to ``physical`` when the engine supports it, else ``paper``
   (printed).
 * The study runs through :func:`refloat.montecarlo.run_study` exactly as
@@ -28,7 +28,13 @@ import sys
 import tempfile
 import time
 
-KEEP_KEYWORDS = ("breakout_factor", "drag", "discharge", "valve_cd", "z_w", "m_q", "purge")
+#: The acceptance study: uncertain k_p, drag and valve discharge coefficient.
+KEEP = {
+    "physical": ("seabed.breakout_factor", "physical.hull.drag_heave", "physical.hull.drag_bag",
+                 "physical.valves.discharge_coefficient"),
+    # paper mode has no drag or valve coefficient: damping derivatives and purge limit stand in
+    "paper": ("seabed.breakout_factor", "hydrodynamics.z_w", "hydrodynamics.m_q", "actuators.max_purge_rate_m3_s"),
+}
 
 
 def _physical_available():
@@ -44,7 +50,7 @@ def _physical_available():
     return True
 
 
-def _scenario(mode, duration):
+def _scenario(mode, duration, backend=None):
     import tomllib
 
     from refloat.scenario import _parse, packaged_text
@@ -53,18 +59,22 @@ def _scenario(mode, duration):
     data["mode"] = mode
     if duration:
         data["simulation"]["duration_s"] = duration
+    if backend:
+        data["simulation"]["backend"] = backend
     table = data.get("uncertainty", {})
-    data["uncertainty"] = {k: v for k, v in table.items() if any(w in k.lower() for w in KEEP_KEYWORDS)}
+    data["uncertainty"] = {k: v for k, v in table.items() if k in KEEP[mode]}
     return _parse(data, "velayudhan2018-250m")
 
 
 def main(argv=None):
+    sys.stdout.reconfigure(line_buffering=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10_000)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--mode", choices=["paper", "physical"], default=None)
     parser.add_argument("--duration", type=float, default=None, help="override simulation.duration_s [s]")
+    parser.add_argument("--backend", choices=["numpy", "numba"], default=None, help="override simulation.backend")
     parser.add_argument("--single", type=int, default=3, help="single runs timed for the loop estimate")
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
@@ -77,9 +87,9 @@ def main(argv=None):
     mode = args.mode or ("physical" if _physical_available() else "paper")
     if args.mode is None and mode == "paper":
         print("physical mode is not available in this version: benchmarking paper mode", file=sys.stderr)
-    sc = _scenario(mode, args.duration)
+    sc = _scenario(mode, args.duration, args.backend)
     plan = montecarlo_plan(sc, args.runs, args.seed)
-    print(f"mode {mode}, {args.runs} runs of {sc.simulation.duration_s:g} s (dt {sc.simulation.time_step_s:g} s), "
+    print(f"mode {mode}, backend {sc.simulation.backend}, NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'default')}, {args.runs} runs of {sc.simulation.duration_s:g} s (dt {sc.simulation.time_step_s:g} s), "
           f"{args.workers} worker(s), uncertain: {', '.join(sorted(plan.active_uncertainty))}")
 
     # looping single runs of the same engine (extrapolated)
@@ -101,7 +111,7 @@ def main(argv=None):
     assert result["n_runs"] == args.runs and result["computed"] == args.runs
     rate = args.runs / study_s
     doc = {
-        "mode": mode, "runs": args.runs, "workers": args.workers, "batch_size": args.batch_size,
+        "mode": mode, "backend": sc.simulation.backend, "numba_num_threads": os.environ.get("NUMBA_NUM_THREADS"), "runs": args.runs, "workers": args.workers, "batch_size": args.batch_size,
         "duration_s": sc.simulation.duration_s, "study_s": study_s, "runs_per_s": rate,
         "single_run_s": t_single, "single_runs_timed": args.single, "loop_extrapolated_s": loop_s,
         "speedup_vs_loop": loop_s / study_s, "speedup_vs_loop_per_core": loop_s / study_s / max(1, args.workers),

@@ -115,8 +115,12 @@ def test_inverse_cdfs_against_scipy():
     np.testing.assert_allclose(LogNormal(dist="lognormal", median=3.0, sigma=0.5).ppf(u), stats.lognorm.ppf(u, 0.5, scale=3.0))
     tri = Triangular(dist="triangular", low=1.0, mode=1.5, high=4.0)
     np.testing.assert_allclose(tri.ppf(u), stats.triang.ppf(u, 0.5 / 3.0, loc=1.0, scale=3.0))
-    tn = TruncNormal(dist="truncnormal", mean=0.0, sd=1.0, low=-0.5, high=2.0)
-    np.testing.assert_allclose(tn.ppf(u), stats.truncnorm.ppf(u, -0.5, 2.0))
+    for low, high in ((-0.5, 2.0), (None, 0.3), (1.5, None), (2.0, 4.0), (-6.0, -3.0)):
+        tn = TruncNormal(dist="truncnormal", mean=1.0, sd=2.0, low=None if low is None else 1.0 + 2.0 * low,
+                         high=None if high is None else 1.0 + 2.0 * high)
+        a = -np.inf if low is None else low
+        b = np.inf if high is None else high
+        np.testing.assert_allclose(tn.ppf(u), stats.truncnorm.ppf(u, a, b, loc=1.0, scale=2.0), rtol=1e-9)
     ch = Choice(dist="choice", values=[1.0, 2.0, 3.0], weights=[1.0, 0.0, 3.0])
     assert set(ch.ppf(u)) == {1.0, 3.0}
     assert np.mean(ch.ppf(uniform_deviates(range(4000), "x")) == 3.0) == pytest.approx(0.75, abs=0.03)

@@ -25,7 +25,15 @@ def _common(f):
     f = click.option("--scheduler", default=None, metavar="ADDRESS",
                      help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (needs refloat[mc]).")(f)
     f = click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")(f)
+    f = click.option("--backend", type=click.Choice(["numpy", "numba"]), default=None,
+                     help="Override simulation.backend (numba needs refloat[fast]).")(f)
     return f
+
+
+def _load(scenario, backend):
+    from refloat.scenario import load_scenario
+
+    return load_scenario(scenario, {"simulation": {"backend": backend}} if backend else None)
 
 
 class _Bar:
@@ -79,7 +87,7 @@ def _fail(exc):
 @click.option("--out", type=click.Path(file_okay=False), default=None,
               help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
 @_common
-def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures):
+def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, backend):
     """Monte Carlo risk study of SCENARIO over its [uncertainty] table.
 
     Writes OUT/runs.parquet and runs.csv (one row per run), risk.json and report.md
@@ -88,10 +96,9 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
     --mode, never on --batch-size, --workers or --scheduler.
     """
     from refloat.montecarlo import montecarlo_plan
-    from refloat.scenario import load_scenario
 
     try:
-        scen = load_scenario(scenario)
+        scen = _load(scenario, backend)
         plan = montecarlo_plan(scen, n_runs, scen.simulation.seed if seed is None else seed, mode, controller)
         _execute(plan, out or f"montecarlo-{scen.name}", batch_size, workers, scheduler, no_figures)
     except RefloatError as exc:
@@ -106,7 +113,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
               help="0: one nominal run per point; R > 0: a Monte Carlo study of R runs per point.")
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="Output folder (default: sweep-<scenario>).")
 @_common
-def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures):
+def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, backend):
     """Parameter sweep of SCENARIO over the Cartesian product of the --set values.
 
     Example: refloat sweep velayudhan2018-250m --set bags.count=5,6,7
@@ -116,10 +123,9 @@ def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_siz
     swept field.
     """
     from refloat.montecarlo import sweep_plan
-    from refloat.scenario import load_scenario
 
     try:
-        scen = load_scenario(scenario)
+        scen = _load(scenario, backend)
         plan = sweep_plan(scen, list(sets), runs_per_point, scen.simulation.seed if seed is None else seed, mode, controller)
         _execute(plan, out or f"sweep-{scen.name}", batch_size, workers, scheduler, no_figures)
     except RefloatError as exc:

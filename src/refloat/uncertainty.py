@@ -186,12 +186,20 @@ class TruncNormal(_Dist):
         return (lo, hi, self.low is not None, self.high is not None)
 
     def ppf(self, u):
-        from scipy.stats import truncnorm
+        # scipy.special only (scipy.stats costs seconds to import in every worker); the
+        # upper-tail form keeps precision when both bounds lie above the mean.
+        from scipy.special import ndtr, ndtri
 
-        lo, hi = self._standard_bounds()
-        x = truncnorm.ppf(u, lo, hi, loc=self.mean, scale=self.sd)
+        u = np.asarray(u, dtype=float)
+        a, b = self._standard_bounds()
+        if a > 0:
+            qa, qb = ndtr(-a), ndtr(-b)
+            z = -ndtri(qa - u * (qa - qb))
+        else:
+            pa, pb = ndtr(a), ndtr(b)
+            z = ndtri(pa + u * (pb - pa))
         lo_v, hi_v = self.support()[:2]
-        return np.clip(x, lo_v, hi_v)  # guards the last ulp only
+        return np.clip(self.mean + self.sd * z, lo_v, hi_v)  # guards the last ulp only
 
 
 class Uniform(_Dist):
