@@ -106,10 +106,14 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None):
     from refloat.control.supervisor import build_controller
     from refloat.models import paper
 
+    if design.mode == "physical":
+        from refloat.models import physical
+
+        return physical.run_physical_batch(design, plants, controller, seeds, progress)
     if design.mode != "paper":
         from refloat.errors import RefloatError
 
-        raise RefloatError("mode: physical mode is not available in this version; use mode = 'paper'")
+        raise RefloatError(f"mode: unknown mode '{design.mode}'; use 'paper' or 'physical'")
     sim = design.simulation
     for plant in plants:
         if plant.simulation != sim or plant.mode != design.mode:

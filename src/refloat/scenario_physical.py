@@ -159,6 +159,9 @@ class PhysicalControllerOverrides(_Section):
     pid_ki_1_m3_s: float | None = Field(None, ge=0)
     smc_eta_m_s: float | None = Field(None, gt=0)
     smc_boundary_layer_m: float | None = Field(None, gt=0)
+    smc_heave_pole: float | None = Field(None, lt=0)
+    supervisor_depth_error_scale_m: float | None = Field(None, gt=0)
+    supervisor_rate_scale_m_s: float | None = Field(None, gt=0)
 
 
 class PhysicalSettings(_Section):
@@ -172,6 +175,7 @@ class PhysicalSettings(_Section):
     sensors: SensorSettings = SensorSettings()
     gas: GasSettings = GasSettings()
     bags: list[BagSpec] | None = Field(None, description="Explicit bags; default: [bags].count equal bags spread along the length around bags.lift_x_m.")
+    bag_centre_x_m: float | None = Field(None, description="Centre of the default bag spread [m]; default bags.lift_x_m (the controller's design keeps bags.lift_x_m).")
     controller: PhysicalControllerOverrides = PhysicalControllerOverrides()
     time_step_s: float | None = Field(None, gt=0, le=0.5, description="Physical-mode RK4 step [s]; default simulation.time_step_s. Keep tau_v >= 0.4 dt.")
 
@@ -205,8 +209,9 @@ def bag_layout(scenario):
         return list(scenario.physical.bags)
     b, n, length = scenario.bags, scenario.bags.count, scenario.vessel.length_m
     spacing = length / n
+    centre = b.lift_x_m if scenario.physical.bag_centre_x_m is None else scenario.physical.bag_centre_x_m
     return [
-        BagSpec(x_m=b.lift_x_m + (j - 0.5 * (n - 1)) * spacing, z_m=b.lift_z_m, diameter_m=b.diameter_m,
+        BagSpec(x_m=centre + (j - 0.5 * (n - 1)) * spacing, z_m=b.lift_z_m, diameter_m=b.diameter_m,
                 length_m=b.length_m, kind=b.kind)
         for j in range(n)
     ]
