@@ -34,8 +34,13 @@ def _cases():
         except ValueError:
             continue
         if bridge.supported(s) and s.defuzz_method == "centroid" and len(s.rules) <= 100:
-            cases.append(p.name)
+            # scikit-fuzzy needs > 5 s for these (18 outputs; 72 rules on 5 inputs)
+            slow = p.name in SLOW
+            cases.append(pytest.param(p.name, marks=pytest.mark.slow) if slow else p.name)
     return cases
+
+
+SLOW = {"nilushaj-TouristDestination__history.fis", "arvindsharma23-ckd__FIS_Layer_1.fis"}
 
 
 def _points(system, n, seed):
