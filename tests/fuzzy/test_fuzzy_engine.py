@@ -164,3 +164,9 @@ def test_output_arrays_are_public_copies():
     np.testing.assert_allclose(arr["sets"][arr["live_rows"][1]], arr["y"], rtol=0, atol=1e-15)
     arr["y"][:] = 0  # a copy: the system is unchanged
     assert sys.output_arrays(0)["y"][-1] == 1.0
+
+
+def test_variables_without_sets():
+    # an output with no sets (NumMFs=0) can never be driven: always the midpoint
+    sys = _one_rule().replace(outputs=(Variable("y", (0, 4), ()),), rules=())
+    np.testing.assert_array_equal(sys.evaluate([[0.3], [0.9]]), [[2.0], [2.0]])

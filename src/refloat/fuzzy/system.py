@@ -387,7 +387,7 @@ class FuzzySystem:
             return out
         y = self._grid(lo, hi)
         out["y"] = y
-        mf_grid = np.array([MF_FUNCTIONS[mf.kind](y, mf.params) for mf in var.mfs]).reshape(m, -1)
+        mf_grid = np.array([MF_FUNCTIONS[mf.kind](y, mf.params) for mf in var.mfs]).reshape(m, y.size)
         ext = np.vstack([mf_grid, 1.0 - mf_grid])  # row m + s: NOT set s
         live = np.flatnonzero(cons != 0)
         col = np.where(cons[live] > 0, cons[live] - 1, m + (-cons[live]) - 1)
