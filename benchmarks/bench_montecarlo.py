@@ -14,8 +14,8 @@ Usage::
   ``refloat montecarlo`` does (chunking, chunk files, tables, risk.json; figures off),
   so the time includes all of that.
 * "Looping single runs" is ``run_batch(design, [plant_i], seeds=[seed_i])`` for
-  ``--single`` sampled plants in this process, averaged and **extrapolated** to N runs
-  (running 10 000 single runs would take hours).
+  ``--single`` sampled plants in this process after one untimed warm-up run, the median
+  **extrapolated** to N runs (running 10 000 single runs would take hours).
 """
 
 from __future__ import annotations
@@ -93,15 +93,16 @@ def main(argv=None):
           f"{args.workers} worker(s), uncertain: {', '.join(sorted(plan.active_uncertainty))}")
 
     # looping single runs of the same engine (extrapolated)
-    seeds = run_seeds(args.seed, 0, args.single)
+    seeds = run_seeds(args.seed, 0, args.single + 1)
     values = sample_values(sc.uncertainty, seeds)
     single = []
-    for j in range(args.single):
+    for j in range(args.single + 1):  # run 0 is a warm-up (imports, numba compilation), not timed
         plant = apply_values(sc, {p: v[j] for p, v in values.items()}, run=j)
         t0 = time.perf_counter()
         run_batch(sc, [plant], seeds=[seeds[j]])
-        single.append(time.perf_counter() - t0)
-    t_single = sum(single) / len(single)
+        if j:
+            single.append(time.perf_counter() - t0)
+    t_single = sorted(single)[len(single) // 2]  # median: the machine is shared
     loop_s = t_single * args.runs
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -119,7 +120,7 @@ def main(argv=None):
         "load_average_1min_at_end": os.getloadavg()[0],
     }
     print(f"study: {study_s:.1f} s -> {rate:.1f} runs/s")
-    print(f"single run: {t_single:.2f} s (mean of {args.single}); loop of {args.runs} extrapolated: {loop_s:.0f} s")
+    print(f"single run: {t_single:.2f} s (median of {args.single}, after a warm-up run); loop of {args.runs} extrapolated: {loop_s:.0f} s")
     print(f"speed-up vs looping single runs: {doc['speedup_vs_loop']:.1f}x ({doc['speedup_vs_loop_per_core']:.1f}x per worker)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
