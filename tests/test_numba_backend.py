@@ -131,7 +131,8 @@ def test_kernel_inference_matches_the_engine(system):
     w, acc, bw = np.empty(max(len(system.rules), 1)), np.empty(fz["y"].size), np.empty(len(fz["sets"]))
     got = np.array([paper_numba._fuzzy_exact(a, b, fz["codes"], fz["in_kind"], fz["in_par"], fz["in_count"],
                                              fz["ant"], fz["conn"], fz["rule_w"], fz["live"], fz["live_rows"],
-                                             fz["sets"], fz["y"], fz["mid"], mu, w, acc, bw) for a, b in x])
+                                             fz["sets"], fz["y"], fz["mid"], mu, w, acc, bw, fz["win_lo"],
+                                             fz["win_hi"]) for a, b in x])
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
 
 

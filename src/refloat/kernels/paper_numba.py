@@ -156,6 +156,26 @@ def _input_mf_arrays(system):
     return kinds, pars, counts
 
 
+def _windows(sets, levels=56):
+    """Per set and level j, the index range outside which the set is <= 2**(j - 54).
+
+    A rule of strength w < 2**-j implies (prod) values w mu <= 2**-54 outside it, and
+    1 - v rounds to 1 exactly for v <= 2**-54, so the probor product may skip those
+    points without changing a bit. Empty ranges have lo > hi.
+    """
+    n_sets, n_p = sets.shape
+    lo = np.zeros((n_sets, levels), dtype=np.int64)
+    hi = np.full((n_sets, levels), n_p - 1, dtype=np.int64)
+    for s_i in range(n_sets):
+        for j in range(levels):
+            above = np.flatnonzero(sets[s_i] > 2.0 ** (j - 54))
+            if above.size:
+                lo[s_i, j], hi[s_i, j] = above[0], above[-1]
+            else:
+                lo[s_i, j], hi[s_i, j] = 1, 0
+    return lo, hi
+
+
 def compile_supervisor(system):
     """Flat arrays of a supervisor's fuzzy system (or lookup table) for the kernel.
 
@@ -177,10 +197,12 @@ def compile_supervisor(system):
     from refloat.fuzzy import FuzzySystem, LookupTable
 
     empty_i = np.zeros(1, dtype=np.int64)
-    fz = dict(mode=0, codes=np.zeros(4, dtype=np.int64), in_kind=np.zeros((1, 1), dtype=np.int64),
+    fz = dict(mode=0, codes=np.zeros(5, dtype=np.int64), in_kind=np.zeros((1, 1), dtype=np.int64),
               in_par=np.zeros((1, 1, 4)), in_count=empty_i, ant=np.zeros((1, 1), dtype=np.int64),
               conn=empty_i, rule_w=np.zeros(1), live=empty_i, live_rows=empty_i,
-              sets=np.zeros((1, 1)), y=np.zeros(1), mid=0.0,
+              sets=np.zeros((1, 1)), win_lo=np.zeros((1, 1), dtype=np.int64),
+              win_hi=np.zeros((1, 1), dtype=np.int64),
+              y=np.zeros(1), mid=0.0,
               lut_lo=np.zeros(2), lut_hi=np.ones(2), lut=np.zeros((2, 2)))
     if system is None:
         return fz
@@ -210,10 +232,12 @@ def compile_supervisor(system):
     # sample), each with its set row
     spec = system._compiled["outputs"][0]
     rules = system.rules
+    sets = np.ascontiguousarray(spec["sets"], dtype=float).reshape(-1, spec["y"].size)
+    win_lo, win_hi = _windows(sets)
     fz.update(
         mode=1,
         codes=np.array([_AND[system.and_method], _OR[system.or_method], _IMP[system.imp_method],
-                        _AGG[system.agg_method]], dtype=np.int64),
+                        _AGG[system.agg_method], int(np.all(np.asarray(spec["sets"]) <= 1.0))], dtype=np.int64),
         in_kind=kinds, in_par=pars, in_count=counts,
         ant=np.array([r.antecedent for r in rules], dtype=np.int64).reshape(len(rules), system.n_inputs)
         if rules else np.zeros((0, system.n_inputs), dtype=np.int64),
@@ -221,7 +245,7 @@ def compile_supervisor(system):
         rule_w=np.array([r.weight for r in rules], dtype=float),
         live=np.ascontiguousarray(spec["perm"], dtype=np.int64),
         live_rows=np.repeat(np.arange(len(spec["groups"]), dtype=np.int64), [len(r) for _, r in spec["groups"]]),
-        sets=np.ascontiguousarray(spec["sets"], dtype=float).reshape(-1, spec["y"].size),
+        sets=sets, win_lo=win_lo, win_hi=win_hi,
         y=np.ascontiguousarray(spec["y"], dtype=float), mid=float(spec["mid"]),
     )
     return fz
@@ -353,7 +377,7 @@ def _mf_value(kind, par, v, all_gauss):
     return _nanmin(rise, fall)
 
 def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, live, live_rows, sets, y,
-                 mid, mu, w, acc, bw):
+                 mid, mu, w, acc, bw, win_lo, win_hi):
     n_in = in_count.shape[0]
     for j in range(n_in):
         v = x0 if j == 0 else x1
@@ -390,6 +414,8 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
     if not total_w > 0.0:
         return mid
     n_p = y.shape[0]
+    # below this strength a rule's implied set v stays <= 2**-54, so 1 - v == 1.0 (sets <= 1)
+    tiny = 2.0**-54 if codes[4] == 1 else -1.0
     for p in range(n_p):
         acc[p] = 0.0
     if agg_c == 0:
@@ -427,14 +453,23 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
             acc[p] = 1.0
         for k in range(live.shape[0]):
             wr = w[live[k]]
-            if wr == 0.0:  # a factor 1 - 0 = 1: exact skip
+            if wr <= tiny:  # every factor 1 - v rounds to 1 (v <= 2**-54): exact skip
                 continue
             row = sets[live_rows[k]]
+            # outside win[j] = [lo, hi] the set is <= 2**(j - 54), so with w < 2**-j every
+            # factor 1 - v there is exactly 1 (min: j = 0); skipping those points is exact
+            lo = 0
+            hi = n_p - 1
+            e = math.frexp(wr)[1]  # wr < 2**e
+            if imp_c == 0 or e <= 0:
+                j = 0 if imp_c == 0 else min(-e, win_lo.shape[1] - 1)
+                lo = win_lo[live_rows[k], j]
+                hi = win_hi[live_rows[k], j]
             if imp_c == 0:
-                for p in range(n_p):
+                for p in range(lo, hi + 1):
                     acc[p] = acc[p] * (1.0 - min(wr, row[p]))
             else:
-                for p in range(n_p):
+                for p in range(lo, hi + 1):
                     acc[p] = acc[p] * (1.0 - wr * row[p])
         for p in range(n_p):
             acc[p] = 1.0 - acc[p]
@@ -487,7 +522,8 @@ def _pid_step(C, i, pid, measurement, active):
     return _clip(out, low, high)
 
 def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn, rule_w,
-                live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache, u, sig):
+                live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache,
+                u, sig):
     """LiftController.step + flows for run i; writes u (2) and sig (5 KNOWN_SIGNALS)."""
     depth, theta, wv, q, vol, att = x[0], x[2], x[3], x[4], x[5], x[6]
     attached = att > 0.5
@@ -526,7 +562,7 @@ def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count
         else:
             if fz_mode == 1:
                 fuzzy_u = _fuzzy_exact(z_in, r_in, codes, in_kind, in_par, in_count, ant, conn, rule_w,
-                                       live, live_rows, sets, y, mid, mu, w, acc, bw)
+                                       live, live_rows, sets, y, mid, mu, w, acc, bw, win_lo, win_hi)
             else:
                 fuzzy_u = _fuzzy_lut(z_in, r_in, lut_lo, lut_hi, lut)
             cache[0] = z_in
@@ -555,8 +591,8 @@ def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count
     sig[4] = opening
 
 def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every, fz_mode, codes, in_kind,
-           in_par, in_count, ant, conn, rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut,
-           states, signals, reason, end_time, breakout_time, extrema, end_step, carry):
+           in_par, in_count, ant, conn, rule_w, live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi,
+           lut, states, signals, reason, end_time, breakout_time, extrema, end_step, carry):
     n_runs = X.shape[0]
     n_out = states.shape[1]
     n_mf = in_kind.shape[1]
@@ -581,8 +617,8 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
             t = k * dt
             if k % ctrl_every == 0:
                 _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn,
-                           rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache,
-                           u, sig)
+                            rule_w, live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi, lut, mu, w,
+                            acc, bw, cache, u, sig)
             if k % out_every == 0:
                 for c in range(8):
                     states[i, out_index, c] = x[c]
@@ -655,8 +691,8 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
             t = k * dt
             if k % ctrl_every == 0:
                 _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn,
-                           rule_w, live, live_rows, sets, y, mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache,
-                           u, sig)
+                            rule_w, live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi, lut, mu, w,
+                            acc, bw, cache, u, sig)
             if k % out_every == 0:
                 for c in range(8):
                     states[i, out_index, c] = x[c]
@@ -779,7 +815,8 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
     kernel(plant, ctrl, x, pid_state, np.int64(_KINDS[controller.kind]), bool(plants_params.breakout_from_load),
            np.int64(n_steps), float(dt), np.int64(ctrl_every), np.int64(out_every), np.int64(fz["mode"]),
            fz["codes"], fz["in_kind"], fz["in_par"], fz["in_count"], fz["ant"], fz["conn"], fz["rule_w"],
-           fz["live"], fz["live_rows"], fz["sets"], fz["y"], float(fz["mid"]), fz["lut_lo"], fz["lut_hi"],
+           fz["live"], fz["live_rows"], fz["sets"], fz["win_lo"], fz["win_hi"], fz["y"], float(fz["mid"]),
+           fz["lut_lo"], fz["lut_hi"],
            fz["lut"], states, signals, reason, end_time, breakout_time, extrema, end_step, carry)
     if progress is not None:
         progress(1.0)
