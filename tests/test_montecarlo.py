@@ -362,3 +362,35 @@ def test_killed_worker_is_reported_and_the_study_resumes(tmp_path):
     runs = _runs(out)
     assert len(runs) == n and list(runs["run"]) == list(range(n))
     assert list(runs["seed"]) == run_seeds(8, 0, n)
+
+
+@pytest.mark.slow
+def test_physical_mode_study_is_batch_size_independent(tmp_path):
+    table = {
+        "seabed.breakout_factor": {"dist": "uniform", "low": 0.25, "high": 0.45},
+        "physical.hull.drag_heave": {"dist": "truncnormal", "mean": 1.2, "sd": 0.24, "low": 0.6, "high": 2.4},
+        "physical.valves.discharge_coefficient": {"dist": "truncnormal", "mean": 0.65, "sd": 0.05, "low": 0.5, "high": 0.8},
+    }
+    sc = _scenario(table, duration=30.0)
+    try:
+        from refloat.run import run_batch
+
+        run_batch(_with_mode_physical(sc), [_with_mode_physical(sc)])
+    except (ImportError, NotImplementedError, RefloatError) as exc:
+        pytest.skip(f"physical mode not available: {exc}")
+    plan = montecarlo_plan(sc, 6, 11, mode="physical")
+    assert plan.scenario.mode == "physical" and set(plan.active_uncertainty) == set(table)
+    a = run_study(plan, tmp_path / "a", figures=False)
+    b = run_study(plan, tmp_path / "b", batch_size=4, figures=False)
+    assert a["n_runs"] == b["n_runs"] == 6
+    runs = _runs(tmp_path / "a")
+    pd.testing.assert_frame_equal(runs, _runs(tmp_path / "b"))
+    assert runs["physical.hull.drag_heave"].nunique() == 6
+
+
+def _with_mode_physical(sc):
+    from refloat.scenario import Scenario
+
+    data = sc.model_dump()
+    data["mode"] = "physical"
+    return Scenario.model_validate(data)
