@@ -143,6 +143,17 @@ def test_unsupported_supervisor_is_refused():
         paper_numba.compile_supervisor(paper_supervisor().replace(integration="trapezoid"))
 
 
+def test_unsupported_supervisor_falls_back_to_numpy(tmp_path, caplog):
+    from refloat.fuzzy import write_fis
+
+    path = tmp_path / "bisector.fis"
+    write_fis(paper_supervisor().replace(defuzz_method="bisector"), path)
+    with caplog.at_level("INFO", logger="refloat.run"):
+        a, b = both(simulation={"duration_s": 20.0}, controller={"supervisor": {"fis_file": str(path)}})
+    assert "using the numpy engine" in caplog.text
+    assert_same(a, b)
+
+
 def test_missing_numba_says_how_to_install(monkeypatch):
     real_import = builtins.__import__
 
