@@ -11,8 +11,8 @@ reports impossible or doubtful plans:
   run cannot do what it is for - the bags cannot hold the breakout gas at the seabed, or
   the gas on board is less than the breakout needs;
 * warnings (:class:`PhysicalPlanWarning` through :func:`warnings.warn`) when it may work
-  badly - purge capacity below the Boyle expansion at the ascent limit, an inflow limit
-  that takes longer than the simulated time, a valve lag too short for the time step.
+  badly - purge capacity below the Boyle expansion at the ascent limit near the target,
+  a valve lag too short for the time step.
 
 ``run_batch`` calls it with ``strict=False``: errors are then also issued as warnings
 and the run goes on to a defined ``termination_reason`` (``supply_exhausted``,
@@ -256,11 +256,14 @@ def check_physical_plan(scenario, strict=False):
             f"bags: {len(bags)} bags hold {capacity:.2f} m³ but breakout at {depth:g} m needs {v_need:.2f} m³ "
             f"((1 + k_p) G = {f_need / 1000:.1f} kN); add bags or reduce seabed.breakout_factor"
         )
-    budget = ph.supply.mass_kg + sum(c.mass_kg for c in ph.supply.charges)
+    # the reservoir blows down only to the bag pressure: m_s (1 - p_bag / p_s0) is deliverable
+    usable = ph.supply.mass_kg * max(0.0, 1.0 - p_sea / ph.supply.pressure_pa)
+    budget = usable + sum(c.mass_kg for c in ph.supply.charges)
     if budget < m_need:
         errors.append(
-            f"physical.supply.mass_kg: {budget:.0f} kg of gas on board but breakout at {depth:g} m needs "
-            f"{m_need:.0f} kg; raise physical.supply.mass_kg or add physical.supply.charges"
+            f"physical.supply.mass_kg: {budget:.0f} kg of gas can be delivered at {depth:g} m "
+            f"({ph.supply.mass_kg:g} kg at {ph.supply.pressure_pa / 1e5:g} bar blow down to {p_sea / 1e5:.1f} bar) "
+            f"but breakout needs {m_need:.0f} kg; raise physical.supply.mass_kg or pressure_pa, or add charges"
         )
     # purge capacity against the Boyle expansion at the ascent limit, near the target
     # (where the expansion rate is largest) with the bags at their neutral fill
@@ -279,12 +282,6 @@ def check_physical_plan(scenario, strict=False):
             f"physical.valves.diameter_m: {len(bags)} purge valves of {ph.valves.diameter_m:g} m vent "
             f"{flow:.2f} m³/s at {d_t:g} m but the Boyle expansion at {w_lim:g} m/s is {expansion:.2f} m³/s; "
             "the ascent cannot be held below the limit - use larger valves"
-        )
-    inflow = min(ph.supply.max_inflow_kg_s, s.actuators.max_fill_rate_m3_s * rho_g)
-    if inflow > 0 and m_need / inflow > s.simulation.duration_s:
-        notes.append(
-            f"physical.supply.max_inflow_kg_s: filling {m_need:.0f} kg at {inflow:.2f} kg/s takes "
-            f"{m_need / inflow:.0f} s, longer than simulation.duration_s = {s.simulation.duration_s:g} s"
         )
     dt = ph.time_step_s or s.simulation.time_step_s
     if ph.valves.time_constant_s < 0.4 * dt:

@@ -74,7 +74,8 @@ ASSUMED choices (besides those of PHYSICS.md section 12; see ``docs/physical-mod
   corner touching is only contact).
 * Residual suction (S4) acts vertically at the origin.
 * Breakout progress counts from when the uplift first exceeds S0 (S5, physical mode).
-* ``supply_exhausted``: the reservoir is empty, no charge is left to burn, and the hull
+* ``supply_exhausted``: the reservoir is empty or down to the bag pressure (the rest of
+  its gas cannot flow into the bags), no charge is left to burn, and the hull
   is still on the seabed with an uplift that cannot complete the breakout before the end
   of the simulation.
 * The current is horizontal (no vertical component) and updated every
@@ -151,7 +152,7 @@ def state_names(n_bags):
 #: State names of the default six-bag layout (the batch's model object carries its own).
 STATE_NAMES = state_names(6)
 #: Columns that must stay finite (t_breakout, last, is +inf until breakout).
-CONTINUOUS = slice(0, len(STATE_NAMES) - 1)
+CONTINUOUS = slice(0, -1)
 
 
 @dataclass(frozen=True)
@@ -695,7 +696,11 @@ def update_discrete(t, x, p, keys=None):
     # supply exhausted with the hull still held and the breakout out of reach
     exhausted = np.zeros_like(attached)
     if attached.any():
-        empty = x[:, SUPPLY] <= 1e-9
+        # empty: nothing left, or the reservoir no longer above the bag pressure (its check
+        # valve holds the rest: that gas is on board but cannot be delivered at this depth)
+        p_s = np.ravel(reservoir_pressure(x[:, SUPPLY:SUPPLY + 1], p.supply_volume, p.supply_temperature,
+                                          p.molar_mass, p.z_factor))
+        empty = (x[:, SUPPLY] <= 1e-9) | (p_s <= pres.max(axis=1) * (1.0 + 1e-6))
         if p.charge_mass.size:
             left = (p.charge_mass - generator_mass_released(t, p.charge_fire, p.charge_burn, p.charge_mass)).sum(axis=-1)
             empty = empty & (np.ravel(left) <= 1e-9)
@@ -868,7 +873,7 @@ class PhysicalModel:
         self.params = p
         self.keys = keys
         self.STATE_NAMES = state_names(p.n_bags)
-        self.CONTINUOUS = slice(0, len(self.STATE_NAMES) - 1)
+        self.CONTINUOUS = CONTINUOUS
         self.rhs = rhs
         self.observe = observe
 

@@ -1,0 +1,308 @@
+"""Physical-mode plant: invariants with written-down tolerances, events, bad input, acceptance.
+
+The invariants drive :mod:`refloat.models.physical` directly through the solver with
+hand controllers (constant commands), so they test the plant and not the controllers.
+"""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from refloat.errors import RefloatError
+from refloat.models import physical as ph
+from refloat.physics.gas import ambient_pressure
+from refloat.physics.valves import orifice_mass_flow
+from refloat.scenario import load_scenario
+from refloat.scenario_physical import PhysicalPlanWarning, check_physical_plan
+from refloat.simulate import integrate
+
+DEFINED = {"end_time", "surfaced", "resettled", "supply_exhausted"}
+
+
+def _scenario(depth=250, **over):
+    base = {"mode": "physical"}
+    from refloat.scenario import _merge
+
+    return load_scenario(f"velayudhan2018-{depth}m", _merge(base, over))
+
+
+class _Hold:
+    """Constant commands [fill_rate, purge_opening]."""
+
+    sample_time = 0.1
+
+    def __init__(self, fill=0.0, purge=0.0):
+        self.fill, self.purge = fill, purge
+
+    def __call__(self, t, x):
+        u = np.column_stack([np.full(x.shape[0], self.fill), np.full(x.shape[0], self.purge)])
+        return u, {}
+
+
+def _free_state(p, depth, volume, theta=0.0):
+    """A vessel released at ``depth`` with ``volume`` of gas split over the bags."""
+    x = ph.initial_state(p, 1, 0.0)
+    x[:, ph.DEPTH] = depth
+    x[:, ph.ATTACHED] = 0.0
+    x[:, ph.THETA] = theta
+    x[:, -1] = -1e9  # broken out long ago: no residual suction
+    d_top, _, _ = ph._bag_geometry(x, p)
+    v_j = np.minimum(volume * p.bag_vmax / p.bag_vmax.sum(), p.bag_vmax)
+    pres = ambient_pressure(d_top + v_j / p.bag_area, p.rho, p.gravity, p.p_atm)
+    from refloat.physics.gas import gas_mass
+
+    x[:, ph.N_FIXED:ph.N_FIXED + p.n_bags] = gas_mass(v_j, pres, p.temperature, p.molar_mass)
+    return ph.update_discrete(0.0, x, p)[0]
+
+
+def _run(p, x0, duration, controller=None, dt=0.1):
+    model = ph.PhysicalModel(p)
+    return integrate(model, p, x0, controller or _Hold(), duration, dt, dt, ())
+
+
+def _bag_volumes(states, p):
+    out = []
+    for x in states:
+        x = x[None, :]
+        d_top, _, _ = ph._bag_geometry(x, p)
+        _, _, vol, pres, _ = ph._bag_state(x, p, d_top)
+        out.append((vol[0], pres[0], d_top[0]))
+    return out
+
+
+def test_gas_mass_conserved_with_valves_shut():
+    """Every valve shut, partial bags: sum of bag gas masses constant to 1e-9 relative."""
+    sc = _scenario()
+    p = ph.params_from_scenario(sc)
+    x0 = _free_state(p, 150.0, 8.3)  # a little above neutral (8.06 m³): rises, bags stay partial
+    res = _run(p, x0, 40.0)
+    masses = res.states[0, :, ph.N_FIXED:ph.N_FIXED + p.n_bags].sum(axis=1)
+    assert res.states[0, -1, ph.DEPTH] < 149.0  # it moved
+    assert res.states[0, :, ph.MAX_FILL].max() < 0.99  # and no bag filled up
+    np.testing.assert_allclose(masses, masses[0], rtol=1e-9)
+    assert res.states[0, -1, ph.SPILLED] == 0.0
+    assert res.states[0, -1, ph.SUPPLY] == pytest.approx(p.initial_supply, rel=1e-12)
+
+
+def test_partial_open_bag_follows_boyle():
+    """A partial open bag: p_interface V constant (isothermal Boyle) to 1e-9 along the ascent."""
+    sc = _scenario()
+    p = ph.params_from_scenario(sc)
+    x0 = _free_state(p, 150.0, 8.3)
+    res = _run(p, x0, 40.0)
+    vols = _bag_volumes(res.states[0, ::100], p)
+    pv = np.array([v * pr for v, pr, _ in vols])  # (n_samples, n_bags)
+    np.testing.assert_allclose(pv, np.broadcast_to(pv[0], pv.shape), rtol=1e-9)
+    v0, v1 = vols[0][0], vols[-1][0]
+    assert np.all(v1 > v0 * 1.01)  # it did expand
+
+
+def test_full_open_bag_keeps_volume_and_spills():
+    """Full open bags rising: V = V_max to 1e-9; the spilled mass equals the mass lost to 1e-6."""
+    sc = _scenario()
+    p = ph.params_from_scenario(sc)
+    x0 = _free_state(p, 150.0, float(p.capacity))
+    res = _run(p, x0, 40.0)
+    vols = _bag_volumes(res.states[0, ::50], p)
+    for v, _, _ in vols:
+        np.testing.assert_allclose(v, p.bag_vmax, rtol=1e-9)
+    m = res.states[0, :, ph.N_FIXED:ph.N_FIXED + p.n_bags].sum(axis=1)
+    spilled = res.states[0, -1, ph.SPILLED]
+    assert spilled > 1.0
+    assert m[0] - m[-1] == pytest.approx(spilled, rel=1e-6)
+
+
+def test_free_ascent_terminal_speed_is_drag_balance():
+    """Symmetric full bags: ascent rate = root of 1/2 rho C_D A w^2 + c_w w = B - W to 0.5 %."""
+    sc = _scenario(bags={"lift_x_m": 0.0}, physical={"bag_centre_x_m": 0.0})
+    p = ph.params_from_scenario(sc)
+    x0 = _free_state(p, 200.0, float(p.capacity))
+    res = _run(p, x0, 40.0)
+    x = res.states[0, -1][None, :]
+    d_top, _, _ = ph._bag_geometry(x, p)
+    m, _, vol, _, _ = ph._bag_state(x, p, d_top)
+    lift = float(ph._lift(x, p, vol, m)[0, 0])
+    area = p.cd_z * p.breadth * p.length + p.cd_bag * p.bag_area.sum()
+    a, b = 0.5 * p.rho * area, p.c_w
+    w_term = (-b + math.sqrt(b * b + 4 * a * lift)) / (2 * a)
+    ascent = -x[0, ph.W]
+    assert abs(x[0, ph.THETA]) < 1e-9
+    assert ascent == pytest.approx(w_term, rel=5e-3)
+
+
+def test_small_angle_pitch_period():
+    """No drag or damping, neutral gas: pitch period = 2 pi sqrt(I_total / K) to 0.5 %."""
+    sc = _scenario(bags={"lift_x_m": 0.0},
+                   physical={"bag_centre_x_m": 0.0, "hull": {"drag_heave": 0.0, "drag_bag": 0.0, "linear_damping_fraction": 0.0}})
+    p = ph.params_from_scenario(sc)
+    # neutral gas at 150 m, then a 1 degree pitch
+    from refloat.models.paper import neutral_volume, params_from_scenario
+
+    v_n = float(neutral_volume(150.0, params_from_scenario(sc)))
+    x0 = _free_state(p, 150.0, v_n, theta=math.radians(1.0))
+    res = _run(p, x0, 60.0, dt=0.05)
+    theta = res.states[0, :, ph.THETA]
+    t = res.time
+    up = np.nonzero((theta[:-1] < 0) & (theta[1:] >= 0))[0]
+    crossings = t[up] - theta[up] * (t[up + 1] - t[up]) / (theta[up + 1] - theta[up])
+    period = np.mean(np.diff(crossings))
+    x = x0
+    d_top, _, _ = ph._bag_geometry(x, p)
+    m, _, vol, pres, _ = ph._bag_state(x, p, d_top)
+    f_bag = p.gravity * (p.rho * vol - m)
+    rg = p.rho * p.gravity
+    # metacentric restoring of the bags above CO, less the Boyle moment: a bag at x_j rises by
+    # x_j theta and grows by rho g V_j / (p_j + rho g V_j / A) per metre (exact d/dz of G4)
+    k = -float((p.bag_z * f_bag).sum()) - float((rg * rg * vol * p.bag_x**2 / (pres + rg * vol / p.bag_area)).sum())
+    inertia = p.inertia + p.i_ay + float((m * (p.bag_x**2 + p.bag_z**2)).sum())
+    assert period == pytest.approx(2 * math.pi * math.sqrt(inertia / k), rel=5e-3)
+
+
+@pytest.mark.parametrize("ratio, n", [(0.6, 1.0), (1.5, 2.0)])
+def test_constant_uplift_breakout_time(ratio, n):
+    """Held gas, constant uplift S: breakout after t_ref (S_ref/S)^n, to one step (0.1 s)."""
+    sc = _scenario(physical={"seabed": {"breakout_exponent": n, "release_time_constant_s": 0.0}})
+    p = ph.params_from_scenario(sc)
+    from refloat.models.paper import neutral_volume, params_from_scenario
+
+    pp = params_from_scenario(sc)
+    volume = float(neutral_volume(p.water_depth, pp, ratio * p.s_ref))
+    x0 = ph.initial_state(p, 1, volume)
+    x0 = ph.update_discrete(0.0, x0, p)[0]
+    x = x0[None, 0]
+    d_top, _, _ = ph._bag_geometry(x, p)
+    m, _, vol, _, _ = ph._bag_state(x, p, d_top)
+    s = float(ph._lift(x, p, vol, m)[0, 0])
+    expected = p.t_ref * (p.s_ref / s) ** n
+    res = _run(p, x0, expected + 5.0)
+    assert res.breakout_time[0] == pytest.approx(expected, abs=0.11)
+
+
+def test_immediate_breakout_above_threshold():
+    """Uplift above 2 k_p G (k_p = 0.1 so that the bags can hold it): breakout at the first step."""
+    sc = _scenario(seabed={"breakout_factor": 0.1})
+    p = ph.params_from_scenario(sc)
+    from refloat.models.paper import neutral_volume, params_from_scenario
+
+    volume = float(neutral_volume(p.water_depth, params_from_scenario(sc), 2.05 * p.s_ref))
+    x0 = ph.initial_state(p, 1, min(volume, float(p.capacity)))
+    res = _run(p, x0, 1.0)
+    assert res.breakout_time[0] == pytest.approx(0.1)
+
+
+def test_orifice_flow_both_regimes_closed_form():
+    """Orifice law against the closed forms V3 (subsonic) and V4 (choked), to 1e-12."""
+    cd, area, temp, molar, gamma = 0.65, 0.0314, 283.0, 0.028965, 1.4
+    r_s = 8.314462618 / molar
+    p_up = 3.0e6
+    for r in (0.95, 0.7):
+        expected = cd * area * p_up * math.sqrt(2 * gamma / ((gamma - 1) * r_s * temp)) * math.sqrt(
+            r ** (2 / gamma) - r ** ((gamma + 1) / gamma))
+        assert float(orifice_mass_flow(p_up, r * p_up, area, cd, temp, molar, gamma)) == pytest.approx(expected, rel=1e-12)
+    choked = cd * area * p_up * math.sqrt(gamma / (r_s * temp)) * (2 / (gamma + 1)) ** ((gamma + 1) / (2 * (gamma - 1)))
+    for r in (0.5, 0.2):
+        assert float(orifice_mass_flow(p_up, r * p_up, area, cd, temp, molar, gamma)) == pytest.approx(choked, rel=1e-12)
+
+
+def test_purge_flow_in_the_plant_is_the_small_dp_orifice():
+    """A full open bag, valve open: purge = C_d A sqrt(2 rho_g dp), dp = (rho - rho_g) g h, to 1 %."""
+    sc = _scenario()
+    p = ph.params_from_scenario(sc)
+    x = _free_state(p, 100.0, float(p.capacity))
+    x[:, ph.N_FIXED + p.n_bags:ph.N_FIXED + 2 * p.n_bags] = 1.0
+    f = ph.flows(x, np.array([[0.0, 1.0]]), p)
+    d_top, _, _ = ph._bag_geometry(x, p)
+    _, _, vol, _, rho_g = ph._bag_state(x, p, d_top)
+    dp = (p.rho - rho_g) * p.gravity * vol / p.bag_area
+    expected = (p.valve_cd * p.valve_area * np.sqrt(2 * rho_g * dp)).sum()
+    assert float(f["purge_kg_s"][0]) == pytest.approx(float(expected), rel=1e-2)
+
+
+def test_supply_exhausted_is_a_defined_end():
+    """A supply smaller than the breakout needs: warned before the run, ends as supply_exhausted."""
+    from refloat.run import run_scenario
+
+    sc = _scenario(physical={"supply": {"mass_kg": 150.0}}, simulation={"duration_s": 400.0})
+    with pytest.raises(RefloatError, match="physical.supply.mass_kg"):
+        check_physical_plan(sc, strict=True)
+    with pytest.warns(PhysicalPlanWarning, match="physical.supply.mass_kg"):
+        res = run_scenario(sc)
+    assert res.summary["termination_reason"] == "supply_exhausted"
+    # what is left sits at the bag pressure and cannot flow: 150 kg x 26.2 / 200 bar ~ 19.6 kg
+    assert res.summary["gas_remaining_kg"] == pytest.approx(150.0 * 26.2 / 200.0, rel=0.02)
+
+
+def test_bags_too_small_reported_and_run_defined():
+    """Four bags cannot hold the breakout gas: error names 'bags'; the run still ends defined, no NaN."""
+    from refloat.run import run_scenario
+
+    sc = _scenario(bags={"count": 4}, simulation={"duration_s": 300.0})
+    with pytest.raises(RefloatError, match=r"^bags: 4 bags hold 7\.\d\d m³"):
+        check_physical_plan(sc, strict=True)
+    with pytest.warns(PhysicalPlanWarning):
+        res = run_scenario(sc)
+    assert res.summary["termination_reason"] in DEFINED
+    assert res.summary["breakout_time_s"] is None
+    assert np.isfinite(res.simulation.states[..., ph.CONTINUOUS]).all()
+
+
+def test_valves_that_cannot_purge_warned():
+    """1 cm purge valves: the plan check names physical.valves.diameter_m."""
+    sc = _scenario(physical={"valves": {"diameter_m": 0.01}})
+    with pytest.warns(PhysicalPlanWarning, match="physical.valves.diameter_m"):
+        problems = check_physical_plan(sc)
+    assert problems and problems[0].startswith("physical.valves.diameter_m")
+
+
+def test_packaged_scenarios_pass_the_plan_check():
+    for d in (250, 300, 350):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert check_physical_plan(_scenario(d)) == []
+
+
+def test_run_independent_of_batch():
+    """Sensor noise and currents are drawn per run seed: a run's result does not depend on its batch."""
+    from refloat.run import run_batch
+
+    sc = _scenario(simulation={"duration_s": 30.0},
+                   physical={"current": {"speed_m_s": 0.1, "speed_sigma_m_s": 0.05, "direction_sigma_deg": 10.0}})
+    both = run_batch(sc, [sc, sc], "supervisor", seeds=[3, 7])
+    alone = run_batch(sc, [sc], "supervisor", seeds=[7])
+    np.testing.assert_array_equal(both.simulation.states[1], alone.simulation.states[0])
+    assert not np.array_equal(both.simulation.states[0], both.simulation.states[1])
+
+
+def test_counter_normals_are_standard():
+    keys = ph.seed_keys(range(2000))
+    z = np.concatenate([ph.counter_normals(keys, 1, k, 3).ravel() for k in range(20)])
+    assert abs(z.mean()) < 0.02 and abs(z.std() - 1.0) < 0.02
+
+
+def test_uncontrolled_baseline_is_unsafe():
+    """Inflate to breakout and hold: the ascent exceeds 0.6 m/s or it broaches."""
+    from refloat.compare import verdict
+    from refloat.run import run_scenario
+
+    sc = _scenario(simulation={"duration_s": 700.0})
+    s = run_scenario(sc, "uncontrolled").summary
+    assert s["max_ascent_rate_m_s"] > 0.6 or s["termination_reason"] == "surfaced"
+    assert verdict(s, sc).startswith("UNSAFE")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("depth", [250, 300, 350])
+def test_physical_acceptance(depth):
+    """The supervisor through the hardware: no broaching, < 0.6 m/s, < 15 deg, target reached and held."""
+    from refloat.run import run_scenario
+
+    s = run_scenario(_scenario(depth)).summary
+    assert s["termination_reason"] == "end_time"
+    assert s["overshoot_m"] <= 0.5
+    assert s["max_ascent_rate_m_s"] < 0.6
+    assert s["max_abs_pitch_deg"] < 15.0
+    assert s["time_to_target_s"] is not None
+    for key in ("gas_injected_kg", "gas_vented_kg", "gas_remaining_kg", "max_bag_fill_fraction", "horizontal_drift_m"):
+        assert s[key] is not None and math.isfinite(s[key])
