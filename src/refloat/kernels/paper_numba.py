@@ -87,6 +87,8 @@ _STATE: dict = {}
 
 
 # ---------------------------------------------------------------------------- packing
+
+
 def _per_run(value, n_runs, name):
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -252,6 +254,8 @@ def compile_supervisor(system):
 
 
 # ---------------------------------------------------------------------------- kernel
+
+
 def _clip(v, lo, hi):  # np.clip semantics (NaN passes through)
     if v < lo:
         return lo
@@ -740,6 +744,8 @@ def _kernel():
 
 
 # ---------------------------------------------------------------------------- entry point
+
+
 def simulate_paper_numba(design_scenario, plants_params, controller, x0, duration, dt, output_interval,
                          signal_names=(), progress=None):
     """Paper-mode closed loop of a batch in the numba kernel; same result as the numpy engine.
