@@ -76,3 +76,20 @@ def test_systems_and_tables_pickle(tmp_path):
     np.testing.assert_array_equal(sup2.evaluate(x), sup.evaluate(x))
     np.testing.assert_array_equal(lut2.evaluate(x), lut.evaluate(x))
     assert "49 rule(s)" in repr(sup) and len(repr(lut)) < 200
+
+
+def test_describe_and_plots_on_other_shapes(tmp_path):
+    one = FuzzySystem("one", "mamdani", (Variable("x", (0, 1), (MF("A", "trimf", (0, 1, 1)),)),),
+                      (Variable("y", (0, 1), (MF("B", "trimf", (0, 0, 1)),)),),
+                      (Rule((-1,), (1,), weight=0.5, connective=2),))
+    assert "if x is not A then y is B (weight 0.5)" in describe(one)
+    out = plot_surface(one, tmp_path / "curve.png", units={"x": "m", "y": "m/s"}, resolution=11)
+    assert out.exists()
+    tsk = FuzzySystem("tsk", "sugeno", one.inputs,
+                      (Variable("z", (0, 2), (MF("c", "constant", (1,)), MF("l", "linear", (2, 0)))),),
+                      (Rule((1,), (2,)), Rule((0,), (1,))))
+    text = describe(tsk)
+    assert "sugeno" in text and "if (always) then z is c" in text
+    assert len(plot_membership(tsk).axes) == 1  # Sugeno outputs are not fuzzy sets
+    with pytest.raises(ValueError, match="input_indices"):
+        plot_surface(paper_supervisor(), tmp_path / "bad.png", input_indices=(0, 5))
