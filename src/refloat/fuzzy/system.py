@@ -169,9 +169,9 @@ class FuzzySystem:
         Implication ``min``/``prod`` (Mamdani only; ignored by Sugeno, as MATLAB).
     agg_method : str
         Aggregation ``max``/``sum``/``probor`` (Mamdani only).
-    defuzz_method : str
+    defuzz_method : str, optional
         ``centroid``/``bisector``/``mom``/``som``/``lom`` (Mamdani) or
-        ``wtaver``/``wtsum`` (Sugeno).
+        ``wtaver``/``wtsum`` (Sugeno); default ``centroid`` or ``wtaver``.
     n_points : int
         Number of output samples (MATLAB's ``NumSamplePoints``, default 101); for
         ``integration="midpoint"`` it is fuzzylite's resolution (number of cells).
@@ -193,7 +193,7 @@ class FuzzySystem:
     or_method: str = "max"
     imp_method: str = "min"
     agg_method: str = "max"
-    defuzz_method: str = "centroid"
+    defuzz_method: str | None = None
     n_points: int = 101
     integration: str = "discrete"
     _compiled: dict = field(default=None, init=False, repr=False, compare=False)
@@ -203,6 +203,8 @@ class FuzzySystem:
         object.__setattr__(self, "outputs", tuple(self.outputs))
         object.__setattr__(self, "rules", tuple(self.rules))
         object.__setattr__(self, "kind", str(self.kind).lower())
+        if self.defuzz_method is None:  # MATLAB's defaults (mamfis / sugfis)
+            object.__setattr__(self, "defuzz_method", "wtaver" if self.kind == "sugeno" else "centroid")
         self._validate()
         object.__setattr__(self, "_compiled", self._compile())
 
