@@ -306,3 +306,31 @@ def test_physical_acceptance(depth):
     assert s["time_to_target_s"] is not None
     for key in ("gas_injected_kg", "gas_vented_kg", "gas_remaining_kg", "max_bag_fill_fraction", "horizontal_drift_m"):
         assert s[key] is not None and math.isfinite(s[key])
+
+
+def test_fused_open_bag_state_matches_the_physics_functions():
+    """The right-hand side's fused open-bag formulas equal the library functions to 1e-12."""
+    from refloat.physics import bags as bp
+    from refloat.physics.valves import open_bag_valve_pressures
+
+    sc = _scenario()
+    p = ph.params_from_scenario(sc)
+    rng = np.random.default_rng(1)
+    x = np.repeat(ph.initial_state(p, 1, 0.0), 50, axis=0)
+    x[:, ph.DEPTH] = rng.uniform(5, 300, 50)
+    x[:, ph.THETA] = rng.uniform(-0.2, 0.2, 50)
+    x[:, ph.N_FIXED:ph.N_FIXED + p.n_bags] = rng.uniform(0, 120, (50, p.n_bags))
+    d_top, _, _ = ph._bag_geometry(x, p)
+    m, _, vol, pres, rho_g, p_top, zrt, (p_up, p_dn) = ph._open_bags_fast(x, p, d_top)
+    m_ref = x[:, ph.N_FIXED:ph.N_FIXED + p.n_bags]
+    v_ref, m_ret, _ = bp.open_bag_spill(m_ref, d_top, p.bag_area, p.bag_vmax, p.temperature, p.molar_mass)
+    assert np.all(vol <= p.bag_vmax) and (vol == p.bag_vmax).any() and (vol < p.bag_vmax).any()
+    np.testing.assert_allclose(vol, v_ref, rtol=1e-12)
+    pr_ref = bp.open_bag_pressure(v_ref, d_top, p.bag_area)
+    np.testing.assert_allclose(pres, pr_ref, rtol=1e-12)
+    up_ref, dn_ref = open_bag_valve_pressures(pr_ref, rho_g, v_ref / p.bag_area, d_top)
+    np.testing.assert_allclose(p_up, up_ref, rtol=1e-12)
+    np.testing.assert_allclose(p_dn, dn_ref, rtol=1e-12)
+    full = bp.open_bag_full_mass(d_top, p.bag_area, p.bag_vmax, p.temperature, p.molar_mass)
+    np.testing.assert_allclose((p_top + p.rho * p.gravity * p.bag_vmax / p.bag_area) * p.bag_vmax / zrt, full,
+                               rtol=1e-12)

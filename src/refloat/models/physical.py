@@ -375,6 +375,22 @@ def _col(x, i):
     return x[:, i:i + 1]
 
 
+def _weighted_sums(values, *weights):
+    """Sums over the bag axis of ``values`` and ``values * w`` per weight, shape (n, 1 + len(weights)).
+
+    One matrix product for the common case of bag arrays shared by the batch.
+    """
+    if all(np.ndim(w) <= 1 for w in weights):
+        n_b = values.shape[1]
+        mat = np.empty((n_b, 1 + len(weights)))
+        mat[:, 0] = 1.0
+        for k, w in enumerate(weights):
+            mat[:, k + 1] = w
+        return values @ mat
+    return np.concatenate([values.sum(axis=1, keepdims=True)]
+                          + [(values * w).sum(axis=1, keepdims=True) for w in weights], axis=1)
+
+
 def _bag_geometry(x, p):
     """Depths of bag tops [m] and their rates [m/s], shape (n, n_bags), plus cos/sin of pitch (n, 1)."""
     depth, theta = _col(x, DEPTH), _col(x, THETA)
@@ -411,13 +427,39 @@ def _bag_state(x, p, d_top):
     return m, temp, vol, pres, rho_g
 
 
-def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g):
+def _open_bags_fast(x, p, d_top):
+    """All-open-bag state for the right-hand side: the G4 root, G4 pressure, G7 density and the
+    V1 valve pressures with the water pressure at the bag tops computed once.
+
+    The same formulas as :func:`refloat.physics.bags.open_bag_volume`,
+    :func:`~refloat.physics.bags.open_bag_pressure`, :func:`refloat.physics.gas.gas_density`
+    and :func:`refloat.physics.valves.open_bag_valve_pressures` (checked against them in
+    ``tests/test_physical_mode.py``), fused to avoid recomputing p_w(d_top).
+    """
+    n_b = p.n_bags
+    m = x[:, N_FIXED:N_FIXED + n_b]
+    temp = _temperature(d_top, p)
+    zrt = p.z_factor * (R_UNIVERSAL / p.molar_mass) * temp
+    rg = p.rho * p.gravity
+    p_top = p.p_atm + rg * d_top
+    c = zrt * np.maximum(m, 0.0)
+    vol = np.minimum(2.0 * c / (p_top + np.sqrt(p_top * p_top + (4.0 * rg) * c / p.bag_area)), p.bag_vmax)
+    h = vol / p.bag_area
+    pres = p_top + rg * h
+    rho_g = pres / zrt
+    p_up = pres - rho_g * p.gravity * h
+    return m, temp, vol, pres, rho_g, p_top, zrt, (p_up, p_top)
+
+
+def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=None):
     """Injected, purged and relieved mass flows per bag [kg/s] and the supply rate (A1-A4, V1-V7)."""
     n_b = p.n_bags
     a = x[:, N_FIXED + n_b:N_FIXED + 2 * n_b]
     ms = _col(x, SUPPLY)
     # purge valves (V1-V5): open bags from the gas-column overpressure, closed from the bag pressure
-    if p.all_open:
+    if valve_pressures is not None:
+        p_up, p_dn = valve_pressures
+    elif p.all_open:
         p_up, p_dn = open_bag_valve_pressures(pres, rho_g, vol / p.bag_area, d_top, p.rho, p.gravity, p.p_atm)
     else:
         pu_o, pd_o = open_bag_valve_pressures(pres, rho_g, vol / p.bag_area, d_top, p.rho, p.gravity, p.p_atm)
@@ -481,16 +523,23 @@ def rhs(t, x, u, p):
     """
     n_b = p.n_bags
     d_top, c, s = _bag_geometry(x, p)
-    m, temp, vol, pres, rho_g = _bag_state(x, p, d_top)
-    inflow, purge, relief, supply_rate, _ = _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g)
+    if p.all_open:
+        m, temp, vol, pres, rho_g, p_top, zrt, vp = _open_bags_fast(x, p, d_top)
+        inflow, purge, relief, supply_rate, _ = _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, vp)
+    else:
+        m, temp, vol, pres, rho_g = _bag_state(x, p, d_top)
+        inflow, purge, relief, supply_rate, _ = _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g)
     depth, w, q, uu = _col(x, DEPTH), _col(x, W), _col(x, Q), _col(x, U)
     free = 1.0 - _col(x, ATTACHED)
     z_rate = free * (w * c - uu * s)  # d(depth)/dt (R2)
     top_rate = z_rate - free * q * (p.bag_x * c + p.bag_z * s)
     net = inflow - purge - relief
     if p.all_open:
-        spill = bagphys.open_bag_spill_rate(m, net, d_top, top_rate, p.bag_area, p.bag_vmax, temp, p.molar_mass,
-                                            p.z_factor, 1e-9, p.rho, p.gravity, p.p_atm)
+        # open_bag_spill_rate (G5 as a rate) with p_w(d_top) reused
+        rg = p.rho * p.gravity
+        m_full = (p_top + rg * p.bag_vmax / p.bag_area) * p.bag_vmax / zrt
+        dm_full = rg * p.bag_vmax * top_rate / zrt
+        spill = np.where(m >= m_full * (1.0 - 1e-9), np.maximum(net - dm_full, 0.0), 0.0)
     elif p.any_closed and not p.bag_open.any():
         spill = 0.0
     else:
@@ -502,9 +551,10 @@ def rhs(t, x, u, p):
     f_bag = bagphys.bag_buoyancy(vol, m, p.rho, g)
     hull_b = hull_buoyancy(p.displacement, p.water_depth - depth, p.rho, g, p.compressibility)
     weight = p.m_hull * g
-    lift = hull_b + f_bag.sum(axis=1, keepdims=True) - weight  # net upward force [N]
-    mom_x = p.x_b * hull_b + (p.bag_x * f_bag).sum(axis=1, keepdims=True) - p.x_g * weight
-    mom_z = p.z_b * hull_b + (p.bag_z * f_bag).sum(axis=1, keepdims=True) - p.z_g * weight
+    fsum = _weighted_sums(f_bag, p.bag_x, p.bag_z)  # sum F, sum x F, sum z F in one product
+    lift = hull_b + fsum[:, 0:1] - weight  # net upward force [N]
+    mom_x = p.x_b * hull_b + fsum[:, 1:2] - p.x_g * weight
+    mom_z = p.z_b * hull_b + fsum[:, 2:3] - p.z_g * weight
     fx = lift * s
     fz = -lift * c
     mq = mom_z * s + mom_x * c
@@ -516,7 +566,7 @@ def rhs(t, x, u, p):
     zd, md = crossflow_drag(w_r, q, p.breadth, p.length, p.cd_z, p.rho)
     zb, mb = bag_drag(w_r, q, p.bag_x, p.bag_area, p.cd_bag, p.rho)
     fz = fz + zd + zb.sum(axis=1, keepdims=True) - p.c_w * w_r
-    mq = mq + md + mb.sum(axis=1, keepdims=True) - p.c_q * q
+    mq = mq + md + _weighted_sums(zb, -p.bag_x)[:, 1:2] - p.c_q * q
     # residual suction after breakout (S4), vertical down at the origin
     t_b = x[:, -1:]
     if p.tau_s > 0.0 and np.any((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
@@ -534,9 +584,9 @@ def rhs(t, x, u, p):
             fz = fz - fk * c
             mq = mq + xk * fk * c
     # rigid body + added mass (R1): gas as point masses on the diagonal
-    gas_m = m.sum(axis=1, keepdims=True)
-    mass = p.m_hull + gas_m
-    inertia = p.inertia + p.i_ay + (m * (p.bag_x**2 + p.bag_z**2)).sum(axis=1, keepdims=True)
+    msum = _weighted_sums(m, p.bag_x**2 + p.bag_z**2)  # gas mass and its inertia about CO
+    mass = p.m_hull + msum[:, 0:1]
+    inertia = p.inertia + p.i_ay + msum[:, 1:2]
     mh = p.m_hull
     fz = fz + mh * p.z_g * q * q
     mq = mq - mh * p.z_g * w * q
@@ -575,7 +625,13 @@ def rhs(t, x, u, p):
     dx[:, SPILLED:SPILLED + 1] = (spill + relief).sum(axis=1, keepdims=True) if np.ndim(spill + relief) else 0.0
     dx[:, N_FIXED:N_FIXED + n_b] = net - spill
     a = x[:, N_FIXED + n_b:N_FIXED + 2 * n_b]
-    dx[:, N_FIXED + n_b:N_FIXED + 2 * n_b] = valve_opening_rate(a, u[:, 1:2], p.tau_v, p.valve_rate)
+    if p.all_open:
+        # V6 as valve_opening_rate, without its stop guards: the command is clipped to [0, 1] and
+        # the opening projected onto [0, 1] after every step, so the lag cannot leave the range
+        dx[:, N_FIXED + n_b:N_FIXED + 2 * n_b] = np.clip((np.clip(u[:, 1:2], 0.0, 1.0) - a) / p.tau_v,
+                                                         -p.valve_rate, p.valve_rate)
+    else:
+        dx[:, N_FIXED + n_b:N_FIXED + 2 * n_b] = valve_opening_rate(a, u[:, 1:2], p.tau_v, p.valve_rate)
     return dx
 
 
@@ -675,7 +731,10 @@ def update_discrete(t, x, p, keys=None):
             excess = np.where(p.bag_open, excess, 0.0)
         x[:, ms] -= excess
         x[:, SPILLED] += excess.sum(axis=1)
-    m, temp, vol, pres, rho_g = _bag_state(x, p, d_top)
+    if p.all_open:
+        m, temp, vol, pres, rho_g = _open_bags_fast(x, p, d_top)[:5]
+    else:
+        m, temp, vol, pres, rho_g = _bag_state(x, p, d_top)
     x[:, VOLUME] = vol.sum(axis=1)
     np.maximum(x[:, MAX_FILL], (vol / p.bag_vmax).max(axis=1), out=x[:, MAX_FILL])
     lift = _lift(x, p, vol, m)[:, 0]
