@@ -606,9 +606,13 @@ def _make_executor(executor=None, scheduler=None, workers=1):
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise RefloatError(f"--scheduler {scheduler}: cannot connect ({exc.__class__.__name__}); check the address and that 'dask scheduler' is running") from None
-        return _Pool(client.get_executor(), owned=False, closer=client.close)
+        pool = _Pool(client.get_executor(), owned=False, closer=client.close)
+        pool.n_workers = max(1, sum(client.nthreads().values()))  # threads of the cluster now
+        return pool
     if workers and workers > 1:
-        return _Pool(cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint), owned=True)
+        pool = _Pool(cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint), owned=True)
+        pool.n_workers = workers
+        return pool
     return _InProcess()
 
 
@@ -626,7 +630,8 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
         Output folder (created; resumed when it holds the same study).
     batch_size : int, optional
         Runs per chunk (one vectorised solver call each); default
-        ``min(1000, ceil(N / workers))``. Does not change the results.
+        ``min(1000, ceil(N / workers))`` with the local workers or the cluster's threads.
+        Does not change the results.
     executor : concurrent.futures.Executor, optional
         Where chunks run (e.g. ``distributed.Client(...).get_executor()``).
     scheduler : str, optional
@@ -660,13 +665,15 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
     study_hash = plan.study_hash
     _write_json_atomic(out / "study.json", plan.describe(), keep_if_same=True)
     done = _scan_chunks(chunk_dir, study_hash, plan.n_runs)
+    if batch_size is not None and int(batch_size) < 1:
+        raise RefloatError(f"--batch-size: must be at least 1 (got {batch_size})")
+    reused = sum(b - a for a, b, _ in done)
     n_workers = max(1, int(workers or 1))
+    pool = _make_executor(executor, scheduler, n_workers) if reused < plan.n_runs else _InProcess()
+    n_workers = max(n_workers, getattr(pool, "n_workers", 1))
     if batch_size is None:
         batch_size = min(1000, max(1, math.ceil(plan.n_runs / n_workers)))
-    if int(batch_size) < 1:
-        raise RefloatError(f"--batch-size: must be at least 1 (got {batch_size})")
     tasks = _missing_ranges(plan.groups, done, int(batch_size))
-    reused = sum(b - a for a, b, _ in done)
     scenario_json = plan.scenario.model_dump(mode="json")
     payloads = []
     for gi, a, b in tasks:
@@ -679,7 +686,6 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
     runs_done = reused
     if progress is not None:
         progress(runs_done, plan.n_runs)
-    pool = _make_executor(executor, scheduler, n_workers) if payloads else _InProcess()
     computed = 0
     interrupted = False
     try:
