@@ -334,3 +334,15 @@ def test_fused_open_bag_state_matches_the_physics_functions():
     full = bp.open_bag_full_mass(d_top, p.bag_area, p.bag_vmax, p.temperature, p.molar_mass)
     np.testing.assert_allclose((p_top + p.rho * p.gravity * p.bag_vmax / p.bag_area) * p.bag_vmax / zrt, full,
                                rtol=1e-12)
+
+
+def test_batch_of_different_plants():
+    """Plants differing in k_p and water temperature run in one batch, each as it would alone."""
+    from refloat.run import run_batch
+
+    a = _scenario(simulation={"duration_s": 20.0})
+    b = _scenario(simulation={"duration_s": 20.0}, seabed={"breakout_factor": 0.2}, site={"water_temperature_k": 278.0})
+    both = run_batch(a, [a, b], "supervisor", seeds=[0, 0])
+    alone = run_batch(a, [b], "supervisor", seeds=[0])
+    np.testing.assert_allclose(both.simulation.states[1], alone.simulation.states[0], rtol=1e-12, atol=1e-12)
+    assert not np.allclose(both.simulation.states[0], both.simulation.states[1])

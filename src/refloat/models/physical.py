@@ -339,6 +339,8 @@ def params_from_scenario(scenario):
 _RUN_ARRAYS = {"current_mean", "current_sigma"}  # (2,) vectors: stacked to (n_runs, 2)
 _BAG_FIELDS = {"bag_x", "bag_z", "bag_len", "bag_area", "bag_vmax", "bag_sling", "bag_open"}
 _CHARGE_FIELDS = {"charge_fire", "charge_burn", "charge_mass"}
+#: Sampling and integration settings shared by a batch.
+_BATCH_FIELDS = {"time_step", "duration", "sensor_dt", "current_interval", "rate_tau"}
 
 
 def stack_params(params_list):
@@ -361,7 +363,7 @@ def stack_params(params_list):
                 values[f.name] = stacked
             else:
                 raise ValueError(f"{f.name}: cannot vary within one batch")
-        elif isinstance(items[0], (bool, np.bool_, int)) or f.name in ("time_step", "duration"):
+        elif isinstance(items[0], (bool, np.bool_, int)) or f.name in _BATCH_FIELDS:
             if len(set(items)) > 1:
                 raise ValueError(f"{f.name}: cannot vary within one batch")
             values[f.name] = items[0]
@@ -401,7 +403,7 @@ def _bag_geometry(x, p):
 
 
 def _temperature(d_top, p):
-    if p.poly_n == 1.0:
+    if np.all(p.poly_n == 1.0):
         return p.temperature
     p_top = ambient_pressure(d_top, p.rho, p.gravity, p.p_atm)
     p_ref = p.p_atm + p.rho * p.gravity * p.water_depth
@@ -569,13 +571,13 @@ def rhs(t, x, u, p):
     mq = mq + md + _weighted_sums(zb, -p.bag_x)[:, 1:2] - p.c_q * q
     # residual suction after breakout (S4), vertical down at the origin
     t_b = x[:, -1:]
-    if p.tau_s > 0.0 and np.any((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
+    if np.any(p.tau_s > 0.0) and np.any((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
         resid = free * residual_suction(t, t_b, _col(x, S_BREAK), p.tau_s)
         fx = fx - resid * s
         fz = fz + resid * c
     # keel contact (S6) at x = +/- L/2 on the origin's level
     half = 0.5 * p.length
-    if p.k_contact > 0.0 and np.any((free > 0.0) & (depth + half * np.abs(s) > p.water_depth)):
+    if np.any(p.k_contact > 0.0) and np.any((free > 0.0) & (depth + half * np.abs(s) > p.water_depth)):
         for xk in (half, -half):
             pen = depth - xk * s - p.water_depth
             pen_rate = z_rate - free * xk * c * q
@@ -900,7 +902,7 @@ class Sensors:
         p = self.p
         if t - self.last >= p.sensor_dt - 1e-9:
             k = int(round(t / p.sensor_dt))
-            normals = counter_normals(self.keys, _STREAM_SENSOR, k)[:, 0] if p.sigma_p > 0 else 0.0
+            normals = counter_normals(self.keys, _STREAM_SENSOR, k)[:, 0] if np.any(p.sigma_p > 0) else 0.0
             d = pressure_depth(x[:, DEPTH], normals, p.sigma_p, p.resolution_p, 0.0, p.rho, p.gravity, p.p_atm)
             d = np.ravel(d) if np.ndim(d) else d
             if np.isfinite(self.last):
