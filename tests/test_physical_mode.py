@@ -346,3 +346,51 @@ def test_batch_of_different_plants():
     alone = run_batch(a, [b], "supervisor", seeds=[0])
     np.testing.assert_allclose(both.simulation.states[1], alone.simulation.states[0], rtol=1e-12, atol=1e-12)
     assert not np.allclose(both.simulation.states[0], both.simulation.states[1])
+
+
+def test_closed_bags_relieve_at_the_set_overpressure():
+    """Closed bags rising full, valves shut: the relief vents, overpressure stays within set + band."""
+    sc = _scenario(bags={"kind": "closed"})
+    p = ph.params_from_scenario(sc)
+    assert p.any_closed and not p.all_open
+    x0 = _free_state(p, 150.0, float(p.capacity) * 0.99)
+    res = _run(p, x0, 40.0)
+    assert res.states[0, -1, ph.SPILLED] > 1.0  # relieved gas
+    m = res.states[0, :, ph.N_FIXED:ph.N_FIXED + p.n_bags].sum(axis=1)
+    assert m[0] - m[-1] == pytest.approx(res.states[0, -1, ph.SPILLED], rel=1e-6)
+    for x in res.states[0, ::50]:
+        x = x[None, :]
+        d_top, _, _ = ph._bag_geometry(x, p)
+        _, _, vol, pres, _ = ph._bag_state(x, p, d_top)
+        over = pres - ambient_pressure(d_top, p.rho, p.gravity, p.p_atm)
+        assert np.all(over <= p.relief_set + p.relief_band + 1.0)
+
+
+def test_generator_charge_feeds_the_supply():
+    """A 300 kg charge burning 15 s into the plenum: reservoir + injected + unburnt = 100 + 300 kg."""
+    sc = _scenario(physical={"supply": {"mass_kg": 100.0, "charges": [{"mass_kg": 300.0, "burn_time_s": 15.0,
+                                                                         "fire_time_s": 5.0}]}})
+    p = ph.params_from_scenario(sc)
+    x0 = ph.update_discrete(0.0, ph.initial_state(p, 1, 0.0), p)[0]
+    res = _run(p, x0, 60.0, _Hold(fill=0.1))
+    st = res.states[0]
+    from refloat.physics.supply import generator_mass_released
+
+    unburnt = 300.0 - generator_mass_released(res.time, 5.0, 15.0, 300.0)
+    total = st[:, ph.SUPPLY] + st[:, ph.INJECTED] + unburnt
+    # exact after the burn; during it RK4 sees the switch at t_fire one stage early
+    # (k4 of the step ending at t_fire): at most m_c / t_burn * dt / 6 = 0.33 kg
+    assert total[-1] == pytest.approx(400.0, rel=1e-9)
+    assert np.all(np.abs(total - 400.0) <= 300.0 / 15.0 * 0.1 / 6.0 + 1e-9)
+    assert st[-1, ph.INJECTED] > 150.0
+
+
+def test_surge_and_current_drift():
+    """Surge on with a 0.3 m/s current: the hull drifts with the current while it rises, finite states."""
+    sc = _scenario(physical={"hull": {"surge": True}, "current": {"speed_m_s": 0.3}})
+    p = ph.params_from_scenario(sc)
+    x0 = _free_state(p, 150.0, 8.6)
+    res = _run(p, x0, 60.0)
+    st = res.states[0]
+    assert np.isfinite(st[:, ph.CONTINUOUS]).all()
+    assert st[-1, ph.DRIFT] > 5.0 and st[-1, ph.DEPTH] < 149.0
