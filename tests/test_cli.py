@@ -175,3 +175,14 @@ def test_set_overrides_a_field_and_is_validated(runner, tmp_path):
     res = runner.invoke(main, ["run", str(path), "--out", str(tmp_path / "o2"), "--set", "seabed.breakout_factr=0.45"])
     assert res.exit_code == 2 and "did you mean 'breakout_factor'" in res.output
     assert not (tmp_path / "o2").exists()
+
+
+def test_reproduction_table_keeps_the_paper_column_apart_from_paper_mode():
+    from refloat.reproduce import comparison_rows, markdown_table
+
+    summary = {"time_to_target_s": 1598.0, "overshoot_m": 0.0, "max_ascent_rate_m_s": 0.398, "max_abs_pitch_deg": 12.3,
+               "required_lift_force_n": 103341.7, "breakout_time_s": 100.0, "steady_state_error_m": 0.3}
+    rows = comparison_rows({"paper": {"case": summary}, "physical": {"case": dict(summary, max_ascent_rate_m_s=0.47)}})
+    text = markdown_table(rows, ["paper", "physical"])
+    assert "| case | max ascent rate [m/s] (limit 0.6) | 0.45 | 0.40 | 0.47 |" in text
+    assert "refloat (paper mode) | refloat (physical mode)" in text

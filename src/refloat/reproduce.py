@@ -43,15 +43,16 @@ def comparison_rows(results_by_mode):
     Returns
     -------
     list of dict
-        One row per (scenario, metric) with the paper's value and one column per mode.
+        One row per (scenario, metric): ``paper_value`` (what [V18] reports) and one
+        ``refloat_<mode>`` column per mode.
     """
     rows = []
     names = next(iter(results_by_mode.values())).keys()
     for name in names:
         for key, label, paper in _ROWS:
-            row = {"scenario": name, "metric": key, "label": label, "paper": paper}
+            row = {"scenario": name, "metric": key, "label": label, "paper_value": paper}
             for mode, by_name in results_by_mode.items():
-                row[mode] = by_name[name].get(key)
+                row[f"refloat_{mode}"] = by_name[name].get(key)
             rows.append(row)
     return rows
 
@@ -85,7 +86,7 @@ def markdown_table(rows, modes):
     sep = "|---|---|---|" + "---|" * len(modes)
     lines = [head, sep]
     for r in rows:
-        lines.append(f"| {r['scenario']} | {r['label']} | {r['paper']} | " + " | ".join(_fmt(r[m]) for m in modes) + " |")
+        lines.append(f"| {r['scenario']} | {r['label']} | {r['paper_value']} | " + " | ".join(_fmt(r[f"refloat_{m}"]) for m in modes) + " |")
     return "\n".join(lines) + "\n"
 
 
