@@ -380,6 +380,53 @@ def _mf_value(kind, par, v, all_gauss):
         fall = (d - v) / (d - c) if c != d else 0.0
     return _nanmin(rise, fall)
 
+def _pairwise_sum(a, b, product):
+    """sum(a) (or sum(a * b)) in numpy's pairwise order for up to 128 terms (8 partial sums),
+    so that the centroid's area is bit-identical to ``mu.sum(axis=1)``; longer grids are
+    summed in order."""
+    n = a.shape[0]
+    if n < 8 or n > 128:
+        res = 0.0
+        for i in range(n):
+            res += a[i] * b[i] if product else a[i]
+        return res
+    r0 = a[0] * b[0] if product else a[0]
+    r1 = a[1] * b[1] if product else a[1]
+    r2 = a[2] * b[2] if product else a[2]
+    r3 = a[3] * b[3] if product else a[3]
+    r4 = a[4] * b[4] if product else a[4]
+    r5 = a[5] * b[5] if product else a[5]
+    r6 = a[6] * b[6] if product else a[6]
+    r7 = a[7] * b[7] if product else a[7]
+    i = 8
+    stop = n - n % 8
+    while i < stop:
+        if product:
+            r0 += a[i] * b[i]
+            r1 += a[i + 1] * b[i + 1]
+            r2 += a[i + 2] * b[i + 2]
+            r3 += a[i + 3] * b[i + 3]
+            r4 += a[i + 4] * b[i + 4]
+            r5 += a[i + 5] * b[i + 5]
+            r6 += a[i + 6] * b[i + 6]
+            r7 += a[i + 7] * b[i + 7]
+        else:
+            r0 += a[i]
+            r1 += a[i + 1]
+            r2 += a[i + 2]
+            r3 += a[i + 3]
+            r4 += a[i + 4]
+            r5 += a[i + 5]
+            r6 += a[i + 6]
+            r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i] * b[i] if product else a[i]
+        i += 1
+    return res
+
+
 def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, live, live_rows, sets, y,
                  mid, mu, w, acc, bw, win_lo, win_hi):
     n_in = in_count.shape[0]
@@ -477,11 +524,8 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
                     acc[p] = acc[p] * (1.0 - wr * row[p])
         for p in range(n_p):
             acc[p] = 1.0 - acc[p]
-    num = 0.0
-    den = 0.0
-    for p in range(n_p):
-        den += acc[p]
-        num += acc[p] * y[p]
+    den = _pairwise_sum(acc, acc, False)
+    num = _pairwise_sum(acc, y, True)
     if not den > 0.0:
         return mid
     return num / den
@@ -717,8 +761,8 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
 
 #: Helpers compiled (and cached on disk) by :func:`_build`; module-level functions, not
 #: closures, so that numba's cache index does not depend on the process.
-_HELPERS = ("_clip", "_nanmax", "_nanmin", "_rhs", "_rk4", "_update_discrete", "_mf_value", "_fuzzy_exact",
-            "_fuzzy_lut", "_pid_step", "_controller")
+_HELPERS = ("_clip", "_nanmax", "_nanmin", "_rhs", "_rk4", "_update_discrete", "_mf_value", "_pairwise_sum",
+            "_fuzzy_exact", "_fuzzy_lut", "_pid_step", "_controller")
 
 prange = range  # numba.prange once built
 
