@@ -199,7 +199,7 @@ def compile_supervisor(system):
     from refloat.fuzzy import FuzzySystem, LookupTable
 
     empty_i = np.zeros(1, dtype=np.int64)
-    fz = dict(mode=0, codes=np.zeros(5, dtype=np.int64), in_kind=np.zeros((1, 1), dtype=np.int64),
+    fz = dict(mode=0, codes=np.zeros(6, dtype=np.int64), in_kind=np.zeros((1, 1), dtype=np.int64),
               in_par=np.zeros((1, 1, 4)), in_count=empty_i, ant=np.zeros((1, 1), dtype=np.int64),
               conn=empty_i, rule_w=np.zeros(1), live=empty_i, live_rows=empty_i,
               sets=np.zeros((1, 1)), win_lo=np.zeros((1, 1), dtype=np.int64),
@@ -239,7 +239,9 @@ def compile_supervisor(system):
     fz.update(
         mode=1,
         codes=np.array([_AND[system.and_method], _OR[system.or_method], _IMP[system.imp_method],
-                        _AGG[system.agg_method], int(np.all(np.asarray(spec["sets"]) <= 1.0))], dtype=np.int64),
+                        _AGG[system.agg_method], int(np.all(np.asarray(spec["sets"]) <= 1.0)),
+                        int(system.n_inputs == 2 and all(r.connective == 1 and min(r.antecedent) > 0
+                                                         for r in rules))], dtype=np.int64),
         in_kind=kinds, in_par=pars, in_count=counts,
         ant=np.array([r.antecedent for r in rules], dtype=np.int64).reshape(len(rules), system.n_inputs)
         if rules else np.zeros((0, system.n_inputs), dtype=np.int64),
@@ -441,6 +443,14 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
     and_c, or_c, imp_c, agg_c = codes[0], codes[1], codes[2], codes[3]
     n_rules = ant.shape[0]
     total_w = 0.0
+    if codes[5] == 1:  # two inputs, AND rules without NOT or don't care: the same arithmetic, no branches
+        for r in range(n_rules):
+            g0 = mu[0, ant[r, 0] - 1]
+            g1 = mu[1, ant[r, 1] - 1]
+            s = (_nanmin(g0, g1) if and_c == 0 else g0 * g1) * rule_w[r]
+            w[r] = s
+            total_w += s
+        n_rules = 0
     for r in range(n_rules):
         is_and = conn[r] == 1
         op = and_c if is_and else or_c
