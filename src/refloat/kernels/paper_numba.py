@@ -22,14 +22,17 @@ Every number is read from the Python objects (:class:`~refloat.models.paper.Pape
 with scalar or per-run fields, the controller, its SMC, PID and supervisor) into flat
 arrays, so the kernel is compiled once (and cached on disk) for every scenario.
 
-Results agree with the numpy engine to round-off (~1e-15 relative per operation): the
-expressions are the same, but numpy's ``matmul`` (BLAS), pairwise sums and SIMD
-``exp``/``cos`` may round differently. The kernel aggregates the rules as the numpy
-fuzzy engine does for one sample (probor as ``1 - prod(1 - v)``, rules grouped by
-consequent set; ``max`` over the rules of a set first, which is exact); for larger
-batches the engine switches to other, equivalent orders (its numba kernel folds
-``a + v - a v`` in file order, as MATLAB's ``fis.c``), so a batch's numpy reference
-differs from its single runs by round-off too.
+Results agree with the numpy engine to round-off: the expressions are the same, in the
+same order, but numpy's ``matmul`` (BLAS dot products of the SMC and of the centroid's
+moment) and its SIMD ``exp``/``cos`` may round differently (the 2000 s paper case agrees
+to ~1e-16 in the states). The kernel aggregates the rules as the numpy fuzzy engine does
+for one sample (probor as ``1 - prod(1 - v)``, rules grouped by consequent set; ``max``
+over the rules of a set first, which is exact) and sums the centroid's area in numpy's
+pairwise order; for larger batches the engine switches to other, equivalent orders (its
+numba kernel folds ``a + v - a v`` in file order, as MATLAB's ``fis.c``), so a batch's
+numpy reference differs from its single runs by round-off too. The probor product skips
+the rules and grid points whose factor ``1 - v`` is exactly 1 (``v <= 2**-54``), which
+changes no bit.
 
 Supported supervisors: a Mamdani :class:`~refloat.fuzzy.FuzzySystem` with one output,
 ``gaussmf``/``trimf``/``trapmf`` inputs (any output sets: they are sampled on the grid
