@@ -394,3 +394,35 @@ def test_surge_and_current_drift():
     st = res.states[0]
     assert np.isfinite(st[:, ph.CONTINUOUS]).all()
     assert st[-1, ph.DRIFT] > 5.0 and st[-1, ph.DEPTH] < 149.0
+
+
+def test_fast_paths_match_the_physics_functions():
+    """Fused purge flow and the no-root cross-flow drag equal the library functions to 1e-12."""
+    from refloat.physics.drag import crossflow_drag
+
+    sc = _scenario()
+    p = ph.params_from_scenario(sc)
+    rng = np.random.default_rng(2)
+    p_dn = rng.uniform(1e5, 4e6, (40, 6))
+    p_up = p_dn * rng.uniform(1.0, 2.5, (40, 6))  # both regimes and zero overpressure
+    p_up[0] = p_dn[0]
+    a = rng.uniform(0, 1, (40, 6))
+    ref = orifice_mass_flow(p_up, p_dn, a * p.valve_area, p.valve_cd, p.temperature, p.molar_mass, p.gamma)
+    np.testing.assert_allclose(ph._purge_flow_fast(p_up, p_dn, a, p.temperature, p), ref, rtol=1e-12, atol=1e-300)
+    w = rng.uniform(-1, 1, (40, 1))
+    q = rng.uniform(-0.05, 0.05, (40, 1))
+    x = np.zeros((40, len(ph.state_names(6))))
+    x[:, ph.W], x[:, ph.Q], x[:, ph.ATTACHED] = w[:, 0], q[:, 0], 0.0
+    x[:, ph.DEPTH] = 100.0
+    x[:, ph.N_FIXED:ph.N_FIXED + 6] = 30.0
+    x[:, -1] = -1e9
+    u = np.zeros((40, 2))
+    zd, md = crossflow_drag(w, q, p.breadth, p.length, p.cd_z, p.rho)
+    # the rhs uses the direct branch when no run has a zero-velocity point on the hull
+    keep = np.abs(w[:, 0]) >= np.abs(q[:, 0]) * 3.0
+    k_d = 0.5 * p.rho * p.cd_z * p.breadth
+    zf = -k_d * np.sign(w) * (w * w * p.length + q * q * p.length**3 / 12.0)
+    mf = k_d * (-np.abs(w) * q * p.length**3 / 6.0)
+    np.testing.assert_allclose(zf[keep], zd[keep], rtol=1e-12)
+    np.testing.assert_allclose(mf[keep], md[keep], rtol=1e-12)
+    assert np.isfinite(ph.rhs(0.0, x, u, p)).all()

@@ -453,6 +453,20 @@ def _open_bags_fast(x, p, d_top):
     return m, temp, vol, pres, rho_g, p_top, zrt, (p_up, p_top)
 
 
+def _purge_flow_fast(p_up, p_dn, a, temp, p):
+    """Purge-valve mass flow of open bags [kg/s]: :func:`refloat.physics.valves.orifice_mass_flow`
+    (V3/V4 with the V5 check valve) for p_up >= p_dn > 0, which holds for open bags (the
+    overpressure (rho - rho_g) g h is never negative), with the scalar factors folded."""
+    gamma = p.gamma
+    r_cr = (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
+    x = np.clip(1.0 - p_dn / p_up, 0.0, 1.0 - r_cr)
+    log_r = np.log1p(-x)
+    psi = np.exp((2.0 / gamma) * log_r) * -np.expm1(((gamma - 1.0) / gamma) * log_r)
+    r_s = R_UNIVERSAL / p.molar_mass
+    k = p.valve_cd * p.valve_area * np.sqrt(2.0 * gamma / ((gamma - 1.0) * r_s * temp))
+    return (k * np.clip(a, 0.0, 1.0)) * p_up * np.sqrt(psi)
+
+
 def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=None):
     """Injected, purged and relieved mass flows per bag [kg/s] and the supply rate (A1-A4, V1-V7)."""
     n_b = p.n_bags
@@ -467,7 +481,9 @@ def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=Non
         pu_o, pd_o = open_bag_valve_pressures(pres, rho_g, vol / p.bag_area, d_top, p.rho, p.gravity, p.p_atm)
         pu_c, pd_c = closed_bag_valve_pressures(pres, d_top, p.rho, p.gravity, p.p_atm)
         p_up, p_dn = np.where(p.bag_open, pu_o, pu_c), np.where(p.bag_open, pd_o, pd_c)
-    if a.any():
+    if a.any() and valve_pressures is not None:
+        purge = _purge_flow_fast(p_up, p_dn, a, temp, p)
+    elif a.any():
         purge = orifice_mass_flow(p_up, p_dn, np.clip(a, 0.0, 1.0) * p.valve_area, p.valve_cd, temp, p.molar_mass,
                                   p.gamma)
     else:
@@ -565,7 +581,14 @@ def rhs(t, x, u, p):
     # nu_r = nu - nu_c as refloat.physics.environment.relative_velocity, with cos/sin reused
     u_r, w_r = uu - (uc * c - wc * s), w - (uc * s + wc * c)
     # drag (H3) and linear damping (H4)
-    zd, md = crossflow_drag(w_r, q, p.breadth, p.length, p.cd_z, p.rho)
+    half_l = 0.5 * p.length
+    if np.all(np.abs(w_r) >= np.abs(q) * half_l):
+        # no zero-velocity point on the hull: crossflow_drag's polynomial branch, evaluated directly
+        k_d = 0.5 * p.rho * p.cd_z * p.breadth
+        zd = -k_d * np.sign(w_r) * (w_r * w_r * p.length + q * q * p.length**3 / 12.0)
+        md = k_d * (-np.abs(w_r) * q * p.length**3 / 6.0)
+    else:
+        zd, md = crossflow_drag(w_r, q, p.breadth, p.length, p.cd_z, p.rho)
     zb, mb = bag_drag(w_r, q, p.bag_x, p.bag_area, p.cd_bag, p.rho)
     fz = fz + zd + zb.sum(axis=1, keepdims=True) - p.c_w * w_r
     mq = mq + md + _weighted_sums(zb, -p.bag_x)[:, 1:2] - p.c_q * q
