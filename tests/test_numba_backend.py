@@ -128,7 +128,7 @@ def test_kernel_inference_matches_the_engine(system):
     x = np.vstack([rng.uniform(-1, 1, (300, 2)), [[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0], [-0.5, 0.5]]])
     ref = system.evaluate(x)[:, 0]
     mu = np.empty((2, fz["in_kind"].shape[1]))
-    w, acc, bw = np.empty(max(len(system.rules), 1)), np.empty(fz["y"].size), np.empty(len(fz["sets"]))
+    w, acc, bw = np.empty(max(len(system.rules), 1)), np.empty(fz["sets"].shape[1]), np.empty(len(fz["sets"]))
     got = np.array([paper_numba._fuzzy_exact(a, b, fz["codes"], fz["in_kind"], fz["in_par"], fz["in_count"],
                                              fz["ant"], fz["conn"], fz["rule_w"], fz["live"], fz["live_rows"],
                                              fz["sets"], fz["y"], fz["mid"], mu, w, acc, bw, fz["win_lo"],

@@ -161,21 +161,24 @@ def _input_mf_arrays(system):
     return kinds, pars, counts
 
 
-def _windows(sets, levels=56):
-    """Per set and level j, the index range outside which the set is <= 2**(j - 54).
+def _windows(sets, levels=56, align=8):
+    """Per set and level j, an index range outside which the set is <= 2**(j - 54).
 
     A rule of strength w < 2**-j implies (prod) values w mu <= 2**-54 outside it, and
     1 - v rounds to 1 exactly for v <= 2**-54, so the probor product may skip those
-    points without changing a bit. Empty ranges have lo > hi.
+    points without changing a bit. The ranges are widened to whole blocks of ``align``
+    points (``sets`` is padded with zeros to a multiple of it): the extra factors are 1
+    too, and the loops have no scalar remainder. Empty ranges have lo > hi.
     """
-    n_sets, n_p = sets.shape
+    n_sets, n_pad = sets.shape
     lo = np.zeros((n_sets, levels), dtype=np.int64)
-    hi = np.full((n_sets, levels), n_p - 1, dtype=np.int64)
+    hi = np.full((n_sets, levels), n_pad - 1, dtype=np.int64)
     for s_i in range(n_sets):
         for j in range(levels):
             above = np.flatnonzero(sets[s_i] > 2.0 ** (j - 54))
             if above.size:
-                lo[s_i, j], hi[s_i, j] = above[0], above[-1]
+                lo[s_i, j] = above[0] // align * align
+                hi[s_i, j] = min(above[-1] // align * align + align - 1, n_pad - 1)
             else:
                 lo[s_i, j], hi[s_i, j] = 1, 0
     return lo, hi
@@ -237,7 +240,9 @@ def compile_supervisor(system):
     # sample), each with its set row
     spec = system._compiled["outputs"][0]
     rules = system.rules
-    sets = np.ascontiguousarray(spec["sets"], dtype=float).reshape(-1, spec["y"].size)
+    n_p = spec["y"].size
+    sets = np.zeros((len(spec["groups"]), -(-n_p // 8) * 8))  # padded with zeros to whole blocks of 8
+    sets[:, :n_p] = np.asarray(spec["sets"], dtype=float).reshape(-1, n_p)
     win_lo, win_hi = _windows(sets)
     fz.update(
         mode=1,
@@ -385,11 +390,10 @@ def _mf_value(kind, par, v, all_gauss):
         fall = (d - v) / (d - c) if c != d else 0.0
     return _nanmin(rise, fall)
 
-def _pairwise_sum(a, b, product):
-    """sum(a) (or sum(a * b)) in numpy's pairwise order for up to 128 terms (8 partial sums),
-    so that the centroid's area is bit-identical to ``mu.sum(axis=1)``; longer grids are
-    summed in order."""
-    n = a.shape[0]
+def _pairwise_sum(a, b, product, n):
+    """sum(a[:n]) (or of a * b) in numpy's pairwise order for up to 128 terms (8 partial
+    sums), so that the centroid's area is bit-identical to ``mu.sum(axis=1)``; longer
+    grids are summed in order."""
     if n < 8 or n > 128:
         res = 0.0
         for i in range(n):
@@ -513,7 +517,7 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
                 for p in range(n_p):
                     acc[p] += wr * row[p]
     else:  # probor: 1 - prod_r (1 - imp(w_r, mu)), as the engine computes one sample
-        for p in range(n_p):
+        for p in range(acc.shape[0]):
             acc[p] = 1.0
         for k in range(live.shape[0]):
             wr = w[live[k]]
@@ -537,8 +541,8 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
                     acc[p] = acc[p] * (1.0 - wr * row[p])
         for p in range(n_p):
             acc[p] = 1.0 - acc[p]
-    den = _pairwise_sum(acc, acc, False)
-    num = _pairwise_sum(acc, y, True)
+    den = _pairwise_sum(acc, acc, False, n_p)
+    num = _pairwise_sum(acc, y, True, n_p)
     if not den > 0.0:
         return mid
     return num / den
@@ -663,7 +667,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
         pid = PID[i]
         mu = np.empty((in_kind.shape[0], n_mf))
         w = np.empty(max(ant.shape[0], 1))
-        acc = np.empty(y.shape[0])
+        acc = np.empty(sets.shape[1])
         bw = np.empty(max(sets.shape[0], 1))
         cache = np.full(3, np.nan)
         u = np.zeros(2)
@@ -738,7 +742,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
         pid = PID[i]
         mu = np.empty((in_kind.shape[0], n_mf))
         w = np.empty(max(ant.shape[0], 1))
-        acc = np.empty(y.shape[0])
+        acc = np.empty(sets.shape[1])
         bw = np.empty(max(sets.shape[0], 1))
         cache = np.empty(3)
         for c in range(3):
