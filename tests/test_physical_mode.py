@@ -426,3 +426,13 @@ def test_fast_paths_match_the_physics_functions():
     np.testing.assert_allclose(zf[keep], zd[keep], rtol=1e-12)
     np.testing.assert_allclose(mf[keep], md[keep], rtol=1e-12)
     assert np.isfinite(ph.rhs(0.0, x, u, p)).all()
+
+
+def test_batch_with_varied_sensor_noise():
+    """Sensor noise varied per plant (Monte Carlo): measurements stay one per run."""
+    from refloat.run import run_batch
+
+    a = _scenario(simulation={"duration_s": 5.0})
+    b = _scenario(simulation={"duration_s": 5.0}, physical={"sensors": {"pressure_noise_pa": 500.0}})
+    res = run_batch(a, [a, b], "supervisor", seeds=[0, 0])
+    assert res.simulation.states.shape[0] == 2 and np.isfinite(res.simulation.states[..., ph.CONTINUOUS]).all()

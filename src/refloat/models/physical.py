@@ -926,8 +926,9 @@ class Sensors:
         if t - self.last >= p.sensor_dt - 1e-9:
             k = int(round(t / p.sensor_dt))
             normals = counter_normals(self.keys, _STREAM_SENSOR, k)[:, 0] if np.any(p.sigma_p > 0) else 0.0
-            d = pressure_depth(x[:, DEPTH], normals, p.sigma_p, p.resolution_p, 0.0, p.rho, p.gravity, p.p_atm)
-            d = np.ravel(d) if np.ndim(d) else d
+            run = (lambda v: np.ravel(v) if np.ndim(v) else v)  # run-level (n_runs, 1) -> (n_runs,)
+            d = pressure_depth(x[:, DEPTH], normals, run(p.sigma_p), run(p.resolution_p), 0.0, run(p.rho),
+                               run(p.gravity), run(p.p_atm))
             if np.isfinite(self.last):
                 self.rate = ascent_rate_estimate(self.depth, d, p.sensor_dt, self.rate, p.rate_tau)
             self.depth = d
