@@ -527,18 +527,20 @@ def _fuzzy_exact(x0, x1, codes, in_kind, in_par, in_count, ant, conn, rule_w, li
             # outside win[j] = [lo, hi] the set is <= 2**(j - 54), so with w < 2**-j every
             # factor 1 - v there is exactly 1 (min: j = 0); skipping those points is exact
             lo = 0
-            hi = n_p - 1
-            e = math.frexp(wr)[1]  # wr < 2**e
-            if imp_c == 0 or e <= 0:
-                j = 0 if imp_c == 0 else min(-e, win_lo.shape[1] - 1)
+            hi = acc.shape[0] - 1
+            if imp_c == 0 or wr < 1.0:
+                j = 0 if imp_c == 0 else min(-math.frexp(wr)[1], win_lo.shape[1] - 1)  # wr < 2**-j
                 lo = win_lo[live_rows[k], j]
                 hi = win_hi[live_rows[k], j]
+            # views indexed from 0: numba then knows the index is not negative and the loop vectorises
+            a_win = acc[lo:hi + 1]
+            r_win = row[lo:hi + 1]
             if imp_c == 0:
-                for p in range(lo, hi + 1):
-                    acc[p] = acc[p] * (1.0 - min(wr, row[p]))
+                for q in range(a_win.shape[0]):
+                    a_win[q] = a_win[q] * (1.0 - min(wr, r_win[q]))
             else:
-                for p in range(lo, hi + 1):
-                    acc[p] = acc[p] * (1.0 - wr * row[p])
+                for q in range(a_win.shape[0]):
+                    a_win[q] = a_win[q] * (1.0 - wr * r_win[q])
         for p in range(n_p):
             acc[p] = 1.0 - acc[p]
     den = _pairwise_sum(acc, acc, False, n_p)
