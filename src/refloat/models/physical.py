@@ -393,6 +393,11 @@ def _weighted_sums(values, *weights):
                           + [(values * w).sum(axis=1, keepdims=True) for w in weights], axis=1)
 
 
+def _bag_total(v):
+    """Sum over the bag axis, shape (n, 1); a scalar (an inactive flow, 0.0) passes through."""
+    return v.sum(axis=1, keepdims=True) if np.ndim(v) == 2 else v
+
+
 def _bag_geometry(x, p):
     """Depths of bag tops [m] and their rates [m/s], shape (n, n_bags), plus cos/sin of pitch (n, 1)."""
     depth, theta = _col(x, DEPTH), _col(x, THETA)
@@ -487,7 +492,7 @@ def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=Non
         purge = orifice_mass_flow(p_up, p_dn, np.clip(a, 0.0, 1.0) * p.valve_area, p.valve_cd, temp, p.molar_mass,
                                   p.gamma)
     else:
-        purge = np.zeros_like(vol)
+        purge = 0.0
     relief = 0.0
     if p.any_closed:
         relief = np.where(p.bag_open, 0.0, bagphys.relief_valve_mass_flow(
@@ -511,8 +516,8 @@ def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=Non
         total = np.minimum(np.minimum(demand_total, capacity), p.max_inflow) * np.clip(ms / _SUPPLY_TAPER_KG, 0.0, 1.0)
         inflow = demand * (total / np.maximum(demand_total, 1e-12))
     else:
-        total = np.zeros_like(ms)
-        inflow = np.zeros_like(vol)
+        total = 0.0
+        inflow = 0.0
         capacity = None
     supply_rate = -total
     if p.charge_mass.size:
@@ -576,78 +581,81 @@ def rhs(t, x, u, p):
     fx = lift * s
     fz = -lift * c
     mq = mom_z * s + mom_x * c
-    # current and relative velocity (E1, R1)
-    uc, wc = current_components(_col(x, CUR_SPEED), _col(x, CUR_DIR))
-    # nu_r = nu - nu_c as refloat.physics.environment.relative_velocity, with cos/sin reused
-    u_r, w_r = uu - (uc * c - wc * s), w - (uc * s + wc * c)
-    # drag (H3) and linear damping (H4)
-    half_l = 0.5 * p.length
-    if np.all(np.abs(w_r) >= np.abs(q) * half_l):
-        # no zero-velocity point on the hull: crossflow_drag's polynomial branch, evaluated directly
-        k_d = 0.5 * p.rho * p.cd_z * p.breadth
-        zd = -k_d * np.sign(w_r) * (w_r * w_r * p.length + q * q * p.length**3 / 12.0)
-        md = k_d * (-np.abs(w_r) * q * p.length**3 / 6.0)
-    else:
-        zd, md = crossflow_drag(w_r, q, p.breadth, p.length, p.cd_z, p.rho)
-    zb, mb = bag_drag(w_r, q, p.bag_x, p.bag_area, p.cd_bag, p.rho)
-    fz = fz + zd + zb.sum(axis=1, keepdims=True) - p.c_w * w_r
-    mq = mq + md + _weighted_sums(zb, -p.bag_x)[:, 1:2] - p.c_q * q
-    # residual suction after breakout (S4), vertical down at the origin
-    t_b = x[:, -1:]
-    if np.any(p.tau_s > 0.0) and np.any((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
-        resid = free * residual_suction(t, t_b, _col(x, S_BREAK), p.tau_s)
-        fx = fx - resid * s
-        fz = fz + resid * c
-    # keel contact (S6) at x = +/- L/2 on the origin's level
-    half = 0.5 * p.length
-    if np.any(p.k_contact > 0.0) and np.any((free > 0.0) & (depth + half * np.abs(s) > p.water_depth)):
-        for xk in (half, -half):
-            pen = depth - xk * s - p.water_depth
-            pen_rate = z_rate - free * xk * c * q
-            fk = free * keel_contact_force(pen, pen_rate, p.k_contact, p.c_contact)
-            fx = fx + fk * s
-            fz = fz - fk * c
-            mq = mq + xk * fk * c
-    # rigid body + added mass (R1): gas as point masses on the diagonal
-    msum = _weighted_sums(m, p.bag_x**2 + p.bag_z**2)  # gas mass and its inertia about CO
-    mass = p.m_hull + msum[:, 0:1]
-    inertia = p.inertia + p.i_ay + msum[:, 1:2]
-    mh = p.m_hull
-    fz = fz + mh * p.z_g * q * q
-    mq = mq - mh * p.z_g * w * q
-    b = mass + p.m_az
-    e = -mh * p.x_g
-    cc = inertia
     dx = np.zeros_like(x)
-    if p.surge:
-        fx = fx - (mass + p.m_az) * w * q + mh * p.x_g * q * q + surge_drag(u_r, p.breadth, p.height, p.cd_x, p.rho) \
-            - p.c_u * u_r
-        fz = fz + (mass + p.m_ax) * uu * q
-        mq = mq + (p.m_az - p.m_ax) * uu * w - mh * p.x_g * uu * q
-        a11 = mass + p.m_ax
-        d = mh * p.z_g
-        det = a11 * (b * cc - e * e) - b * d * d
-        udot = ((b * cc - e * e) * fx + e * d * fz - b * d * mq) / det
-        wdot = (e * d * fx + (a11 * cc - d * d) * fz - a11 * e * mq) / det
-        qdot = (-b * d * fx - a11 * e * fz + a11 * b * mq) / det
-        dx[:, U:U + 1] = free * udot
+    if not np.any(free > 0.0):  # every hull held by the seabed: no motion to compute (S1)
+        z_rate = 0.0
     else:
-        det = b * cc - e * e
-        wdot = (cc * fz - e * mq) / det
-        qdot = (-e * fz + b * mq) / det
-    dx[:, W:W + 1] = free * wdot
-    dx[:, Q:Q + 1] = free * qdot
-    dx[:, DEPTH:DEPTH + 1] = z_rate
-    dx[:, DRIFT:DRIFT + 1] = free * (uu * c + w * s)
-    dx[:, THETA:THETA + 1] = free * q
+        # current and relative velocity (E1, R1)
+        uc, wc = current_components(_col(x, CUR_SPEED), _col(x, CUR_DIR))
+        # nu_r = nu - nu_c as refloat.physics.environment.relative_velocity, with cos/sin reused
+        u_r, w_r = uu - (uc * c - wc * s), w - (uc * s + wc * c)
+        # drag (H3) and linear damping (H4)
+        half_l = 0.5 * p.length
+        if np.all(np.abs(w_r) >= np.abs(q) * half_l):
+            # no zero-velocity point on the hull: crossflow_drag's polynomial branch, evaluated directly
+            k_d = 0.5 * p.rho * p.cd_z * p.breadth
+            zd = -k_d * np.sign(w_r) * (w_r * w_r * p.length + q * q * p.length**3 / 12.0)
+            md = k_d * (-np.abs(w_r) * q * p.length**3 / 6.0)
+        else:
+            zd, md = crossflow_drag(w_r, q, p.breadth, p.length, p.cd_z, p.rho)
+        zb, mb = bag_drag(w_r, q, p.bag_x, p.bag_area, p.cd_bag, p.rho)
+        fz = fz + zd + zb.sum(axis=1, keepdims=True) - p.c_w * w_r
+        mq = mq + md + _weighted_sums(zb, -p.bag_x)[:, 1:2] - p.c_q * q
+        # residual suction after breakout (S4), vertical down at the origin
+        t_b = x[:, -1:]
+        if np.any(p.tau_s > 0.0) and np.any((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
+            resid = free * residual_suction(t, t_b, _col(x, S_BREAK), p.tau_s)
+            fx = fx - resid * s
+            fz = fz + resid * c
+        # keel contact (S6) at x = +/- L/2 on the origin's level
+        half = 0.5 * p.length
+        if np.any(p.k_contact > 0.0) and np.any((free > 0.0) & (depth + half * np.abs(s) > p.water_depth)):
+            for xk in (half, -half):
+                pen = depth - xk * s - p.water_depth
+                pen_rate = z_rate - free * xk * c * q
+                fk = free * keel_contact_force(pen, pen_rate, p.k_contact, p.c_contact)
+                fx = fx + fk * s
+                fz = fz - fk * c
+                mq = mq + xk * fk * c
+        # rigid body + added mass (R1): gas as point masses on the diagonal
+        msum = _weighted_sums(m, p.bag_x**2 + p.bag_z**2)  # gas mass and its inertia about CO
+        mass = p.m_hull + msum[:, 0:1]
+        inertia = p.inertia + p.i_ay + msum[:, 1:2]
+        mh = p.m_hull
+        fz = fz + mh * p.z_g * q * q
+        mq = mq - mh * p.z_g * w * q
+        b = mass + p.m_az
+        e = -mh * p.x_g
+        cc = inertia
+        if p.surge:
+            fx = fx - (mass + p.m_az) * w * q + mh * p.x_g * q * q + surge_drag(u_r, p.breadth, p.height, p.cd_x, p.rho) \
+                - p.c_u * u_r
+            fz = fz + (mass + p.m_ax) * uu * q
+            mq = mq + (p.m_az - p.m_ax) * uu * w - mh * p.x_g * uu * q
+            a11 = mass + p.m_ax
+            d = mh * p.z_g
+            det = a11 * (b * cc - e * e) - b * d * d
+            udot = ((b * cc - e * e) * fx + e * d * fz - b * d * mq) / det
+            wdot = (e * d * fx + (a11 * cc - d * d) * fz - a11 * e * mq) / det
+            qdot = (-b * d * fx - a11 * e * fz + a11 * b * mq) / det
+            dx[:, U:U + 1] = free * udot
+        else:
+            det = b * cc - e * e
+            wdot = (cc * fz - e * mq) / det
+            qdot = (-e * fz + b * mq) / det
+        dx[:, W:W + 1] = free * wdot
+        dx[:, Q:Q + 1] = free * qdot
+        dx[:, DEPTH:DEPTH + 1] = z_rate
+        dx[:, DRIFT:DRIFT + 1] = free * (uu * c + w * s)
+        dx[:, THETA:THETA + 1] = free * q
     # seabed progress while attached (S1-S2)
     if np.any(free < 1.0):
         dx[:, XI:XI + 1] = (1.0 - free) * breakout_progress_rate(np.maximum(lift, 0.0), p.s_ref, p.t_ref, p.s0,
                                                                  p.n_exp)
     dx[:, SUPPLY:SUPPLY + 1] = supply_rate
-    dx[:, INJECTED:INJECTED + 1] = inflow.sum(axis=1, keepdims=True)
-    dx[:, PURGED:PURGED + 1] = purge.sum(axis=1, keepdims=True)
-    dx[:, SPILLED:SPILLED + 1] = (spill + relief).sum(axis=1, keepdims=True) if np.ndim(spill + relief) else 0.0
+    dx[:, INJECTED:INJECTED + 1] = _bag_total(inflow)
+    dx[:, PURGED:PURGED + 1] = _bag_total(purge)
+    dx[:, SPILLED:SPILLED + 1] = _bag_total(spill + relief)
     dx[:, N_FIXED:N_FIXED + n_b] = net - spill
     a = x[:, N_FIXED + n_b:N_FIXED + 2 * n_b]
     if p.all_open:
@@ -889,11 +897,12 @@ def flows(x, u, p, t=0.0):
     d_top, _, _ = _bag_geometry(x, p)
     m, temp, vol, pres, rho_g = _bag_state(x, p, d_top)
     inflow, purge, relief, _, _ = _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g)
+    n = x.shape[0]
     return {
-        "fill_rate": (inflow / rho_g).sum(axis=1),
-        "purge_rate": (purge / rho_g).sum(axis=1),
-        "inflow_kg_s": inflow.sum(axis=1),
-        "purge_kg_s": purge.sum(axis=1),
+        "fill_rate": np.broadcast_to(_bag_total(inflow / rho_g), (n, 1))[:, 0].copy(),
+        "purge_rate": np.broadcast_to(_bag_total(purge / rho_g), (n, 1))[:, 0].copy(),
+        "inflow_kg_s": np.broadcast_to(_bag_total(inflow), (n, 1))[:, 0].copy(),
+        "purge_kg_s": np.broadcast_to(_bag_total(purge), (n, 1))[:, 0].copy(),
     }
 
 
