@@ -316,11 +316,14 @@ def _machine():
 
 
 def report(paths):
-    doc = {}
+    doc, dates = {}, []
     for p in paths:
         with open(p, encoding="utf-8") as fh:
-            doc.update(json.load(fh))
+            part = json.load(fh)
+        dates.append(f"{part['machine']['date']} ({', '.join(k for k in part if k != 'machine')})")
+        doc.update(part)
     m = doc["machine"]
+    m["date"] = "; ".join(dates)
     lines = ["# Paper-mode benchmark: numpy engine, numba backend, scipy + scikit-fuzzy peer", "",
              f"Machine: `nproc` = {m['nproc']}; {m['date']}; Python {m['python']}, numpy {m['numpy']}, "
              f"numba {m['numba']}, scipy {m['scipy']}, scikit-fuzzy {m['skfuzzy']}. The 2 cores were shared "
@@ -346,7 +349,10 @@ def report(paths):
         nb = b["numba"]
         lines += [f"## Batch of {b['runs']} runs of 2000 s", "",
                   f"Plants sampled from the scenario's default `[uncertainty]` table (setup {b['setup_s']:.1f} s, "
-                  "excluded).", "", "| engine | time for the batch |", "|---|---|",
+                  "excluded); each time is one `run_batch` call (parameters, controller, solver, summaries). "
+                  "Under a load of ~4 on 2 cores the process gets about one core, so the wall time is "
+                  "roughly the CPU time; the CPU time over the thread count is what 2 free cores would take.",
+                  "", "| engine | time for the batch |", "|---|---|",
                   f"| numba, {b['numba_threads']} threads | **{nb['wall_s']:.1f} s** ({nb['cpu_s']:.1f} s CPU, i.e. "
                   f"{nb['cpu_s'] / b['numba_threads']:.1f} s on {b['numba_threads']} free cores; load "
                   f"{nb['load_avg']:.1f}; ends: {nb['reasons']}) |"]
@@ -362,7 +368,8 @@ def report(paths):
         lines += ["## Peer: scipy `solve_ivp` (RK45, rtol 1e-6) + scikit-fuzzy `ControlSystemSimulation` (min-max)", "",
                   f"Simulated {p['duration_s']:g} s in {p['wall_s']:.1f} s wall ({p['cpu_s']:.1f} s CPU, load "
                   f"{p['load_avg']:.1f})" + (f"; **extrapolated** to 2000 s: {p['wall_s_full']:.0f} s "
-                                             "(attached phase as measured, free phase linearly)." if ext else "."),
+                                             "(attached phase as measured, free phase linearly)." if ext
+                                             else ": the full duration, not extrapolated."),
                   f"Supervisor calls {p['supervisor_calls']}, distinct inputs {p['distinct_inputs']}: inputs repeat "
                   "while the hull sits on the seabed (scikit-fuzzy's cache serves them); during the ascent they "
                   "do not.", ""]
