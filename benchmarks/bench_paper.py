@@ -350,8 +350,8 @@ def report(paths):
         lines += [f"## Batch of {b['runs']} runs of 2000 s", "",
                   f"Plants sampled from the scenario's default `[uncertainty]` table (setup {b['setup_s']:.1f} s, "
                   "excluded); each time is one `run_batch` call (parameters, controller, solver, summaries). "
-                  "Under a load of ~4 on 2 cores the process gets about one core, so the wall time is "
-                  "roughly the CPU time; the CPU time over the thread count is what 2 free cores would take.",
+                  f"On the shared machine the numba batch got {nb['cpu_s'] / nb['wall_s']:.1f} cores on average; "
+                  "its CPU time over the thread count is what 2 free cores would take.",
                   "", "| engine | time for the batch |", "|---|---|",
                   f"| numba, {b['numba_threads']} threads | **{nb['wall_s']:.1f} s** ({nb['cpu_s']:.1f} s CPU, i.e. "
                   f"{nb['cpu_s'] / b['numba_threads']:.1f} s on {b['numba_threads']} free cores; load "
