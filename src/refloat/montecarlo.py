@@ -454,12 +454,22 @@ def _ignore_sigint():
 # --- chunk files -------------------------------------------------------------------------------
 
 
+def _file_mode():
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()  # mkstemp creates 0600; results get the usual permissions
+
+
 def _atomic_write(path, writer):
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
         writer(tmp)
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         try:
