@@ -792,7 +792,8 @@ def _build():
     module = globals()
     module["prange"] = numba.prange
     for name in _HELPERS:
-        module[name] = numba.njit(cache=True)(module[name])
+        if not hasattr(module[name], "py_func"):  # not yet a dispatcher
+            module[name] = numba.njit(cache=True)(module[name])
     return numba.njit(parallel=True, cache=True)(_kernel_py)
 
 
