@@ -402,8 +402,7 @@ def _bag_geometry(x, p):
     """Depths of bag tops [m] and their rates [m/s], shape (n, n_bags), plus cos/sin of pitch (n, 1)."""
     depth, theta = _col(x, DEPTH), _col(x, THETA)
     c, s = np.cos(theta), np.sin(theta)
-    d_att = depth - p.bag_x * s + p.bag_z * c
-    d_top = d_att - p.bag_sling - p.bag_len
+    d_top = depth + (p.bag_z * c - p.bag_x * s - (p.bag_sling + p.bag_len))
     return d_top, c, s
 
 
@@ -560,9 +559,12 @@ def rhs(t, x, u, p):
     if p.all_open:
         # open_bag_spill_rate (G5 as a rate) with p_w(d_top) reused
         rg = p.rho * p.gravity
-        m_full = (p_top + rg * p.bag_vmax / p.bag_area) * p.bag_vmax / zrt
-        dm_full = rg * p.bag_vmax * top_rate / zrt
-        spill = np.where(m >= m_full * (1.0 - 1e-9), np.maximum(net - dm_full, 0.0), 0.0)
+        full = m >= (p_top + rg * p.bag_vmax / p.bag_area) * (p.bag_vmax * (1.0 - 1e-9)) / zrt
+        if full.any():
+            dm_full = rg * p.bag_vmax * top_rate / zrt
+            spill = np.where(full, np.maximum(net - dm_full, 0.0), 0.0)
+        else:
+            spill = 0.0
     elif p.any_closed and not p.bag_open.any():
         spill = 0.0
     else:
