@@ -380,22 +380,35 @@ def _col(x, i):
 def _weighted_sums(values, *weights):
     """Sums over the bag axis of ``values`` and ``values * w`` per weight, shape (n, 1 + len(weights)).
 
-    One matrix product for the common case of bag arrays shared by the batch.
+    Column-by-column additions, not a matrix product: each run's sum is then the same
+    floating-point sequence whatever the batch size (BLAS kernels differ by an ulp with
+    the shape), so a run's result does not depend on its batch.
     """
-    if all(np.ndim(w) <= 1 for w in weights):
-        n_b = values.shape[1]
-        mat = np.empty((n_b, 1 + len(weights)))
-        mat[:, 0] = 1.0
-        for k, w in enumerate(weights):
-            mat[:, k + 1] = w
-        return values @ mat
-    return np.concatenate([values.sum(axis=1, keepdims=True)]
-                          + [(values * w).sum(axis=1, keepdims=True) for w in weights], axis=1)
+    out = np.empty((values.shape[0], 1 + len(weights)))
+    out[:, 0:1] = _bag_total(values)
+    for k, w in enumerate(weights):
+        out[:, k + 1:k + 2] = _bag_total(values * w)
+    return out
+
+
+def _any(flag):
+    """``any`` of a Python or numpy bool / bool array without numpy's reduction overhead for scalars."""
+    return bool(flag) if np.ndim(flag) == 0 else bool(np.count_nonzero(flag))
+
+
+def _all(flag):
+    """``all`` of a Python or numpy bool / bool array."""
+    return bool(flag) if np.ndim(flag) == 0 else bool(np.all(flag))
 
 
 def _bag_total(v):
     """Sum over the bag axis, shape (n, 1); a scalar (an inactive flow, 0.0) passes through."""
-    return v.sum(axis=1, keepdims=True) if np.ndim(v) == 2 else v
+    if np.ndim(v) != 2:
+        return v
+    total = v[:, 0:1].copy()
+    for j in range(1, v.shape[1]):  # a few (n, 1) additions beat a short-axis reduction
+        total += v[:, j:j + 1]
+    return total
 
 
 def _bag_geometry(x, p):
@@ -407,7 +420,7 @@ def _bag_geometry(x, p):
 
 
 def _temperature(d_top, p):
-    if np.all(p.poly_n == 1.0):
+    if _all(p.poly_n == 1.0):
         return p.temperature
     p_top = ambient_pressure(d_top, p.rho, p.gravity, p.p_atm)
     p_ref = p.p_atm + p.rho * p.gravity * p.water_depth
@@ -485,9 +498,9 @@ def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=Non
         pu_o, pd_o = open_bag_valve_pressures(pres, rho_g, vol / p.bag_area, d_top, p.rho, p.gravity, p.p_atm)
         pu_c, pd_c = closed_bag_valve_pressures(pres, d_top, p.rho, p.gravity, p.p_atm)
         p_up, p_dn = np.where(p.bag_open, pu_o, pu_c), np.where(p.bag_open, pd_o, pd_c)
-    if a.any() and valve_pressures is not None:
+    if np.count_nonzero(a) and valve_pressures is not None:
         purge = _purge_flow_fast(p_up, p_dn, a, temp, p)
-    elif a.any():
+    elif np.count_nonzero(a):
         purge = orifice_mass_flow(p_up, p_dn, np.clip(a, 0.0, 1.0) * p.valve_area, p.valve_cd, temp, p.molar_mass,
                                   p.gamma)
     else:
@@ -506,7 +519,7 @@ def _gas_flows(t, x, u, p, d_top, m, temp, vol, pres, rho_g, valve_pressures=Non
         share = room / np.maximum(total_room, 1e-12) * np.clip(total_room / _ROOM_TAPER_M3, 0.0, 1.0)
     else:
         share = 1.0 / n_b
-    if fill.any():
+    if np.count_nonzero(fill):
         demand = fill * share * rho_g  # [kg/s] per bag
         demand_total = demand.sum(axis=1, keepdims=True)
         p_s = reservoir_pressure(ms, p.supply_volume, p.supply_temperature, p.molar_mass, p.z_factor)
@@ -560,7 +573,7 @@ def rhs(t, x, u, p):
         # open_bag_spill_rate (G5 as a rate) with p_w(d_top) reused
         rg = p.rho * p.gravity
         full = m >= (p_top + rg * p.bag_vmax / p.bag_area) * (p.bag_vmax * (1.0 - 1e-9)) / zrt
-        if full.any():
+        if np.count_nonzero(full):
             dm_full = rg * p.bag_vmax * top_rate / zrt
             spill = np.where(full, np.maximum(net - dm_full, 0.0), 0.0)
         else:
@@ -584,7 +597,7 @@ def rhs(t, x, u, p):
     fz = -lift * c
     mq = mom_z * s + mom_x * c
     dx = np.zeros_like(x)
-    if not np.any(free > 0.0):  # every hull held by the seabed: no motion to compute (S1)
+    if not np.count_nonzero(free):  # every hull held by the seabed: no motion to compute (S1)
         z_rate = 0.0
     else:
         # current and relative velocity (E1, R1)
@@ -601,17 +614,18 @@ def rhs(t, x, u, p):
         else:
             zd, md = crossflow_drag(w_r, q, p.breadth, p.length, p.cd_z, p.rho)
         zb, mb = bag_drag(w_r, q, p.bag_x, p.bag_area, p.cd_bag, p.rho)
-        fz = fz + zd + zb.sum(axis=1, keepdims=True) - p.c_w * w_r
-        mq = mq + md + _weighted_sums(zb, -p.bag_x)[:, 1:2] - p.c_q * q
+        zsum = _weighted_sums(zb, -p.bag_x)  # bag drag force and its moment -x_b Z_b
+        fz = fz + zd + zsum[:, 0:1] - p.c_w * w_r
+        mq = mq + md + zsum[:, 1:2] - p.c_q * q
         # residual suction after breakout (S4), vertical down at the origin
         t_b = x[:, -1:]
-        if np.any(p.tau_s > 0.0) and np.any((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
+        if _any(p.tau_s > 0.0) and np.count_nonzero((t >= t_b) & (t - t_b < _SUCTION_SPAN * p.tau_s)):
             resid = free * residual_suction(t, t_b, _col(x, S_BREAK), p.tau_s)
             fx = fx - resid * s
             fz = fz + resid * c
         # keel contact (S6) at x = +/- L/2 on the origin's level
         half = 0.5 * p.length
-        if np.any(p.k_contact > 0.0) and np.any((free > 0.0) & (depth + half * np.abs(s) > p.water_depth)):
+        if _any(p.k_contact > 0.0) and np.count_nonzero((free > 0.0) & (depth + half * np.abs(s) > p.water_depth)):
             for xk in (half, -half):
                 pen = depth - xk * s - p.water_depth
                 pen_rate = z_rate - free * xk * c * q
@@ -651,7 +665,7 @@ def rhs(t, x, u, p):
         dx[:, DRIFT:DRIFT + 1] = free * (uu * c + w * s)
         dx[:, THETA:THETA + 1] = free * q
     # seabed progress while attached (S1-S2)
-    if np.any(free < 1.0):
+    if np.count_nonzero(free < 1.0):
         dx[:, XI:XI + 1] = (1.0 - free) * breakout_progress_rate(np.maximum(lift, 0.0), p.s_ref, p.t_ref, p.s0,
                                                                  p.n_exp)
     dx[:, SUPPLY:SUPPLY + 1] = supply_rate
@@ -674,7 +688,7 @@ def _lift(x, p, vol, m):
     """Net upward force B - W [N], shape (n, 1)."""
     g = p.gravity
     hull_b = hull_buoyancy(p.displacement, p.water_depth - _col(x, DEPTH), p.rho, g, p.compressibility)
-    return hull_b + bagphys.bag_buoyancy(vol, m, p.rho, g).sum(axis=1, keepdims=True) - p.m_hull * g
+    return hull_b + _bag_total(bagphys.bag_buoyancy(vol, m, p.rho, g)) - p.m_hull * g
 
 
 # --- random numbers: counter-based, per-run keys ----------------------------------------
@@ -765,12 +779,12 @@ def update_discrete(t, x, p, keys=None):
         if not p.all_open:
             excess = np.where(p.bag_open, excess, 0.0)
         x[:, ms] -= excess
-        x[:, SPILLED] += excess.sum(axis=1)
+        x[:, SPILLED] += _bag_total(excess)[:, 0]
     if p.all_open:
         m, temp, vol, pres, rho_g = _open_bags_fast(x, p, d_top)[:5]
     else:
         m, temp, vol, pres, rho_g = _bag_state(x, p, d_top)
-    x[:, VOLUME] = vol.sum(axis=1)
+    x[:, VOLUME] = _bag_total(vol)[:, 0]
     np.maximum(x[:, MAX_FILL], (vol / p.bag_vmax).max(axis=1), out=x[:, MAX_FILL])
     lift = _lift(x, p, vol, m)[:, 0]
     attached = x[:, ATTACHED] > 0.5
