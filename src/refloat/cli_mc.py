@@ -15,18 +15,22 @@ _CONTROLLER = click.Choice(["supervisor", "smc", "pid", "uncontrolled"])
 
 
 def _common(f):
-    f = click.option("--seed", type=int, default=None, help="Root seed of the study (default: the scenario's simulation.seed).")(f)
-    f = click.option("--mode", type=_MODE, default=None, help="Override the scenario's mode.")(f)
-    f = click.option("--controller", type=_CONTROLLER, default=None, help="Override the scenario's controller.type.")(f)
-    f = click.option("--batch-size", type=click.IntRange(min=1), default=None,
-                     help="Runs per chunk (one vectorised solver call each); does not change the results.")(f)
-    f = click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
-                     help="Local worker processes (1 = run in this process).")(f)
-    f = click.option("--scheduler", default=None, metavar="ADDRESS",
-                     help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (needs refloat[mc]).")(f)
-    f = click.option("--no-figures", is_flag=True, help="Skip the PNG figures.")(f)
-    f = click.option("--backend", type=click.Choice(["numpy", "numba"]), default=None,
-                     help="Override simulation.backend (numba needs refloat[fast]).")(f)
+    options = [
+        click.option("--seed", type=int, default=None, help="Root seed of the study (default: the scenario's simulation.seed)."),
+        click.option("--mode", type=_MODE, default=None, help="Override the scenario's mode."),
+        click.option("--controller", type=_CONTROLLER, default=None, help="Override the scenario's controller.type."),
+        click.option("--batch-size", type=click.IntRange(min=1), default=None,
+                     help="Runs per chunk (one vectorised solver call each); does not change the results."),
+        click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+                     help="Local worker processes (1 = run in this process)."),
+        click.option("--scheduler", default=None, metavar="ADDRESS",
+                     help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (needs refloat[mc])."),
+        click.option("--backend", type=click.Choice(["numpy", "numba"]), default=None,
+                     help="Override simulation.backend (numba needs refloat[fast])."),
+        click.option("--no-figures", is_flag=True, help="Skip the PNG figures."),
+    ]
+    for option in reversed(options):  # click lists options in decorator order
+        f = option(f)
     return f
 
 
