@@ -394,3 +394,21 @@ def _with_mode_physical(sc):
     data = sc.model_dump()
     data["mode"] = "physical"
     return Scenario.model_validate(data)
+
+
+def test_default_table_runs_in_both_modes(tmp_path):
+    data = tomllib.loads(packaged_text("velayudhan2018-250m"))
+    data["simulation"]["duration_s"] = 5.0
+    sc = _parse(data, "velayudhan2018-250m")
+    for mode in ("paper", "physical"):
+        plan = montecarlo_plan(sc, 3, 4, mode=mode)
+        try:
+            run_study(plan, tmp_path / mode, figures=False)
+        except RefloatError as exc:
+            if mode == "physical" and "not available" in str(exc):
+                pytest.skip(f"physical mode not available: {exc}")
+            raise
+        runs = _runs(tmp_path / mode)
+        assert set(plan.active_uncertainty) <= set(runs.columns)
+        ignored = [c for c in runs.columns if c.startswith("physical.")]
+        assert (ignored == []) == (mode == "paper")
