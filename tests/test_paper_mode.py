@@ -185,3 +185,22 @@ def test_non_finite_state_ends_the_run_as_diverged(plant):
     assert list(res.termination_reason) == ["end_time", "diverged"]
     assert res.end_time[1] == pytest.approx(0.1)
     assert np.isfinite(res.states[0][:, paper.CONTINUOUS]).all()  # the healthy run goes on
+
+
+def test_batch_summaries_carry_each_plants_own_lift_force(short_scenario):
+    from refloat.run import run_batch
+
+    plants = [load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 160.0}, "seabed": {"breakout_factor": k}})
+              for k in (0.2, 0.4)]
+    lifts = [s["required_lift_force_n"] for s in run_batch(short_scenario, plants).summaries]
+    assert lifts == pytest.approx([p.required_lift_force_n for p in plants])
+    assert lifts[0] < lifts[1]
+
+
+def test_batch_refuses_a_different_water_depth(short_scenario):
+    from refloat.errors import RefloatError
+    from refloat.run import run_batch
+
+    deeper = load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 160.0}, "site": {"water_depth_m": 260.0}})
+    with pytest.raises(RefloatError, match="run 1: site.water_depth_m"):
+        run_batch(short_scenario, [short_scenario, deeper])

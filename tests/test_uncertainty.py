@@ -152,6 +152,17 @@ def test_apply_values_sets_and_revalidates():
 
 
 def test_sample_breaking_a_cross_field_rule_is_reported_not_clipped():
-    sc = _load({"site.target_depth_m": {"dist": "uniform", "low": 5.0, "high": 400.0}})
+    # (sweep points go through the same apply_values; the target cannot be uncertain)
+    sc = _load({})
     with pytest.raises(ScenarioError, match=r"site\.target_depth_m: the target .* \(run 3: site\.target_depth_m = 300"):
         apply_values(sc, {"site.target_depth_m": 300.0}, run=3)
+
+
+def test_water_depth_cannot_be_uncertain_use_a_sweep():
+    import pytest as _pytest
+
+    from refloat.errors import ScenarioError
+    from refloat.scenario import load_scenario
+
+    with _pytest.raises(ScenarioError, match="site.water_depth_m.*refloat sweep"):
+        load_scenario("velayudhan2018-250m", {"uncertainty": {"site.water_depth_m": {"dist": "uniform", "low": 240.0, "high": 260.0}}})

@@ -53,7 +53,7 @@ def _num(value):
     return None if not math.isfinite(value) else value
 
 
-def summarize(result, scenario, params):
+def summarize(result, scenario, params, plants=None):
     """Metrics of each run of a :class:`~refloat.simulate.SimulationResult`.
 
     Parameters
@@ -64,6 +64,8 @@ def summarize(result, scenario, params):
         The scenario (targets, limits).
     params : object
         Plant parameters (unused by the paper-mode metrics; kept for the physical mode).
+    plants : sequence of refloat.scenario.Scenario, optional
+        The scenario of each run of a batch (their own lift force); default ``scenario``.
 
     Returns
     -------
@@ -93,7 +95,7 @@ def summarize(result, scenario, params):
             "termination_reason": str(result.termination_reason[i]),
             "end_time_s": _num(result.end_time[i]),
             "breakout_time_s": _num(result.breakout_time[i]),
-            "required_lift_force_n": float(scenario.required_lift_force_n),
+            "required_lift_force_n": float((plants[i] if plants is not None else scenario).required_lift_force_n),
             "max_ascent_rate_m_s": _num(max_rate[i]),
             "max_abs_pitch_deg": _num(max_pitch[i]),
             "max_abs_pitch_rate_deg_s": _num(np.degrees(result.extrema["max_abs_q"][i])),

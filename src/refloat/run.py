@@ -106,6 +106,7 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None):
     from refloat.control.supervisor import build_controller
     from refloat.models import paper
 
+    _check_batch(design, plants)
     if design.mode == "physical":
         from refloat.models import physical
 
@@ -115,9 +116,6 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None):
 
         raise RefloatError(f"mode: unknown mode '{design.mode}'; use 'paper' or 'physical'")
     sim = design.simulation
-    for plant in plants:
-        if plant.simulation != sim or plant.mode != design.mode:
-            raise ValueError("plants in one batch must share the mode and the [simulation] settings")
     n_runs = len(plants)
     nominal = paper.params_from_scenario(design)
     if all(plant is design for plant in plants):
@@ -148,5 +146,18 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None):
     if result is None:
         result = integrate(paper, params, x0, control, sim.duration_s, sim.time_step_s, sim.output_interval_s, SIGNALS, progress)
     # --- end of the backend switch ---
-    summaries = summarize(result, design, params)
+    summaries = summarize(result, design, params, plants)
     return RunResult(design, ctrl.kind, result, summaries, params)
+
+
+def _check_batch(design, plants):
+    """Refuse batches the shared controller cannot serve (one clear line each)."""
+    from refloat.errors import RefloatError
+
+    for i, plant in enumerate(plants):
+        if plant.mode != design.mode or plant.simulation != design.simulation:
+            raise RefloatError(f"run {i}: plants in one batch must share the mode and the [simulation] settings")
+        if plant.site.water_depth_m != design.site.water_depth_m or plant.site.target_depth_m != design.site.target_depth_m:
+            raise RefloatError(
+                f"run {i}: site.water_depth_m / site.target_depth_m differ from the design's; the controller's target is "
+                "set from them, so vary them with 'refloat sweep', not within one batch")

@@ -86,6 +86,9 @@ _FORBIDDEN = {
     "physical.time_step_s": _SHARED,
     "physical.sensors.sample_time_s": _SHARED,
     "physical.current.update_interval_s": _SHARED,
+    # the controller's target height is set from these: vary them with 'refloat sweep'
+    "site.water_depth_m": "the controller's target is set from it; vary it with 'refloat sweep'",
+    "site.target_depth_m": "the controller's target is set from it; vary it with 'refloat sweep'",
 }
 
 

@@ -1094,7 +1094,7 @@ def run_physical_batch(design, plants, controller=None, seeds=None, progress=Non
     control.sample_time = ctrl.sample_time
     dt = params.time_step
     result = integrate(model, params, x0, control, sim.duration_s, dt, sim.output_interval_s, SIGNALS, progress)
-    summaries = summarize(result, design, params)
+    summaries = summarize(result, design, params, plants)
     for summary, extra in zip(summaries, physical_metrics(result, design, params)):
         summary.update(extra)
     return RunResult(design, ctrl.kind, result, summaries, params)
