@@ -4,7 +4,7 @@ Usage (repository root, refloat's venv)::
 
     python benchmarks/bench_paper.py --parts single,batch --json /tmp/bp-a.json
     python benchmarks/bench_paper.py --parts peer --peer-duration 2000 --json /tmp/bp-b.json
-    python benchmarks/bench_paper.py --report /tmp/bp-a.json /tmp/bp-b.json > benchmarks/RESULTS-paper.md
+    python benchmarks/bench_paper.py --report /tmp/bp-a.json /tmp/bp-b.json > /tmp/paper-section.md  (then paste into benchmarks/RESULTS.md)
 
 Parts:
 
