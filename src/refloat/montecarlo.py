@@ -54,16 +54,15 @@ import itertools
 import json
 import logging
 import math
-import os
 import re
 import signal
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from refloat._atomic import atomic_write
 from refloat.errors import RefloatError
 
 __all__ = [
@@ -454,29 +453,7 @@ def _ignore_sigint():
 # --- chunk files -------------------------------------------------------------------------------
 
 
-def _file_mode():
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-_FILE_MODE = _file_mode()  # mkstemp creates 0600; results get the usual permissions
-
-
-def _atomic_write(path, writer):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.chmod(tmp, _FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+_atomic_write = atomic_write  # the one implementation, refloat._atomic
 
 
 def _chunk_table(result, study_hash):

@@ -23,33 +23,11 @@ from pathlib import Path
 import numpy as np
 
 import refloat
+from refloat._atomic import atomic_write_text
 from refloat.metrics import SUMMARY_KEYS
 from refloat.scenario import scenario_hash
 
 __all__ = ["atomic_write_text", "staged_output", "write_run", "timeseries_table", "manifest"]
-
-
-def atomic_write_text(path, text):
-    """Write text to ``path`` through a temporary file and a rename.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        Destination.
-    text : str
-        Content (UTF-8).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 @contextlib.contextmanager

@@ -6,8 +6,6 @@ pyplot backend of the caller is left alone.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -144,14 +142,7 @@ def plot_surface(system: FuzzySystem, out_path, input_indices=(0, 1), output_ind
         ax.set_zlabel(out_label)
     ax.set_title(f"{system.name}: {out_var.name}")
     out_path = Path(out_path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out_path.stem}.", suffix=out_path.suffix or ".png",
-                               dir=out_path.parent if str(out_path.parent) else ".")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format=(out_path.suffix[1:] or "png"))
-        os.replace(tmp, out_path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from refloat._atomic import atomic_write
+
+    atomic_write(out_path, lambda tmp: fig.savefig(tmp, format=(out_path.suffix[1:] or "png")))
     return out_path

@@ -350,7 +350,6 @@ def stack_params(params_list):
     ``(n_runs, n_bags)``. The number of bags, the bag kinds, surge, the charges and the
     time step must be equal in one batch.
     """
-    first = params_list[0]
     values = {}
     for f in dataclasses.fields(PhysicalParams):
         items = [getattr(p, f.name) for p in params_list]
