@@ -204,3 +204,20 @@ def test_batch_refuses_a_different_water_depth(short_scenario):
     deeper = load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 160.0}, "site": {"water_depth_m": 260.0}})
     with pytest.raises(RefloatError, match="run 1: site.water_depth_m"):
         run_batch(short_scenario, [short_scenario, deeper])
+
+
+def test_an_ended_run_is_frozen_while_the_batch_goes_on(plant):
+    """After its end a run's state holds and its logged signals read zero."""
+
+    class _Logged(_Hold):
+        def __call__(self, t, x):
+            u, _ = super().__call__(t, x)
+            return u, {"fill_rate": u[:, 0]}
+
+    x0 = _free_state(plant, 100.0, paper.neutral_volume(100.0, plant), n=2)
+    x0[1, paper.VOLUME] = np.nan
+    res = integrate(paper, plant, x0, _Logged(fill=0.01), 10.0, 0.1, 1.0, signal_names=("fill_rate",))
+    assert res.termination_reason[1] == "diverged"
+    assert np.all(res.signals["fill_rate"][1, 1:] == 0.0)
+    # the healthy run logs its command (the last slot, after the final step, reads zero)
+    assert np.all(res.signals["fill_rate"][0, :-1] == 0.01)

@@ -156,7 +156,8 @@ def integrate(model, params, x0, controller, duration, dt, output_interval, sign
         if k % out_every == 0:
             states[:, out_index] = x
             for name in signal_names:
-                signals[name][:, out_index] = sig[name]
+                # a run that has ended is frozen: its state holds, its signals read zero
+                signals[name][:, out_index] = sig[name] if active.all() else np.where(active, sig[name], 0.0)
             out_index += 1
         x_new = rk4_step(model.rhs, t, x, u, params, dt)
         if active.all():

@@ -11,12 +11,9 @@ of :func:`refloat.simulate.integrate`, statement for statement in the same order
   ``round(output_interval / dt)`` steps, ``update_discrete`` after each step, the
   running extrema at every step, termination (diverged, surfaced, resettled) and
   freezing of runs that ended;
-* one run's loop never reads another run's state. The only coupling of the numpy
-  engine across runs is its early exit: it keeps sampling the controller on the frozen
-  state of a run that ended (its logged signals go on changing) until *all* runs have
-  ended, and then fills the remaining outputs with the final state and zero signals.
-  The kernel reproduces this with a second parallel pass over the runs that ended
-  before the last one.
+* one run's loop never reads another run's state: a run that has ended is frozen (its
+  state holds, its logged signals read zero), in both engines, so each run's loop stops
+  at its own end.
 
 Every number is read from the Python objects (:class:`~refloat.models.paper.PaperParams`
 with scalar or per-run fields, the controller, its SMC, PID and supervisor) into flat
@@ -657,9 +654,10 @@ def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count
     sig[3] = demand
     sig[4] = opening
 
+
 def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every, fz_mode, codes, in_kind,
            in_par, in_count, ant, conn, rule_w, live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi,
-           lut, states, signals, reason, end_time, breakout_time, extrema, end_step, carry):
+           lut, states, signals, reason, end_time, breakout_time, extrema, end_step):
     n_runs = X.shape[0]
     n_out = states.shape[1]
     n_mf = in_kind.shape[1]
@@ -726,51 +724,14 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
         extrema[i, 1] = max_theta
         extrema[i, 2] = max_q
         extrema[i, 3] = min_depth
-        # the held signals and the supervisor's input cache, for pass 2
-        for c in range(5):
-            carry[i, c] = sig[c]
-        for c in range(3):
-            carry[i, 5 + c] = cache[c]
-    # the numpy loop runs until every run has ended
+    # after its end a run is frozen (as in refloat.simulate.integrate): the final state held
+    # to the end, zero signals
     k_stop = -1
     for i in range(n_runs):
         if end_step[i] > k_stop:
             k_stop = end_step[i]
-    # pass 2: runs that ended earlier stay frozen, but the controller keeps sampling them
     for i in prange(n_runs):
-        if end_step[i] >= k_stop:
-            continue
-        x = X[i]
-        pid = PID[i]
-        mu = np.empty((in_kind.shape[0], n_mf))
-        w = np.empty(max(ant.shape[0], 1))
-        acc = np.empty(sets.shape[1])
-        bw = np.empty(max(sets.shape[0], 1))
-        cache = np.empty(3)
-        for c in range(3):
-            cache[c] = carry[i, 5 + c]
-        u = np.zeros(2)
-        sig = np.empty(5)
-        for c in range(5):
-            sig[c] = carry[i, c]
-        out_index = end_step[i] // out_every + 1
-        for k in range(end_step[i] + 1, k_stop + 1):
-            t = k * dt
-            if k % ctrl_every == 0:
-                _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count, ant, conn,
-                            rule_w, live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi, lut, mu, w,
-                            acc, bw, cache, u, sig)
-            if k % out_every == 0:
-                for c in range(8):
-                    states[i, out_index, c] = x[c]
-                for c in range(5):
-                    signals[i, out_index, c] = sig[c]
-                out_index += 1
-            _update_discrete(P, i, t + dt, x, from_load)
-    # after the loop: the final state held to the end, zero signals
-    first_tail = k_stop // out_every + 1 if k_stop >= 0 else 0
-    for i in prange(n_runs):
-        for o in range(first_tail, n_out):
+        for o in range(end_step[i] // out_every + 1, n_out):
             for c in range(8):
                 states[i, o, c] = X[i, c]
             for c in range(5):
@@ -878,7 +839,6 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
     end_time = np.full(n_runs, n_steps * dt)
     breakout_time = np.full(n_runs, np.nan)
     extrema = np.empty((n_runs, 4))
-    carry = np.empty((n_runs, 8))
     end_step = np.empty(n_runs, dtype=np.int64)
     if progress is not None:
         progress(0.0)
@@ -887,7 +847,7 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
            fz["codes"], fz["in_kind"], fz["in_par"], fz["in_count"], fz["ant"], fz["conn"], fz["rule_w"],
            fz["live"], fz["live_rows"], fz["sets"], fz["win_lo"], fz["win_hi"], fz["y"], float(fz["mid"]),
            fz["lut_lo"], fz["lut_hi"],
-           fz["lut"], states, signals, reason, end_time, breakout_time, extrema, end_step, carry)
+           fz["lut"], states, signals, reason, end_time, breakout_time, extrema, end_step)
     if progress is not None:
         progress(1.0)
     # leave the controller's PID where the numpy engine would
