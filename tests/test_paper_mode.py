@@ -221,3 +221,18 @@ def test_an_ended_run_is_frozen_while_the_batch_goes_on(plant):
     assert np.all(res.signals["fill_rate"][1, 1:] == 0.0)
     # the healthy run logs its command (the last slot, after the final step, reads zero)
     assert np.all(res.signals["fill_rate"][0, :-1] == 0.01)
+
+
+def test_logged_ascent_rate_is_the_models_own(short_scenario):
+    """Outputs (CSV, figures) use the same earth-frame ascent rate as the controllers and metrics."""
+    from refloat.simulate import SimulationResult
+
+    res = run_scenario(short_scenario)
+    sim, p = res.simulation, res.params
+    measured = np.array([paper.measure(sim.states[0, k][None, :], p)["ascent_rate"][0] for k in range(sim.time.size)])
+    np.testing.assert_allclose(sim.ascent_rate(0), measured, rtol=0, atol=1e-15)
+    # with a surge state (physical mode) the u sin(theta) term counts, as in physical.measure
+    names = ("depth", "theta", "w", "u", "attached")
+    states = np.array([[[100.0, 0.2, -0.3, 0.5, 0.0]]])
+    fake = SimulationResult(np.zeros(1), states, {}, np.array(["end_time"]), np.zeros(1), np.zeros(1), {}, names)
+    assert fake.ascent_rate(0)[0] == pytest.approx(0.5 * np.sin(0.2) + 0.3 * np.cos(0.2), rel=1e-15)

@@ -109,14 +109,10 @@ def _overlay(results, path, scenario):
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), layout="constrained")
     for kind, res in results.items():
         sim = res.simulation
-        names = sim.state_names
-        st = sim.states[0]
-        depth = st[:, names.index("depth")]
-        ascent = -st[:, names.index("w")] * np.cos(st[:, names.index("theta")]) * (1 - st[:, names.index("attached")])
         end = sim.time <= sim.end_time[0] + 1e-9
-        axes[0].plot(sim.time[end], depth[end], label=kind)
-        axes[1].plot(sim.time[end], ascent[end], label=kind)
-        axes[2].plot(sim.time[end], np.degrees(st[end, names.index("theta")]), label=kind)
+        axes[0].plot(sim.time[end], sim.series("depth")[end], label=kind)
+        axes[1].plot(sim.time[end], sim.ascent_rate()[end], label=kind)
+        axes[2].plot(sim.time[end], np.degrees(sim.series("theta")[end]), label=kind)
     axes[0].axhline(scenario.site.target_depth_m, color="k", ls="--", lw=0.8, label="target")
     axes[0].invert_yaxis()
     axes[0].set_ylabel("depth [m]")

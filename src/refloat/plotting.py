@@ -206,7 +206,7 @@ def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_sca
         return [fn(r) for r in results]
 
     def col(r, name):
-        return r.simulation.states[0, :, r.simulation.state_names.index(name)]
+        return r.simulation.series(name)
 
     t = first.simulation.time
     height = curves(lambda r: r.scenario.site.water_depth_m - col(r, "depth"))
@@ -214,7 +214,7 @@ def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_sca
     fig = plot_time_series(t, height, "height above the seabed [m]", "Fig. 9: vertical position from the sea bottom", labels,
                            limit=sorted(set(targets)), limit_label="target")
     save(fig, "fig09_height.png")
-    ascent = curves(lambda r: -col(r, "w") * np.cos(col(r, "theta")) * (1 - col(r, "attached")))
+    ascent = curves(lambda r: r.simulation.ascent_rate())
     fig = plot_time_series(t, ascent, "ascent rate [m/s]", "Fig. 10: ascent velocity", labels,
                            limit=sim0.ascent_rate_limit_m_s, limit_label=f"limit {sim0.ascent_rate_limit_m_s:g} m/s")
     save(fig, "fig10_ascent_rate.png")

@@ -106,15 +106,13 @@ def manifest(scenario, files, stage, extra=None):
 #: Columns of timeseries.csv: (name, unit, function of (RunResult, run index) -> array).
 def _ts_columns(result, i):
     sim = result.simulation
-    names = sim.state_names
-    st = sim.states[i]
 
     def c(name):
-        return st[:, names.index(name)]
+        return sim.series(name, i)
 
     depth = c("depth")
     attached = c("attached")
-    ascent = -c("w") * np.cos(c("theta")) * (1 - attached) + 0.0  # + 0.0 turns -0 into 0
+    ascent = sim.ascent_rate(i)
     sig = sim.signals
     return [
         ("time_s", sim.time),

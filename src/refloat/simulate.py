@@ -63,6 +63,22 @@ class SimulationResult:
         """Number of runs in the batch."""
         return self.states.shape[0]
 
+    def series(self, name, run=0):
+        """One state column of one run at the output times (SI), by name."""
+        return self.states[run, :, self.state_names.index(name)]
+
+    def ascent_rate(self, run=0):
+        """Earth-frame ascent rate -dz_n/dt = u sin(theta) - w cos(theta) of one run [m/s] (R2).
+
+        Zero while the hull is held by the seabed; the surge term counts where the model
+        has a surge state ``u`` (physical mode), as in the models' ``measure``.
+        """
+        theta = self.series("theta", run)
+        rate = -self.series("w", run) * np.cos(theta)
+        if "u" in self.state_names:
+            rate = rate + self.series("u", run) * np.sin(theta)
+        return rate * (1.0 - self.series("attached", run)) + 0.0  # + 0.0 turns -0 into 0
+
 
 def rk4_step(rhs, t, x, u, params, dt):
     """One classical Runge-Kutta step with the input held constant.
