@@ -24,6 +24,7 @@ import numpy as np
 
 from refloat.control.pid import PurgePID
 from refloat.control.smc import SlidingModeController, default_poles
+from refloat.models.paper import linear_model, neutral_volume, trim_angle
 
 __all__ = ["FuzzySupervisor", "LiftController", "build_controller", "CONTROLLER_TYPES"]
 
@@ -128,8 +129,6 @@ class LiftController:
         self.authority_gain = float(authority_gain)
         self.sample_time = smc.sample_time
         self.n_runs = 0
-        from refloat.models.paper import trim_angle
-
         self.trim = -trim_angle(plant)
 
     def reset(self, n_runs):
@@ -159,8 +158,6 @@ class LiftController:
             Internal signals for logging: ``fuzzy_u`` [-], ``volume_demand`` [m^3],
             ``valve_opening`` [-].
         """
-        from refloat.models.paper import neutral_volume
-
         p = self.plant
         depth = meas["depth"]
         attached = meas["attached"]
@@ -217,8 +214,6 @@ def build_controller(scenario, plant, kind=None):
     LiftController
         Ready to ``reset`` and ``step``.
     """
-    from refloat.models.paper import linear_model
-
     c = scenario.controller
     design_depth = plant.water_depth if c.smc.design_depth == "initial" else plant.target_depth
     a, b, *_ = linear_model(plant, design_depth)
