@@ -162,6 +162,7 @@ def integrate(model, params, x0, controller, duration, dt, output_interval, sign
     progress_every = max(1, n_steps // 100)
 
     u, sig = None, {}
+    held = None  # final states of the runs that have ended
     out_index = 0
     for k in range(n_steps):
         t = k * dt
@@ -181,6 +182,8 @@ def integrate(model, params, x0, controller, duration, dt, output_interval, sign
         else:
             x[active] = x_new[active]
         x, events = model.update_discrete(t + dt, x, params)
+        if held is not None:  # a run that has ended is frozen: undo what the discrete update moved
+            x[~active] = held[~active]
 
         obs = model.observe(x, params)
         np.maximum(max_ascent, np.where(active, obs["ascent_rate"], -np.inf), out=max_ascent)
@@ -205,6 +208,8 @@ def integrate(model, params, x0, controller, duration, dt, output_interval, sign
         if ended.any():
             end_time[ended] = t + dt
             active &= ~ended
+            held = x.copy() if held is None else held
+            held[ended] = x[ended]
             if not active.any():
                 break
         if progress is not None and k % progress_every == 0:

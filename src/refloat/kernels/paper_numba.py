@@ -590,13 +590,25 @@ def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count
                 u, sig):
     """LiftController.step + flows for run i; writes u (2) and sig (5 KNOWN_SIGNALS)."""
     depth, theta, wv, q, vol, att = x[0], x[2], x[3], x[4], x[5], x[6]
-    attached = att > 0.5
     ascent = -wv * math.cos(theta) * (1.0 - att)
     # design state [q, theta, w, z] in [V18]'s frame (per-run plant water depth)
-    e0 = -q - 0.0
-    e1 = -theta - C[i, C_TRIM]
-    e2 = -wv - 0.0
-    e3 = (P[i, P_WD] - depth) - (C[i, C_WD] - C[i, C_TD])
+    _lift_control(C, i, depth, -q, -theta, -wv, P[i, P_WD] - depth, vol, att > 0.5, ascent, kind, pid, fz_mode,
+                  codes, in_kind, in_par, in_count, ant, conn, rule_w, live, live_rows, sets, win_lo, win_hi, y,
+                  mid, lut_lo, lut_hi, lut, mu, w, acc, bw, cache, u, sig)
+    sig[0] = u[0]
+    sig[1] = u[1] * P[i, P_MP]
+
+
+def _lift_control(C, i, depth, d0, d1, d2, d3, vol, attached, ascent, kind, pid, fz_mode, codes, in_kind, in_par,
+                  in_count, ant, conn, rule_w, live, live_rows, sets, win_lo, win_hi, y, mid, lut_lo, lut_hi, lut,
+                  mu, w, acc, bw, cache, u, sig):
+    """LiftController.step for run i from its measurements: the (measured) depth, the design state
+    [d0..d3] = [q, theta, w, z] in [V18]'s frame, the gas volume, the attachment and the ascent
+    rate; writes the commands u (2) and sig[2:5] (fuzzy_u, volume_demand, valve_opening)."""
+    e0 = d0 - 0.0
+    e1 = d1 - C[i, C_TRIM]
+    e2 = d2 - 0.0
+    e3 = d3 - (C[i, C_WD] - C[i, C_TD])
     height_error = depth - C[i, C_TD]
     error_rate = -ascent
     rho = C[i, C_RHO]
@@ -648,8 +660,6 @@ def _controller(P, C, i, x, kind, pid, fz_mode, codes, in_kind, in_par, in_count
         fill = C[i, C_MF] if attached else 0.0
     u[0] = fill
     u[1] = purge
-    sig[0] = fill
-    sig[1] = purge * P[i, P_MP]
     sig[2] = fuzzy_u
     sig[3] = demand
     sig[4] = opening
@@ -742,7 +752,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
 #: Helpers compiled (and cached on disk) by :func:`_build`; module-level functions, not
 #: closures, so that numba's cache index does not depend on the process.
 _HELPERS = ("_clip", "_nanmax", "_nanmin", "_rhs", "_rk4", "_update_discrete", "_mf_value", "_pairwise_sum",
-            "_fuzzy_exact", "_fuzzy_lut", "_pid_step", "_controller")
+            "_fuzzy_exact", "_fuzzy_lut", "_pid_step", "_lift_control", "_controller")
 
 prange = range  # numba.prange once built
 

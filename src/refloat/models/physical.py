@@ -87,6 +87,7 @@ ASSUMED choices (besides those of PHYSICS.md section 12; see ``docs/physical-mod
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -116,6 +117,8 @@ from refloat.physics.valves import (
     valve_opening_rate,
 )
 from refloat.physics.hydrostatics import hull_buoyancy
+
+logger = logging.getLogger(__name__)
 
 __all__ = [
     "PhysicalParams", "PhysicalModel", "Sensors", "state_names", "params_from_scenario", "stack_params",
@@ -1092,7 +1095,18 @@ def run_physical_batch(design, plants, controller=None, seeds=None, progress=Non
 
     control.sample_time = ctrl.sample_time
     dt = params.time_step
-    result = integrate(model, params, x0, control, sim.duration_s, dt, sim.output_interval_s, SIGNALS, progress)
+    result = None
+    if sim.backend == "numba":  # compiled closed loop (refloat.kernels.physical_numba)
+        from refloat.kernels import simulate_physical_numba
+
+        try:
+            result = simulate_physical_numba(params, keys, ctrl, x0, sim.duration_s, sim.output_interval_s, SIGNALS,
+                                             progress)
+        except NotImplementedError as exc:  # closed bags, or a supervisor the kernel does not implement
+            logger.info("%s; using the numpy engine", exc)
+            ctrl.reset(n_runs)
+    if result is None:
+        result = integrate(model, params, x0, control, sim.duration_s, dt, sim.output_interval_s, SIGNALS, progress)
     summaries = summarize(result, design, params, plants)
     for summary, extra in zip(summaries, physical_metrics(result, design, params)):
         summary.update(extra)
