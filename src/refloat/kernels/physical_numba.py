@@ -60,12 +60,14 @@ _RUN_FIELDS = (
  R_L, R_B, R_H, R_MAX, R_MAZ, R_IAY, R_CU, R_CW, R_CQ, R_CDZ, R_CDBAG, R_CDX, R_VAREA, R_VCD, R_TAUV, R_VRATE,
  R_SVOL, R_ST, R_IAREA, R_ICD, R_MAXIN, R_SREF, R_S0, R_TREF, R_NEXP, R_IMM, R_TAUS, R_KC, R_CC, R_CMU, R_SIGP,
  R_RESP) = range(len(_RUN_FIELDS))
-# derived per-run numbers
-R_L3, R_L4H, R_L3H, R_CMS, R_CMD, R_CSS, R_CSD = range(len(_RUN_FIELDS), len(_RUN_FIELDS) + 7)
-N_RUN = len(_RUN_FIELDS) + 7
+# derived per-run numbers, computed once with the numpy engine's operations (so bit for bit the same)
+(R_L3, R_L4H, R_L3H, R_CMS, R_CMD, R_CSS, R_CSD, R_RS, R_RG, R_RG4, R_PREF, R_RCR, R_ZRT,
+ R_KV) = range(len(_RUN_FIELDS), len(_RUN_FIELDS) + 14)
+N_RUN = len(_RUN_FIELDS) + 14
 # per-bag columns
 _BAG_FIELDS = ("bag_x", "bag_z", "bag_len", "bag_area", "bag_vmax", "bag_sling")
-B_X, B_Z, B_LEN, B_AREA, B_VMAX, B_SLING = range(6)
+B_X, B_Z, B_LEN, B_AREA, B_VMAX, B_SLING, B_OFF, B_RGV, B_RGVA, B_VTOL = range(10)
+N_BAG = 10
 
 # state columns (refloat.models.physical)
 (DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, U, XI, SUPPLY, S_BREAK, INJECTED, PURGED, SPILLED, MAX_FILL,
@@ -111,14 +113,30 @@ def _run_table(p, n_runs):
     sigma = np.broadcast_to(np.asarray(p.current_sigma, dtype=float), (n_runs, 2))
     table[:, R_CMS], table[:, R_CMD] = mean[:, 0], mean[:, 1]
     table[:, R_CSS], table[:, R_CSD] = sigma[:, 0], sigma[:, 1]
+    rho, g, gamma = table[:, R_RHO], table[:, R_G], table[:, R_GAMMA]
+    table[:, R_RS] = R_UNIVERSAL / table[:, R_M]
+    table[:, R_RG] = rho * g
+    table[:, R_RG4] = 4.0 * table[:, R_RG]
+    table[:, R_PREF] = table[:, R_PATM] + rho * g * table[:, R_WD]
+    table[:, R_RCR] = (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
+    # isothermal gas (poly_n = 1): Z R_s T and the purge-valve factor are constants of the run
+    table[:, R_ZRT] = table[:, R_Z] * table[:, R_RS] * table[:, R_T]
+    table[:, R_KV] = table[:, R_VCD] * table[:, R_VAREA] * np.sqrt(
+        2.0 * gamma / ((gamma - 1.0) * table[:, R_RS] * table[:, R_T]))
     return table
 
 
 def _bag_table(p, n_runs):
     n_b = p.n_bags
-    table = np.empty((n_runs, n_b, len(_BAG_FIELDS)))
+    table = np.empty((n_runs, n_b, N_BAG))
     for col, name in enumerate(_BAG_FIELDS):
         table[:, :, col] = np.broadcast_to(np.asarray(getattr(p, name), dtype=float), (n_runs, n_b))
+    rg = (np.asarray(p.rho, dtype=float) * np.asarray(p.gravity, dtype=float)) * np.ones((n_runs, 1))
+    rg = rg.reshape(n_runs, 1)
+    table[:, :, B_OFF] = table[:, :, B_SLING] + table[:, :, B_LEN]
+    table[:, :, B_RGV] = rg * table[:, :, B_VMAX]
+    table[:, :, B_RGVA] = table[:, :, B_RGV] / table[:, :, B_AREA]
+    table[:, :, B_VTOL] = table[:, :, B_VMAX] * (1.0 - 1e-9)
     return table
 
 
@@ -148,39 +166,36 @@ def _normal(key, stream, counter, width, j):
 
 def _bag_states(R, BG, i, n_b, x, c, s, d_top, temp, zrt, p_top, vol, pres, rho_g):
     """Bag-top depths, temperatures, and the open-bag state (G4, G7) of run i into the work arrays."""
-    rho = R[i, R_RHO]
-    g = R[i, R_G]
     p_atm = R[i, R_PATM]
-    rg = rho * g
+    rg = R[i, R_RG]
+    rg4 = R[i, R_RG4]
     poly = R[i, R_POLY] != 1.0
-    p_ref = p_atm + rho * g * R[i, R_WD]
+    depth = x[DEPTH]
     for j in range(n_b):
-        d_top[j] = x[DEPTH] + (BG[i, j, B_Z] * c - BG[i, j, B_X] * s - (BG[i, j, B_SLING] + BG[i, j, B_LEN]))
+        d_top[j] = depth + (BG[i, j, B_Z] * c - BG[i, j, B_X] * s - BG[i, j, B_OFF])
+        p_top[j] = p_atm + rg * d_top[j]
         if poly:
             n = R[i, R_POLY]
-            pt = p_atm + rho * g * d_top[j]
-            ratio = max(pt, _TINY) / p_ref
+            ratio = max(p_top[j], _TINY) / R[i, R_PREF]
             temp[j] = R[i, R_T] * ratio ** ((n - 1.0) / n)
+            zrt[j] = R[i, R_Z] * R[i, R_RS] * temp[j]
         else:
             temp[j] = R[i, R_T]
-        zrt[j] = R[i, R_Z] * (R_UNIVERSAL / R[i, R_M]) * temp[j]
-        p_top[j] = p_atm + rg * d_top[j]
+            zrt[j] = R[i, R_ZRT]
         cm = zrt[j] * max(x[N_FIXED + j], 0.0)
         area = BG[i, j, B_AREA]
-        v = 2.0 * cm / (p_top[j] + math.sqrt(p_top[j] * p_top[j] + (4.0 * rg) * cm / area))
+        v = 2.0 * cm / (p_top[j] + math.sqrt(p_top[j] * p_top[j] + rg4 * cm / area))
         vol[j] = min(v, BG[i, j, B_VMAX])
         h = vol[j] / area
         pres[j] = p_top[j] + rg * h
         rho_g[j] = pres[j] / zrt[j]
 
 
-def _orifice(p_up, p_dn, area, cd, temperature, molar_mass, gamma):
-    """refloat.physics.valves.orifice_mass_flow for one orifice [kg/s]."""
-    r_s = R_UNIVERSAL / molar_mass
+def _orifice(p_up, p_dn, area, cd, temperature, r_s, gamma, r_cr):
+    """refloat.physics.valves.orifice_mass_flow for one orifice [kg/s] (r_s = R / M, r_cr its critical ratio)."""
     flowing = (p_up > 0.0) and (p_up > p_dn)
     if not flowing:
         return 0.0
-    r_cr = (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
     xx = min((p_up - p_dn) / p_up, 1.0 - r_cr)
     log_r = math.log1p(-xx)
     psi = math.exp(2.0 / gamma * log_r) * -math.expm1((gamma - 1.0) / gamma * log_r)
@@ -192,8 +207,9 @@ def _flows(R, BG, CH, i, n_b, t, x, u0, split, vol, pres, rho_g, temp, p_top, in
     """Injected and purged mass flows per bag [kg/s] and the supply rate (A1-A4, V1-V5), run i."""
     g = R[i, R_G]
     gamma = R[i, R_GAMMA]
-    r_cr = (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
-    r_s = R_UNIVERSAL / R[i, R_M]
+    r_cr = R[i, R_RCR]
+    r_s = R[i, R_RS]
+    poly = R[i, R_POLY] != 1.0
     for j in range(n_b):
         a = x[N_FIXED + n_b + j]
         if a != 0.0:  # _purge_flow_fast: p_up >= p_dn > 0 for open bags
@@ -203,7 +219,10 @@ def _flows(R, BG, CH, i, n_b, t, x, u0, split, vol, pres, rho_g, temp, p_top, in
             xx = min(max(1.0 - p_dn / p_up, 0.0), 1.0 - r_cr)
             log_r = math.log1p(-xx)
             psi = math.exp((2.0 / gamma) * log_r) * -math.expm1(((gamma - 1.0) / gamma) * log_r)
-            k = R[i, R_VCD] * R[i, R_VAREA] * math.sqrt(2.0 * gamma / ((gamma - 1.0) * r_s * temp[j]))
+            if poly:
+                k = R[i, R_VCD] * R[i, R_VAREA] * math.sqrt(2.0 * gamma / ((gamma - 1.0) * r_s * temp[j]))
+            else:
+                k = R[i, R_KV]
             purge[j] = (k * min(max(a, 0.0), 1.0)) * p_up * math.sqrt(psi)
         else:
             purge[j] = 0.0
@@ -227,8 +246,8 @@ def _flows(R, BG, CH, i, n_b, t, x, u0, split, vol, pres, rho_g, temp, p_top, in
             demand_total = inflow[j] if j == 0 else demand_total + inflow[j]
             p_max = max(p_max, pres[j])
         t_s = R[i, R_ST]
-        p_s = R[i, R_Z] * max(ms, 0.0) * (R_UNIVERSAL / R[i, R_M]) * t_s / R[i, R_SVOL]
-        capacity = _orifice(p_s, p_max, 1.0 * R[i, R_IAREA], R[i, R_ICD], t_s, R[i, R_M], gamma)
+        p_s = R[i, R_Z] * max(ms, 0.0) * r_s * t_s / R[i, R_SVOL]
+        capacity = _orifice(p_s, p_max, 1.0 * R[i, R_IAREA], R[i, R_ICD], t_s, r_s, gamma, r_cr)
         if not ms > 0.0:
             capacity = 0.0
         total = min(min(demand_total, capacity), R[i, R_MAXIN]) * min(max(ms / _SUPPLY_TAPER_KG, 0.0), 1.0)
@@ -271,7 +290,7 @@ def _progress_rate(R, i, uplift):
     return (excess / (R[i, R_SREF] - s0)) ** R[i, R_NEXP] / R[i, R_TREF]
 
 
-def _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, dx, work):
+def _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, uc, dx, work):
     """dx/dt of run i (models.physical.rhs, all bags open) into dx."""
     d_top, temp, zrt, p_top, vol, pres, rho_g, inflow, purge, spill = (
         work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7], work[8], work[9])
@@ -282,18 +301,16 @@ def _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, dx, work):
     supply_rate = _flows(R, BG, CH, i, n_b, t, x, u0, split, vol, pres, rho_g, temp, p_top, inflow, purge)
     rho = R[i, R_RHO]
     g = R[i, R_G]
-    rg = rho * g
     depth, w, q, uu = x[DEPTH], x[W], x[Q], x[U]
     free = 1.0 - x[ATTACHED]
     z_rate = free * (w * c - uu * s)
     for j in range(n_b):
-        vmax = BG[i, j, B_VMAX]
         m = x[N_FIXED + j]
         net = inflow[j] - purge[j] - 0.0
-        full = m >= (p_top[j] + rg * vmax / BG[i, j, B_AREA]) * (vmax * (1.0 - 1e-9)) / zrt[j]
+        full = m >= (p_top[j] + BG[i, j, B_RGVA]) * BG[i, j, B_VTOL] / zrt[j]
         if full:
             top_rate = z_rate - free * q * (BG[i, j, B_X] * c + BG[i, j, B_Z] * s)
-            dm_full = rg * vmax * top_rate / zrt[j]
+            dm_full = BG[i, j, B_RGV] * top_rate / zrt[j]
             spill[j] = max(net - dm_full, 0.0)
         else:
             spill[j] = 0.0
@@ -322,7 +339,6 @@ def _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, dx, work):
         dx[col] = 0.0
     if free != 0.0:
         # current and relative velocity (E1, R1)
-        uc = x[CUR_SPEED] * 1.0 * math.cos(x[CUR_DIR] - 0.0)
         wc = x[CUR_SPEED] * 0.0
         u_r = uu - (uc * c - wc * s)
         w_r = w - (uc * s + wc * c)
@@ -450,16 +466,18 @@ def _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, dx, work):
 def _rk4(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, dt, xs, k1, k2, k3, k4, work):
     n = x.shape[0]
     h = 0.5 * dt
-    _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, k1, work)
+    # the current's surge component (E1): the current changes only in the discrete update
+    uc = x[CUR_SPEED] * 1.0 * math.cos(x[CUR_DIR] - 0.0)
+    _rhs(R, BG, CH, i, n_b, surge, split, t, x, u0, u1, uc, k1, work)
     for c in range(n):
         xs[c] = x[c] + h * k1[c]
-    _rhs(R, BG, CH, i, n_b, surge, split, t + h, xs, u0, u1, k2, work)
+    _rhs(R, BG, CH, i, n_b, surge, split, t + h, xs, u0, u1, uc, k2, work)
     for c in range(n):
         xs[c] = x[c] + h * k2[c]
-    _rhs(R, BG, CH, i, n_b, surge, split, t + h, xs, u0, u1, k3, work)
+    _rhs(R, BG, CH, i, n_b, surge, split, t + h, xs, u0, u1, uc, k3, work)
     for c in range(n):
         xs[c] = x[c] + dt * k3[c]
-    _rhs(R, BG, CH, i, n_b, surge, split, t + dt, xs, u0, u1, k4, work)
+    _rhs(R, BG, CH, i, n_b, surge, split, t + dt, xs, u0, u1, uc, k4, work)
     f = dt / 6.0
     for c in range(n):
         x[c] = x[c] + f * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
@@ -486,8 +504,7 @@ def _update_discrete(R, BG, CH, i, n_b, key, t, x, dt, duration, cur_interval, c
     for j in range(n_b):
         vmax = BG[i, j, B_VMAX]
         p_mouth = R[i, R_PATM] + rho * g * (d_top[j] + vmax / BG[i, j, B_AREA])
-        rt = R[i, R_Z] * (R_UNIVERSAL / R[i, R_M]) * temp[j]
-        m_full = p_mouth * vmax / rt
+        m_full = p_mouth * vmax / zrt[j]
         excess = max(x[N_FIXED + j] - m_full, 0.0)
         if excess != 0.0:
             projected = True
@@ -526,7 +543,7 @@ def _update_discrete(R, BG, CH, i, n_b, key, t, x, dt, duration, cur_interval, c
     exhausted = False
     if attached:
         ms = x[SUPPLY]
-        p_s = R[i, R_Z] * max(ms, 0.0) * (R_UNIVERSAL / R[i, R_M]) * R[i, R_ST] / R[i, R_SVOL]
+        p_s = R[i, R_Z] * max(ms, 0.0) * R[i, R_RS] * R[i, R_ST] / R[i, R_SVOL]
         empty = (ms <= 1e-9) or (p_s <= p_max * (1.0 + 1e-6))
         if CH.shape[1]:
             empty = empty and (_charges_left(CH, t) <= 1e-9)
