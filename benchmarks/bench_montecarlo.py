@@ -16,6 +16,12 @@ Usage::
 * "Looping single runs" is ``run_batch(design, [plant_i], seeds=[seed_i])`` for
   ``--single`` sampled plants in this process after one untimed warm-up run, the median
   **extrapolated** to N runs (running 10 000 single runs would take hours).
+* ``--peer-duration S`` also times, in the same invocation, the straightforward peer of
+  ``bench_paper.py`` (scipy ``solve_ivp`` + scikit-fuzzy, paper mode: the simpler plant)
+  for S simulated seconds, extrapolated to the study's duration as ``bench_paper.py``
+  does, and prints the per-run ratio.
+* ``--lookup-table N`` sets ``controller.supervisor.lookup_table_points = N`` (the
+  supervisor's bilinear table instead of exact inference; 0 = exact, the default).
 """
 
 from __future__ import annotations
@@ -50,7 +56,7 @@ def _physical_available():
     return True
 
 
-def _scenario(mode, duration, backend=None):
+def _scenario(mode, duration, backend=None, lut=0):
     import tomllib
 
     from refloat.scenario import _parse, packaged_text
@@ -61,6 +67,8 @@ def _scenario(mode, duration, backend=None):
         data["simulation"]["duration_s"] = duration
     if backend:
         data["simulation"]["backend"] = backend
+    if lut:
+        data["controller"].setdefault("supervisor", {})["lookup_table_points"] = lut
     table = data.get("uncertainty", {})
     data["uncertainty"] = {k: v for k, v in table.items() if k in KEEP[mode]}
     return _parse(data, "velayudhan2018-250m")
@@ -78,6 +86,9 @@ def main(argv=None):
     parser.add_argument("--single", type=int, default=3, help="single runs timed for the loop estimate")
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    parser.add_argument("--peer-duration", type=float, default=0.0,
+                        help="also time the paper-mode peer of bench_paper.py for this many simulated seconds")
+    parser.add_argument("--lookup-table", type=int, default=0, help="supervisor lookup table points (0 = exact)")
     args = parser.parse_args(argv)
 
     from refloat.montecarlo import montecarlo_plan, run_seeds, run_study
@@ -87,9 +98,9 @@ def main(argv=None):
     mode = args.mode or ("physical" if _physical_available() else "paper")
     if args.mode is None and mode == "paper":
         print("physical mode is not available in this version: benchmarking paper mode", file=sys.stderr)
-    sc = _scenario(mode, args.duration, args.backend)
+    sc = _scenario(mode, args.duration, args.backend, args.lookup_table)
     plan = montecarlo_plan(sc, args.runs, args.seed)
-    print(f"mode {mode}, backend {sc.simulation.backend}, NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'default')}, {args.runs} runs of {sc.simulation.duration_s:g} s (dt {sc.simulation.time_step_s:g} s), "
+    print(f"mode {mode}, backend {sc.simulation.backend}, supervisor lookup table {args.lookup_table or 'off (exact)'}, NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'default')}, {args.runs} runs of {sc.simulation.duration_s:g} s (dt {sc.simulation.time_step_s:g} s), "
           f"{args.workers} worker(s), uncertain: {', '.join(sorted(plan.active_uncertainty))}")
 
     # looping single runs of the same engine (extrapolated)
@@ -117,11 +128,23 @@ def main(argv=None):
         "single_run_s": t_single, "single_runs_timed": args.single, "loop_extrapolated_s": loop_s,
         "speedup_vs_loop": loop_s / study_s, "speedup_vs_loop_per_core": loop_s / study_s / max(1, args.workers),
         "uncertain": sorted(plan.active_uncertainty), "ignored": plan.ignored_uncertainty, "cpu_count": os.cpu_count(), "python": platform.python_version(),
-        "load_average_1min_at_end": os.getloadavg()[0],
+        "load_average_1min_at_end": os.getloadavg()[0], "lookup_table_points": args.lookup_table,
     }
     print(f"study: {study_s:.1f} s -> {rate:.1f} runs/s")
     print(f"single run: {t_single:.2f} s (median of {args.single}, after a warm-up run); loop of {args.runs} extrapolated: {loop_s:.0f} s")
     print(f"speed-up vs looping single runs: {doc['speedup_vs_loop']:.1f}x ({doc['speedup_vs_loop_per_core']:.1f}x per worker)")
+    if args.peer_duration:
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import bench_paper
+
+        peer_args = argparse.Namespace(peer_duration=min(args.peer_duration, sc.simulation.duration_s))
+        peer = bench_paper.part_peer(peer_args)
+        per_run = study_s / args.runs
+        doc["peer"] = {k: peer[k] for k in ("duration_s", "wall_s", "cpu_s", "wall_s_full", "cpu_s_full", "extrapolated")}
+        doc["speedup_vs_peer"] = peer["wall_s_full"] / per_run
+        print(f"peer (paper mode, {peer['duration_s']:g} s simulated in {peer['wall_s']:.1f} s"
+              + (f", extrapolated to {sc.simulation.duration_s:g} s: {peer['wall_s_full']:.0f} s" if peer["extrapolated"] else "")
+              + f"): {doc['speedup_vs_peer']:.0f}x slower per run than the study")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(doc, fh, indent=2)

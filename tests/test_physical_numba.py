@@ -418,9 +418,11 @@ def assert_within_twin(a, b, twin):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind, reason", [("supervisor", "end_time"), ("pid", "resettled")])
+@pytest.mark.parametrize("kind, reason", [("supervisor", "end_time")])
 def test_packaged_case_full_run(kind, reason):
-    """The full 2000 s: the supervisor reaches and holds the target; the packaged PID re-lands at ~1165 s."""
+    """The full 2000 s: the supervisor reaches and holds the target. (The packaged PID's slow
+    re-landing at ~1165 s, ("pid", "resettled"), passes too but costs 31 s of numpy engine;
+    the fast ``pid-resettles`` case covers the kernel's re-landing.)"""
     a, b = both(kind=kind)
     assert reasons(a) == [reason]
     assert_kernel_ran(b)
