@@ -412,3 +412,36 @@ def test_default_table_runs_in_both_modes(tmp_path):
         assert set(plan.active_uncertainty) <= set(runs.columns)
         ignored = [c for c in runs.columns if c.startswith("physical.")]
         assert (ignored == []) == (mode == "paper")
+
+
+def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path, monkeypatch):
+    """With backend numba the default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and a
+    physical-mode study gives the numpy engine's table (to the kernel's 1e-9 agreement)."""
+    pytest.importorskip("numba")
+    import refloat.montecarlo as mc
+
+    data = tomllib.loads(packaged_text("velayudhan2018-250m"))
+    data["mode"] = "physical"
+    data["simulation"]["duration_s"] = 250.0  # breakout at ~190 s, then the ascent
+    data["uncertainty"] = {k: v for k, v in data["uncertainty"].items()
+                           if k in ("seabed.breakout_factor", "physical.hull.drag_heave",
+                                    "physical.valves.discharge_coefficient")}
+    tables = {}
+    for backend in ("numpy", "numba"):
+        data["simulation"]["backend"] = backend
+        plan = montecarlo_plan(_parse(data, "velayudhan2018-250m"), 5, 11)
+        monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", 2)
+        out = tmp_path / backend
+        run_study(plan, out, figures=False)
+        chunks = sorted(p.name for p in (out / "chunks").iterdir())
+        expected = ["chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"] if backend == "numba" else ["chunk-0-5.parquet"]
+        assert chunks == expected
+        tables[backend] = _runs(out)
+    a, b = tables["numpy"], tables["numba"]
+    assert list(a.columns) == list(b.columns)
+    for col in a.columns:
+        if pd.api.types.is_numeric_dtype(a[col]) and not pd.api.types.is_bool_dtype(a[col]):
+            np.testing.assert_allclose(b[col].to_numpy(float), a[col].to_numpy(float), rtol=1e-9, atol=1e-9,
+                                       err_msg=col)
+        else:
+            assert list(b[col]) == list(a[col]), col
