@@ -778,6 +778,71 @@ def _kernel():
     return _STATE["kernel"]
 
 
+# ---------------------------------------------------------------------------- shared packing of a call
+
+
+def _check_request(controller, signal_names):
+    """NotImplementedError (the caller falls back to numpy) for what no kernel computes."""
+    for name in signal_names:
+        if name not in KNOWN_SIGNALS:
+            raise NotImplementedError(f"numba backend: signal '{name}' is not computed by the kernel")
+    if controller.kind not in _KINDS:
+        raise NotImplementedError(f"numba backend: controller kind '{controller.kind}'")
+
+
+def _fuzzy_args(controller):
+    """The supervisor's compiled arrays, in the kernels' argument order."""
+    supervisor = controller.supervisor if controller.kind == "supervisor" else None
+    fz = compile_supervisor(supervisor.system if supervisor is not None else None)
+    return (np.int64(fz["mode"]), fz["codes"], fz["in_kind"], fz["in_par"], fz["in_count"], fz["ant"], fz["conn"],
+            fz["rule_w"], fz["live"], fz["live_rows"], fz["sets"], fz["win_lo"], fz["win_hi"], fz["y"],
+            float(fz["mid"]), fz["lut_lo"], fz["lut_hi"], fz["lut"])
+
+
+def _pid_table(controller, n_runs):
+    """The PID's [integral, previous, derivative] per run, shape (n_runs, 3)."""
+    pid = controller.pid
+    table = np.empty((n_runs, 3))
+    table[:, 0] = np.broadcast_to(np.asarray(pid.integral, dtype=float), (n_runs,))
+    table[:, 1] = np.broadcast_to(np.asarray(pid.previous, dtype=float), (n_runs,))
+    table[:, 2] = np.broadcast_to(np.asarray(pid.derivative, dtype=float), (n_runs,))
+    return table
+
+
+def _outputs(n_runs, n_states, n_steps, dt, out_every):
+    """Preallocated kernel outputs, as :func:`refloat.simulate.integrate` lays them out."""
+    n_out = n_steps // out_every + 1
+    return {
+        "time": np.arange(n_out) * out_every * dt,
+        "states": np.empty((n_runs, n_out, n_states)),
+        "signals": np.zeros((n_runs, n_out, len(KNOWN_SIGNALS))),
+        "reason": np.zeros(n_runs, dtype=np.int64),
+        "end_time": np.full(n_runs, n_steps * dt),
+        "breakout_time": np.full(n_runs, np.nan),
+        "extrema": np.empty((n_runs, 4)),
+        "end_step": np.empty(n_runs, dtype=np.int64),
+    }
+
+
+def _finish(controller, pid_state, out, signal_names, state_names):
+    """The SimulationResult of a kernel call; the controller's PID left where the numpy engine leaves it."""
+    pid = controller.pid
+    pid.integral, pid.previous, pid.derivative = (pid_state[:, 0].copy(), pid_state[:, 1].copy(),
+                                                  pid_state[:, 2].copy())
+    extrema = out["extrema"]
+    extrema_out = {
+        "max_ascent_rate": np.maximum(extrema[:, 0], 0.0),
+        "max_abs_theta": extrema[:, 1].copy(),
+        "max_abs_q": extrema[:, 2].copy(),
+        "min_depth": extrema[:, 3].copy(),
+    }
+    signals = out["signals"]
+    sig_out = {name: np.ascontiguousarray(signals[:, :, KNOWN_SIGNALS.index(name)]) for name in signal_names}
+    reasons = np.array([TERMINATION_REASONS[r] for r in out["reason"]], dtype=object)
+    return SimulationResult(out["time"], out["states"], sig_out, reasons, out["end_time"], out["breakout_time"],
+                            extrema_out, tuple(state_names))
+
+
 # ---------------------------------------------------------------------------- entry point
 
 
@@ -819,57 +884,24 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
     from refloat.models import paper
 
     kernel = _kernel()
-    for name in signal_names:
-        if name not in KNOWN_SIGNALS:
-            raise NotImplementedError(f"numba backend: signal '{name}' is not computed by the kernel")
-    if controller.kind not in _KINDS:
-        raise NotImplementedError(f"numba backend: controller kind '{controller.kind}'")
+    _check_request(controller, signal_names)
     x = np.array(x0, dtype=float, copy=True)
     if x.ndim != 2 or x.shape[1] != paper.N_STATES:
         raise ValueError(f"x0: expected shape (n_runs, {paper.N_STATES}), got {x.shape}")
     n_runs = x.shape[0]
-    supervisor = controller.supervisor if controller.kind == "supervisor" else None
-    fz = compile_supervisor(supervisor.system if supervisor is not None else None)
+    fuzzy = _fuzzy_args(controller)
     plant = _plant_table(plants_params, n_runs)
     ctrl = _controller_table(controller, n_runs)
-    pid = controller.pid
-    pid_state = np.empty((n_runs, 3))
-    pid_state[:, 0] = np.broadcast_to(np.asarray(pid.integral, dtype=float), (n_runs,))
-    pid_state[:, 1] = np.broadcast_to(np.asarray(pid.previous, dtype=float), (n_runs,))
-    pid_state[:, 2] = np.broadcast_to(np.asarray(pid.derivative, dtype=float), (n_runs,))
-
+    pid_state = _pid_table(controller, n_runs)
     n_steps = int(round(duration / dt))
     ctrl_every = max(1, int(round(controller.sample_time / dt)))
     out_every = max(1, int(round(output_interval / dt)))
-    n_out = n_steps // out_every + 1
-    time = np.arange(n_out) * out_every * dt
-    states = np.empty((n_runs, n_out, paper.N_STATES))
-    signals = np.zeros((n_runs, n_out, len(KNOWN_SIGNALS)))
-    reason = np.zeros(n_runs, dtype=np.int64)
-    end_time = np.full(n_runs, n_steps * dt)
-    breakout_time = np.full(n_runs, np.nan)
-    extrema = np.empty((n_runs, 4))
-    end_step = np.empty(n_runs, dtype=np.int64)
+    out = _outputs(n_runs, paper.N_STATES, n_steps, dt, out_every)
     if progress is not None:
         progress(0.0)
     kernel(plant, ctrl, x, pid_state, np.int64(_KINDS[controller.kind]), bool(plants_params.breakout_from_load),
-           np.int64(n_steps), float(dt), np.int64(ctrl_every), np.int64(out_every), np.int64(fz["mode"]),
-           fz["codes"], fz["in_kind"], fz["in_par"], fz["in_count"], fz["ant"], fz["conn"], fz["rule_w"],
-           fz["live"], fz["live_rows"], fz["sets"], fz["win_lo"], fz["win_hi"], fz["y"], float(fz["mid"]),
-           fz["lut_lo"], fz["lut_hi"],
-           fz["lut"], states, signals, reason, end_time, breakout_time, extrema, end_step)
+           np.int64(n_steps), float(dt), np.int64(ctrl_every), np.int64(out_every), *fuzzy, out["states"],
+           out["signals"], out["reason"], out["end_time"], out["breakout_time"], out["extrema"], out["end_step"])
     if progress is not None:
         progress(1.0)
-    # leave the controller's PID where the numpy engine would
-    pid.integral, pid.previous, pid.derivative = (pid_state[:, 0].copy(), pid_state[:, 1].copy(),
-                                                  pid_state[:, 2].copy())
-    reasons = np.array([TERMINATION_REASONS[r] for r in reason], dtype=object)
-    extrema_out = {
-        "max_ascent_rate": np.maximum(extrema[:, 0], 0.0),
-        "max_abs_theta": extrema[:, 1].copy(),
-        "max_abs_q": extrema[:, 2].copy(),
-        "min_depth": extrema[:, 3].copy(),
-    }
-    sig_out = {name: np.ascontiguousarray(signals[:, :, KNOWN_SIGNALS.index(name)]) for name in signal_names}
-    return SimulationResult(time, states, sig_out, reasons, end_time, breakout_time, extrema_out,
-                            tuple(paper.STATE_NAMES))
+    return _finish(controller, pid_state, out, signal_names, paper.STATE_NAMES)

@@ -41,7 +41,6 @@ import numpy as np
 
 from refloat.constants import R_UNIVERSAL
 from refloat.kernels import paper_numba as _pk
-from refloat.simulate import TERMINATION_REASONS, SimulationResult
 
 __all__ = ["simulate_physical_numba"]
 
@@ -726,9 +725,9 @@ prange = range  # numba.prange once built
 
 
 def _build():
+    _pk._kernel()  # the shared controller helpers (compiled, cached); the install hint without numba
     import numba
 
-    _pk._kernel()  # the shared controller helpers (compiled, cached)
     module = globals()
     module["prange"] = numba.prange
     for name in _HELPERS:
@@ -782,70 +781,37 @@ def simulate_physical_numba(params, keys, controller, x0, duration, output_inter
     """
     from refloat.models import physical
 
-    kernel_fn = _pk._kernel()  # raises the install hint without numba
-    del kernel_fn
-    kernel = _kernel()
+    kernel = _kernel()  # builds the paper kernel's helpers first (the install hint without numba)
     p = params
     if not p.all_open:
         raise NotImplementedError("numba backend: closed bags are not in the physical kernel")
-    for name in signal_names:
-        if name not in _pk.KNOWN_SIGNALS:
-            raise NotImplementedError(f"numba backend: signal '{name}' is not computed by the kernel")
-    if controller.kind not in _pk._KINDS:
-        raise NotImplementedError(f"numba backend: controller kind '{controller.kind}'")
+    _pk._check_request(controller, signal_names)
     x = np.array(x0, dtype=float, copy=True)
     n_runs, n_states = x.shape
     if n_states != physical.N_FIXED + 2 * p.n_bags + 1:
         raise ValueError(f"x0: expected {physical.N_FIXED + 2 * p.n_bags + 1} state columns, got {n_states}")
-    supervisor = controller.supervisor if controller.kind == "supervisor" else None
-    fz = _pk.compile_supervisor(supervisor.system if supervisor is not None else None)
+    fuzzy = _pk._fuzzy_args(controller)
     run = _run_table(p, n_runs)
     bags = _bag_table(p, n_runs)
     charges = np.vstack([np.asarray(p.charge_fire, dtype=float), np.asarray(p.charge_burn, dtype=float),
                          np.asarray(p.charge_mass, dtype=float)]).reshape(3, -1)
     ctrl = _pk._controller_table(controller, n_runs)
-    pid = controller.pid
-    pid_state = np.empty((n_runs, 3))
-    pid_state[:, 0] = np.broadcast_to(np.asarray(pid.integral, dtype=float), (n_runs,))
-    pid_state[:, 1] = np.broadcast_to(np.asarray(pid.previous, dtype=float), (n_runs,))
-    pid_state[:, 2] = np.broadcast_to(np.asarray(pid.derivative, dtype=float), (n_runs,))
-
+    pid_state = _pk._pid_table(controller, n_runs)
     dt = float(p.time_step)
     n_steps = int(round(duration / dt))
     ctrl_every = max(1, int(round(controller.sample_time / dt)))
     out_every = max(1, int(round(output_interval / dt)))
     ratio = output_interval / controller.sample_time
     aligned = abs(ratio - round(ratio)) < 1e-9
-    n_out = n_steps // out_every + 1
-    time = np.arange(n_out) * out_every * dt
-    states = np.empty((n_runs, n_out, n_states))
-    signals = np.zeros((n_runs, n_out, len(_pk.KNOWN_SIGNALS)))
-    reason = np.zeros(n_runs, dtype=np.int64)
-    end_time = np.full(n_runs, n_steps * dt)
-    breakout_time = np.full(n_runs, np.nan)
-    extrema = np.empty((n_runs, 4))
-    end_step = np.empty(n_runs, dtype=np.int64)
+    out = _pk._outputs(n_runs, n_states, n_steps, dt, out_every)
     cur_on = bool(np.any(np.asarray(p.current_sigma) > 0.0))
     if progress is not None:
         progress(0.0)
     kernel(run, bags, charges, ctrl, x, pid_state, np.ascontiguousarray(keys, dtype=np.uint64), bool(p.surge),
            bool(p.split_capacity), cur_on, float(p.sensor_dt), float(p.rate_tau),
            np.int64(_pk._KINDS[controller.kind]), np.int64(n_steps), dt, np.int64(ctrl_every), np.int64(out_every),
-           bool(aligned), float(p.duration), float(p.current_interval), np.int64(fz["mode"]), fz["codes"],
-           fz["in_kind"], fz["in_par"], fz["in_count"], fz["ant"], fz["conn"], fz["rule_w"], fz["live"],
-           fz["live_rows"], fz["sets"], fz["win_lo"], fz["win_hi"], fz["y"], float(fz["mid"]), fz["lut_lo"],
-           fz["lut_hi"], fz["lut"], states, signals, reason, end_time, breakout_time, extrema, end_step)
+           bool(aligned), float(p.duration), float(p.current_interval), *fuzzy, out["states"], out["signals"],
+           out["reason"], out["end_time"], out["breakout_time"], out["extrema"], out["end_step"])
     if progress is not None:
         progress(1.0)
-    pid.integral, pid.previous, pid.derivative = (pid_state[:, 0].copy(), pid_state[:, 1].copy(),
-                                                  pid_state[:, 2].copy())
-    reasons = np.array([TERMINATION_REASONS[r] for r in reason], dtype=object)
-    extrema_out = {
-        "max_ascent_rate": np.maximum(extrema[:, 0], 0.0),
-        "max_abs_theta": extrema[:, 1].copy(),
-        "max_abs_q": extrema[:, 2].copy(),
-        "min_depth": extrema[:, 3].copy(),
-    }
-    sig_out = {name: np.ascontiguousarray(signals[:, :, _pk.KNOWN_SIGNALS.index(name)]) for name in signal_names}
-    return SimulationResult(time, states, sig_out, reasons, end_time, breakout_time, extrema_out,
-                            tuple(physical.state_names(p.n_bags)))
+    return _pk._finish(controller, pid_state, out, signal_names, physical.state_names(p.n_bags))
