@@ -311,7 +311,10 @@ def test_interrupted_study_resumes_to_exactly_n_runs(tmp_path, sig):
     out = tmp_path / "study"
     n, batch = 24, 3
     cmd = _cli(str(toml), "--runs", str(n), "--seed", "5", "--batch-size", str(batch), "--no-figures", "--out", str(out))
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT back to its default in the child: a test run started in the background (nohup, `&`)
+    # inherits SIG_IGN, and Python then never raises KeyboardInterrupt
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     chunks = out / "chunks"
     _wait_for(lambda: chunks.exists() and len(list(chunks.glob("chunk-*.parquet"))) >= 2, 120, "two chunks")
     proc.send_signal(sig)
