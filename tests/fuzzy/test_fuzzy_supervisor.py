@@ -1,6 +1,7 @@
 """The paper's supervisor (Velayudhan 2018, Table 1) against a loop-by-loop oracle."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -71,3 +72,28 @@ def test_batch_sizes_agree():
 def test_unknown_variant_is_refused():
     with pytest.raises(ValueError, match="unknown supervisor variant"):
         paper_supervisor("max-min")
+
+
+def test_lookup_tables_are_built_once_per_source(tmp_path):
+    """The supervisor's lookup table is cached by (variant or file identity, points): the same
+    settings give the same (read-only) table, another size or an edited .fis file a new one."""
+    from refloat.control.supervisor import load_supervisor_system
+    from refloat.fuzzy import paper_supervisor, write_any
+    from refloat.scenario import SupervisorSettings
+
+    a = load_supervisor_system(SupervisorSettings(lookup_table_points=65))
+    assert load_supervisor_system(SupervisorSettings(lookup_table_points=65)) is a
+    assert not a.table.flags.writeable
+    b = load_supervisor_system(SupervisorSettings(lookup_table_points=33))
+    assert b is not a and b.table.shape[:2] == (33, 33)
+    c = load_supervisor_system(SupervisorSettings(lookup_table_points=65, variant="min-max"))
+    assert c is not a and not np.array_equal(c.table, a.table)
+    path = tmp_path / "sup.fis"
+    write_any(paper_supervisor("prod-probor"), path)
+    d = load_supervisor_system(SupervisorSettings(lookup_table_points=33, fis_file=str(path)))
+    assert load_supervisor_system(SupervisorSettings(lookup_table_points=33, fis_file=str(path))) is d
+    np.testing.assert_allclose(d.table, b.table, atol=1e-12)
+    write_any(paper_supervisor("min-max"), path)  # edited in place: size or mtime changes
+    os.utime(path, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns + 10**9))
+    e = load_supervisor_system(SupervisorSettings(lookup_table_points=33, fis_file=str(path)))
+    assert e is not d and not np.array_equal(e.table, d.table)

@@ -20,6 +20,8 @@ authority from |u| = 0.25 (between PS and PM) and fades out linearly towards Z.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from refloat.control.pid import PurgePID
@@ -244,10 +246,30 @@ def load_supervisor_system(settings):
     """
     from refloat import fuzzy
 
+    key = None
+    if settings.lookup_table_points > 1:  # a table is costly to sample (~0.2 s): keep the last few
+        source = ("variant", settings.variant)
+        if settings.fis_file:
+            stat = os.stat(settings.fis_file)
+            source = ("file", os.path.realpath(settings.fis_file), stat.st_mtime_ns, stat.st_size)
+        key = (source, settings.lookup_table_points)
+        if key in _LOOKUP_CACHE:
+            return _LOOKUP_CACHE[key]
     if settings.fis_file:
         system = fuzzy.read_any(settings.fis_file)
     else:
         system = fuzzy.paper_supervisor(settings.variant)
-    if settings.lookup_table_points > 1:
+    if key is not None:
         system = fuzzy.compile_lookup(system, settings.lookup_table_points)
+        for arr in (system.lo, system.hi, system.table, system.max_abs_error):
+            if isinstance(arr, np.ndarray):
+                arr.setflags(write=False)  # shared by every controller built from it
+        while len(_LOOKUP_CACHE) >= _LOOKUP_CACHE_SIZE:
+            _LOOKUP_CACHE.pop(next(iter(_LOOKUP_CACHE)))
+        _LOOKUP_CACHE[key] = system
     return system
+
+
+#: Lookup tables by (source, points), oldest first; a changed .fis file (mtime, size) misses.
+_LOOKUP_CACHE: dict = {}
+_LOOKUP_CACHE_SIZE = 8
