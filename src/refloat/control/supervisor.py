@@ -247,7 +247,7 @@ def load_supervisor_system(settings):
     from refloat import fuzzy
 
     key = None
-    if settings.lookup_table_points > 1:  # a table is costly to sample (~0.2 s): keep the last few
+    if settings.lookup_table_points > 1:  # a table is costly to sample (~0.5 s): keep the last few
         source = ("variant", settings.variant)
         if settings.fis_file:
             stat = os.stat(settings.fis_file)

@@ -23,7 +23,9 @@ open somewhere, the residual suction while any run is within 40 tau_s of its bre
 the kernel takes them per run. The formulas are the same, so a run's numbers agree up to
 the e^-40 residual-suction tail that the numpy engine adds to runs past their span when
 another run of its batch is within it, and up to the round-off of numpy's SIMD
-transcendental functions (the tests hold the two engines to 1e-9).
+transcendental functions (the tests hold the two engines to 1e-9, and in the hold at the
+target, where the quantised pressure sensor makes either engine sensitive to its own
+round-off, to the envelope of a perturbed numpy twin; ``docs/physical-mode.md``).
 
 Supported: open bags (any number and layout; the batch's bag kinds must be all open),
 isothermal or polytropic gas, surge on or off, gas-generator charges, a Gauss-Markov
@@ -97,12 +99,10 @@ _STATE: dict = {}
 
 
 def _run_table(p, n_runs):
-    from refloat.kernels.paper_numba import _per_run
-
     table = np.empty((n_runs, N_RUN))
     for col, name in enumerate(_RUN_FIELDS):
-        table[:, col] = _per_run(np.ravel(getattr(p, name)) if np.ndim(getattr(p, name)) == 2 else getattr(p, name),
-                                 n_runs, name)
+        value = getattr(p, name)  # scalar, or (n_runs, 1) when it varies in the batch
+        table[:, col] = _pk._per_run(np.ravel(value) if np.ndim(value) == 2 else value, n_runs, name)
     length = table[:, R_L]
     half = 0.5 * length
     table[:, R_L3] = length**3
@@ -130,8 +130,7 @@ def _bag_table(p, n_runs):
     table = np.empty((n_runs, n_b, N_BAG))
     for col, name in enumerate(_BAG_FIELDS):
         table[:, :, col] = np.broadcast_to(np.asarray(getattr(p, name), dtype=float), (n_runs, n_b))
-    rg = (np.asarray(p.rho, dtype=float) * np.asarray(p.gravity, dtype=float)) * np.ones((n_runs, 1))
-    rg = rg.reshape(n_runs, 1)
+    rg = np.broadcast_to(np.asarray(p.rho, dtype=float) * np.asarray(p.gravity, dtype=float), (n_runs, 1))
     table[:, :, B_OFF] = table[:, :, B_SLING] + table[:, :, B_LEN]
     table[:, :, B_RGV] = rg * table[:, :, B_VMAX]
     table[:, :, B_RGVA] = table[:, :, B_RGV] / table[:, :, B_AREA]
@@ -229,8 +228,10 @@ def _flows(R, BG, CH, i, n_b, t, x, u0, split, vol, pres, rho_g, temp, p_top, in
     ms = x[SUPPLY]
     total = 0.0
     if fill != 0.0:
-        total_room = 0.0
-        if split:
+        taper = 1.0
+        denom = 1.0
+        if split:  # inflow[] holds each bag's free room until the shares are formed
+            total_room = 0.0
             for j in range(n_b):
                 room = max(BG[i, j, B_VMAX] - vol[j], 0.0)
                 inflow[j] = room
@@ -518,7 +519,8 @@ def _update_discrete(R, BG, CH, i, n_b, key, t, x, dt, duration, cur_interval, c
     fb = 0.0
     for j in range(n_b):
         total = vol[j] if j == 0 else total + vol[j]
-        fill = max(fill, vol[j] / BG[i, j, B_VMAX]) if j > 0 else vol[j] / BG[i, j, B_VMAX]
+        fill_j = vol[j] / BG[i, j, B_VMAX]
+        fill = fill_j if j == 0 else max(fill, fill_j)
         p_max = max(p_max, pres[j])
         f = g * (rho * vol[j] - x[N_FIXED + j])
         fb = f if j == 0 else fb + f
