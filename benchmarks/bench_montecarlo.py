@@ -10,7 +10,7 @@ Usage::
   and the purge-rate limit stand in for them; the script prints the paths it used).
 * ``--mode`` defaults to ``physical`` when the engine supports it, else ``paper``
   (printed).
-* The study runs through :func:`refloat.montecarlo.run_study` exactly as
+* The study runs through :func:`refloat.studies.montecarlo.run_study` exactly as
   ``refloat montecarlo`` does (chunking, chunk files, tables, risk.json; figures off),
   so the time includes all of that.
 * "Looping single runs" is ``run_batch(design, [plant_i], seeds=[seed_i])`` for
@@ -45,8 +45,8 @@ KEEP = {
 
 def _physical_available():
     from refloat.errors import RefloatError
-    from refloat.run import run_batch
-    from refloat.scenario import load_scenario
+    from refloat.simulation import run_batch
+    from refloat.scenario.schema import load_scenario
 
     try:
         sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 1.0}})
@@ -59,7 +59,7 @@ def _physical_available():
 def _scenario(mode, duration, backend=None, lut=0):
     import tomllib
 
-    from refloat.scenario import _parse, packaged_text
+    from refloat.scenario.schema import _parse, packaged_text
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["mode"] = mode
@@ -91,9 +91,9 @@ def main(argv=None):
     parser.add_argument("--lookup-table", type=int, default=0, help="supervisor lookup table points (0 = exact)")
     args = parser.parse_args(argv)
 
-    from refloat.montecarlo import montecarlo_plan, run_seeds, run_study
-    from refloat.run import run_batch
-    from refloat.uncertainty import apply_values, sample_values
+    from refloat.studies.montecarlo import montecarlo_plan, run_seeds, run_study
+    from refloat.simulation import run_batch
+    from refloat.scenario.uncertainty import apply_values, sample_values
 
     mode = args.mode or ("physical" if _physical_available() else "paper")
     if args.mode is None and mode == "paper":

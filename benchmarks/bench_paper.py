@@ -54,7 +54,7 @@ ANSWERS = ("max_ascent_rate_m_s", "max_abs_pitch_deg", "time_to_target_s")
 
 
 def _scenario(backend="numpy", duration=None, variant=None, lut=0):
-    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import load_scenario
 
     over = {"simulation": {"backend": backend}}
     if duration:
@@ -93,8 +93,8 @@ def _answers(summary):
 # --------------------------------------------------------------------------- single
 _COLD = r"""
 import json, time
-from refloat.run import run_scenario
-from refloat.scenario import load_scenario
+from refloat.simulation import run_scenario
+from refloat.scenario.schema import load_scenario
 s = load_scenario("velayudhan2018-250m", {"simulation": {"backend": "numba"}})
 t0 = time.perf_counter()
 run_scenario(s)
@@ -105,7 +105,7 @@ print(json.dumps({"first_call_s": t1 - t0, "second_call_s": time.perf_counter() 
 
 
 def part_single(args):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     doc = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -139,8 +139,8 @@ def part_single(args):
 
 # --------------------------------------------------------------------------- batch
 def _plants(design, n, seed):
-    from refloat.montecarlo import run_seeds
-    from refloat.uncertainty import apply_values, sample_values
+    from refloat.studies.montecarlo import run_seeds
+    from refloat.scenario.uncertainty import apply_values, sample_values
 
     seeds = run_seeds(seed, 0, n)
     values = sample_values(design.uncertainty, seeds)
@@ -150,7 +150,7 @@ def _plants(design, n, seed):
 def part_batch(args):
     import numba
 
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     n = args.runs
     doc = {"runs": n, "numba_threads": numba.get_num_threads()}
@@ -217,7 +217,7 @@ def run_peer(duration):
     from scipy.integrate import solve_ivp
 
     from refloat.control.supervisor import build_controller
-    from refloat.metrics import time_to_band
+    from refloat.control.metrics import time_to_band
     from refloat.models import paper
 
     sc = _scenario("numpy", duration=duration, variant="min-max")
@@ -270,7 +270,7 @@ def run_peer(duration):
 
 
 def part_peer(args):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     full = _scenario("numpy").simulation.duration_s
     dur = args.peer_duration or full

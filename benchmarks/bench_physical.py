@@ -28,7 +28,7 @@ CASE = "velayudhan2018-250m"
 
 
 def _scenario(mode, duration=None):
-    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import load_scenario
 
     over = {"mode": mode}
     if duration:
@@ -43,7 +43,7 @@ def _timed(fn):
 
 
 def main(argv=None):
-    from refloat.run import run_batch, run_scenario
+    from refloat.simulation import run_batch, run_scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000)

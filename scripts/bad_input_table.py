@@ -51,7 +51,7 @@ def answer(case):
     """(one-line output, exit code) of ``case``, run in a scratch folder."""
     from click.testing import CliRunner
 
-    from refloat.cli import main
+    from refloat.apps.cli import main
 
     here = os.getcwd()
     with tempfile.TemporaryDirectory() as folder:

@@ -27,7 +27,7 @@ import numpy as np
 import tomli_w
 
 from refloat.errors import RefloatError
-from refloat.scenario import load_scenario
+from refloat.scenario.schema import load_scenario
 
 STEEL = 7850.0  # [kg/m^3]
 RHO, G = 1025.0, 9.81
@@ -110,7 +110,7 @@ def classify(summary, scenario):
 
 
 def run_one(doc, mode):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     try:
         sc = _base(doc, mode)
@@ -118,7 +118,7 @@ def run_one(doc, mode):
         return "refused", str(exc).splitlines()[0], None
     try:
         try:
-            from refloat.plancheck import check_plan  # the one plan check, where it exists
+            from refloat.control.plancheck import check_plan  # the one plan check, where it exists
         except ImportError:
             check_plan = None
         if check_plan is not None:

@@ -58,9 +58,9 @@ def _refloat(command, out):
 def reproduction_summaries(fast=False):
     """``{mode: {scenario: summary}}`` of ``refloat reproduce velayudhan2018 --mode both``."""
     if fast:
-        from refloat.reproduce import PAPERS
-        from refloat.run import run_scenario
-        from refloat.scenario import load_scenario
+        from refloat.apps.reproduce import PAPERS
+        from refloat.simulation import run_scenario
+        from refloat.scenario.schema import load_scenario
 
         return {mode: {name: run_scenario(load_scenario(name, {"mode": mode, "simulation": {"backend": "numba"}})).summary
                        for name in PAPERS["velayudhan2018"]} for mode in ("paper", "physical")}
@@ -74,8 +74,8 @@ def uncontrolled_summaries(fast=False):
     out = {}
     for mode, command in (("paper", COMPARE_PAPER), ("physical", COMPARE_PHYSICAL)):
         if fast:  # compare runs each controller on its own: the uncontrolled run alone is the same run
-            from refloat.run import run_scenario
-            from refloat.scenario import load_scenario
+            from refloat.simulation import run_scenario
+            from refloat.scenario.schema import load_scenario
 
             sc = load_scenario("velayudhan2018-250m", {"mode": mode, "simulation": {"backend": "numba"}})
             out[mode] = run_scenario(sc, "uncontrolled").summary
@@ -116,7 +116,7 @@ def _row(case, s):
 
 
 def reproduction_block(results):
-    from refloat.reproduce import _ROWS
+    from refloat.apps.reproduce import _ROWS
 
     paper = {key: text for key, _, text in _ROWS}  # what [V18] reports, as refloat's reproduction table prints it
     lines = [f"`{REPRODUCE}` on this repository (see `docs/paper-mode.md` and",

@@ -196,7 +196,7 @@ CASES = [
 
 
 def _base_text(duration=5.0):
-    from refloat.scenario import packaged_text
+    from refloat.scenario.schema import packaged_text
 
     text = packaged_text("velayudhan2018-250m")
     assert "duration_s = 2000.0" in text

@@ -5,7 +5,7 @@ import pytest
 
 matplotlib.use("Agg")
 
-from refloat.scenario import load_scenario  # noqa: E402
+from refloat.scenario.schema import load_scenario  # noqa: E402
 
 
 @pytest.fixture
@@ -20,7 +20,7 @@ def short_scenario():
 # physical_metrics once per batch; the autouse fixture wraps it so that each run's
 # balance (injected - in bags - purged - spilled - relieved - lost) is checked there,
 # whichever test started the run and whichever engine integrated it. Tests that drive
-# refloat.simulate.integrate themselves call assert_gas_balance on their result.
+# refloat.solvers.numpy_loop.integrate themselves call assert_gas_balance on their result.
 # (Runs in worker processes of a Monte Carlo pool are checked by the worker-side tests
 # in-process only; a pool's children do not inherit the fixture.)
 

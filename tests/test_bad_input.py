@@ -12,7 +12,7 @@ import pytest
 from bad_input_cases import CASES, command_text, prepare, snapshot
 from click.testing import CliRunner
 
-from refloat.cli import main
+from refloat.apps.cli import main
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "bad-input.md"
 

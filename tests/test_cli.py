@@ -7,8 +7,8 @@ import sys
 import pytest
 from click.testing import CliRunner
 
-from refloat.cli import main
-from refloat.scenario import packaged_text
+from refloat.apps.cli import main
+from refloat.scenario.schema import packaged_text
 
 
 @pytest.fixture
@@ -85,7 +85,7 @@ BAD_INPUTS = [
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, edit, message):
     path = _short_file(tmp_path, replace=edit)
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "refloat.cli", "run", str(path), "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "refloat.apps.cli", "run", str(path), "--out", str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stdout == ""
@@ -151,16 +151,16 @@ def test_reproduce_writes_side_by_side_table(runner, tmp_path):
 
 
 def test_diverged_run_is_reported_not_written(runner, tmp_path, monkeypatch):
-    import refloat.run
+    import refloat.simulation
 
-    real = refloat.run.run_scenario
+    real = refloat.simulation.run_scenario
 
     def poisoned(scenario, controller=None, n_runs=1, progress=None, force=False):
         result = real(scenario, controller, n_runs, progress, force=force)
         result.summaries[0]["termination_reason"] = "diverged"
         return result
 
-    monkeypatch.setattr(refloat.run, "run_scenario", poisoned)
+    monkeypatch.setattr(refloat.simulation, "run_scenario", poisoned)
     out = tmp_path / "out"
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=20.0)), "--out", str(out)])
     assert res.exit_code == 3
@@ -181,7 +181,7 @@ def test_set_overrides_a_field_and_is_validated(runner, tmp_path):
 
 
 def test_reproduction_table_keeps_the_paper_column_apart_from_paper_mode():
-    from refloat.reproduce import comparison_rows, markdown_table
+    from refloat.apps.reproduce import comparison_rows, markdown_table
 
     summary = {"time_to_target_s": 1598.0, "overshoot_m": 0.0, "max_ascent_rate_m_s": 0.398, "max_abs_pitch_deg": 12.3,
                "required_lift_force_n": 103341.7, "breakout_time_s": 100.0, "steady_state_error_m": 0.3}
@@ -262,12 +262,12 @@ def test_run_default_folders_are_distinct_and_results_are_not_replaced(runner, t
 
 
 def test_the_output_location_is_checked_before_simulating(runner, tmp_path, monkeypatch):
-    import refloat.run
+    import refloat.simulation
 
     def must_not_run(*args, **kwargs):
         raise AssertionError("simulated before the output location was checked")
 
-    monkeypatch.setattr(refloat.run, "run_scenario", must_not_run)
+    monkeypatch.setattr(refloat.simulation, "run_scenario", must_not_run)
     (tmp_path / "afile").write_text("x")
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(tmp_path / "afile" / "sub")])
     assert res.exit_code == 2
@@ -276,7 +276,7 @@ def test_the_output_location_is_checked_before_simulating(runner, tmp_path, monk
 
 def test_a_write_failure_names_the_users_folder_not_the_staging_one(tmp_path):
     from refloat.errors import RefloatError
-    from refloat.results import staged_output
+    from refloat.result import staged_output
 
     out = tmp_path / "out"
     with pytest.raises(RefloatError, match=r"--out .*out: writing the results failed") as info, staged_output(out) as stage:
@@ -286,12 +286,12 @@ def test_a_write_failure_names_the_users_folder_not_the_staging_one(tmp_path):
 
 
 def test_ctrl_c_while_writing_leaves_nothing(runner, tmp_path, monkeypatch):
-    import refloat.plotting
+    import refloat.plotting.figures
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(refloat.plotting, "paper_figures", interrupted)
+    monkeypatch.setattr(refloat.plotting.figures, "paper_figures", interrupted)
     out = tmp_path / "out"
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(out)])
     assert res.exit_code == 130 and "interrupted" in res.output
@@ -302,7 +302,7 @@ def test_ctrl_c_during_the_final_move_completes_it_then_exits_130(runner, tmp_pa
     import os
     import signal
 
-    import refloat.results
+    import refloat.result
 
     real_rename = os.rename
 
@@ -310,7 +310,7 @@ def test_ctrl_c_during_the_final_move_completes_it_then_exits_130(runner, tmp_pa
         os.kill(os.getpid(), signal.SIGINT)  # delivered while the folder is moved into place
         real_rename(src, dst)
 
-    monkeypatch.setattr(refloat.results.os, "rename", rename_under_ctrl_c)
+    monkeypatch.setattr(refloat.result.os, "rename", rename_under_ctrl_c)
     out = tmp_path / "out"
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(out), "--no-figures"])
     assert res.exit_code == 130
@@ -354,7 +354,7 @@ def test_validate_takes_set_and_mode(runner, tmp_path):
 
 def test_physical_grids_must_nest_in_the_controller_sample_time():
     from refloat.errors import ScenarioError
-    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import load_scenario
 
     def physical(**ph):
         return load_scenario("velayudhan2018-250m", {"mode": "physical", "physical": ph})
@@ -381,7 +381,7 @@ def test_every_numeric_field_refuses_nan_and_inf():
     from pydantic import BaseModel
 
     from refloat.errors import ScenarioError
-    from refloat.scenario import Scenario, load_scenario
+    from refloat.scenario.schema import Scenario, load_scenario
 
     def float_fields(cls, prefix=()):
         """Dotted paths of float fields; a list of sections (e.g. physical.bags) is entered through one item."""
@@ -415,7 +415,7 @@ def test_every_numeric_field_refuses_nan_and_inf():
 
 def test_uncertainty_distributions_refuse_nan_and_inf():
     from refloat.errors import ScenarioError
-    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import load_scenario
 
     for dist in ({"dist": "normal", "mean": 0.1, "sd": float("inf")}, {"dist": "uniform", "low": float("-inf"), "high": 0.2},
                  {"dist": "lognormal", "median": float("nan"), "sigma": 0.5}):
@@ -426,12 +426,12 @@ def test_uncertainty_distributions_refuse_nan_and_inf():
 def test_a_singular_plan_in_numpy_is_one_line_naming_the_fields(runner, tmp_path, monkeypatch):
     import numpy as np
 
-    import refloat.run
+    import refloat.simulation
 
     def singular(*args, **kwargs):
         raise np.linalg.LinAlgError("Singular matrix")
 
-    monkeypatch.setattr(refloat.run, "run_scenario", singular)
+    monkeypatch.setattr(refloat.simulation, "run_scenario", singular)
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()

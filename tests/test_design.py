@@ -1,4 +1,4 @@
-"""refloat.design: rules checked against independent values (docs/design.md D0-D15)."""
+"""refloat.control.design: rules checked against independent values (docs/design.md D0-D15)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from refloat.cli import main
+from refloat.apps.cli import main
 from refloat.constants import GASES, R_UNIVERSAL
-from refloat.design import (
+from refloat.control.design import (
     DNV_PLATE_TABLE,
     breakout_gas,
     design_items,
@@ -21,7 +21,7 @@ from refloat.design import (
     resolve_plant,
 )
 from refloat.physics.valves import orifice_mass_flow
-from refloat.scenario import load_scenario
+from refloat.scenario.schema import load_scenario
 
 BOX = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "box-2t5-40m-sand.toml"
 
@@ -115,7 +115,7 @@ def test_cli_design_prints_rules_and_writes_the_complete_scenario(tmp_path):
 
 
 def test_underivable_defaults_are_named():
-    from refloat.design import underivable_defaults
+    from refloat.control.design import underivable_defaults
 
     lines = underivable_defaults(load_scenario(BOX, {"mode": "physical", "site": {"water_depth_m": 1500.0}}))
     assert any(line.startswith("hydrodynamics:") for line in lines)  # L/B 1.67, pontoon derivatives

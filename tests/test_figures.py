@@ -10,8 +10,8 @@ import matplotlib.figure  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from refloat.compare import compare  # noqa: E402
-from refloat.scenario import load_scenario  # noqa: E402
+from refloat.apps.compare import compare  # noqa: E402
+from refloat.scenario.schema import load_scenario  # noqa: E402
 
 DURATION = 300.0  # the uncontrolled pontoon surfaces at ~120 s, the controlled ones are still rising
 
@@ -82,8 +82,8 @@ def test_fig13_keeps_the_small_flows_readable_beside_the_purge_spike(tmp_path, d
 
 
 def test_a_single_run_without_spikes_keeps_a_linear_flow_axis(tmp_path, drawn, paper_scenario):
-    from refloat.plotting import paper_figures
-    from refloat.run import run_scenario
+    from refloat.plotting.figures import paper_figures
+    from refloat.simulation import run_scenario
 
     (tmp_path / "f").mkdir()
     paper_figures([run_scenario(paper_scenario, "supervisor")], tmp_path / "f")
@@ -121,8 +121,8 @@ def _extents(fig):
 
 
 def test_fig05_and_fig07_labels_stay_inside(tmp_path, drawn, paper_scenario):
-    from refloat.results import write_run
-    from refloat.run import run_scenario
+    from refloat.result import write_run
+    from refloat.simulation import run_scenario
 
     short = load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 20.0}})
     write_run(run_scenario(short), tmp_path / "run")

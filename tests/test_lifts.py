@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from refloat.design import breakout_gas, resolve
-from refloat.run import run_scenario
-from refloat.scenario import load_scenario
+from refloat.control.design import breakout_gas, resolve
+from refloat.simulation import run_scenario
+from refloat.scenario.schema import load_scenario
 
 pytest.importorskip("numba")
 

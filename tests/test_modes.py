@@ -1,4 +1,4 @@
-"""The table of fields each mode reads (refloat.modes), checked against runs.
+"""The table of fields each mode reads (refloat.models.modes), checked against runs.
 
 Each check perturbs a field of the packaged 250 m scenario and runs it (numba backend,
 full 2000 s: ~0.05 s a paper run, ~0.1 s a physical one). A field the table calls
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from refloat import modes
-from refloat.cli import main
-from refloat.scenario import Scenario, _merge, load_scenario
+from refloat.models import modes
+from refloat.apps.cli import main
+from refloat.scenario.schema import Scenario, _merge, load_scenario
 
 pytest.importorskip("numba")
 
@@ -59,7 +59,7 @@ def _scenario(mode, extra=None):
 
 
 def _fields():
-    from refloat.uncertainty import _walk
+    from refloat.scenario.uncertainty import _walk
 
     return {path: field for path, field in _walk(Scenario) if path not in _SKIP}
 
@@ -99,7 +99,7 @@ def _with(base, path, value):
 
 
 def _outcome(scenario):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # plan warnings of perturbed physical plans
@@ -266,8 +266,8 @@ def test_a_soil_preset_is_not_reported_as_ignored_by_a_run():
     while a closed bag in paper mode is reported."""
     from pathlib import Path
 
-    from refloat.modes import ignored_settings
-    from refloat.scenario import load_scenario
+    from refloat.models.modes import ignored_settings
+    from refloat.scenario.schema import load_scenario
 
     lift = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
     sc = load_scenario(lift, {"mode": "paper"})

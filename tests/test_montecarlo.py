@@ -18,7 +18,7 @@ pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
 
 from refloat.errors import RefloatError  # noqa: E402
-from refloat.montecarlo import (  # noqa: E402
+from refloat.studies.montecarlo import (  # noqa: E402
     failure_flags,
     montecarlo_plan,
     parse_set,
@@ -27,7 +27,7 @@ from refloat.montecarlo import (  # noqa: E402
     sweep_plan,
     wilson_interval,
 )
-from refloat.scenario import _parse, packaged_text  # noqa: E402
+from refloat.scenario.schema import _parse, packaged_text  # noqa: E402
 
 SHORT = 150.0  # s: the hull breaks out at 100 s, so the runs differ in ascent and pitch
 TABLE = {
@@ -214,7 +214,7 @@ def test_figures_are_written(tmp_path):
 def test_cli_reports_user_errors_with_exit_2(tmp_path):
     from click.testing import CliRunner
 
-    from refloat.cli_mc import montecarlo, sweep
+    from refloat.apps.cli_mc import montecarlo, sweep
 
     runner = CliRunner()
     r = runner.invoke(sweep, ["velayudhan2018-250m", "--set", "seabed.breakout_factr=0.2", "--out", str(tmp_path / "x")])
@@ -262,7 +262,7 @@ def _wait_for(cond, timeout, what):
 
 
 def _cli(*args):
-    return [sys.executable, "-c", "import sys; from refloat.cli_mc import montecarlo; montecarlo.main(sys.argv[1:], prog_name='refloat montecarlo')", *args]
+    return [sys.executable, "-c", "import sys; from refloat.apps.cli_mc import montecarlo; montecarlo.main(sys.argv[1:], prog_name='refloat montecarlo')", *args]
 
 
 @pytest.mark.slow
@@ -377,7 +377,7 @@ def test_physical_mode_study_is_batch_size_independent(tmp_path):
     }
     sc = _scenario(table, duration=30.0)
     try:
-        from refloat.run import run_batch
+        from refloat.simulation import run_batch
 
         run_batch(_with_mode_physical(sc), [_with_mode_physical(sc)])
     except (ImportError, NotImplementedError, RefloatError) as exc:
@@ -393,7 +393,7 @@ def test_physical_mode_study_is_batch_size_independent(tmp_path):
 
 
 def _with_mode_physical(sc):
-    from refloat.scenario import Scenario
+    from refloat.scenario.schema import Scenario
 
     data = sc.model_dump()
     data["mode"] = "physical"
@@ -422,7 +422,7 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
     """With backend numba the default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and a
     physical-mode study gives the numpy engine's table (to the kernel's 1e-9 agreement)."""
     pytest.importorskip("numba")
-    import refloat.montecarlo as mc
+    import refloat.studies.montecarlo as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["mode"] = "physical"

@@ -10,8 +10,8 @@ numba = pytest.importorskip("numba")
 from refloat.errors import RefloatError  # noqa: E402
 from refloat.fuzzy import FuzzySystem, MembershipFunction, Rule, Variable, paper_supervisor  # noqa: E402
 from refloat.kernels import paper_numba  # noqa: E402
-from refloat.run import run_batch, run_scenario  # noqa: E402
-from refloat.scenario import load_scenario  # noqa: E402
+from refloat.simulation import run_batch, run_scenario  # noqa: E402
+from refloat.scenario.schema import load_scenario  # noqa: E402
 
 CASE = "velayudhan2018-250m"
 RTOL = 1e-9
@@ -148,7 +148,7 @@ def test_unsupported_supervisor_falls_back_to_numpy(tmp_path, caplog):
 
     path = tmp_path / "bisector.fis"
     write_fis(paper_supervisor().replace(defuzz_method="bisector"), path)
-    with caplog.at_level("INFO", logger="refloat.run"):
+    with caplog.at_level("INFO", logger="refloat.simulation"):
         a, b = both(simulation={"duration_s": 20.0}, controller={"supervisor": {"fis_file": str(path)}})
     assert "using the numpy engine" in caplog.text
     assert_same(a, b)

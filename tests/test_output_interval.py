@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from refloat.cli import main
+from refloat.apps.cli import main
 
 PEAKS = [  # (summary key, CSV column, |.|)
     ("max_abs_pitch_deg", "pitch_deg", True),

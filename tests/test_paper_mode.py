@@ -7,9 +7,9 @@ import pytest
 
 from refloat.models import paper
 from refloat.physics.gas import ambient_pressure
-from refloat.run import run_scenario
-from refloat.scenario import load_scenario
-from refloat.simulate import integrate
+from refloat.simulation import run_scenario
+from refloat.scenario.schema import load_scenario
+from refloat.solvers.numpy_loop import integrate
 
 
 class _Hold:
@@ -146,7 +146,7 @@ def test_uncontrolled_baseline_is_unsafe(short_scenario):
 
 def test_batch_equals_single_runs(short_scenario):
     """One run and a batch of runs share the code and give the same numbers."""
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     plants = [load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 160.0}, "seabed": {"breakout_factor": k}})
               for k in (0.2, 0.3)]
@@ -188,7 +188,7 @@ def test_non_finite_state_ends_the_run_as_diverged(plant):
 
 
 def test_batch_summaries_carry_each_plants_own_lift_force(short_scenario):
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     plants = [load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 160.0}, "seabed": {"breakout_factor": k}})
               for k in (0.2, 0.4)]
@@ -199,7 +199,7 @@ def test_batch_summaries_carry_each_plants_own_lift_force(short_scenario):
 
 def test_batch_refuses_a_different_water_depth(short_scenario):
     from refloat.errors import RefloatError
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     deeper = load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 160.0}, "site": {"water_depth_m": 260.0}})
     with pytest.raises(RefloatError, match="run 1: site.water_depth_m"):
@@ -225,7 +225,7 @@ def test_an_ended_run_is_frozen_while_the_batch_goes_on(plant):
 
 def test_logged_ascent_rate_is_the_models_own(short_scenario):
     """Outputs (CSV, figures) use the same earth-frame ascent rate as the controllers and metrics."""
-    from refloat.simulate import SimulationResult
+    from refloat.solvers.numpy_loop import SimulationResult
 
     res = run_scenario(short_scenario)
     sim, p = res.simulation, res.params

@@ -13,9 +13,9 @@ from refloat.errors import RefloatError
 from refloat.models import physical as ph
 from refloat.physics.gas import ambient_pressure
 from refloat.physics.valves import orifice_mass_flow
-from refloat.scenario import load_scenario
-from refloat.plancheck import PlanError, check_plan
-from refloat.simulate import integrate
+from refloat.scenario.schema import load_scenario
+from refloat.control.plancheck import PlanError, check_plan
+from refloat.solvers.numpy_loop import integrate
 
 from conftest import assert_gas_balance
 
@@ -24,7 +24,7 @@ DEFINED = {"end_time", "surfaced", "resettled", "supply_exhausted"}
 
 def _scenario(depth=250, **over):
     base = {"mode": "physical"}
-    from refloat.scenario import _merge
+    from refloat.scenario.schema import _merge
 
     return load_scenario(f"velayudhan2018-{depth}m", _merge(base, over))
 
@@ -225,7 +225,7 @@ def test_purge_flow_in_the_plant_is_the_small_dp_orifice():
 
 def test_supply_exhausted_is_a_defined_end():
     """A supply smaller than the breakout needs: refused before the run; forced, it ends as supply_exhausted."""
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = _scenario(physical={"supply": {"mass_kg": 150.0}}, simulation={"duration_s": 400.0})
     with pytest.raises(PlanError, match="^physical.supply.mass_kg"):
@@ -238,7 +238,7 @@ def test_supply_exhausted_is_a_defined_end():
 
 def test_bags_too_small_reported_and_run_defined():
     """Four bags cannot hold the breakout gas: error names bags.count; forced, the run still ends defined, no NaN."""
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = _scenario(bags={"count": 4}, simulation={"duration_s": 300.0})
     with pytest.raises(RefloatError, match=r"^bags.count: 4 bags hold 7\.\d\d m³"):
@@ -264,7 +264,7 @@ def test_packaged_scenarios_pass_the_plan_check():
 
 def test_run_independent_of_batch():
     """Sensor noise and currents are drawn per run seed: a run's result does not depend on its batch."""
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     sc = _scenario(simulation={"duration_s": 30.0},
                    physical={"current": {"speed_m_s": 0.1, "speed_sigma_m_s": 0.05}})
@@ -282,8 +282,8 @@ def test_counter_normals_are_standard():
 
 def test_uncontrolled_baseline_is_unsafe():
     """Inflate to breakout and hold: the ascent exceeds 0.6 m/s or it broaches."""
-    from refloat.compare import verdict
-    from refloat.run import run_scenario
+    from refloat.apps.compare import verdict
+    from refloat.simulation import run_scenario
 
     sc = _scenario(simulation={"duration_s": 700.0})
     s = run_scenario(sc, "uncontrolled").summary
@@ -295,7 +295,7 @@ def test_uncontrolled_baseline_is_unsafe():
 @pytest.mark.parametrize("depth", [250, 300, 350])
 def test_physical_acceptance(depth):
     """The supervisor through the hardware: no broaching, < 0.6 m/s, < 15 deg, target reached and held."""
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     s = run_scenario(_scenario(depth)).summary
     assert s["termination_reason"] == "end_time"
@@ -337,7 +337,7 @@ def test_fused_open_bag_state_matches_the_physics_functions():
 
 def test_batch_of_different_plants():
     """Plants differing in k_p and water temperature run in one batch, each as it would alone."""
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     a = _scenario(simulation={"duration_s": 20.0})
     b = _scenario(simulation={"duration_s": 20.0}, seabed={"breakout_factor": 0.2}, site={"water_temperature_k": 278.0})
@@ -457,7 +457,7 @@ def test_fast_paths_match_the_physics_functions():
 
 def test_batch_with_varied_sensor_noise():
     """Sensor noise varied per plant (Monte Carlo): measurements stay one per run."""
-    from refloat.run import run_batch
+    from refloat.simulation import run_batch
 
     a = _scenario(simulation={"duration_s": 5.0})
     b = _scenario(simulation={"duration_s": 5.0}, physical={"sensors": {"pressure_noise_pa": 500.0}})
@@ -474,7 +474,7 @@ def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary(backend):
     The run ends 'surfaced' (not 'diverged'), names bag 1 and the time, and every summary value is
     defined; the bow bag's top is at z <= 0 and was below it one step before."""
     pytest.importorskip("numba") if backend == "numba" else None
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = load_scenario(RUNAWAY, {"simulation": {"backend": backend, "duration_s": 40.0}})
     res = run_scenario(sc, force=True)  # the plan check refuses this layout: it is the runaway
@@ -496,7 +496,7 @@ def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary(backend):
 def test_paper_mode_pitch_runaway_ends_surfaced_at_the_bags(backend):
     """Paper mode, centre of lift 2 m forward on the same hull: the lumped bags reach z = 0 first."""
     pytest.importorskip("numba") if backend == "numba" else None
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = load_scenario(RUNAWAY, {"mode": "paper", "bags": {"lift_x_m": 2.0, "count": 8, "diameter_m": 2.0,
                                                            "length_m": 3.0}, "simulation": {"backend": backend}})
@@ -512,7 +512,7 @@ def test_paper_mode_pitch_runaway_ends_surfaced_at_the_bags(backend):
 def test_shaped_bags_lift_and_conserve_gas(bags):
     """The paper pontoon on horizontal closed cylinders or parachutes of about the same volume:
     it breaks out and rises; the hook asserts the gas balance at the end."""
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = _scenario(bags=bags, simulation={"duration_s": 260.0},
                    physical={"valves": {"relief_set_pa": 15_000.0}})
@@ -529,7 +529,7 @@ EXAMPLE = __import__("pathlib").Path(__file__).parents[1] / "examples" / "lifts"
 def test_mud_preset_is_the_one_soil_table():
     """seabed.soil = "mud" resolves k_p to the midpoint of the single table (1.0-1.5 -> 1.25)."""
     from refloat.physics.seabed import SOILS, soil_kp
-    from refloat.scenario import SOIL_BREAKOUT_FACTORS
+    from refloat.scenario.schema import SOIL_BREAKOUT_FACTORS
 
     assert SOIL_BREAKOUT_FACTORS is SOILS and SOILS["mud"] == (1.0, 1.5)
     sc = load_scenario(EXAMPLE, {"seabed": {"soil": "mud"}})
@@ -614,7 +614,7 @@ def test_the_gas_balance_hook_is_active_and_catches_created_gas():
     """The conftest hook wraps physical_metrics for every run: a run counts, and a result whose
     bags hold 1 g more than was injected is refused."""
     import conftest
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     before = conftest.GAS_BALANCE_CHECKS["runs"]
     res = run_scenario(_scenario(simulation={"duration_s": 2.0}))

@@ -1,7 +1,7 @@
 """The numba backend of the physical-mode loop gives the numpy engine's numbers (to round-off).
 
 Every test runs the same batch through ``run_batch`` twice, with ``simulation.backend``
-``"numpy"`` (the reference, :func:`refloat.simulate.integrate`) and ``"numba"``, and
+``"numpy"`` (the reference, :func:`refloat.solvers.numpy_loop.integrate`) and ``"numba"``, and
 compares states, signals, summaries, events and extrema. The numpy engine is watched
 while the numba batch runs: a numba run that quietly used it would compare equal to
 itself, so the kernel tests first require that it was not called (and the fallback
@@ -29,8 +29,8 @@ numba = pytest.importorskip("numba")
 from refloat import simulate  # noqa: E402
 from refloat.errors import RefloatError  # noqa: E402
 from refloat.models import physical  # noqa: E402
-from refloat.run import run_batch  # noqa: E402
-from refloat.scenario import load_scenario  # noqa: E402
+from refloat.simulation import run_batch  # noqa: E402
+from refloat.scenario.schema import load_scenario  # noqa: E402
 
 CASE = "velayudhan2018-250m"
 #: Agreement of every number: |numba - numpy| <= RTOL * max(1, |numpy|), in the column's units.
@@ -59,14 +59,14 @@ def scenario(backend, sections=None):
 
 @dataclass
 class Ran:
-    result: object = field(repr=False)  # refloat.run.RunResult
+    result: object = field(repr=False)  # refloat.simulation.RunResult
     used_numpy_engine: bool
     seconds: float
 
 
 @contextlib.contextmanager
 def _watch_numpy_engine():
-    """Record whether :func:`refloat.simulate.integrate` (the numpy engine) is called."""
+    """Record whether :func:`refloat.solvers.numpy_loop.integrate` (the numpy engine) is called."""
     calls = []
     real = simulate.integrate
 
@@ -102,7 +102,7 @@ def run(backend, sections=None, kind=None, plants=None, seeds=None, n_runs=1, fo
 def both(sections=None, kind=None, plants=None, seeds=None, n_runs=1, force=False):
     """The same batch with both backends: (numpy Ran, numba Ran)."""
     a = run("numpy", sections, kind, plants, seeds, n_runs, force)
-    assert a.used_numpy_engine, "the numpy engine was not seen: the spy on refloat.simulate.integrate is broken"
+    assert a.used_numpy_engine, "the numpy engine was not seen: the spy on refloat.solvers.numpy_loop.integrate is broken"
     b = run("numba", sections, kind, plants, seeds, n_runs, force)
     return a, b
 

@@ -1,4 +1,4 @@
-"""The plan check (refloat.plancheck): what it refuses, what it lets through, and that the
+"""The plan check (refloat.control.plancheck): what it refuses, what it lets through, and that the
 refusal is enforced before anything is simulated in the CLI and the library."""
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from refloat.errors import RefloatError
-from refloat.plancheck import PlanError, breakout_excess_lift, check_plan, predict_breakout_jolt
-from refloat.scenario import load_scenario
+from refloat.control.plancheck import PlanError, breakout_excess_lift, check_plan, predict_breakout_jolt
+from refloat.scenario.schema import load_scenario
 
 LIFTS = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "mud"
 MUD = {"section": LIFTS / "section-200t-300m-mud.toml", "fuselage": LIFTS / "fuselage-5t-90m-mud.toml"}
@@ -37,7 +37,7 @@ needs_numba = pytest.mark.skipif(not _numba_available(), reason="needs refloat[f
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "refloat.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "refloat.apps.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 # ----------------------------------------------------------------------------- packaged plans pass
@@ -82,7 +82,7 @@ def test_four_bags_refused_with_the_fix(mode):
 
 @pytest.mark.parametrize("mode", ["paper", "physical"])
 def test_library_run_refuses_unless_forced(mode):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = load_scenario("velayudhan2018-250m", {"mode": mode, "bags": {"count": 4}, "simulation": {"duration_s": 5.0}})
     with pytest.raises(PlanError, match=r"^bags.count: 4 bags hold .* use bags.count = 6"):
@@ -105,7 +105,7 @@ def test_validate_and_run_refuse_four_bags_end_to_end(tmp_path):
 
 
 def load_text_with(name, old, new):
-    from refloat.scenario import packaged_text
+    from refloat.scenario.schema import packaged_text
 
     text = packaged_text(name)
     assert old in text
@@ -171,7 +171,7 @@ def test_sweep_and_montecarlo_refuse_before_running(tmp_path):
 
 def _spread_hull(layout="spread"):
     """A 40 t fishing-vessel hull (15 x 5 m) in 120 m on clay with 8 bags of 7.5 m^3 (1.3 x the breakout volume)."""
-    from refloat.scenario import Scenario
+    from refloat.scenario.schema import Scenario
 
     x = [-6.5625 + 1.875 * j for j in range(8)]  # spread end to end at L/8
     doc = {
@@ -216,7 +216,7 @@ def test_mud_lifts_refused_in_paper_mode_with_peak_and_remedies(lift):
         assert remedy in msg
 
 
-#: the pontoon's 20 cm purge valves, given (left out, refloat.design sizes them for the breakout surge, D13)
+#: the pontoon's 20 cm purge valves, given (left out, refloat.control.design sizes them for the breakout surge, D13)
 SMALL_VALVES = {"physical": {"valves": {"diameter_m": 0.2}}}
 
 
@@ -241,7 +241,7 @@ def test_fixed_plans_pass(fixed, mode):
 @pytest.mark.parametrize("fixed", sorted(FIXED))
 @pytest.mark.parametrize("mode", ["paper", "physical"])
 def test_fixed_plans_stay_under_the_ascent_limit(fixed, mode):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = load_scenario(FIXED[fixed], {"mode": mode, **NUMBA})
     s = run_scenario(sc).summary
@@ -263,7 +263,7 @@ def test_staged_breakout_releases_only_its_fraction(mode):
 @needs_numba
 def test_staged_controller_fills_to_its_fraction_paper():
     """The staged demand in the simulation: lift at breakout = (1 + 0.1) G within the fill in one sample."""
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     sc = load_scenario(FIXED[("section", "staged")], {**NUMBA, "simulation": {"backend": "numba", "duration_s": 700.0}})
     res = run_scenario(sc)
@@ -289,7 +289,7 @@ JOLT_FACTOR = 1.15
     (MUD["section"], "physical", {"seabed": {"breakout_factor": 0.3}, **SMALL_VALVES}),
 ])
 def test_predicted_jolt_matches_the_simulated_peak(case):
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     path, mode, over = case
     sc = load_scenario(path, {"mode": mode, **NUMBA, **over, "controller": {"type": "pid"}})
@@ -340,7 +340,7 @@ def test_breakout_excess_physical_ramp():
 
 
 def test_underivable_defaults_are_warnings():
-    """A deep lift with the default 200 bar supply: refloat.design cannot derive the pressure, the check warns."""
+    """A deep lift with the default 200 bar supply: refloat.control.design cannot derive the pressure, the check warns."""
     sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "site": {"water_depth_m": 1500.0}})
     fields = [w.field for w in check_plan(sc).warnings]
     assert "physical.supply.pressure_pa" in fields
@@ -371,7 +371,7 @@ def test_plan_error_is_a_refloat_error():
 
 
 def test_run_study_refuses_a_failing_plan_before_writing(tmp_path):
-    from refloat.montecarlo import montecarlo_plan, run_study
+    from refloat.studies.montecarlo import montecarlo_plan, run_study
 
     sc = load_scenario("velayudhan2018-250m", {"bags": {"count": 4}, "simulation": {"duration_s": 5.0}})
     out = tmp_path / "study"

@@ -5,7 +5,7 @@ import tomllib
 import pytest
 
 from refloat.errors import ScenarioError
-from refloat.scenario import SOIL_BREAKOUT_FACTORS, list_packaged, load_scenario, packaged_text, scenario_hash, validate_file
+from refloat.scenario.schema import SOIL_BREAKOUT_FACTORS, list_packaged, load_scenario, packaged_text, scenario_hash, validate_file
 
 
 def test_packaged_library_names():

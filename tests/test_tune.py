@@ -1,4 +1,4 @@
-"""refloat tune: tuning the controller under uncertainty (refloat.tune, refloat.cli_tune).
+"""refloat tune: tuning the controller under uncertainty (refloat.studies.tuning, refloat.apps.cli_tune).
 
 The cases are the mistuned pontoon of examples/tune/mistuned.toml on a shorter trip (150 m
 of water, 600 s) so that an evaluation of 16 runs costs about a second on the numba engine.
@@ -20,10 +20,10 @@ pytest.importorskip("numba")
 
 from click.testing import CliRunner  # noqa: E402
 
-from refloat.cli import main  # noqa: E402
-from refloat.montecarlo import failure_flags, montecarlo_plan, run_study  # noqa: E402
-from refloat.scenario import load_scenario  # noqa: E402
-from refloat.tune import (  # noqa: E402
+from refloat.apps.cli import main  # noqa: E402
+from refloat.studies.montecarlo import failure_flags, montecarlo_plan, run_study  # noqa: E402
+from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.studies.tuning import (  # noqa: E402
     CONSTRAINED,
     TUNABLE,
     _from_unit,
@@ -88,7 +88,7 @@ def test_apply_gains_goes_where_the_mode_reads_it():
 
 def test_constraint_is_the_count_rule(monkeypatch):
     """g <= 0 exactly when at most floor(target N) runs fail, for made-up run tables."""
-    import refloat.tune as tm
+    import refloat.studies.tuning as tm
 
     scen = _short()
     crn = crn_sample(scen, 7, 0)
@@ -104,7 +104,7 @@ def test_constraint_is_the_count_rule(monkeypatch):
         class Fake:
             summaries = frame.to_dict("records")
 
-        monkeypatch.setattr("refloat.run.run_batch", lambda *a, **k: Fake)
+        monkeypatch.setattr("refloat.simulation.run_batch", lambda *a, **k: Fake)
         for allowed in range(4):
             ev = tm.evaluate(scen, crn, None, allowed=allowed)
             assert ev["counts"]["ascent_above_limit"] == n_fail
@@ -129,8 +129,8 @@ def test_allowed_failures_is_the_clopper_pearson_rule():
 def test_crn_sample_is_the_montecarlo_sample():
     scen = _short()
     crn = crn_sample(scen, 5, 11)
-    from refloat.montecarlo import run_seeds
-    from refloat.uncertainty import active_table, sample_values
+    from refloat.studies.montecarlo import run_seeds
+    from refloat.scenario.uncertainty import active_table, sample_values
 
     assert crn.seeds == run_seeds(11, 0, 5)
     expect = sample_values(active_table(scen.uncertainty, "physical")[0], crn.seeds)
@@ -212,7 +212,7 @@ def test_validation_counts_are_failure_flags(tuned):
 
 
 def test_interrupt_keeps_the_best_so_far(monkeypatch):
-    import refloat.tune as tm
+    import refloat.studies.tuning as tm
 
     calls = {"n": 0}
     real = tm.evaluate
@@ -312,7 +312,7 @@ def test_ctrl_c_writes_the_best_so_far(tmp_path):
     short.write_text(MISTUNED.read_text().replace("water_depth_m = 250.0", "water_depth_m = 150.0").replace(
         "duration_s = 1200.0", "duration_s = 600.0"))
     out = tmp_path / "t"
-    cmd = [sys.executable, "-c", "from refloat.cli import main; main()", "tune", str(short), "--out", str(out),
+    cmd = [sys.executable, "-c", "from refloat.apps.cli import main; main()", "tune", str(short), "--out", str(out),
            "--runs", "4", "--validation-runs", "4", "--budget-s", "600"]
     # a child of a backgrounded shell inherits SIGINT ignored; give it the default back
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

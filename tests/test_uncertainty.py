@@ -8,8 +8,8 @@ import tomli_w
 from scipy import stats
 
 from refloat.errors import ScenarioError
-from refloat.scenario import _parse, list_packaged, load_scenario, packaged_text
-from refloat.uncertainty import (
+from refloat.scenario.schema import _parse, list_packaged, load_scenario, packaged_text
+from refloat.scenario.uncertainty import (
     Choice,
     LogNormal,
     Normal,
@@ -91,13 +91,13 @@ def test_packaged_scenarios_carry_a_default_table(name):
 
 
 def test_physical_entries_are_ignored_in_paper_mode():
-    from refloat.uncertainty import active_table
+    from refloat.scenario.uncertainty import active_table
 
     table = load_scenario("velayudhan2018-250m").uncertainty
     active, ignored = active_table(table, "paper")
     assert "physical.hull.drag_heave" in ignored and "physical.hull.drag_heave" not in active
     assert "seabed.breakout_factor" in active
-    # physical mode purges through its valves, never at actuators.max_purge_rate_m3_s (refloat.modes)
+    # physical mode purges through its valves, never at actuators.max_purge_rate_m3_s (refloat.models.modes)
     active, ignored = active_table(table, "physical")
     assert ignored == ["actuators.max_purge_rate_m3_s"]
     assert active == {p: d for p, d in table.items() if p != "actuators.max_purge_rate_m3_s"}
@@ -165,7 +165,7 @@ def test_water_depth_cannot_be_uncertain_use_a_sweep():
     import pytest as _pytest
 
     from refloat.errors import ScenarioError
-    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import load_scenario
 
     with _pytest.raises(ScenarioError, match="site.water_depth_m.*refloat sweep"):
         load_scenario("velayudhan2018-250m", {"uncertainty": {"site.water_depth_m": {"dist": "uniform", "low": 240.0, "high": 260.0}}})

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from refloat.fuzzy import (FisFormatError, FuzzySystem, MembershipFunction as MF, Rule, Variable,
-                           compile_lookup, describe, paper_supervisor, plot_membership, plot_surface,
-                           read_any, write_any)
+                           compile_lookup, describe, paper_supervisor, read_any, write_any)
+from refloat.plotting.fuzzy import plot_membership, plot_surface
 
 
 def test_lookup_error_is_measured_and_small(caplog):

@@ -79,7 +79,7 @@ def test_lookup_tables_are_built_once_per_source(tmp_path):
     settings give the same (read-only) table, another size or an edited .fis file a new one."""
     from refloat.control.supervisor import load_supervisor_system
     from refloat.fuzzy import paper_supervisor, write_any
-    from refloat.scenario import SupervisorSettings
+    from refloat.scenario.schema import SupervisorSettings
 
     a = load_supervisor_system(SupervisorSettings(lookup_table_points=65))
     assert load_supervisor_system(SupervisorSettings(lookup_table_points=65)) is a

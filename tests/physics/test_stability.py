@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from refloat.layout import BAG_CLEARANCE, bag_layout, compact_positions, lift_point, pitch_stability
+from refloat.models.layout import BAG_CLEARANCE, bag_layout, compact_positions, lift_point, pitch_stability
 from refloat.physics.bags import open_bag_volume
 from refloat.physics.gas import ambient_pressure
 from refloat.physics.stability import bag_depth_sensitivity, expansion_pitch_stiffness, righting_pitch_stiffness
-from refloat.scenario import load_scenario
-from refloat.scenario_physical import BagSpec
+from refloat.scenario.schema import load_scenario
+from refloat.scenario.physical import BagSpec
 
 RHO, G = 1025.0, 9.81
 

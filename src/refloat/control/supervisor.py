@@ -211,7 +211,7 @@ def build_controller(scenario, plant, kind=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario (``controller`` section).
     plant : refloat.models.paper.PaperParams
         Plant parameters.
@@ -235,7 +235,7 @@ def build_controller(scenario, plant, kind=None):
             load_supervisor_system(c.supervisor), c.supervisor.depth_error_scale_m, c.supervisor.rate_scale_m_s,
             c.sample_time_s, c.supervisor.rate_sign,
         )
-    from refloat.design import AUTHORITY_GAIN  # docs/design.md D9: not plant dependent
+    from refloat.control.design import AUTHORITY_GAIN  # docs/design.md D9: not plant dependent
 
     return LiftController(kind, plant, smc, pid, supervisor, AUTHORITY_GAIN, suction_factor=c.staged_breakout_fraction)
 
@@ -245,7 +245,7 @@ def load_supervisor_system(settings):
 
     Parameters
     ----------
-    settings : refloat.scenario.SupervisorSettings
+    settings : refloat.scenario.schema.SupervisorSettings
         Variant, optional file and lookup-table size.
 
     Returns

@@ -8,7 +8,7 @@ Main entry points
 :func:`read_fll`, :func:`write_fll`   fuzzylite ``.fll`` files
 :func:`read_any`, :func:`write_any`   either, by extension; :func:`describe` a summary
 :func:`compile_lookup`        opt-in (bi)linear lookup table for 1- and 2-input systems
-:func:`plot_membership`, :func:`plot_surface`   figures
+figures: refloat.plotting.fuzzy
 :class:`FisFormatError`       raised for malformed or unsupported files (one line)
 """
 
@@ -17,7 +17,6 @@ from .fis import format_fis, parse_fis, read_fis, write_fis
 from .fll import format_fll, parse_fll, read_fll, write_fll
 from .io import describe, read_any, write_any
 from .lookup import LookupTable, compile_lookup
-from .plot import plot_membership, plot_surface
 from .mf import evaluate_mf
 from .supervisor import PAPER_VARIANTS, paper_supervisor
 from .system import FuzzySystem, MembershipFunction, Rule, Variable
@@ -41,8 +40,6 @@ __all__ = [
     "write_any",
     "write_fll",
     "paper_supervisor",
-    "plot_membership",
-    "plot_surface",
     "parse_fis",
     "read_fis",
     "write_fis",

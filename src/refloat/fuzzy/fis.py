@@ -58,7 +58,7 @@ def decode_text(data: bytes) -> str:
 
 def atomic_write(path, text: str) -> None:
     """Write ``text`` to ``path`` atomically (temporary file in the same folder, then rename)."""
-    from refloat._atomic import atomic_write as _write
+    from refloat._io import atomic_write as _write
 
     def write(tmp):
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:

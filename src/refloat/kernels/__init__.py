@@ -1,8 +1,8 @@
 """Compiled solver backends (the ``fast`` extra: numba).
 
 :func:`simulate_paper_numba` and :func:`simulate_physical_numba` run the paper-mode and
-the physical-mode closed loops of :func:`refloat.run.run_batch` in one numba kernel each, in parallel over the runs of a
-batch, with the same order of operations as :func:`refloat.simulate.integrate`, so
+the physical-mode closed loops of :func:`refloat.simulation.run_batch` in one numba kernel each, in parallel over the runs of a
+batch, with the same order of operations as :func:`refloat.solvers.numpy_loop.integrate`, so
 its results agree with the numpy engine to round-off. numba is imported only when
 the kernel is first used.
 """

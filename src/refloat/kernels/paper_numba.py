@@ -4,7 +4,7 @@ One ``@numba.njit(parallel=True, cache=True)`` kernel integrates every run of a 
 in its own thread (``numba.prange``): plant of :mod:`refloat.models.paper`, the
 :class:`~refloat.control.supervisor.LiftController` (SMC demand, purge PID, the
 supervisor's exact Mamdani inference or its bilinear lookup table) and the solver loop
-of :func:`refloat.simulate.integrate`, statement for statement in the same order:
+of :func:`refloat.solvers.numpy_loop.integrate`, statement for statement in the same order:
 
 * RK4 at ``dt`` with the commands held between controller samples (ZOH), the
   controller every ``round(sample_time / dt)`` steps, outputs every
@@ -49,7 +49,7 @@ import numpy as np
 
 from refloat.constants import R_UNIVERSAL
 from refloat.errors import RefloatError
-from refloat.simulate import TERMINATION_REASONS, SimulationResult
+from refloat.solvers.numpy_loop import TERMINATION_REASONS, SimulationResult
 
 __all__ = ["simulate_paper_numba", "KNOWN_SIGNALS", "compile_supervisor"]
 
@@ -736,7 +736,7 @@ def _kernel_py(P, C, X, PID, kind, from_load, n_steps, dt, ctrl_every, out_every
         extrema[i, 1] = max_theta
         extrema[i, 2] = max_q
         extrema[i, 3] = min_depth
-    # after its end a run is frozen (as in refloat.simulate.integrate): the final state held
+    # after its end a run is frozen (as in refloat.solvers.numpy_loop.integrate): the final state held
     # to the end, zero signals
     k_stop = -1
     for i in range(n_runs):
@@ -812,7 +812,7 @@ def _pid_table(controller, n_runs):
 
 
 def _outputs(n_runs, n_states, n_steps, dt, out_every):
-    """Preallocated kernel outputs, as :func:`refloat.simulate.integrate` lays them out."""
+    """Preallocated kernel outputs, as :func:`refloat.solvers.numpy_loop.integrate` lays them out."""
     n_out = n_steps // out_every + 1
     return {
         "time": np.arange(n_out) * out_every * dt,
@@ -854,7 +854,7 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
 
     Parameters
     ----------
-    design_scenario : refloat.scenario.Scenario
+    design_scenario : refloat.scenario.schema.Scenario
         The nominal scenario the controller was built for (used for its settings only).
     plants_params : refloat.models.paper.PaperParams
         Plant parameters, fields scalar or per run (``stack_params``).
@@ -864,7 +864,7 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
     x0 : numpy.ndarray
         Initial state, shape (n_runs, 8).
     duration, dt, output_interval : float
-        End time, step and output interval [s], as :func:`refloat.simulate.integrate`.
+        End time, step and output interval [s], as :func:`refloat.solvers.numpy_loop.integrate`.
     signal_names : sequence of str
         Signals to store, a subset of :data:`KNOWN_SIGNALS`.
     progress : callable, optional
@@ -872,8 +872,8 @@ def simulate_paper_numba(design_scenario, plants_params, controller, x0, duratio
 
     Returns
     -------
-    refloat.simulate.SimulationResult
-        As :func:`refloat.simulate.integrate` returns it.
+    refloat.solvers.numpy_loop.SimulationResult
+        As :func:`refloat.solvers.numpy_loop.integrate` returns it.
 
     Raises
     ------

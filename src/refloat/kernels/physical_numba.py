@@ -7,7 +7,7 @@ counter-based random streams of the sensors and the current), the
 :class:`~refloat.models.physical.Sensors`, the
 :class:`~refloat.control.supervisor.LiftController` (the paper-mode kernel's
 ``_lift_control``: SMC demand, purge PID, exact Mamdani inference or its lookup table)
-and the solver loop of :func:`refloat.simulate.integrate`, statement for statement in
+and the solver loop of :func:`refloat.solvers.numpy_loop.integrate`, statement for statement in
 the same order:
 
 * RK4 at the plant's ``time_step`` with the commands held between controller samples,
@@ -911,8 +911,8 @@ def simulate_physical_numba(params, keys, controller, x0, duration, output_inter
 
     Returns
     -------
-    refloat.simulate.SimulationResult
-        As :func:`refloat.simulate.integrate` returns it.
+    refloat.solvers.numpy_loop.SimulationResult
+        As :func:`refloat.solvers.numpy_loop.integrate` returns it.
 
     Raises
     ------

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from refloat.constants import GASES
-from refloat.layout import lift_point
+from refloat.models.layout import lift_point
 from refloat.physics.bags import SHAPES, shape_volume
 from refloat.physics.gas import ambient_pressure, boyle_expansion_rate, gas_density
 from refloat.physics.hydrodynamics import Derivatives, dimensional_derivatives
@@ -110,11 +110,11 @@ class PaperParams:
 
 
 def params_from_scenario(scenario):
-    """Paper-mode parameters from a validated :class:`refloat.scenario.Scenario`.
+    """Paper-mode parameters from a validated :class:`refloat.scenario.schema.Scenario`.
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
 
     Returns

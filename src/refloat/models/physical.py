@@ -120,7 +120,7 @@ from refloat.physics.valves import (
     valve_opening_rate,
 )
 from refloat.physics.hydrostatics import hull_buoyancy
-from refloat.layout import bag_layout, lift_point
+from refloat.models.layout import bag_layout, lift_point
 
 logger = logging.getLogger(__name__)
 
@@ -264,11 +264,11 @@ class PhysicalParams:
 
 
 def params_from_scenario(scenario):
-    """Physical-mode parameters from a validated :class:`refloat.scenario.Scenario`.
+    """Physical-mode parameters from a validated :class:`refloat.scenario.schema.Scenario`.
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario (its ``[physical]`` section and the shared sections).
 
     Returns
@@ -285,7 +285,7 @@ def params_from_scenario(scenario):
     bx = np.array([b.x_m for b in bags])
     bz = np.array([b.z_m for b in bags])
     from refloat.errors import RefloatError
-    from refloat.scenario_physical import shape_problem
+    from refloat.scenario.physical import shape_problem
 
     for j, b in enumerate(bags):  # an explicit bag inheriting [bags].shape with its own kind
         problem = shape_problem(b.shape or s.bags.shape, b.kind, b.diameter_m, b.length_m, f"physical.bags[{j}]")
@@ -1165,17 +1165,17 @@ def controller_scenario(design):
 
 
 def run_physical_batch(design, plants, controller=None, seeds=None, progress=None):
-    """Physical-mode body of :func:`refloat.run.run_batch` (same arguments and result)."""
+    """Physical-mode body of :func:`refloat.simulation.run_batch` (same arguments and result)."""
     from refloat.control.supervisor import build_controller
-    from refloat.metrics import summarize
-    from refloat.run import SIGNALS, RunResult
-    from refloat.simulate import integrate
+    from refloat.control.metrics import summarize
+    from refloat.simulation import SIGNALS, RunResult
+    from refloat.solvers.numpy_loop import integrate
 
     sim = design.simulation
     for plant in plants:
         if plant.simulation != sim or plant.mode != design.mode:
             raise ValueError("plants in one batch must share the mode and the [simulation] settings")
-    n_runs = len(plants)  # the plan check (refloat.plancheck) ran in refloat.run.run_batch
+    n_runs = len(plants)  # the plan check (refloat.control.plancheck) ran in refloat.simulation.run_batch
     nominal = params_from_scenario(design)
     if all(plant is design for plant in plants):
         params = nominal
@@ -1186,7 +1186,7 @@ def run_physical_batch(design, plants, controller=None, seeds=None, progress=Non
         raise ValueError("seeds: one seed per plant is needed")
     keys = seed_keys(seeds)
     cdesign = controller_scenario(design)
-    from refloat.design import design_plant  # SMC on the physical plant unless design_model = "paper"
+    from refloat.control.design import design_plant  # SMC on the physical plant unless design_model = "paper"
 
     plant_model = design_plant(cdesign, cdesign.physical.controller.design_model or "plant", cdesign.controller.smc.eta_m_s)
     ctrl = build_controller(cdesign, plant_model, controller)

@@ -1,4 +1,4 @@
-"""Click command ``tune`` (registered by :mod:`refloat.cli`, like ``montecarlo``)."""
+"""Click command ``tune`` (registered by :mod:`refloat.apps.cli`, like ``montecarlo``)."""
 
 from __future__ import annotations
 
@@ -88,9 +88,9 @@ def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, valida
     prints the before/after table. Ctrl-C ends the search and writes the best found so
     far (validated); a second Ctrl-C abandons the run (nothing written, exit 130).
     """
-    from refloat.scenario import load_scenario
-    from refloat.tune import _check_out, risk_table_markdown, write_outputs
-    from refloat.tune import tune as run_tune
+    from refloat.scenario.schema import load_scenario
+    from refloat.studies.tuning import _check_out, risk_table_markdown, write_outputs
+    from refloat.studies.tuning import tune as run_tune
 
     command = "refloat tune " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     progress = None

@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 import refloat
-from refloat._atomic import atomic_write_text
-from refloat.metrics import SUMMARY_KEYS
-from refloat.scenario import scenario_hash
+from refloat._io import atomic_write_text
+from refloat.control.metrics import SUMMARY_KEYS
+from refloat.scenario.schema import scenario_hash
 
 __all__ = ["atomic_write_text", "check_output_dir", "staged_output", "write_run", "timeseries_table", "manifest"]
 
@@ -181,7 +181,7 @@ def manifest(scenario, files, stage, extra=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario run.
     files : sequence of pathlib.Path
         Files in ``stage`` to list with their SHA-256.
@@ -247,7 +247,7 @@ def timeseries_table(result, run=0):
 
     Parameters
     ----------
-    result : refloat.run.RunResult
+    result : refloat.simulation.RunResult
         The run.
     run : int
         Index in the batch.
@@ -274,7 +274,7 @@ def write_run(result, out_dir, figures=True, command=None):
 
     Parameters
     ----------
-    result : refloat.run.RunResult
+    result : refloat.simulation.RunResult
         A single run (the first of a batch is written).
     out_dir : str or pathlib.Path
         Output folder.
@@ -297,7 +297,7 @@ def write_run(result, out_dir, figures=True, command=None):
         (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         (stage / "scenario.toml").write_text(_scenario_toml(result.scenario), encoding="utf-8")
         if figures:
-            from refloat.plotting import paper_figures
+            from refloat.plotting.figures import paper_figures
 
             (stage / "figures").mkdir()
             sup = _supervisor_of(result)

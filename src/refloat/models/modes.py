@@ -8,8 +8,8 @@ uncertainty table drops it, and ``refloat run`` warns about it.
 
 The table was read off the code that consumes the scenario (``refloat.models.paper.
 params_from_scenario``, ``refloat.models.physical.params_from_scenario`` and
-``controller_scenario``, ``refloat.layout.bag_layout`` and ``lift_point``,
-``refloat.control.supervisor.build_controller``, ``refloat.metrics.summarize``) and is
+``controller_scenario``, ``refloat.models.layout.bag_layout`` and ``lift_point``,
+``refloat.control.supervisor.build_controller``, ``refloat.control.metrics.summarize``) and is
 checked by ``tests/test_modes.py``, which perturbs the fields and compares the runs:
 a field listed as ignored never changes a run's states, signals or summary; a field not
 listed does.
@@ -68,7 +68,7 @@ def _explicit_bags_unset(s, c):
 
 
 def _any_closed_bag(s, c):
-    from refloat.layout import bag_layout
+    from refloat.models.layout import bag_layout
 
     return any(b.kind == "closed" for b in bag_layout(s))
 
@@ -142,7 +142,7 @@ def _matches(entry, path):
 
 
 def _leaf_paths():
-    from refloat.uncertainty import _all_leaf_paths
+    from refloat.scenario.uncertainty import _all_leaf_paths
 
     return sorted(_all_leaf_paths() - {"name", "description", "mode", "uncertainty"})
 
@@ -154,7 +154,7 @@ def ignored_reason(path, scenario, mode=None, controller=None):
     ----------
     path : str
         Dotted field path, e.g. ``physical.valves.diameter_m``.
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario (its overrides and switches decide the conditional entries).
     mode : str, optional
         ``paper`` or ``physical`` (default ``scenario.mode``).
@@ -180,7 +180,7 @@ def ignored_fields(scenario, mode=None, controller=None, paths=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
     mode : str, optional
         Default ``scenario.mode``.
@@ -225,7 +225,7 @@ def _usual_values():
     if _USUAL is None:
         from pydantic import BaseModel
 
-        from refloat.scenario import Scenario, list_packaged, load_scenario
+        from refloat.scenario.schema import Scenario, list_packaged, load_scenario
 
         usual = {}
         for top, field in Scenario.model_fields.items():

@@ -321,7 +321,7 @@ class _Plan:
         self.paper = paper.params_from_scenario(s)
         if mode == "physical":
             from refloat.models import physical
-            from refloat.layout import bag_layout
+            from refloat.models.layout import bag_layout
 
             self.phys = physical.params_from_scenario(s)
             self.bags = bag_layout(s)
@@ -411,7 +411,7 @@ def check_plan(scenario, mode=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
     mode : str, optional
         ``"paper"`` or ``"physical"``; default ``scenario.mode``.
@@ -421,13 +421,13 @@ def check_plan(scenario, mode=None):
     PlanReport
         Errors, warnings, the margin table along the ascent and the numbers behind each check.
     """
-    from refloat.design import resolve
+    from refloat.control.design import resolve
 
     mode = mode or scenario.mode
     if mode != scenario.mode:
         scenario = scenario.model_copy(update={"mode": mode})
     given = scenario
-    scenario = resolve(scenario)  # the derived equipment and controller (refloat.design) are what runs
+    scenario = resolve(scenario)  # the derived equipment and controller (refloat.control.design) are what runs
     plan = _Plan(scenario, mode)
     report = PlanReport(mode)
     q = report.quantities
@@ -642,10 +642,10 @@ def _breakout_jolt(plan, report):
 def _pitch_stability(plan, report):
     """Righting stiffness against the differential expansion of partly filled bags, seabed to target.
 
-    Uses the bag layout (``refloat.layout.pitch_stability``) in both modes: paper mode's
+    Uses the bag layout (``refloat.models.layout.pitch_stability``) in both modes: paper mode's
     lumped lift point cannot show the runaway, but the rigging it stands for has one.
     """
-    from refloat.layout import pitch_stability
+    from refloat.models.layout import pitch_stability
 
     s = plan.s
     if plan.g_wet <= 0:
@@ -707,8 +707,8 @@ def _controller_scales(plan, report, given=None):
 
 
 def _underivable_defaults(scenario, report):
-    """Defaults no design rule derives from the plan (refloat.design.underivable_defaults), as warnings."""
-    from refloat.design import underivable_defaults
+    """Defaults no design rule derives from the plan (refloat.control.design.underivable_defaults), as warnings."""
+    from refloat.control.design import underivable_defaults
 
     for line in underivable_defaults(scenario):
         fld, _, _ = line.partition(": ")
@@ -720,7 +720,7 @@ def enforce_plan(scenario, force=False, mode=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
     force : bool
         True: log the errors (warning level) and go on; the caller records that it was forced.

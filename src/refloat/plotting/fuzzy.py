@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .mf import MF_FUNCTIONS
-from .system import FuzzySystem
+from refloat.fuzzy.mf import MF_FUNCTIONS
+from refloat.fuzzy.system import FuzzySystem
 
 __all__ = ["plot_membership", "plot_surface"]
 
@@ -142,7 +142,7 @@ def plot_surface(system: FuzzySystem, out_path, input_indices=(0, 1), output_ind
         ax.set_zlabel(out_label)
     ax.set_title(f"{system.name}: {out_var.name}")
     out_path = Path(out_path)
-    from refloat._atomic import atomic_write
+    from refloat._io import atomic_write
 
     atomic_write(out_path, lambda tmp: fig.savefig(tmp, format=(out_path.suffix[1:] or "png")))
     return out_path

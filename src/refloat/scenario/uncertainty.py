@@ -26,7 +26,7 @@ Validation (at load time, before any simulation):
   integration grids, and the controller is designed on the nominal scenario, so a
   sampled controller setting would have no effect (use ``refloat sweep`` for those);
 * entries the chosen mode does not read (``physical.*`` in paper mode,
-  ``actuators.max_purge_rate_m3_s`` in physical mode; the table is :mod:`refloat.modes`)
+  ``actuators.max_purge_rate_m3_s`` in physical mode; the table is :mod:`refloat.models.modes`)
   are dropped from the study with one warning; list entries (``physical.bags``, ``physical.supply.charges``) have
   no dotted path and cannot be uncertain;
 * the distribution's support must lie inside the field's bounds (e.g. a ``normal`` on a
@@ -104,7 +104,7 @@ def _forbidden(path):
 def active_table(table, mode, scenario=None, controller=None):
     """Entries of an uncertainty table that act in ``mode``, and the ignored paths.
 
-    Which fields a mode reads is the one table of :mod:`refloat.modes` (``physical.*``
+    Which fields a mode reads is the one table of :mod:`refloat.models.modes` (``physical.*``
     in paper mode, ``actuators.max_purge_rate_m3_s`` in physical mode, ...): entries the
     run would not read are left out (and listed as ignored) rather than sampled to no
     effect. With ``scenario`` the conditional entries count too (an override that
@@ -116,7 +116,7 @@ def active_table(table, mode, scenario=None, controller=None):
         ``{dotted_path: Distribution}``.
     mode : str
         ``paper`` or ``physical``.
-    scenario : refloat.scenario.Scenario, optional
+    scenario : refloat.scenario.schema.Scenario, optional
         The nominal scenario (for the conditional entries).
     controller : str, optional
         Controller override.
@@ -126,7 +126,7 @@ def active_table(table, mode, scenario=None, controller=None):
     tuple
         ``(active table, sorted list of ignored paths)``.
     """
-    from refloat import modes
+    from refloat.models import modes
 
     if scenario is None:
         never = modes.NEVER_READ.get(mode, {})
@@ -361,7 +361,7 @@ def numeric_paths(model_cls=None, include_forbidden=False):
     Parameters
     ----------
     model_cls : type, optional
-        Pydantic model class (default :class:`refloat.scenario.Scenario`).
+        Pydantic model class (default :class:`refloat.scenario.schema.Scenario`).
     include_forbidden : bool
         Include ``simulation.*`` and ``controller.*`` (which cannot be uncertain).
 
@@ -376,7 +376,7 @@ def numeric_paths(model_cls=None, include_forbidden=False):
 @functools.lru_cache(maxsize=8)
 def _numeric_paths(model_cls=None, include_forbidden=False):
     if model_cls is None:
-        from refloat.scenario import Scenario as model_cls
+        from refloat.scenario.schema import Scenario as model_cls
     out = {}
     for path, field in _walk(model_cls):
         kind = _numeric_kind(field.annotation)
@@ -445,7 +445,7 @@ _LEAVES = None
 def _all_leaf_paths():
     global _LEAVES
     if _LEAVES is None:
-        from refloat.scenario import Scenario
+        from refloat.scenario.schema import Scenario
 
         _LEAVES = {p for p, _ in _walk(Scenario)}
     return _LEAVES
@@ -459,7 +459,7 @@ def check_uncertainty(table, model_cls=None):
     table : dict
         ``{dotted_path: Distribution}``.
     model_cls : type, optional
-        Scenario model class (default :class:`refloat.scenario.Scenario`).
+        Scenario model class (default :class:`refloat.scenario.schema.Scenario`).
 
     Returns
     -------
@@ -524,7 +524,7 @@ def apply_values(scenario, values, run=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Nominal scenario.
     values : dict
         ``{dotted_path: number}``.
@@ -533,7 +533,7 @@ def apply_values(scenario, values, run=None):
 
     Returns
     -------
-    refloat.scenario.Scenario
+    refloat.scenario.schema.Scenario
 
     Raises
     ------
@@ -543,7 +543,7 @@ def apply_values(scenario, values, run=None):
     from pydantic import ValidationError
 
     from refloat.errors import ScenarioError
-    from refloat.scenario import Scenario, _problems
+    from refloat.scenario.schema import Scenario, _problems
 
     data = scenario.model_dump()
     data["uncertainty"] = {}

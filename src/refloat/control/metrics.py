@@ -35,7 +35,7 @@ def metrics_sampling(scenario, output_interval_s):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario run.
     output_interval_s : float
         Interval of the stored series [s].
@@ -92,17 +92,17 @@ def _num(value):
 
 
 def summarize(result, scenario, params, plants=None):
-    """Metrics of each run of a :class:`~refloat.simulate.SimulationResult`.
+    """Metrics of each run of a :class:`~refloat.solvers.numpy_loop.SimulationResult`.
 
     Parameters
     ----------
-    result : refloat.simulate.SimulationResult
+    result : refloat.solvers.numpy_loop.SimulationResult
         Solver output.
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario (targets, limits).
     params : object
         Plant parameters (unused by the paper-mode metrics; kept for the physical mode).
-    plants : sequence of refloat.scenario.Scenario, optional
+    plants : sequence of refloat.scenario.schema.Scenario, optional
         The scenario of each run of a batch (their own lift force); default ``scenario``.
 
     Returns

@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 from refloat.control.supervisor import CONTROLLER_TYPES
-from refloat.montecarlo import OVERSHOOT_LIMIT_M
-from refloat.results import staged_output
+from refloat.studies.montecarlo import OVERSHOOT_LIMIT_M
+from refloat.result import staged_output
 
 __all__ = ["compare", "BASELINES", "verdict"]
 
@@ -22,7 +22,7 @@ def verdict(summary, scenario):
     ----------
     summary : dict
         Run summary.
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         For the limits.
 
     Returns
@@ -56,7 +56,7 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
     out_dir : str or pathlib.Path
         Output folder.
@@ -72,8 +72,8 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
     str
         The markdown table.
     """
-    from refloat.plotting import paper_figures
-    from refloat.run import run_scenario
+    from refloat.plotting.figures import paper_figures
+    from refloat.simulation import run_scenario
 
     results = {}
     for kind in controllers:

@@ -34,7 +34,7 @@ from refloat.physics.bags import SHAPES, shape_column_height, shape_height, shap
 from refloat.physics.gas import ambient_pressure, gas_density
 from refloat.physics.hydrostatics import wet_weight
 from refloat.physics.stability import expansion_pitch_stiffness, righting_pitch_stiffness
-from refloat.scenario_physical import BagSpec
+from refloat.scenario.physical import BagSpec
 
 __all__ = ["lift_point", "compact_positions", "bag_layout", "pitch_stability", "StabilityProfile",
            "BAG_CLEARANCE"]
@@ -49,7 +49,7 @@ def lift_point(scenario):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario (``[vessel]``, ``[site]`` and ``[bags]``).
 
     Returns
@@ -106,7 +106,7 @@ def bag_layout(scenario):
 
     Returns
     -------
-    list of refloat.scenario_physical.BagSpec
+    list of refloat.scenario.physical.BagSpec
     """
     if scenario.physical.bags:
         return list(scenario.physical.bags)
@@ -161,7 +161,7 @@ def pitch_stability(scenario, layout=None, n_points=60):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
     layout : list of BagSpec, optional
         Bags to assess; default :func:`bag_layout`.

@@ -8,12 +8,12 @@ batch size, the executor or the number of workers.
 
 * The run's integer **seed** (column ``seed``) is
   ``SeedSequence(seed, spawn_key=(i,)).generate_state(1, numpy.uint64)[0] >> 1`` (63 bits,
-  fits a signed int64 column). It is passed to :func:`refloat.run.run_batch` for the
+  fits a signed int64 column). It is passed to :func:`refloat.simulation.run_batch` for the
   engine's own streams (sensor noise, currents) and seeds the parameter samples (see
-  :mod:`refloat.uncertainty`), so ``run_batch(design, [plant_i], seeds=[seed_i])``
+  :mod:`refloat.scenario.uncertainty`), so ``run_batch(design, [plant_i], seeds=[seed_i])``
   reproduces row ``i`` on its own.
 * Runs are simulated in **chunks** (``batch_size`` runs, one vectorised
-  :func:`~refloat.run.run_batch` call each). The controller is designed on the nominal
+  :func:`~refloat.simulation.run_batch` call each). The controller is designed on the nominal
   scenario; each run's plant is the nominal scenario with its sampled values.
 * Every finished chunk is written at once, atomically, to
   ``DIR/chunks/chunk-<start>-<stop>.parquet`` with a metadata header holding the
@@ -63,9 +63,9 @@ from pathlib import Path
 
 import numpy as np
 
-from refloat._atomic import atomic_write
+from refloat._io import atomic_write
 from refloat.errors import RefloatError
-from refloat.scenario import with_mode
+from refloat.scenario.schema import with_mode
 
 __all__ = [
     "StudyPlan",
@@ -154,7 +154,7 @@ class StudyPlan:
     ----------
     kind : str
         ``"montecarlo"`` or ``"sweep"``.
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Base scenario (mode already applied).
     n_runs : int
         Total number of runs.
@@ -185,7 +185,7 @@ class StudyPlan:
     def study_hash(self):
         """SHA-256 of everything that determines the results (not the batch size)."""
         from refloat import __version__
-        from refloat.scenario import scenario_hash
+        from refloat.scenario.schema import scenario_hash
 
         doc = {
             "format": CHUNK_FORMAT, "refloat": __version__, "kind": self.kind,
@@ -212,7 +212,7 @@ class StudyPlan:
     @property
     def active_uncertainty(self):
         """The uncertainty entries that act in this study's mode (none in a nominal sweep)."""
-        from refloat.uncertainty import active_table
+        from refloat.scenario.uncertainty import active_table
 
         if not self.samples:
             return {}
@@ -220,8 +220,8 @@ class StudyPlan:
 
     @property
     def ignored_uncertainty(self):
-        """Uncertain paths the mode does not read (``physical.*`` in paper mode; :mod:`refloat.modes`)."""
-        from refloat.uncertainty import active_table
+        """Uncertain paths the mode does not read (``physical.*`` in paper mode; :mod:`refloat.models.modes`)."""
+        from refloat.scenario.uncertainty import active_table
 
         if not self.samples:
             return []
@@ -237,7 +237,7 @@ def montecarlo_plan(scenario, n_runs, seed, mode=None, controller=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Nominal scenario with its ``uncertainty`` table.
     n_runs : int
         Number of runs (>= 1).
@@ -265,7 +265,7 @@ def _check_counts(n_runs, seed):
 
 
 def _field_kind(path):
-    from refloat.uncertainty import numeric_paths
+    from refloat.scenario.uncertainty import numeric_paths
 
     kinds = numeric_paths(include_forbidden=True)
     return kinds[path][0] if path in kinds else None
@@ -282,7 +282,7 @@ def parse_set(spec):
     RefloatError
         For a malformed spec or an unknown path (naming the closest valid one).
     """
-    from refloat.uncertainty import _all_leaf_paths
+    from refloat.scenario.uncertainty import _all_leaf_paths
 
     if "=" not in spec:
         raise RefloatError(f"--set {spec}: expected path=v1,v2,... (e.g. --set bags.count=5,6,7)")
@@ -318,7 +318,7 @@ def _set_paths(scenario, values, keep_uncertainty=True):
     from pydantic import ValidationError
 
     from refloat.errors import ScenarioError
-    from refloat.scenario import Scenario, _problems
+    from refloat.scenario.schema import Scenario, _problems
 
     data = scenario.model_dump()
     if not keep_uncertainty:
@@ -338,7 +338,7 @@ def _set_paths(scenario, values, keep_uncertainty=True):
 
 def _refuse_ignored(paths, designs, mode, controller):
     """A swept field that no point's run reads is an error naming the mode that uses it."""
-    from refloat.modes import ignored_reason, used_in
+    from refloat.models.modes import ignored_reason, used_in
 
     for path in paths:
         reasons = [ignored_reason(path, d, mode, controller) for d in designs]
@@ -354,7 +354,7 @@ def sweep_plan(scenario, sets, runs_per_point=0, seed=0, mode=None, controller=N
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Base scenario.
     sets : list of str or list of (str, list)
         ``"path=v1,v2"`` specs (or parsed pairs).
@@ -396,7 +396,7 @@ _FLOAT_KEYS = None
 
 
 def _summary_types():
-    from refloat.metrics import SUMMARY_KEYS
+    from refloat.control.metrics import SUMMARY_KEYS
 
     out = {}
     for key in SUMMARY_KEYS:
@@ -427,9 +427,9 @@ def _run_chunk(task):
         ``columns`` (name -> list), ``depth`` (float32 array, runs x FAN_POINTS at most),
         ``time`` (list), ``start``, ``stop``, ``elapsed_s``.
     """
-    from refloat.run import run_batch
-    from refloat.scenario import Scenario
-    from refloat.uncertainty import active_table, apply_values, sample_values
+    from refloat.simulation import run_batch
+    from refloat.scenario.schema import Scenario
+    from refloat.scenario.uncertainty import active_table, apply_values, sample_values
 
     t0 = time.perf_counter()
     base = Scenario.model_validate(task["scenario"])
@@ -476,7 +476,7 @@ def _ignore_sigint():
 # --- chunk files -------------------------------------------------------------------------------
 
 
-_atomic_write = atomic_write  # the one implementation, refloat._atomic
+_atomic_write = atomic_write  # the one implementation, refloat._io
 
 
 def _chunk_table(result, study_hash):
@@ -665,14 +665,14 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
     Raises
     ------
     RefloatError
-        Bad arguments, foreign or corrupt chunk files; ``refloat.plancheck.PlanError``
+        Bad arguments, foreign or corrupt chunk files; ``refloat.control.plancheck.PlanError``
         when a design's plan check refuses it and ``plan.force`` is False.
     StudyInterrupted
         On Ctrl-C (finished chunks stay on disk).
     """
     pd, pa, pq = _require_tables()
     t0 = time.perf_counter()
-    from refloat.plancheck import enforce_plan
+    from refloat.control.plancheck import enforce_plan
 
     for _, _, overrides, _ in plan.groups:  # every design's plan check, before anything is written
         enforce_plan(_set_paths(plan.scenario, overrides) if overrides else plan.scenario, plan.force)
@@ -807,7 +807,7 @@ def failure_flags(frame, scenario):
     ----------
     frame : pandas.DataFrame
         Run table.
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         For the limits.
 
     Returns
@@ -963,7 +963,7 @@ def _write_outputs(out, frame, depth, time_s, risk, plan, figures):
     _write_json_atomic(out / "risk.json", risk)
     figs = {}
     if figures:
-        from refloat import mcplots
+        from refloat.plotting import montecarlo as mcplots
 
         figs = mcplots.write_figures(out, frame, time_s, q, risk, plan)
     text = report_markdown(risk, plan, figs)

@@ -1,4 +1,4 @@
-"""Click commands ``montecarlo`` and ``sweep`` (registered by :mod:`refloat.cli`)."""
+"""Click commands ``montecarlo`` and ``sweep`` (registered by :mod:`refloat.apps.cli`)."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def _common(f):
 def _load(scenario, backend, mode=None):
     """The scenario with --backend and --mode applied and validated (a --mode problem is put on --mode)."""
     from refloat.errors import ScenarioError
-    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import load_scenario
 
     overrides = {"simulation": {"backend": backend}} if backend else {}
     base = load_scenario(scenario, overrides or None)
@@ -54,8 +54,8 @@ def _load(scenario, backend, mode=None):
 
 def _check_plans(plan, force):
     """The plan check of every design in the study (each sweep point is a plan) before any run."""
-    from refloat.cli import plan_gate
-    from refloat.montecarlo import _set_paths
+    from refloat.apps.cli import plan_gate
+    from refloat.studies.montecarlo import _set_paths
 
     overridden = []
     for start, stop, overrides, _ in plan.groups:
@@ -78,7 +78,7 @@ def _check_study_out(plan, out, overwrite):
     import shutil
     from pathlib import Path
 
-    from refloat.results import check_output_dir
+    from refloat.result import check_output_dir
 
     out = Path(out)
     check_output_dir(out, overwrite=True)  # a file, an unwritable place: refused whatever the flag
@@ -101,8 +101,8 @@ def _check_study_out(plan, out, overwrite):
 
 
 def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=False):
-    from refloat.cli import _Progress
-    from refloat.montecarlo import StudyInterrupted, run_study
+    from refloat.apps.cli import _Progress
+    from refloat.studies.montecarlo import StudyInterrupted, run_study
 
     _check_study_out(plan, out, overwrite)
     if plan.ignored_uncertainty:  # one line: the table names inputs this mode's run never reads
@@ -142,7 +142,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
     sensitivity figures. Results depend only on the scenario, --runs, --seed and
     --mode, never on --batch-size, --workers or --scheduler.
     """
-    from refloat.montecarlo import montecarlo_plan
+    from refloat.studies.montecarlo import montecarlo_plan
 
     try:
         scen = _load(scenario, backend, mode)
@@ -171,7 +171,7 @@ def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_siz
     tables are those of 'refloat montecarlo' plus a 'point' column and one column per
     swept field.
     """
-    from refloat.montecarlo import sweep_plan
+    from refloat.studies.montecarlo import sweep_plan
 
     try:
         scen = _load(scenario, backend, mode)

@@ -181,7 +181,7 @@ def _parse_sets(pairs):
 
 def _load(scenario, mode=None, sets=()):
     from refloat.errors import ScenarioError
-    from refloat.scenario import _merge, load_scenario
+    from refloat.scenario.schema import _merge, load_scenario
 
     overrides = _parse_sets(sets)
     if mode:
@@ -201,9 +201,9 @@ def plan_gate(sc, force=False, prefix=""):
 
     Returns
     -------
-    refloat.plancheck.PlanReport
+    refloat.control.plancheck.PlanReport
     """
-    from refloat.plancheck import check_plan
+    from refloat.control.plancheck import check_plan
 
     report = check_plan(sc)
     for w in report.warnings:
@@ -284,7 +284,7 @@ def _honour_ctrl_c():
 
 
 def _check_out(out_dir, overwrite):
-    from refloat.results import check_output_dir
+    from refloat.result import check_output_dir
 
     check_output_dir(out_dir, overwrite)
 
@@ -330,13 +330,13 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, output
     Writes timeseries.csv, summary.json, scenario.toml, figures/*.png and manifest.json;
     an existing result is never replaced unless --overwrite is given.
     """
-    from refloat.results import write_run
-    from refloat.run import run_scenario
+    from refloat.result import write_run
+    from refloat.simulation import run_scenario
 
     sc = _load(scenario, mode, sets)
     if output_interval is not None:
         sc = _load(scenario, mode, (*sets, f"simulation.output_interval_s={_output_interval(sc, output_interval)!r}"))
-    from refloat.modes import ignored_settings_line
+    from refloat.models.modes import ignored_settings_line
 
     # a series written at another interval is another result: its own default folder
     out_dir = out_dir or _default_run_out(sc, controller, (*sets, f"--output-interval={output_interval}") if output_interval else sets)
@@ -361,7 +361,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, output
 
 def _output_interval(sc, text):
     """Seconds of ``--output-interval`` (a number or ``step``), a whole number of integration steps."""
-    from refloat.metrics import integration_step_s
+    from refloat.control.metrics import integration_step_s
 
     step = integration_step_s(sc)
     if text.strip().lower() == "step":
@@ -408,7 +408,7 @@ def _summary_text(sc, controller, s):
 def scenarios(ctx):
     """List the packaged scenarios (or 'show NAME')."""
     if ctx.invoked_subcommand is None:
-        from refloat.scenario import list_packaged, load_scenario
+        from refloat.scenario.schema import list_packaged, load_scenario
 
         for name in list_packaged():
             click.echo(f"{name:24s} {load_scenario(name).description}")
@@ -419,7 +419,7 @@ def scenarios(ctx):
 @handle_errors
 def scenarios_show(name):
     """Print a packaged scenario as TOML (a starting point for your own file)."""
-    from refloat.scenario import packaged_text
+    from refloat.scenario.schema import packaged_text
 
     click.echo(packaged_text(name), nl=False)
 
@@ -430,10 +430,10 @@ def scenarios_show(name):
 @click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE", help="Check with a field overridden, as 'run --set' (repeatable).")
 @handle_errors
 def validate(file, mode, sets):
-    """Check a scenario file (and any --set/--mode) and its lift plan (refloat.plancheck), printing every problem at once."""
+    """Check a scenario file (and any --set/--mode) and its lift plan (refloat.control.plancheck), printing every problem at once."""
     from refloat.errors import ScenarioError
-    from refloat.plancheck import check_plan
-    from refloat.scenario import validate_file
+    from refloat.control.plancheck import check_plan
+    from refloat.scenario.schema import validate_file
 
     problems = validate_file(file)
     if problems:
@@ -465,9 +465,9 @@ def validate(file, mode, sets):
 @handle_errors
 def reproduce(paper, mode, out_dir, overwrite):
     """Run a paper's cases and compare refloat's figures with the paper's."""
-    from refloat.reproduce import PAPERS
-    from refloat.reproduce import reproduce as run_reproduction
-    from refloat.scenario import load_scenario
+    from refloat.apps.reproduce import PAPERS
+    from refloat.apps.reproduce import reproduce as run_reproduction
+    from refloat.scenario.schema import load_scenario
 
     if paper not in PAPERS:
         raise RefloatError(f"PAPER: no paper named '{paper}'; choose one of {', '.join(PAPERS)}")
@@ -495,13 +495,13 @@ def reproduce(paper, mode, out_dir, overwrite):
 @handle_errors
 def compare(scenario, mode, out_dir, overwrite, force):
     """Run the baselines (uncontrolled, smc, pid) and the supervisor on one scenario."""
-    from refloat.compare import compare as run_compare
+    from refloat.apps.compare import compare as run_compare
 
     sc = _load(scenario, mode)
     out_dir = out_dir or Path("results") / f"compare-{sc.name}-{sc.mode}"
     _check_out(out_dir, overwrite)
     plan_gate(sc, force)
-    from refloat.compare import BASELINES
+    from refloat.apps.compare import BASELINES
 
     with _Progress(f"{sc.name} ({sc.mode} mode)", len(BASELINES), "run") as bar:
         text = run_compare(sc, out_dir, progress=bar, force=force)
@@ -596,20 +596,20 @@ def _register_optional_commands():
     import importlib
     import importlib.util
 
-    if importlib.util.find_spec("refloat.cli_mc") is None:  # Monte Carlo commands live in their own module
+    if importlib.util.find_spec("refloat.apps.cli_mc") is None:  # Monte Carlo commands live in their own module
         return
-    cli_mc = importlib.import_module("refloat.cli_mc")
+    cli_mc = importlib.import_module("refloat.apps.cli_mc")
     for name in ("montecarlo", "sweep"):
         cmd = getattr(cli_mc, name, None)
         if cmd is not None:
             main.add_command(cmd, name)
-    if importlib.util.find_spec("refloat.cli_tune") is not None:  # tuning under uncertainty (refloat.tune)
-        main.add_command(importlib.import_module("refloat.cli_tune").tune, "tune")
+    if importlib.util.find_spec("refloat.apps.cli_tune") is not None:  # tuning under uncertainty (refloat.studies.tuning)
+        main.add_command(importlib.import_module("refloat.apps.cli_tune").tune, "tune")
 
 
 _register_optional_commands()
 
-from refloat.cli_design import make_design_command  # noqa: E402  (refloat design, docs/design.md)
+from refloat.apps.cli_design import make_design_command  # noqa: E402  (refloat design, docs/design.md)
 
 main.add_command(make_design_command(handle_errors, _load), "design")
 

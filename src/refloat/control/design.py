@@ -4,8 +4,8 @@ Every controller gain and scale, and the equipment numbers that used to keep the
 pontoon's values (physical-mode inertia, plate added-mass coefficient, fill and purge
 limits, purge-valve bore, gas budget, inflow limit, injector bore), is derived here from
 the scenario by a stated rule. A value the user writes in the file overrides the rule:
-the fields are ``None`` (= derived) in :mod:`refloat.scenario` and
-:mod:`refloat.scenario_physical`.
+the fields are ``None`` (= derived) in :mod:`refloat.scenario.schema` and
+:mod:`refloat.scenario.physical`.
 
 :func:`resolve` is the one resolution function: it returns the scenario with every
 derived field filled in. ``run_batch`` (paper and physical mode, numpy and numba engines)
@@ -137,7 +137,7 @@ def breakout_gas(scenario, depth=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario.
     depth : float, optional
         Depth of the bags [m]; default the seabed.
@@ -174,7 +174,7 @@ def _pressure(s, depth):
 
 
 def _layout(s):
-    from refloat.layout import bag_layout
+    from refloat.models.layout import bag_layout
 
     return bag_layout(s)
 
@@ -188,7 +188,7 @@ def purge_capacity(scenario, depth, bore, fill_fraction=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario (bag layout, valve discharge coefficient).
     depth : float
         Depth of the bags [m].
@@ -266,7 +266,7 @@ def underivable_defaults(scenario):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
 
     Returns
     -------
@@ -309,7 +309,7 @@ def design_plant(scenario, model="plant", eta=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Resolved scenario (no ``None`` equipment fields).
     model : str
         ``"paper"`` ([V18]'s hydrodynamic derivatives) or ``"plant"``.
@@ -364,12 +364,12 @@ def resolve(scenario):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Validated scenario.
 
     Returns
     -------
-    refloat.scenario.Scenario
+    refloat.scenario.schema.Scenario
         Copy with no ``None`` in the designed fields.
     """
     items = design_items(scenario)
@@ -384,14 +384,14 @@ def resolve_plant(plant, design):
 
     Parameters
     ----------
-    plant : refloat.scenario.Scenario
+    plant : refloat.scenario.schema.Scenario
         One run's scenario.
-    design : refloat.scenario.Scenario
+    design : refloat.scenario.schema.Scenario
         The resolved design (:func:`resolve`).
 
     Returns
     -------
-    refloat.scenario.Scenario
+    refloat.scenario.schema.Scenario
     """
     data = plant.model_dump(mode="python")
     ref = design.model_dump(mode="python")
@@ -440,7 +440,7 @@ def design_items(scenario):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Validated scenario (any mode; physical items are listed in both modes because
         ``--mode physical`` may be asked for later, but only the mode's own are used).
 
@@ -463,8 +463,8 @@ def design_items(scenario):
         items.append(DesignItem(path, given, "given", False))
         return given
 
-    # bag rigging: the lift point (refloat.layout.lift_point) ---------------------------------
-    from refloat.layout import lift_point
+    # bag rigging: the lift point (refloat.models.layout.lift_point) ---------------------------------
+    from refloat.models.layout import lift_point
 
     x_l, z_l = lift_point(s)
     take("bags.lift_x_m", s.bags.lift_x_m, x_l,

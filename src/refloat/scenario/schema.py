@@ -26,8 +26,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from refloat.errors import ScenarioError
 from refloat.physics.seabed import SOILS
-from refloat.scenario_physical import PhysicalSettings  # issue 3: [physical] sections
-from refloat.uncertainty import Distribution  # issue 5: [uncertainty] table
+from refloat.scenario.physical import PhysicalSettings  # issue 3: [physical] sections
+from refloat.scenario.uncertainty import Distribution  # issue 5: [uncertainty] table
 
 __all__ = [
     "with_mode",
@@ -84,13 +84,13 @@ class Bags(_Section):
     kind: Literal["open", "closed"] = Field("open", description="Open-bottom (spills when full) or closed (relief valve).")
     shape: Literal["vertical_cylinder", "horizontal_cylinder", "parachute"] = Field("vertical_cylinder", description="Bag shape (physical mode, G4): vertical cylinder (diameter x height), horizontal cylinder / pillow (closed; diameter x length, lying down), parachute (open; crown diameter x height).")
     gas: Literal["air", "nitrogen"] = "air"
-    lift_x_m: float | None = Field(None, description="Centre of lift forward of the origin x_L [m]; omitted: the trim rule x_L = (x_g W - x_b B) / G (refloat.layout).")
+    lift_x_m: float | None = Field(None, description="Centre of lift forward of the origin x_L [m]; omitted: the trim rule x_L = (x_g W - x_b B) / G (refloat.models.layout).")
     lift_z_m: float | None = Field(None, le=0, description="Centre of lift below the origin (negative = above) z_L [m]; omitted: the deck, -height_m / 2.")
     initial_gas_volume_m3: float = Field(0.0, ge=0, description="Gas already in the bags at t = 0 [m^3].")
 
     @model_validator(mode="after")
     def _check_shape(self):
-        from refloat.scenario_physical import shape_problem
+        from refloat.scenario.physical import shape_problem
 
         problem = shape_problem(self.shape, self.kind, self.diameter_m, self.length_m, "bags")
         if problem:
@@ -207,7 +207,7 @@ class Scenario(_Section):
     controller: Controller = Controller()
     simulation: Simulation = Simulation()
     physical: PhysicalSettings = PhysicalSettings()
-    # --- begin [uncertainty] (issue 5, refloat.uncertainty) ---------------------------------
+    # --- begin [uncertainty] (issue 5, refloat.scenario.uncertainty) ---------------------------------
     uncertainty: dict[str, Distribution] = Field(
         default_factory=dict,
         description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
@@ -216,7 +216,7 @@ class Scenario(_Section):
     @model_validator(mode="after")
     def _check_uncertainty_paths(self):
         if self.uncertainty:
-            from refloat.uncertainty import check_uncertainty
+            from refloat.scenario.uncertainty import check_uncertainty
 
             problems = check_uncertainty(self.uncertainty, type(self))
             if problems:
@@ -349,7 +349,7 @@ def _read_toml(path: Path):
 
 def list_packaged():
     """Names of the scenarios shipped with refloat."""
-    folder = resources.files("refloat") / "scenarios"
+    folder = resources.files("refloat.scenario") / "library"
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
@@ -359,7 +359,7 @@ def packaged_text(name):
         close = difflib.get_close_matches(name, list_packaged(), n=1)
         hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(list_packaged())}"
         raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
-    return (resources.files("refloat") / "scenarios" / f"{name}.toml").read_text(encoding="utf-8")
+    return (resources.files("refloat.scenario") / "library" / f"{name}.toml").read_text(encoding="utf-8")
 
 
 def load_scenario(name_or_path, overrides=None):

@@ -214,7 +214,7 @@ def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_sca
 
     Parameters
     ----------
-    results : sequence of refloat.run.RunResult
+    results : sequence of refloat.simulation.RunResult
         Runs to overlay (e.g. the three depths, or the controllers of a comparison).
     out_dir : pathlib.Path
         Folder for the PNG files (must exist).

@@ -11,7 +11,7 @@ __all__ = ["make_design_command"]
 
 def make_design_command(handle_errors, load):
     """The ``design`` command, built with the CLI's error handler and scenario loader
-    (passed in, so this module does not import ``refloat.cli``, which registers it)."""
+    (passed in, so this module does not import ``refloat.apps.cli``, which registers it)."""
 
     @click.command("design")
     @click.argument("scenario")
@@ -22,7 +22,7 @@ def make_design_command(handle_errors, load):
     @handle_errors
     def design(scenario, mode, out_file, sets):
         """Print each designed gain, scale and equipment number with the rule that made it."""
-        from refloat.design import design_items, resolve
+        from refloat.control.design import design_items, resolve
 
         sc = load(scenario, mode, sets)
         items = design_items(sc)
@@ -36,10 +36,10 @@ def make_design_command(handle_errors, load):
             tag = "derived" if item.derived else "given  "
             click.echo(f"  {item.path:{width}s} = {value:>10s}  [{tag}] {item.rule if item.derived else ''}".rstrip())
         if sc.mode == "physical":
-            from refloat.layout import bag_layout, pitch_stability
+            from refloat.models.layout import bag_layout, pitch_stability
 
             bags = bag_layout(resolved)
-            source = "[[physical.bags]] (given)" if sc.physical.bags else "compact default layout (refloat.layout)"
+            source = "[[physical.bags]] (given)" if sc.physical.bags else "compact default layout (refloat.models.layout)"
             click.echo(f"bag layout: {len(bags)} bags, {source}")
             click.echo("  x [m]: " + ", ".join(f"{b.x_m:.2f}" for b in bags))
             click.echo(f"  z [m]: {bags[0].z_m:.2f}" if len({b.z_m for b in bags}) == 1 else
@@ -48,11 +48,11 @@ def make_design_command(handle_errors, load):
             i = prof.worst
             click.echo(f"pitch stability along the ascent: {'stable' if prof.stable else 'UNSTABLE'}, smallest margin "
                        f"K_r/K_e = {float(prof.margin[i]):.3g} at {float(prof.depth_m[i]):.1f} m")
-        from refloat.plancheck import check_plan
+        from refloat.control.plancheck import check_plan
 
         report = check_plan(sc)
         q = report.quantities
-        click.echo("lift margins along the ascent (plan check, refloat.plancheck):")
+        click.echo("lift margins along the ascent (plan check, refloat.control.plancheck):")
         click.echo(f"  {'depth [m]':>9s} {'lift margin':>11s} {'gas [kg]':>9s} {'pitch margin':>12s}")
         for row in report.margins:
             pitch = row.get("pitch_margin")
@@ -69,7 +69,7 @@ def make_design_command(handle_errors, load):
         if out_file is not None:
             import tomli_w
 
-            from refloat._atomic import atomic_write_text
+            from refloat._io import atomic_write_text
 
             atomic_write_text(out_file, tomli_w.dumps(resolved.to_toml_dict()))
             click.echo(f"wrote {out_file}")

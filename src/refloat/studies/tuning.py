@@ -6,7 +6,7 @@ time to target** subject to each of five failure probabilities being at most a t
 
 ``ascent_above_limit``, ``pitch_above_limit``, ``overshoot_over_limit`` (more than 0.5 m
 above the target), ``broached`` (reached the surface) and ``re_landing`` -- the
-definitions of :func:`refloat.montecarlo.failure_flags`.
+definitions of :func:`refloat.studies.montecarlo.failure_flags`.
 
 * **Common random numbers.** The ``N`` plants (and their engine seeds) are sampled once,
   exactly as run ``0 ... N-1`` of ``refloat montecarlo --seed S``, and every candidate is
@@ -61,10 +61,10 @@ from pathlib import Path
 
 import numpy as np
 
-from refloat._atomic import atomic_write, atomic_write_text
+from refloat._io import atomic_write, atomic_write_text
 from refloat.errors import RefloatError
-from refloat.montecarlo import clean_json
-from refloat.scenario import with_mode
+from refloat.studies.montecarlo import clean_json
+from refloat.scenario.schema import with_mode
 
 __all__ = [
     "Knob",
@@ -87,7 +87,7 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: Failures constrained by the search (names of :func:`refloat.montecarlo.failure_flags`).
+#: Failures constrained by the search (names of :func:`refloat.studies.montecarlo.failure_flags`).
 CONSTRAINED = ("ascent_above_limit", "pitch_above_limit", "overshoot_over_limit", "broached", "re_landing")
 
 
@@ -151,18 +151,18 @@ def resolved_controller(scenario):
     """The ``[controller]`` settings the scenario's controller is built from.
 
     The one place that knows how a mode resolves its controller settings: fields left out
-    take their design rule (:func:`refloat.design.resolve`), and in physical mode the
+    take their design rule (:func:`refloat.control.design.resolve`), and in physical mode the
     ``[physical.controller]`` overrides apply (:func:`refloat.models.physical.controller_scenario`).
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
 
     Returns
     -------
-    refloat.scenario.Controller
+    refloat.scenario.schema.Controller
     """
-    from refloat.design import resolve  # derived (None) gains take their design-rule values
+    from refloat.control.design import resolve  # derived (None) gains take their design-rule values
     from refloat.models.physical import controller_scenario
 
     scenario = resolve(scenario)
@@ -182,7 +182,7 @@ def resolved_values(scenario, paths=None):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
     paths : iterable of str, optional
         Dotted ``controller.*`` paths (default: :data:`TUNABLE`).
 
@@ -265,19 +265,19 @@ def apply_gains(scenario, values):
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
     values : dict
         ``{dotted controller path: number}``.
 
     Returns
     -------
-    refloat.scenario.Scenario
+    refloat.scenario.schema.Scenario
         Re-validated.
     """
     from pydantic import ValidationError
 
     from refloat.errors import ScenarioError
-    from refloat.scenario import Scenario, _problems
+    from refloat.scenario.schema import Scenario, _problems
 
     data = scenario.model_dump()
     for path, value in values.items():
@@ -317,10 +317,10 @@ def crn_sample(scenario, n_runs, seed):
     """Sample ``n_runs`` plants of ``scenario`` over its ``[uncertainty]`` table.
 
     The same seeds and samples as runs ``0 ... n_runs-1`` of a Monte Carlo study with root
-    ``seed`` (:func:`refloat.montecarlo.run_seeds`, :func:`refloat.uncertainty.sample_values`).
+    ``seed`` (:func:`refloat.studies.montecarlo.run_seeds`, :func:`refloat.scenario.uncertainty.sample_values`).
     """
-    from refloat.montecarlo import run_seeds
-    from refloat.uncertainty import active_table, apply_values, sample_values
+    from refloat.studies.montecarlo import run_seeds
+    from refloat.scenario.uncertainty import active_table, apply_values, sample_values
 
     seeds = run_seeds(seed, 0, n_runs)
     table = active_table(scenario.uncertainty, scenario.mode)[0]
@@ -331,7 +331,7 @@ def crn_sample(scenario, n_runs, seed):
 
 def _exceedances(frame, flags, scenario):
     """Continuous exceedance per constrained failure: > 0 exactly where the run fails [-]."""
-    from refloat.montecarlo import OVERSHOOT_LIMIT_M
+    from refloat.studies.montecarlo import OVERSHOOT_LIMIT_M
 
     sim = scenario.simulation
     raw = {
@@ -407,7 +407,7 @@ def evaluate(design, crn, values=None, controller=None, allowed=0):
 
     Parameters
     ----------
-    design : refloat.scenario.Scenario
+    design : refloat.scenario.schema.Scenario
         Nominal scenario (its plant settings are not changed by ``values``).
     crn : CrnSample
         Plants and seeds.
@@ -429,9 +429,9 @@ def evaluate(design, crn, values=None, controller=None, allowed=0):
     """
     import pandas as pd
 
-    from refloat.metrics import SUMMARY_KEYS
-    from refloat.montecarlo import failure_flags
-    from refloat.run import run_batch
+    from refloat.control.metrics import SUMMARY_KEYS
+    from refloat.studies.montecarlo import failure_flags
+    from refloat.simulation import run_batch
 
     tuned = apply_gains(design, values) if values else design
     result = run_batch(tuned, crn.plants, controller, seeds=crn.seeds)
@@ -470,9 +470,9 @@ class TuneResult:
 
     Attributes
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Input scenario (mode applied).
-    tuned : refloat.scenario.Scenario
+    tuned : refloat.scenario.schema.Scenario
         Scenario with the best values explicitly written.
     initial, best : dict
         Controller values before and after.
@@ -500,7 +500,7 @@ class TuneResult:
 
 
 def _risk_rows(counts, n):
-    from refloat.montecarlo import wilson_interval
+    from refloat.studies.montecarlo import wilson_interval
 
     rows = {}
     for name, k in counts.items():
@@ -515,7 +515,7 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Nominal scenario with an ``[uncertainty]`` table.
     n_runs : int
         Runs per evaluation (the CRN sample).
@@ -577,7 +577,7 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     scenario = with_mode(scenario, mode)
     if not scenario.uncertainty:
         raise RefloatError(f"{scenario.name}: has no [uncertainty] table to tune over; add one (docs/montecarlo.md)")
-    from refloat.uncertainty import active_table
+    from refloat.scenario.uncertainty import active_table
 
     if not active_table(scenario.uncertainty, scenario.mode)[0]:
         raise RefloatError(f"{scenario.name}: no [uncertainty] entry acts in {scenario.mode} mode; add a plant field to [uncertainty]")
@@ -736,7 +736,7 @@ def risk_table_markdown(result):
 
 
 def _convergence_figure(history, path):
-    from refloat.mcplots import _plt
+    from refloat.plotting.montecarlo import _plt
 
     plt = _plt()
     ev = np.array([r["eval"] for r in history])
@@ -781,7 +781,7 @@ def write_outputs(result, out, command=None):
     import tomli_w
 
     from refloat import __version__
-    from refloat.scenario import load_scenario, scenario_hash
+    from refloat.scenario.schema import load_scenario, scenario_hash
 
     out = _check_out(out)
     out.parent.mkdir(parents=True, exist_ok=True)

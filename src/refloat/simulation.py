@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from refloat.metrics import summarize
-from refloat.simulate import SimulationResult, integrate
+from refloat.control.metrics import summarize
+from refloat.solvers.numpy_loop import SimulationResult, integrate
 
 __all__ = ["RunResult", "run_scenario", "run_batch", "SIGNALS"]
 
@@ -29,17 +29,17 @@ class RunResult:
 
     Attributes
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         The scenario that was run.
     controller : str
         Controller kind.
-    simulation : refloat.simulate.SimulationResult
+    simulation : refloat.solvers.numpy_loop.SimulationResult
         Time series and events.
     summaries : list of dict
-        One summary per run (see :func:`refloat.metrics.summarize`).
+        One summary per run (see :func:`refloat.control.metrics.summarize`).
     params : object
         The plant parameters used.
-    plan : refloat.plancheck.PlanReport or None
+    plan : refloat.control.plancheck.PlanReport or None
         The plan check of the design scenario; errors in it were overridden with ``force=True``.
     """
 
@@ -61,7 +61,7 @@ def run_scenario(scenario, controller=None, n_runs=1, progress=None, force=False
 
     Parameters
     ----------
-    scenario : refloat.scenario.Scenario
+    scenario : refloat.scenario.schema.Scenario
         Validated scenario.
     controller : str, optional
         Controller kind overriding ``scenario.controller.type``
@@ -71,7 +71,7 @@ def run_scenario(scenario, controller=None, n_runs=1, progress=None, force=False
     progress : callable, optional
         ``progress(fraction)``.
     force : bool
-        Run even when the plan check (:func:`refloat.plancheck.check_plan`) finds errors.
+        Run even when the plan check (:func:`refloat.control.plancheck.check_plan`) finds errors.
 
     Returns
     -------
@@ -80,7 +80,7 @@ def run_scenario(scenario, controller=None, n_runs=1, progress=None, force=False
 
     Raises
     ------
-    refloat.plancheck.PlanError
+    refloat.control.plancheck.PlanError
         When the plan check refuses the scenario and ``force`` is False.
     """
     return run_batch(scenario, [scenario] * n_runs, controller, progress=progress, force=force)
@@ -96,9 +96,9 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
 
     Parameters
     ----------
-    design : refloat.scenario.Scenario
+    design : refloat.scenario.schema.Scenario
         Nominal scenario the controller is designed on.
-    plants : sequence of refloat.scenario.Scenario
+    plants : sequence of refloat.scenario.schema.Scenario
         One scenario per run.
     controller : str, optional
         Controller kind overriding ``design.controller.type``.
@@ -118,15 +118,15 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
 
     Raises
     ------
-    refloat.plancheck.PlanError
+    refloat.control.plancheck.PlanError
         When the plan check refuses ``design`` and ``force`` is False.
     """
     from refloat.control.supervisor import build_controller
     from refloat.models import paper
-    from refloat.plancheck import enforce_plan
+    from refloat.control.plancheck import enforce_plan
 
-    # derived gains, scales and equipment (refloat.design): the plan's, shared by every plant
-    from refloat.design import resolve, resolve_plant
+    # derived gains, scales and equipment (refloat.control.design): the plan's, shared by every plant
+    from refloat.control.design import resolve, resolve_plant
 
     resolved = resolve(design)
     plants = [resolved if plant is design else resolve_plant(plant, resolved) for plant in plants]

@@ -4,7 +4,7 @@ Every key carries its unit; every number is bounds-checked; unknown keys are rej
 (``extra="forbid"``). The defaults are the docs/PHYSICS.md section 12 parameter set for the
 [V18] pontoon; values marked ASSUMED are modelling choices (see ``docs/physical-mode.md``).
 
-The pre-run plan check of both modes is :func:`refloat.plancheck.check_plan`.
+The pre-run plan check of both modes is :func:`refloat.control.plancheck.check_plan`.
 """
 
 from __future__ import annotations
@@ -199,8 +199,8 @@ class PhysicalSettings(_Section):
     current: CurrentSettings = CurrentSettings()
     sensors: SensorSettings = SensorSettings()
     gas: GasSettings = GasSettings()
-    bags: list[BagSpec] | None = Field(None, description="Explicit bags; default: [bags].count equal bags packed around the lift point (refloat.layout.bag_layout).")
-    bag_centre_x_m: float | None = Field(None, description="Mean x of the default bag layout [m]; default the lift point x_L (refloat.layout.lift_point).")
+    bags: list[BagSpec] | None = Field(None, description="Explicit bags; default: [bags].count equal bags packed around the lift point (refloat.models.layout.bag_layout).")
+    bag_centre_x_m: float | None = Field(None, description="Mean x of the default bag layout [m]; default the lift point x_L (refloat.models.layout.lift_point).")
     controller: PhysicalControllerOverrides = PhysicalControllerOverrides()
     time_step_s: float | None = Field(None, gt=0, le=0.5, description="Physical-mode RK4 step [s]; default simulation.time_step_s. Keep tau_v >= 0.4 dt.")
 

@@ -161,7 +161,7 @@ def write_figures(out_dir, frame, time_s, quantiles, risk, plan):
         "histograms": metric_histograms(frame, risk["limits"]),
         "sensitivity": sensitivity_chart(risk.get("sensitivity") or {}),
     }
-    from refloat.montecarlo import _atomic_write
+    from refloat.studies.montecarlo import _atomic_write
 
     for name, fig in figs.items():
         if fig is None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from refloat.results import staged_output
-from refloat.scenario import load_scenario
+from refloat.result import staged_output
+from refloat.scenario.schema import load_scenario
 
 __all__ = ["PAPER_RESULTS", "PAPERS", "reproduce", "comparison_rows", "markdown_table"]
 
@@ -109,7 +109,7 @@ def reproduce(paper, out_dir, modes=("paper",), progress=None):
     dict
         ``{mode: {scenario: summary}}``.
     """
-    from refloat.run import run_scenario
+    from refloat.simulation import run_scenario
 
     if paper not in PAPERS:
         from refloat.errors import RefloatError
