@@ -26,7 +26,7 @@ import pytest
 
 numba = pytest.importorskip("numba")
 
-from refloat import simulate  # noqa: E402
+from refloat.solvers import numpy_loop as simulate  # noqa: E402
 from refloat.errors import RefloatError  # noqa: E402
 from refloat.models import physical  # noqa: E402
 from refloat.simulation import run_batch  # noqa: E402
