@@ -153,14 +153,14 @@ def test_reproduce_writes_side_by_side_table(runner, tmp_path):
 def test_diverged_run_is_reported_not_written(runner, tmp_path, monkeypatch):
     import refloat.simulation
 
-    real = refloat.simulation.run_scenario
+    real = refloat.simulation.run_batch
 
-    def poisoned(scenario, controller=None, n_runs=1, progress=None, force=False):
-        result = real(scenario, controller, n_runs, progress, force=force)
+    def poisoned(design, plants, controller=None, seeds=None, progress=None, force=False):
+        result = real(design, plants, controller, seeds, progress, force=force)
         result.summaries[0]["termination_reason"] = "diverged"
         return result
 
-    monkeypatch.setattr(refloat.simulation, "run_scenario", poisoned)
+    monkeypatch.setattr(refloat.simulation, "run_batch", poisoned)
     out = tmp_path / "out"
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=20.0)), "--out", str(out)])
     assert res.exit_code == 3
@@ -267,7 +267,7 @@ def test_the_output_location_is_checked_before_simulating(runner, tmp_path, monk
     def must_not_run(*args, **kwargs):
         raise AssertionError("simulated before the output location was checked")
 
-    monkeypatch.setattr(refloat.simulation, "run_scenario", must_not_run)
+    monkeypatch.setattr(refloat.simulation, "run_batch", must_not_run)
     (tmp_path / "afile").write_text("x")
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(tmp_path / "afile" / "sub")])
     assert res.exit_code == 2
@@ -431,7 +431,7 @@ def test_a_singular_plan_in_numpy_is_one_line_naming_the_fields(runner, tmp_path
     def singular(*args, **kwargs):
         raise np.linalg.LinAlgError("Singular matrix")
 
-    monkeypatch.setattr(refloat.simulation, "run_scenario", singular)
+    monkeypatch.setattr(refloat.simulation, "run_batch", singular)
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()

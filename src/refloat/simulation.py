@@ -189,3 +189,164 @@ def _check_batch(design, plants):
             raise RefloatError(
                 f"run {i}: site.water_depth_m / site.target_depth_m differ from the design's; the controller's target is "
                 "set from them, so vary them with 'refloat sweep', not within one batch")
+
+
+# --- the Python API: Simulation -> Result ----------------------------------------------------
+# (imported here, with the class it serves, so that the wiring above stays one block)
+from refloat.result import Result  # noqa: E402
+
+__all__ += ["Simulation"]
+
+
+def _as_scenario(scenario, mode):
+    """A validated Scenario from a Scenario, a packaged name or a .toml path, in ``mode``."""
+    from pathlib import Path
+
+    from refloat.scenario.schema import Scenario, load_scenario, with_mode
+
+    if isinstance(scenario, (str, Path)):
+        scenario = load_scenario(scenario)
+    elif not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario: expected a Scenario, a packaged scenario name or a .toml path, "
+                        f"got {type(scenario).__name__}; load one with refloat.load_scenario(name_or_path)")
+    if mode is not None and mode not in ("paper", "physical"):
+        from refloat.errors import RefloatError
+
+        raise RefloatError(f"mode: unknown mode {mode!r}; use 'paper', 'physical' or None (the scenario's own)")
+    return with_mode(scenario, mode)
+
+
+def _check_controller(controller):
+    """None, a built-in kind, or an object with the Controller protocol (reset, step, sample_time)."""
+    from refloat.control.supervisor import CONTROLLER_TYPES
+    from refloat.errors import RefloatError
+
+    if controller is None or isinstance(controller, str):
+        if controller is not None and controller not in CONTROLLER_TYPES:
+            import difflib
+
+            close = difflib.get_close_matches(controller, CONTROLLER_TYPES, n=1)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise RefloatError(f"controller: unknown controller {controller!r}; {hint}choose one of "
+                               f"{', '.join(CONTROLLER_TYPES)}, None (the scenario's controller.type) or a "
+                               "Controller object (reset, step, sample_time)")
+        return controller
+    missing = [name for name in ("reset", "step", "sample_time") if not hasattr(controller, name)]
+    if missing:
+        raise TypeError(f"controller: a {type(controller).__name__} is not a Controller (it lacks "
+                        f"{', '.join(missing)}); give a kind name such as 'supervisor', or an object with "
+                        "reset(), step(t, measurement) -> command and sample_time")
+    return controller
+
+
+def _check_runs(n_runs, seeds, default_seed):
+    """The seed of each run, checked against ``n_runs``."""
+    from refloat.errors import RefloatError
+
+    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)):
+        raise TypeError(f"n_runs: expected a whole number of runs, got {type(n_runs).__name__}")
+    if n_runs < 1:
+        raise RefloatError(f"n_runs: {n_runs} runs; give 1 or more")
+    if seeds is None:
+        return [int(default_seed)] * int(n_runs)
+    if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__len__"):
+        raise TypeError(f"seeds: expected a sequence of {n_runs} whole number(s), got {type(seeds).__name__}")
+    seeds = list(seeds)
+    if len(seeds) != n_runs:
+        raise RefloatError(f"seeds: {len(seeds)} seed(s) for n_runs={n_runs}; give one seed per run "
+                           f"(e.g. n_runs={len(seeds)})")
+    for i, seed in enumerate(seeds):
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise RefloatError(f"seeds[{i}]: {seed!r} is not a whole number >= 0")
+    return [int(s) for s in seeds]
+
+
+class Simulation:
+    """One lift plan, ready to run: a scenario, the controller acting on it, the mode.
+
+    The controller is designed from the scenario (``docs/design.md``) and the plan is
+    checked (``docs/plan-check.md``) when :meth:`run` is called; a plan the check refuses
+    raises unless ``force`` is True.
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario or str or pathlib.Path
+        A validated scenario, or a packaged scenario name or ``.toml`` path
+        (loaded with :func:`refloat.load_scenario`).
+    controller : str or Controller, optional
+        None: the scenario's ``controller.type``; a kind (``"supervisor"``, ``"smc"``,
+        ``"pid"``, ``"uncontrolled"``); or an object with ``reset()``,
+        ``step(t, measurement) -> command`` and ``sample_time`` [s], run by the slower
+        Python loop over the compiled plant.
+    mode : {"paper", "physical"}, optional
+        Model to run; None: the scenario's ``mode``.
+    force : bool
+        Run even when the plan check refuses the plan (its errors are kept in ``Result.plan``).
+
+    Attributes
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        The scenario, with ``mode`` applied.
+    controller : str or Controller or None
+        As given.
+    force : bool
+        As given.
+
+    Raises
+    ------
+    refloat.errors.ScenarioError
+        When a name or file does not load, or the scenario is invalid in ``mode``.
+    refloat.errors.RefloatError
+        For an unknown ``mode`` or controller kind.
+    TypeError
+        For a ``scenario`` or ``controller`` of the wrong type.
+
+    Examples
+    --------
+    >>> import refloat
+    >>> result = refloat.Simulation("velayudhan2018-250m").run()  # doctest: +SKIP
+    """
+
+    def __init__(self, scenario, controller=None, mode=None, *, force=False):
+        self.scenario = _as_scenario(scenario, mode)
+        self.controller = _check_controller(controller)
+        self.force = bool(force)
+
+    def __repr__(self):
+        kind = self.controller if self.controller is None or isinstance(self.controller, str) else type(self.controller).__name__
+        return f"Simulation({self.scenario.name!r}, controller={kind!r}, mode={self.scenario.mode!r})"
+
+    def run(self, n_runs=1, seeds=None, *, progress=None):
+        """Run the plan ``n_runs`` times, in one batch.
+
+        Runs differ only in their seeds, which drive the random streams of physical mode
+        (sensor noise, currents); paper mode has none, so its runs are identical. A study
+        over uncertain parameters (one plant per run) is :func:`refloat.run_study`.
+
+        Parameters
+        ----------
+        n_runs : int
+            Number of runs (>= 1).
+        seeds : sequence of int, optional
+            One seed (>= 0) per run; default ``simulation.seed`` of the scenario for every run.
+        progress : callable, optional
+            ``progress(fraction)``, called as the batch advances.
+
+        Returns
+        -------
+        refloat.result.Result
+            Time series, summaries and termination reasons of every run.
+
+        Raises
+        ------
+        refloat.control.plancheck.PlanError
+            When the plan check refuses the plan and ``force`` is False.
+        refloat.errors.RefloatError
+            For ``n_runs`` < 1, or seeds that are not one whole number >= 0 per run.
+        TypeError
+            For an ``n_runs`` or ``seeds`` of the wrong type.
+        """
+        seeds = _check_runs(n_runs, seeds, self.scenario.simulation.seed)
+        plants = [self.scenario] * len(seeds)
+        run = run_batch(self.scenario, plants, self.controller, seeds=seeds, progress=progress, force=self.force)
+        return Result(run, seeds)

@@ -330,8 +330,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, output
     Writes timeseries.csv, summary.json, scenario.toml, figures/*.png and manifest.json;
     an existing result is never replaced unless --overwrite is given.
     """
-    from refloat.result import write_run
-    from refloat.simulation import run_scenario
+    from refloat.simulation import Simulation
 
     sc = _load(scenario, mode, sets)
     if output_interval is not None:
@@ -346,12 +345,13 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, output
     if ignored:
         click.echo(f"warning: {ignored}", err=True)
     with _Progress(f"{sc.name} ({sc.mode} mode)", sc.simulation.duration_s, "sim-s") as bar:
-        result = run_scenario(sc, controller, progress=bar.fraction, force=force)
-    s = result.summary
+        result = Simulation(sc, controller, force=force).run(progress=bar.fraction)
+    s = result.summary[0]
     if s["termination_reason"] == "diverged":
         _fail(f"simulation of {sc.name} diverged at t = {s['end_time_s']:.1f} s (non-finite state); "
               "reduce simulation.time_step_s or check the scenario's numbers", 3)
-    write_run(result, out_dir, figures=not no_figures, command=" ".join(["refloat", *sys.argv[1:]]))
+    # the folder was checked above with the command's own options; an earlier result there is --overwrite's to replace
+    result.save(out_dir, overwrite=overwrite, figures=not no_figures, command=" ".join(["refloat", *sys.argv[1:]]))
     click.echo(_summary_text(sc, result.controller, s))
     if result.plan is not None and result.plan.errors:  # a forced run is never reported as a safe plan
         click.echo(f"  UNSAFE plan: run with --force past {len(result.plan.errors)} plan-check error(s) "
