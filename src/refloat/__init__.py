@@ -17,34 +17,36 @@ The names are imported on first use (PEP 562), so that ``import refloat`` and th
 command line start without loading numpy, numba and the models.
 """
 
-from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
+from importlib import metadata as _metadata
 
 try:
-    __version__ = version("refloat")
-except PackageNotFoundError:  # a source tree on sys.path without an install
+    __version__ = _metadata.version("refloat")
+except _metadata.PackageNotFoundError:  # a source tree on sys.path without an install
     __version__ = "0+unknown"
 
-#: Public name -> module that defines it.
-_EXPORTS = {
-    "load_scenario": "refloat.scenario.schema",
-    "Scenario": "refloat.scenario.schema",
-    "Simulation": "refloat.simulation",
-    "Result": "refloat.result",
-    "run_study": "refloat.studies.montecarlo",
-    "StudyResult": "refloat.studies.montecarlo",
-    "fuzzy": "refloat.fuzzy",
-}
-
-__all__ = ["__version__", *_EXPORTS]
+__all__ = ["__version__", "load_scenario", "Scenario", "Simulation", "Result", "run_study", "StudyResult", "fuzzy"]
 
 
 def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
+    # each import written out (not looked up in a table), so that the import graph of
+    # tests/test_architecture.py sees what the package re-exports
+    if name in ("load_scenario", "Scenario"):
+        from refloat.scenario.schema import Scenario, load_scenario
+
+        value = {"load_scenario": load_scenario, "Scenario": Scenario}[name]
+    elif name == "Simulation":
+        from refloat.simulation import Simulation as value
+    elif name == "Result":
+        from refloat.result import Result as value
+    elif name in ("run_study", "StudyResult"):
+        from refloat.studies import montecarlo
+
+        value = getattr(montecarlo, name)
+    elif name == "fuzzy":
+        import refloat.fuzzy as value
+    else:
         raise AttributeError(f"module 'refloat' has no attribute {name!r}")
-    value = import_module(module) if name == "fuzzy" else getattr(import_module(module), name)
-    globals()[name] = value  # looked up once
+    globals()[name] = value  # found by normal lookup from now on
     return value
 
 
