@@ -46,7 +46,7 @@ KEEP = {
 def _physical_available():
     from refloat.errors import RefloatError
     from refloat.simulation import run_batch
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     try:
         sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 1.0}})
@@ -59,7 +59,7 @@ def _physical_available():
 def _scenario(mode, duration, backend=None, lut=0):
     import tomllib
 
-    from refloat.scenario.schema import _parse, packaged_text
+    from refloat.scenario import Scenario, packaged_text
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["mode"] = mode
@@ -71,7 +71,7 @@ def _scenario(mode, duration, backend=None, lut=0):
         data["controller"].setdefault("supervisor", {})["lookup_table_points"] = lut
     table = data.get("uncertainty", {})
     data["uncertainty"] = {k: v for k, v in table.items() if k in KEEP[mode]}
-    return _parse(data, "velayudhan2018-250m")
+    return Scenario.from_dict(data, "velayudhan2018-250m")
 
 
 def main(argv=None):
@@ -93,7 +93,7 @@ def main(argv=None):
 
     from refloat.studies.montecarlo import montecarlo_plan, run_seeds, run_study
     from refloat.simulation import run_batch
-    from refloat.scenario.uncertainty import apply_values, sample_values
+    from refloat.studies.sampling import run_plant, sample_values
 
     mode = args.mode or ("physical" if _physical_available() else "paper")
     if args.mode is None and mode == "paper":
@@ -108,7 +108,7 @@ def main(argv=None):
     values = sample_values(sc.uncertainty, seeds)
     single = []
     for j in range(args.single + 1):  # run 0 is a warm-up (imports, numba compilation), not timed
-        plant = apply_values(sc, {p: v[j] for p, v in values.items()}, run=j)
+        plant = run_plant(sc, {p: v[j] for p, v in values.items()}, run=j)
         t0 = time.perf_counter()
         run_batch(sc, [plant], seeds=[seeds[j]])
         if j:

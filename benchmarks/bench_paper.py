@@ -54,7 +54,7 @@ ANSWERS = ("max_ascent_rate_m_s", "max_abs_pitch_deg", "time_to_target_s")
 
 
 def _scenario(backend="numpy", duration=None, variant=None, lut=0):
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     over = {"simulation": {"backend": backend}}
     if duration:
@@ -94,7 +94,7 @@ def _answers(summary):
 _COLD = r"""
 import json, time
 from refloat.simulation import run_scenario
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 s = load_scenario("velayudhan2018-250m", {"simulation": {"backend": "numba"}})
 t0 = time.perf_counter()
 run_scenario(s)
@@ -140,11 +140,11 @@ def part_single(args):
 # --------------------------------------------------------------------------- batch
 def _plants(design, n, seed):
     from refloat.studies.montecarlo import run_seeds
-    from refloat.scenario.uncertainty import apply_values, sample_values
+    from refloat.studies.sampling import run_plant, sample_values
 
     seeds = run_seeds(seed, 0, n)
     values = sample_values(design.uncertainty, seeds)
-    return [apply_values(design, {p: v[j] for p, v in values.items()}, run=j) for j in range(n)]
+    return [run_plant(design, {p: v[j] for p, v in values.items()}, run=j) for j in range(n)]
 
 
 def part_batch(args):

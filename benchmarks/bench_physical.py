@@ -28,7 +28,7 @@ CASE = "velayudhan2018-250m"
 
 
 def _scenario(mode, duration=None):
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     over = {"mode": mode}
     if duration:

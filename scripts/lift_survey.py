@@ -27,7 +27,7 @@ import numpy as np
 import tomli_w
 
 from refloat.errors import RefloatError
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 STEEL = 7850.0  # [kg/m^3]
 RHO, G = 1025.0, 9.81

@@ -60,7 +60,7 @@ def reproduction_summaries(fast=False):
     if fast:
         from refloat.apps.reproduce import PAPERS
         from refloat.simulation import run_scenario
-        from refloat.scenario.schema import load_scenario
+        from refloat.scenario import load_scenario
 
         return {mode: {name: run_scenario(load_scenario(name, {"mode": mode, "simulation": {"backend": "numba"}})).summary
                        for name in PAPERS["velayudhan2018"]} for mode in ("paper", "physical")}
@@ -75,7 +75,7 @@ def uncontrolled_summaries(fast=False):
     for mode, command in (("paper", COMPARE_PAPER), ("physical", COMPARE_PHYSICAL)):
         if fast:  # compare runs each controller on its own: the uncontrolled run alone is the same run
             from refloat.simulation import run_scenario
-            from refloat.scenario.schema import load_scenario
+            from refloat.scenario import load_scenario
 
             sc = load_scenario("velayudhan2018-250m", {"mode": mode, "simulation": {"backend": "numba"}})
             out[mode] = run_scenario(sc, "uncontrolled").summary

@@ -70,7 +70,7 @@ CASES = [
     Case("missing-field", "vessel.mass_kg left out", RUN, "vessel.mass_kg: required field is missing",
          edits=(("mass_kg = 9320.0\n", ""),)),
     Case("missing-bag-position", "a [[physical.bags]] entry without x_m", VALIDATE,
-         "physical.bags.x_m: required field is missing",
+         "physical.bags.0.x_m: required field is missing",
          edits=(("[physical.controller]", "[[physical.bags]]\ndiameter_m = 1.2\n\n[physical.controller]"),)),
     Case("typo-key", "mas_kg instead of mass_kg", RUN, "vessel.mas_kg: unknown key; did you mean 'mass_kg'?",
          edits=(("mass_kg = 9320.0", "mas_kg = 9320.0"),)),
@@ -196,7 +196,7 @@ CASES = [
 
 
 def _base_text(duration=5.0):
-    from refloat.scenario.schema import packaged_text
+    from refloat.scenario import packaged_text
 
     text = packaged_text("velayudhan2018-250m")
     assert "duration_s = 2000.0" in text

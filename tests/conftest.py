@@ -5,7 +5,7 @@ import pytest
 
 matplotlib.use("Agg")
 
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from refloat.apps.cli import main
-from refloat.scenario.schema import packaged_text
+from refloat.scenario import packaged_text
 
 
 @pytest.fixture
@@ -354,7 +354,7 @@ def test_validate_takes_set_and_mode(runner, tmp_path):
 
 def test_physical_grids_must_nest_in_the_controller_sample_time():
     from refloat.errors import ScenarioError
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     def physical(**ph):
         return load_scenario("velayudhan2018-250m", {"mode": "physical", "physical": ph})
@@ -381,7 +381,7 @@ def test_every_numeric_field_refuses_nan_and_inf():
     from pydantic import BaseModel
 
     from refloat.errors import ScenarioError
-    from refloat.scenario.schema import Scenario, load_scenario
+    from refloat.scenario import Scenario, load_scenario
 
     def float_fields(cls, prefix=()):
         """Dotted paths of float fields; a list of sections (e.g. physical.bags) is entered through one item."""
@@ -415,7 +415,7 @@ def test_every_numeric_field_refuses_nan_and_inf():
 
 def test_uncertainty_distributions_refuse_nan_and_inf():
     from refloat.errors import ScenarioError
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     for dist in ({"dist": "normal", "mean": 0.1, "sd": float("inf")}, {"dist": "uniform", "low": float("-inf"), "high": 0.2},
                  {"dist": "lognormal", "median": float("nan"), "sigma": 0.5}):

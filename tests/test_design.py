@@ -21,7 +21,7 @@ from refloat.control.design import (
     resolve_plant,
 )
 from refloat.physics.valves import orifice_mass_flow
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 BOX = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "box-2t5-40m-sand.toml"
 

@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from refloat.apps.compare import compare  # noqa: E402
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 
 DURATION = 300.0  # the uncontrolled pontoon surfaces at ~120 s, the controlled ones are still rising
 

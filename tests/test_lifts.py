@@ -10,7 +10,7 @@ import pytest
 
 from refloat.control.design import breakout_gas, resolve
 from refloat.simulation import run_scenario
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 pytest.importorskip("numba")
 

@@ -6,7 +6,7 @@ from scipy.signal import place_poles
 
 from refloat.control.smc import SlidingModeController, ackermann, default_poles, sliding_vector
 from refloat.models import paper
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 
 @pytest.fixture

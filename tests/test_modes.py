@@ -19,7 +19,9 @@ from click.testing import CliRunner
 
 from refloat.models import modes
 from refloat.apps.cli import main
-from refloat.scenario.schema import Scenario, _merge, load_scenario
+from refloat.errors import ScenarioError
+from refloat.scenario import Scenario, load_scenario
+from refloat.scenario.paths import walk_fields
 
 pytest.importorskip("numba")
 
@@ -54,14 +56,11 @@ _SKIP = {"name", "description", "mode", "uncertainty", "simulation.backend", "ph
 
 
 def _scenario(mode, extra=None):
-    overrides = {"mode": mode, "simulation": {"backend": "numba"}}
-    return load_scenario("velayudhan2018-250m", _merge(overrides, extra or {}))
+    return load_scenario("velayudhan2018-250m", {"mode": mode, "simulation.backend": "numba", **(extra or {})})
 
 
 def _fields():
-    from refloat.scenario.uncertainty import _walk
-
-    return {path: field for path, field in _walk(Scenario) if path not in _SKIP}
+    return {path: field for path, field in walk_fields(Scenario) if path not in _SKIP}
 
 
 def _get(data, path):
@@ -86,15 +85,9 @@ def _variants(base, path, field):
 
 
 def _with(base, path, value):
-    data = base.model_dump()
-    node = data
-    keys = path.split(".")
-    for key in keys[:-1]:
-        node = node[key]
-    node[keys[-1]] = value
     try:
-        return Scenario.model_validate(data)
-    except ValueError:
+        return base.with_values({path: value})
+    except ScenarioError:
         return None  # a perturbation that breaks a rule is not a run
 
 
@@ -267,7 +260,7 @@ def test_a_soil_preset_is_not_reported_as_ignored_by_a_run():
     from pathlib import Path
 
     from refloat.models.modes import ignored_settings
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     lift = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
     sc = load_scenario(lift, {"mode": "paper"})

@@ -27,7 +27,7 @@ from refloat.studies.montecarlo import (  # noqa: E402
     sweep_plan,
     wilson_interval,
 )
-from refloat.scenario.schema import _parse, packaged_text  # noqa: E402
+from refloat.scenario import Scenario, packaged_text  # noqa: E402
 
 SHORT = 150.0  # s: the hull breaks out at 100 s, so the runs differ in ascent and pitch
 TABLE = {
@@ -41,7 +41,7 @@ def _scenario(table=TABLE, duration=SHORT):
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["simulation"]["duration_s"] = duration
     data["uncertainty"] = table
-    return _parse(data, "velayudhan2018-250m")
+    return Scenario.from_dict(data, "velayudhan2018-250m")
 
 
 def _toml(tmp_path, duration=SHORT):
@@ -393,7 +393,7 @@ def test_physical_mode_study_is_batch_size_independent(tmp_path):
 
 
 def _with_mode_physical(sc):
-    from refloat.scenario.schema import Scenario
+    from refloat.scenario import Scenario
 
     data = sc.model_dump()
     data["mode"] = "physical"
@@ -403,7 +403,7 @@ def _with_mode_physical(sc):
 def test_default_table_runs_in_both_modes(tmp_path):
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["simulation"]["duration_s"] = 5.0
-    sc = _parse(data, "velayudhan2018-250m")
+    sc = Scenario.from_dict(data, "velayudhan2018-250m")
     for mode in ("paper", "physical"):
         plan = montecarlo_plan(sc, 3, 4, mode=mode)
         try:
@@ -433,7 +433,7 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
     tables = {}
     for backend in ("numpy", "numba"):
         data["simulation"]["backend"] = backend
-        plan = montecarlo_plan(_parse(data, "velayudhan2018-250m"), 5, 11)
+        plan = montecarlo_plan(Scenario.from_dict(data, "velayudhan2018-250m"), 5, 11)
         monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", 2)
         out = tmp_path / backend
         run_study(plan, out, figures=False)

@@ -11,7 +11,7 @@ from refloat.errors import RefloatError  # noqa: E402
 from refloat.fuzzy import FuzzySystem, MembershipFunction, Rule, Variable, paper_supervisor  # noqa: E402
 from refloat.kernels import paper_numba  # noqa: E402
 from refloat.simulation import run_batch, run_scenario  # noqa: E402
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 
 CASE = "velayudhan2018-250m"
 RTOL = 1e-9

@@ -8,7 +8,7 @@ import pytest
 from refloat.models import paper
 from refloat.physics.gas import ambient_pressure
 from refloat.simulation import run_scenario
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 from refloat.solvers.numpy_loop import integrate
 
 

@@ -13,7 +13,7 @@ from refloat.errors import RefloatError
 from refloat.models import physical as ph
 from refloat.physics.gas import ambient_pressure
 from refloat.physics.valves import orifice_mass_flow
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 from refloat.control.plancheck import PlanError, check_plan
 from refloat.solvers.numpy_loop import integrate
 
@@ -23,10 +23,7 @@ DEFINED = {"end_time", "surfaced", "resettled", "supply_exhausted"}
 
 
 def _scenario(depth=250, **over):
-    base = {"mode": "physical"}
-    from refloat.scenario.schema import _merge
-
-    return load_scenario(f"velayudhan2018-{depth}m", _merge(base, over))
+    return load_scenario(f"velayudhan2018-{depth}m", {"mode": "physical", **over})
 
 
 class _Hold:
@@ -529,9 +526,7 @@ EXAMPLE = __import__("pathlib").Path(__file__).parents[1] / "examples" / "lifts"
 def test_mud_preset_is_the_one_soil_table():
     """seabed.soil = "mud" resolves k_p to the midpoint of the single table (1.0-1.5 -> 1.25)."""
     from refloat.physics.seabed import SOILS, soil_kp
-    from refloat.scenario.schema import SOIL_BREAKOUT_FACTORS
-
-    assert SOIL_BREAKOUT_FACTORS is SOILS and SOILS["mud"] == (1.0, 1.5)
+    assert SOILS["mud"] == (1.0, 1.5)
     sc = load_scenario(EXAMPLE, {"seabed": {"soil": "mud"}})
     assert sc.seabed.breakout_factor == pytest.approx(1.25, rel=1e-15) == soil_kp("mud")
     assert sc.required_lift_force_n == pytest.approx(2.25 * sc.wet_weight_n, rel=1e-12)

@@ -30,7 +30,7 @@ from refloat.solvers import numpy_loop as simulate  # noqa: E402
 from refloat.errors import RefloatError  # noqa: E402
 from refloat.models import physical  # noqa: E402
 from refloat.simulation import run_batch  # noqa: E402
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 
 CASE = "velayudhan2018-250m"
 #: Agreement of every number: |numba - numpy| <= RTOL * max(1, |numpy|), in the column's units.

@@ -14,7 +14,7 @@ import pytest
 
 from refloat.errors import RefloatError
 from refloat.control.plancheck import PlanError, breakout_excess_lift, check_plan, predict_breakout_jolt
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 LIFTS = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "mud"
 MUD = {"section": LIFTS / "section-200t-300m-mud.toml", "fuselage": LIFTS / "fuselage-5t-90m-mud.toml"}
@@ -105,7 +105,7 @@ def test_validate_and_run_refuse_four_bags_end_to_end(tmp_path):
 
 
 def load_text_with(name, old, new):
-    from refloat.scenario.schema import packaged_text
+    from refloat.scenario import packaged_text
 
     text = packaged_text(name)
     assert old in text
@@ -171,7 +171,7 @@ def test_sweep_and_montecarlo_refuse_before_running(tmp_path):
 
 def _spread_hull(layout="spread"):
     """A 40 t fishing-vessel hull (15 x 5 m) in 120 m on clay with 8 bags of 7.5 m^3 (1.3 x the breakout volume)."""
-    from refloat.scenario.schema import Scenario
+    from refloat.scenario import Scenario
 
     x = [-6.5625 + 1.875 * j for j in range(8)]  # spread end to end at L/8
     doc = {

@@ -128,7 +128,7 @@ def test_montecarlo_reports_runs_on_stderr(tmp_path):
     from click.testing import CliRunner
 
     toml = tmp_path / "case.toml"
-    from refloat.scenario.schema import packaged_text
+    from refloat.scenario import packaged_text
 
     toml.write_text(packaged_text("velayudhan2018-250m").replace("duration_s = 2000.0", "duration_s = 60.0"), encoding="utf-8")
     res = CliRunner().invoke(cli.main, ["montecarlo", str(toml), "--runs", "3", "--no-figures", "--out", str(tmp_path / "mc")])

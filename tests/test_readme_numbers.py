@@ -50,7 +50,7 @@ def test_the_fast_shortcut_gives_the_printed_commands_numbers():
     # the uncontrolled runs end within minutes of simulated time, so the numpy engine (what
     # the printed command runs) is cheap here: the shortcut must print the same block
     from refloat.simulation import run_scenario
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     numpy = {mode: run_scenario(load_scenario("velayudhan2018-250m", {"mode": mode}), "uncontrolled").summary
              for mode in ("paper", "physical")}

@@ -1,11 +1,24 @@
-"""Scenario validation: unknown keys, bounds, cross-field rules, packaged library."""
+"""Scenario validation: unknown keys, bounds, cross-field rules, packaged library, Scenario.with_values."""
 
+import ast
+import math
 import tomllib
+import typing
+from pathlib import Path
 
+import numpy as np
 import pytest
+from click.testing import CliRunner
 
+from refloat.apps.cli import main
 from refloat.errors import ScenarioError
-from refloat.scenario.schema import SOIL_BREAKOUT_FACTORS, list_packaged, load_scenario, packaged_text, scenario_hash, validate_file
+from refloat.physics.seabed import SOILS, soil_kp
+from refloat.scenario import list_packaged, load_scenario, packaged_text, scenario_hash, validate_file, with_mode
+from refloat.scenario.schema import CUSTOM_BREAKOUT_FACTOR, Seabed
+
+SCENARIO_PACKAGE = Path(__file__).resolve().parents[1] / "src" / "refloat" / "scenario"
+#: A lift whose file names a soil and leaves breakout_factor out (fine sand: k_p 0.15-0.20).
+SAND_LIFT = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
 
 
 def test_packaged_library_names():
@@ -74,7 +87,8 @@ def test_unknown_packaged_name_suggests():
 def test_soil_preset_fills_breakout_factor(tmp_path):
     path = _mutated(tmp_path, 'soil = "custom"\nbreakout_factor = 0.3', 'soil = "clay"')
     sc = load_scenario(path)
-    assert sc.seabed.breakout_factor == pytest.approx(sum(SOIL_BREAKOUT_FACTORS["clay"]) / 2)
+    # the midpoint of eq. (10)'s clay range 0.25-0.45
+    assert sc.seabed.breakout_factor == pytest.approx(0.35, rel=1e-15) == soil_kp("clay")
 
 
 def test_unknown_soil_is_rejected(tmp_path):
@@ -102,3 +116,194 @@ def test_every_packaged_file_is_valid_toml_with_units_in_keys():
         data = tomllib.loads(packaged_text(name))
         for key in data["site"]:
             assert key.rsplit("_", 1)[-1] in {"m", "m3", "s2", "pa", "k"}, key
+
+
+# --- one soil table -------------------------------------------------------------------------------
+
+
+def test_soil_names_are_the_keys_of_the_one_soil_table():
+    assert typing.get_args(Seabed.model_fields["soil"].annotation) == (*SOILS, "custom")
+
+
+def test_custom_soil_without_breakout_factor_is_the_papers(tmp_path):
+    path = _mutated(tmp_path, "breakout_factor = 0.3", "")
+    assert load_scenario(path).seabed.breakout_factor == CUSTOM_BREAKOUT_FACTOR == 0.3
+
+
+def test_unknown_soil_is_one_line_listing_the_soils_exit_2():
+    res = CliRunner().invoke(main, ["validate", "velayudhan2018-250m", "--set", "seabed.soil=gravel"])
+    assert res.exit_code == 2
+    assert res.stderr.strip().splitlines() == [
+        "--set seabed.soil=gravel: input should be 'coarse_sand', 'fine_sand', 'clay', 'mud' or 'custom' (got 'gravel')"]
+
+
+# --- Scenario.with_values: the one dotted-path setter ---------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def base():
+    return load_scenario("velayudhan2018-250m")
+
+
+def test_with_values_sets_nested_paths_and_leaves_the_original(base):
+    sc = base.with_values({"seabed.breakout_factor": 0.35, "physical.valves.discharge_coefficient": 0.6, "bags.count": 7})
+    assert (sc.seabed.breakout_factor, sc.physical.valves.discharge_coefficient, sc.bags.count) == (0.35, 0.6, 7)
+    assert base.seabed.breakout_factor == 0.3 and base.bags.count == 6
+    # everything else as it was
+    assert sc.with_values({"seabed.breakout_factor": 0.3, "physical.valves.discharge_coefficient": 0.65, "bags.count": 6}) == base
+
+
+def test_with_values_validates_the_values_together(base):
+    # a seabed of 20 m alone is above the 10 m target's... no: below it; a target of 25 m alone is fine,
+    # but a target of 25 m needs the deeper seabed first: only the pair is valid in the other order
+    sc = base.with_values({"site.target_depth_m": 300.0, "site.water_depth_m": 400.0})
+    assert (sc.site.target_depth_m, sc.site.water_depth_m) == (300.0, 400.0)
+    with pytest.raises(ScenarioError, match=r"site\.target_depth_m: the target \(300 m\) must be shallower"):
+        base.with_values({"site.target_depth_m": 300.0})
+
+
+@pytest.mark.parametrize(("path", "message"), [
+    ("seabed.breakout_factr", "seabed.breakout_factr: unknown key; did you mean 'breakout_factor'?"),
+    ("sebed.breakout_factor", "sebed: unknown key; did you mean 'seabed'?"),
+    ("physical.valves.diameter", "physical.valves.diameter: unknown key; did you mean 'diameter_m'?"),
+    ("vessel.mass_kg.x", "vessel.mass_kg.x: vessel.mass_kg holds a value, not a section; set vessel.mass_kg itself"),
+    ("vessel..mass_kg", "vessel..mass_kg: empty or padded name in the dotted path"),
+])
+def test_with_values_bad_path_names_the_fix(base, path, message):
+    with pytest.raises(ScenarioError) as err:
+        base.with_values({path: 1.0})
+    assert len(err.value.problems) == 1 and err.value.problems[0].startswith(message)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, np.float64("nan")])
+def test_with_values_refuses_non_finite_numbers(base, value):
+    with pytest.raises(ScenarioError) as err:
+        base.with_values({"vessel.mass_kg": value})
+    assert err.value.problems == [f"vessel.mass_kg: must be a finite number (got {float(value)!r})"]
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    (-5.0, "vessel.mass_kg: input should be greater than 0 (got -5.0)"),
+    ("abc", "vessel.mass_kg: input should be a valid number"),
+])
+def test_with_values_refuses_bad_values_naming_the_field(base, value, message):
+    with pytest.raises(ScenarioError) as err:
+        base.with_values({"vessel.mass_kg": value})
+    assert len(err.value.problems) == 1 and err.value.problems[0].startswith(message)
+
+
+def test_with_values_takes_numpy_scalars_as_python_numbers(base):
+    sc = base.with_values({"bags.count": np.float64(7.0), "vessel.mass_kg": np.float32(9400.0)})
+    assert sc.bags.count == 7 and type(sc.bags.count) is int
+    assert sc.vessel.mass_kg == 9400.0 and type(sc.vessel.mass_kg) is float
+
+
+def test_with_values_merges_a_dict_into_a_section(base):
+    sc = base.with_values({"physical": {"valves": {"diameter_m": 0.2}}, "simulation": {"duration_s": 300.0}})
+    assert sc.physical.valves.diameter_m == 0.2 and sc.simulation.duration_s == 300.0
+    # the other keys of those sections are kept
+    assert sc.physical.valves.discharge_coefficient == base.physical.valves.discharge_coefficient
+    assert sc.simulation.time_step_s == base.simulation.time_step_s
+
+
+def test_with_values_indexes_a_list_of_bags(base):
+    two = base.with_values({"physical.bags": [{"x_m": -1.0}, {"x_m": 1.0, "sling_m": 2.0}]})
+    moved = two.with_values({"physical.bags.1.x_m": 1.5})
+    assert [b.x_m for b in moved.physical.bags] == [-1.0, 1.5] and moved.physical.bags[1].sling_m == 2.0
+    assert [b.x_m for b in two.physical.bags] == [-1.0, 1.0]
+    for path, message in [("physical.bags.2.x_m", "physical.bags.2: the list has entries 0 to 1"),
+                          ("physical.bags.first.x_m", "physical.bags.first: physical.bags is a list; name an entry by its index"),
+                          ("physical.bags.0.sling", "physical.bags.0.sling: unknown key; did you mean 'sling_m'?")]:
+        with pytest.raises(ScenarioError) as err:
+            two.with_values({path: 0.0})
+        assert err.value.problems[0].startswith(message), path
+    with pytest.raises(ScenarioError, match=r"physical\.bags\.0: the list has no entries"):
+        base.with_values({"physical.bags.0.x_m": 0.0})
+    with pytest.raises(ScenarioError, match=r"physical\.bags\.1\.diameter_m: input should be greater than 0"):
+        two.with_values({"physical.bags.1.diameter_m": -1.0})
+
+
+def test_with_values_sets_an_uncertainty_entry_by_its_key(base):
+    entry = {"dist": "uniform", "low": 9000.0, "high": 9600.0}
+    sc = base.with_values({"uncertainty.vessel.mass_kg": entry})
+    assert sc.uncertainty["vessel.mass_kg"].high == 9600.0
+    assert set(sc.uncertainty) == set(base.uncertainty) | {"vessel.mass_kg"}
+    # and it is checked as the file's table is
+    with pytest.raises(ScenarioError, match="uncertainty.vessel.mass_kg: the field must be > 0"):
+        base.with_values({"uncertainty.vessel.mass_kg": {"dist": "normal", "mean": 9000.0, "sd": 100.0}})
+
+
+def test_with_values_can_empty_the_uncertainty_table(base):
+    assert base.uncertainty
+    plant = base.with_values({"seabed.breakout_factor": 0.4}, keep_uncertainty=False)
+    assert plant.uncertainty == {} and plant.seabed.breakout_factor == 0.4
+    assert base.with_values({}).uncertainty == base.uncertainty
+
+
+def test_with_values_derives_an_omitted_breakout_factor_again_from_the_soil(base):
+    sand = load_scenario(SAND_LIFT)
+    assert sand.seabed.soil == "fine_sand" and sand.seabed.breakout_factor == pytest.approx(0.175, rel=1e-15)
+    # the file left k_p out: a changed soil changes it, as a changed file would
+    assert sand.with_values({"seabed.soil": "clay"}).seabed.breakout_factor == pytest.approx(0.35, rel=1e-15)
+    assert sand.with_values({"seabed.soil": "clay"}) == load_scenario(SAND_LIFT, {"seabed": {"soil": "clay"}})
+    # the packaged file gives k_p = 0.3: the soil no longer decides it
+    assert base.with_values({"seabed.soil": "clay"}).seabed.breakout_factor == 0.3
+
+
+def test_with_mode_names_the_mode_in_its_problems(base):
+    physical = with_mode(base, "physical")
+    assert physical.mode == "physical" and with_mode(base, None) is base
+    coarse = base.with_values({"physical.time_step_s": 0.3})  # read in physical mode only
+    with pytest.raises(ScenarioError, match=r"physical\.time_step_s: 0\.3 s must divide .* \(with --mode physical\)$"):
+        with_mode(coarse, "physical")
+
+
+def test_load_scenario_overrides_go_through_with_values(base):
+    assert load_scenario("velayudhan2018-250m", {"seabed.breakout_factor": 0.35}) == base.with_values({"seabed.breakout_factor": 0.35})
+    with pytest.raises(ScenarioError, match=r"^velayudhan2018-250m: seabed\.breakout_factr: unknown key"):
+        load_scenario("velayudhan2018-250m", {"seabed.breakout_factr": 0.35})
+
+
+# --- --set goes through with_values ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("sets", "code", "stderr"), [
+    (["physical.valves.diameter_m=0.2"], 0, ""),  # a physical field, in paper mode: accepted
+    (["--mode", "physical", "physical.valves.diameter_m=-0.2"], 2, "--set physical.valves.diameter_m=-0.2: input should be greater than 0"),
+    # the last --set wins; a section replaces the --set of a field inside it
+    (["vessel.mass_kg=-1", "vessel={mass_kg = 9400.0}"], 0, ""),
+    (["vessel={mass_kg = 9400.0}", "vessel.mass_kg=-1"], 2, "--set vessel.mass_kg=-1: input should be greater than 0"),
+    (["vessel.mass_kg=-1", "vessel.mass_kg=9400"], 0, ""),
+    (["physical.bags.0.x_m=1"], 2, "--set physical.bags.0.x_m=1: physical.bags.0: the list has no entries"),
+])
+def test_set_option_goes_through_with_values(sets, code, stderr):
+    args = ["validate", "velayudhan2018-250m"]
+    for item in sets:
+        args += [item] if item.startswith("--") or item == "physical" else ["--set", item]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == code, res.output
+    errors = [ln for ln in res.stderr.splitlines() if not ln.startswith("warning:")]
+    assert (errors[0] if errors else "").startswith(stderr)
+    assert len(errors) == (1 if code else 0)
+
+
+# --- layering: the scenario package imports only what lies below it ------------------------------
+
+
+def test_scenario_package_imports_only_lower_layers_at_module_level():
+    below = ("refloat.errors", "refloat.constants", "refloat.physics", "refloat.scenario")
+    for path in sorted(SCENARIO_PACKAGE.glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        top = set(map(id, tree.body))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("refloat"):
+                assert node.module.startswith(below), f"{path.name} imports {node.module}"
+                assert id(node) in top, f"{path.name}:{node.lineno} imports {node.module} inside a function"
+                assert not [a.name for a in node.names if a.name.startswith("_")], f"{path.name}:{node.lineno}"
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("refloat") for a in node.names), f"{path.name}:{node.lineno}"
+    # and the uncertainty schema, the path helpers and the physical sections stand below the schema
+    for name in ("uncertainty.py", "paths.py", "physical.py"):
+        tree = ast.parse((SCENARIO_PACKAGE / name).read_text(encoding="utf-8"))
+        imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+        assert not imported & {"refloat.scenario", "refloat.scenario.schema", "refloat.scenario.io"}, name

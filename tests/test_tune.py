@@ -22,7 +22,7 @@ from click.testing import CliRunner  # noqa: E402
 
 from refloat.apps.cli import main  # noqa: E402
 from refloat.studies.montecarlo import failure_flags, montecarlo_plan, run_study  # noqa: E402
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 from refloat.studies.tuning import (  # noqa: E402
     CONSTRAINED,
     TUNABLE,
@@ -130,7 +130,7 @@ def test_crn_sample_is_the_montecarlo_sample():
     scen = _short()
     crn = crn_sample(scen, 5, 11)
     from refloat.studies.montecarlo import run_seeds
-    from refloat.scenario.uncertainty import active_table, sample_values
+    from refloat.studies.sampling import active_table, sample_values
 
     assert crn.seeds == run_seeds(11, 0, 5)
     expect = sample_values(active_table(scen.uncertainty, "physical")[0], crn.seeds)

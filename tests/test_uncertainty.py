@@ -1,4 +1,5 @@
-"""The [uncertainty] table: validation of paths and distributions, sampling, applying."""
+"""The [uncertainty] table: validation of paths and distributions (refloat.scenario.uncertainty),
+sampling and applying (refloat.studies.sampling)."""
 
 import tomllib
 
@@ -8,7 +9,7 @@ import tomli_w
 from scipy import stats
 
 from refloat.errors import ScenarioError
-from refloat.scenario.schema import _parse, list_packaged, load_scenario, packaged_text
+from refloat.scenario import Scenario, list_packaged, load_scenario, packaged_text
 from refloat.scenario.uncertainty import (
     Choice,
     LogNormal,
@@ -16,11 +17,9 @@ from refloat.scenario.uncertainty import (
     Triangular,
     TruncNormal,
     Uniform,
-    apply_values,
     check_uncertainty,
-    sample_values,
-    uniform_deviates,
 )
+from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design, uniform_deviates
 
 UNI = {"dist": "uniform", "low": 0.25, "high": 0.45}
 
@@ -29,7 +28,7 @@ def _load(table):
     """The 250 m scenario with ``table`` instead of its default uncertainty table."""
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["uncertainty"] = table
-    return _parse(data, "velayudhan2018-250m")
+    return Scenario.from_dict(data, "velayudhan2018-250m")
 
 
 def test_unknown_path_names_the_closest_valid_one():
@@ -77,7 +76,7 @@ def test_valid_supports_accepted():
         "seabed.breakout_time_s": {"dist": "triangular", "low": 80, "mode": 100, "high": 120},
     })
     assert isinstance(sc.uncertainty["vessel.mass_kg"], LogNormal)
-    assert check_uncertainty(sc.uncertainty) == []
+    assert check_uncertainty(sc.uncertainty, Scenario) == []
 
 
 @pytest.mark.parametrize("name", ["velayudhan2018-250m", "velayudhan2018-300m", "velayudhan2018-350m"])
@@ -91,8 +90,6 @@ def test_packaged_scenarios_carry_a_default_table(name):
 
 
 def test_physical_entries_are_ignored_in_paper_mode():
-    from refloat.scenario.uncertainty import active_table
-
     table = load_scenario("velayudhan2018-250m").uncertainty
     active, ignored = active_table(table, "paper")
     assert "physical.hull.drag_heave" in ignored and "physical.hull.drag_heave" not in active
@@ -147,25 +144,22 @@ def test_samples_depend_only_on_seed_and_path():
     assert 0.0 < d.min() and d.max() < 1.0 and abs(d.mean() - 0.5) < 0.01
 
 
-def test_apply_values_sets_and_revalidates():
+def test_run_plant_sets_and_revalidates():
     sc = _load({"seabed.breakout_factor": UNI, "bags.count": {"dist": "choice", "values": [5, 7]}})
-    plant = apply_values(sc, {"seabed.breakout_factor": 0.4, "bags.count": 7.0})
+    plant = run_plant(sc, {"seabed.breakout_factor": 0.4, "bags.count": 7.0})
     assert plant.seabed.breakout_factor == 0.4 and plant.bags.count == 7 and isinstance(plant.bags.count, int)
     assert plant.uncertainty == {} and sc.seabed.breakout_factor == 0.3
 
 
 def test_sample_breaking_a_cross_field_rule_is_reported_not_clipped():
-    # (sweep points go through the same apply_values; the target cannot be uncertain)
+    # (the target cannot be uncertain; a sweep point goes through the same Scenario.with_values)
     sc = _load({})
     with pytest.raises(ScenarioError, match=r"site\.target_depth_m: the target .* \(run 3: site\.target_depth_m = 300"):
-        apply_values(sc, {"site.target_depth_m": 300.0}, run=3)
+        run_plant(sc, {"site.target_depth_m": 300.0}, run=3)
+    with pytest.raises(ScenarioError, match=r"site\.target_depth_m: the target .* \(sweep point site\.target_depth_m=300"):
+        sweep_design(sc, {"site.target_depth_m": 300.0})
 
 
 def test_water_depth_cannot_be_uncertain_use_a_sweep():
-    import pytest as _pytest
-
-    from refloat.errors import ScenarioError
-    from refloat.scenario.schema import load_scenario
-
-    with _pytest.raises(ScenarioError, match="site.water_depth_m.*refloat sweep"):
+    with pytest.raises(ScenarioError, match="site.water_depth_m.*refloat sweep"):
         load_scenario("velayudhan2018-250m", {"uncertainty": {"site.water_depth_m": {"dist": "uniform", "low": 240.0, "high": 260.0}}})

@@ -27,7 +27,7 @@ import numpy as np
 import refloat
 from refloat._io import atomic_write_text
 from refloat.control.metrics import SUMMARY_KEYS
-from refloat.scenario.schema import scenario_hash
+from refloat.scenario import scenario_hash
 
 __all__ = ["atomic_write_text", "check_output_dir", "staged_output", "write_run", "timeseries_table", "manifest"]
 

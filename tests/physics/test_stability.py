@@ -10,7 +10,7 @@ from refloat.models.layout import BAG_CLEARANCE, bag_layout, compact_positions, 
 from refloat.physics.bags import open_bag_volume
 from refloat.physics.gas import ambient_pressure
 from refloat.physics.stability import bag_depth_sensitivity, expansion_pitch_stiffness, righting_pitch_stiffness
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 from refloat.scenario.physical import BagSpec
 
 RHO, G = 1025.0, 9.81

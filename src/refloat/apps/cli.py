@@ -155,10 +155,15 @@ class _Progress:
 
 
 def _parse_sets(pairs):
-    """``["seabed.breakout_factor=0.35", ...]`` -> nested override dict (values parsed as TOML)."""
+    """``["seabed.breakout_factor=0.35", ...]`` -> ``{dotted path: value}`` for ``Scenario.with_values``.
+
+    Values are parsed as TOML (``0.35``, ``true``, ``{mass_kg = 5.0}``); bare words are
+    strings. The last --set of a path wins, and a --set of a section replaces the earlier
+    --set of fields inside it.
+    """
     import tomllib
 
-    overrides = {}
+    values = {}
     for pair in pairs:
         path, sep, raw = pair.partition("=")
         if not sep or not path.strip():
@@ -170,27 +175,30 @@ def _parse_sets(pairs):
         keys = [k.strip() for k in path.strip().split(".")]
         if not all(keys):
             raise RefloatError(f"--set {pair}: empty name in the dotted path; write e.g. --set vessel.mass_kg=9320")
-        node = overrides
-        for key in keys[:-1]:
-            node = node.setdefault(key, {})
-            if not isinstance(node, dict):
-                raise RefloatError(f"--set {pair}: an earlier --set gave {key} a value, so it has no fields")
-        node[keys[-1]] = value
-    return overrides
+        path = ".".join(keys)
+        for depth in range(1, len(keys)):
+            earlier = ".".join(keys[:depth])
+            if earlier in values and not isinstance(values[earlier], dict):
+                raise RefloatError(f"--set {pair}: an earlier --set gave {keys[depth - 1]} a value, so it has no fields")
+        for inside in [p for p in values if p == path or p.startswith(path + ".")]:
+            del values[inside]
+        values[path] = value
+    return values
 
 
 def _load(scenario, mode=None, sets=()):
     from refloat.errors import ScenarioError
-    from refloat.scenario.schema import _merge, load_scenario
+    from refloat.scenario import load_scenario
 
-    overrides = _parse_sets(sets)
+    values = _parse_sets(sets)
     if mode:
-        overrides = _merge(overrides, {"mode": mode})
-    if not overrides:
-        return load_scenario(scenario)
-    load_scenario(scenario)  # a problem of the file itself is blamed on the file
+        values.pop("mode", None)
+        values["mode"] = mode
+    sc = load_scenario(scenario)  # a problem of the file itself is blamed on the file
+    if not values:
+        return sc
     try:
-        return load_scenario(scenario, overrides)
+        return sc.with_values(values)
     except ScenarioError as exc:
         raise ScenarioError([_blame_override(p, sets, mode) for p in exc.problems], "") from None
 
@@ -408,7 +416,7 @@ def _summary_text(sc, controller, s):
 def scenarios(ctx):
     """List the packaged scenarios (or 'show NAME')."""
     if ctx.invoked_subcommand is None:
-        from refloat.scenario.schema import list_packaged, load_scenario
+        from refloat.scenario import list_packaged, load_scenario
 
         for name in list_packaged():
             click.echo(f"{name:24s} {load_scenario(name).description}")
@@ -419,7 +427,7 @@ def scenarios(ctx):
 @handle_errors
 def scenarios_show(name):
     """Print a packaged scenario as TOML (a starting point for your own file)."""
-    from refloat.scenario.schema import packaged_text
+    from refloat.scenario import packaged_text
 
     click.echo(packaged_text(name), nl=False)
 
@@ -433,7 +441,7 @@ def validate(file, mode, sets):
     """Check a scenario file (and any --set/--mode) and its lift plan (refloat.control.plancheck), printing every problem at once."""
     from refloat.errors import ScenarioError
     from refloat.control.plancheck import check_plan
-    from refloat.scenario.schema import validate_file
+    from refloat.scenario import validate_file
 
     problems = validate_file(file)
     if problems:
@@ -467,7 +475,7 @@ def reproduce(paper, mode, out_dir, overwrite):
     """Run a paper's cases and compare refloat's figures with the paper's."""
     from refloat.apps.reproduce import PAPERS
     from refloat.apps.reproduce import reproduce as run_reproduction
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     if paper not in PAPERS:
         raise RefloatError(f"PAPER: no paper named '{paper}'; choose one of {', '.join(PAPERS)}")

@@ -40,7 +40,7 @@ def _common(f):
 def _load(scenario, backend, mode=None):
     """The scenario with --backend and --mode applied and validated (a --mode problem is put on --mode)."""
     from refloat.errors import ScenarioError
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     overrides = {"simulation": {"backend": backend}} if backend else {}
     base = load_scenario(scenario, overrides or None)
@@ -55,11 +55,11 @@ def _load(scenario, backend, mode=None):
 def _check_plans(plan, force):
     """The plan check of every design in the study (each sweep point is a plan) before any run."""
     from refloat.apps.cli import plan_gate
-    from refloat.studies.montecarlo import _set_paths
+    from refloat.studies.sampling import sweep_design
 
     overridden = []
     for start, stop, overrides, _ in plan.groups:
-        design = _set_paths(plan.scenario, overrides) if overrides else plan.scenario
+        design = sweep_design(plan.scenario, overrides) if overrides else plan.scenario
         label = ("point " + ", ".join(f"{k}={v}" for k, v in overrides.items()) + ": ") if overrides else ""
         report = plan_gate(design, force, prefix=label)
         overridden += [label + e.message for e in report.errors]

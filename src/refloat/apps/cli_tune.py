@@ -88,7 +88,7 @@ def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, valida
     prints the before/after table. Ctrl-C ends the search and writes the best found so
     far (validated); a second Ctrl-C abandons the run (nothing written, exit 130).
     """
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
     from refloat.studies.tuning import _check_out, risk_table_markdown, write_outputs
     from refloat.studies.tuning import tune as run_tune
 

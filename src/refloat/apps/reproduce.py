@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from refloat.result import staged_output
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 __all__ = ["PAPER_RESULTS", "PAPERS", "reproduce", "comparison_rows", "markdown_table"]
 

@@ -23,8 +23,13 @@ Two kinds of entries:
 
 from __future__ import annotations
 
-__all__ = ["MODES", "NEVER_READ", "CONDITIONAL", "ignored_fields", "ignored_reason", "used_in", "ignored_settings",
-           "ignored_settings_line"]
+from pydantic import BaseModel
+
+from refloat.models.layout import bag_layout
+from refloat.scenario import Scenario, leaf_paths, list_packaged, load_scenario
+
+__all__ = ["MODES", "NEVER_READ", "READ_AT_LOAD", "CONDITIONAL", "never_read_reason", "ignored_fields", "ignored_reason",
+           "used_in", "ignored_settings", "ignored_settings_line"]
 
 MODES = ("paper", "physical")
 
@@ -68,8 +73,6 @@ def _explicit_bags_unset(s, c):
 
 
 def _any_closed_bag(s, c):
-    from refloat.models.layout import bag_layout
-
     return any(b.kind == "closed" for b in bag_layout(s))
 
 
@@ -142,9 +145,29 @@ def _matches(entry, path):
 
 
 def _leaf_paths():
-    from refloat.scenario.uncertainty import _all_leaf_paths
+    return sorted(leaf_paths(Scenario) - {"name", "description", "mode", "uncertainty"})
 
-    return sorted(_all_leaf_paths() - {"name", "description", "mode", "uncertainty"})
+
+def never_read_reason(path, mode):
+    """Why ``mode`` never reads ``path`` (whatever the scenario), or None.
+
+    Parameters
+    ----------
+    path : str
+        Dotted field path.
+    mode : str
+        ``paper`` or ``physical``.
+
+    Returns
+    -------
+    str or None
+        The :data:`NEVER_READ` reason; the :data:`CONDITIONAL` entries need a scenario
+        (:func:`ignored_reason`).
+    """
+    for entry, why in NEVER_READ.get(mode, {}).items():
+        if _matches(entry, path):
+            return why
+    return None
 
 
 def ignored_reason(path, scenario, mode=None, controller=None):
@@ -166,9 +189,9 @@ def ignored_reason(path, scenario, mode=None, controller=None):
     str or None
     """
     mode = mode or scenario.mode
-    for entry, why in NEVER_READ.get(mode, {}).items():
-        if _matches(entry, path):
-            return why
+    never = never_read_reason(path, mode)
+    if never is not None:
+        return never
     for modes, entry, condition, why in CONDITIONAL:
         if mode in modes and _matches(entry, path) and not condition(scenario, controller):
             return why
@@ -223,10 +246,6 @@ def _usual_values():
     the packaged scenarios' values (whose [physical] tables serve physical mode)."""
     global _USUAL
     if _USUAL is None:
-        from pydantic import BaseModel
-
-        from refloat.scenario.schema import Scenario, list_packaged, load_scenario
-
         usual = {}
         for top, field in Scenario.model_fields.items():
             cls = field.annotation

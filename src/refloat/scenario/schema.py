@@ -1,47 +1,51 @@
 """Scenarios: the parameter layer, validated by pydantic.
 
-A scenario is a TOML file (or a packaged name such as ``velayudhan2018-250m``) holding
-everything a run needs: site, vessel, bags, hydrodynamics, seabed, actuators,
+A scenario (read by :func:`refloat.scenario.load_scenario` from a TOML file or a packaged
+name such as ``velayudhan2018-250m``) holds everything a run needs: site, vessel, bags, hydrodynamics, seabed, actuators,
 controller and simulation settings. Keys carry their unit as a suffix (``mass_kg``,
 ``water_depth_m``); inside the library everything is SI without suffixes.
 
 Unknown keys are rejected with the closest valid key suggested, numbers are
 bounds-checked, and cross-field rules (e.g. the target must lie above the seabed)
 are checked, so that a bad file fails before any simulation starts.
+:meth:`Scenario.with_values` is the one way to change fields by dotted path: every change
+(``--set``, sweep points, Monte Carlo samples, tuned gains) is validated as a file would be.
 """
 
 from __future__ import annotations
 
 import difflib
-import hashlib
-import json
 import math
-import re
-import tomllib
-from importlib import resources
-from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from refloat.errors import ScenarioError
-from refloat.physics.seabed import SOILS
-from refloat.scenario.physical import PhysicalSettings  # issue 3: [physical] sections
-from refloat.scenario.uncertainty import Distribution  # issue 5: [uncertainty] table
+from refloat.physics.seabed import SOILS, soil_kp
+from refloat.scenario.paths import list_item_class, section_class, set_path
+from refloat.scenario.physical import PhysicalSettings, shape_problem
+from refloat.scenario.uncertainty import Distribution, check_uncertainty
 
 __all__ = [
-    "with_mode",
     "Scenario",
-    "load_scenario",
-    "list_packaged",
-    "packaged_text",
-    "scenario_hash",
-    "validate_file",
-    "SOIL_BREAKOUT_FACTORS",
+    "Site",
+    "Vessel",
+    "Bags",
+    "Hydrodynamics",
+    "Seabed",
+    "Actuators",
+    "SmcSettings",
+    "PidSettings",
+    "SupervisorSettings",
+    "Controller",
+    "Simulation",
+    "CUSTOM_BREAKOUT_FACTOR",
+    "validation_problems",
 ]
 
-#: Breakout factor k_p ranges by soil [-]: the table of refloat.physics.seabed (sources there).
-SOIL_BREAKOUT_FACTORS = SOILS
+#: k_p of a ``soil = "custom"`` seabed whose breakout_factor is omitted: [V18]'s 0.3 (total lift 1.3 G) [-].
+CUSTOM_BREAKOUT_FACTOR = 0.3
 
 
 class _Section(BaseModel):
@@ -90,8 +94,6 @@ class Bags(_Section):
 
     @model_validator(mode="after")
     def _check_shape(self):
-        from refloat.scenario.physical import shape_problem
-
         problem = shape_problem(self.shape, self.kind, self.diameter_m, self.length_m, "bags")
         if problem:
             raise ValueError(problem)
@@ -115,16 +117,19 @@ class Hydrodynamics(_Section):
 class Seabed(_Section):
     """Suction breakout (paper mode: eq. 9-12 with S5)."""
 
-    soil: Literal["coarse_sand", "fine_sand", "clay", "mud", "custom"] = Field("custom", description="Soil preset of k_p: eq. (10) sands and clay, or mud (very soft clay, k_p 1.0-1.5, NCEL R-591/R-755); 'custom' uses breakout_factor.")
+    # the soil names are the keys of the one soil table (refloat.physics.seabed.SOILS)
+    soil: Literal[(*SOILS, "custom")] = Field("custom", description="Soil preset of k_p (the table refloat.physics.seabed.SOILS): eq. (10) sands and clay, or mud (very soft clay, k_p 1.0-1.5, NCEL R-591/R-755); 'custom' uses breakout_factor.")
     breakout_factor: float | None = Field(None, ge=0, le=2.0, description="k_p of eq. (9) [-]; omitted: mid-range of the soil preset, or [V18]'s 0.3 for 'custom'.")
     breakout_time_s: float = Field(100.0, ge=0, description="Time at which the suction lets go if the lift exceeds the wet weight [s].")
     breakout_time_origin: Literal["start", "load"] = Field("start", description="'start': t_b counted from t = 0 ([V18]); 'load': from when the lift first exceeds the wet weight.")
 
     @model_validator(mode="after")
     def _resolve_breakout_factor(self):
+        # set past validate_assignment, so the field stays unset: Scenario.with_values then
+        # derives it again from a changed soil, as loading the changed file would
         if self.breakout_factor is None:
-            low, high = SOIL_BREAKOUT_FACTORS.get(self.soil, (0.3, 0.3))
-            object.__setattr__(self, "breakout_factor", 0.5 * (low + high))
+            k_p = CUSTOM_BREAKOUT_FACTOR if self.soil == "custom" else soil_kp(self.soil)
+            object.__setattr__(self, "breakout_factor", k_p)
         return self
 
 
@@ -207,7 +212,6 @@ class Scenario(_Section):
     controller: Controller = Controller()
     simulation: Simulation = Simulation()
     physical: PhysicalSettings = PhysicalSettings()
-    # --- begin [uncertainty] (issue 5, refloat.scenario.uncertainty) ---------------------------------
     uncertainty: dict[str, Distribution] = Field(
         default_factory=dict,
         description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
@@ -216,14 +220,11 @@ class Scenario(_Section):
     @model_validator(mode="after")
     def _check_uncertainty_paths(self):
         if self.uncertainty:
-            from refloat.scenario.uncertainty import check_uncertainty
-
             problems = check_uncertainty(self.uncertainty, type(self))
             if problems:
                 more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
                 raise ValueError(problems[0] + more)
         return self
-    # --- end [uncertainty] -------------------------------------------------------------------
 
     @model_validator(mode="after")
     def _cross_checks(self):
@@ -280,27 +281,113 @@ class Scenario(_Section):
         """Plain dict in file layout (units in keys), for writing as TOML."""
         return self.model_dump(mode="json", exclude_none=True)
 
+    @classmethod
+    def from_dict(cls, data, source="scenario"):
+        """Validate a dict in file layout (as TOML reads it) into a scenario.
 
-# --- loading, errors -------------------------------------------------------------------
+        Parameters
+        ----------
+        data : dict
+            Sections and keys as in a scenario file.
+        source : str
+            Where the data came from, named in the error (a path, a packaged name).
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        refloat.errors.ScenarioError
+            One line per problem, each naming the field and the fix.
+        """
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            raise ScenarioError(validation_problems(exc), source) from None
+
+    def with_values(self, values, *, keep_uncertainty=True):
+        """A copy with the fields named by dotted paths set to ``values``, validated as a file would be.
+
+        The values are set all at once and then validated together, so two changes that
+        are only valid jointly (a deeper seabed and a deeper target) can be made in one
+        call. The copy is the scenario's file with those keys changed: a field the file
+        left out and the scenario derived (``seabed.breakout_factor`` from
+        ``seabed.soil``) is derived again from the new values.
+
+        Parameters
+        ----------
+        values : dict
+            ``{dotted_path: value}``, applied in order. A path names a field through its
+            sections (``seabed.breakout_factor``), an entry of a list by its index
+            (``physical.bags.0.x_m``) or an entry of the ``uncertainty`` table by its key
+            (``uncertainty.seabed.breakout_factor``). A dict set on a section is merged
+            into it. numpy scalars are taken as the Python numbers they hold.
+        keep_uncertainty : bool
+            False: the copy's ``uncertainty`` table is empty (one sampled plant of a study,
+            not a study).
+
+        Returns
+        -------
+        Scenario
+            A new, validated scenario; ``self`` is unchanged.
+
+        Raises
+        ------
+        refloat.errors.ScenarioError
+            One line per problem, each naming the field and the fix: an unknown path (with
+            the closest valid key), a value out of bounds, a non-finite number, a broken
+            cross-field rule. Values are never clipped.
+
+        Examples
+        --------
+        >>> from refloat.scenario import load_scenario
+        >>> sc = load_scenario("velayudhan2018-250m")
+        >>> sc.with_values({"seabed.breakout_factor": 0.35}).seabed.breakout_factor
+        0.35
+        """
+        data = self.model_dump(exclude_unset=True)
+        if not keep_uncertainty:
+            data["uncertainty"] = {}
+        problems = []
+        for path, value in dict(values).items():
+            if isinstance(value, np.generic):
+                value = value.item()
+            problem = set_path(type(self), data, str(path), value)
+            if problem:
+                problems.append(problem)
+        if problems:
+            raise ScenarioError(problems, self.name)
+        return type(self).from_dict(data, self.name)
+
+
+
+
+# --- validation errors as one line each -------------------------------------------------
 
 
 def _fields_at(model_cls, loc):
     """Valid keys of the section that ``loc`` points into (for 'did you mean')."""
     cls = model_cls
     for part in loc[:-1]:
-        field = cls.model_fields.get(part) if isinstance(part, str) else None
-        if field is None or not (isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel)):
+        if isinstance(part, int):
+            continue  # the entry of a list: its class is the list's item class, already taken
+        field = cls.model_fields.get(part)
+        if field is None:
             return []
-        cls = field.annotation
+        cls = section_class(field.annotation) or list_item_class(field.annotation)
+        if cls is None:
+            return []
     return list(cls.model_fields)
 
 
-def _format_error(err):
-    loc = [p for p in err["loc"] if not isinstance(p, int)]
+def _format_error(err, model_cls):
+    loc = list(err["loc"])
+    # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m)
     path = ".".join(str(p) for p in loc) or "scenario"
     kind = err["type"]
     if kind == "extra_forbidden":
-        valid = _fields_at(Scenario, loc)
+        valid = _fields_at(model_cls, loc)
         close = difflib.get_close_matches(str(loc[-1]), valid, n=1)
         hint = f"did you mean '{close[0]}'?" if close else f"valid keys here: {', '.join(valid)}"
         return f"{path}: unknown key; {hint}"
@@ -317,135 +404,21 @@ def _format_error(err):
     return f"{path}: {msg.lower()}{got_txt}"
 
 
-def _problems(exc: ValidationError):
+def validation_problems(exc, model_cls=Scenario):
+    """A pydantic ``ValidationError`` of a scenario as one-line messages, unknown keys first.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        Raised by validating a dict against ``model_cls``.
+    model_cls : type
+        The model that was validated (for the valid keys of a 'did you mean').
+
+    Returns
+    -------
+    list of str
+        One line per problem, each naming the dotted field path and the fix.
+    """
     # unknown keys first: a typo'd key is the cause of the 'missing' report that follows it
     errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
-    return [_format_error(e) for e in errors]
-
-
-def _parse(data, source):
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(_problems(exc), source) from None
-
-
-def _read_toml(path: Path):
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([f"cannot read the file ({exc.__class__.__name__}); check it is a UTF-8 TOML text file"], str(path)) from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        # quote the line: "Cannot overwrite a value (at line 17, ...)" alone does not say which key
-        at = re.search(r"at line (\d+)", str(exc))
-        lines = text.splitlines()
-        quoted = f" in '{lines[int(at.group(1)) - 1].strip()[:60]}'" if at and 0 < int(at.group(1)) <= len(lines) else ""
-        raise ScenarioError([f"malformed TOML: {exc}{quoted}; fix the syntax at that line"], str(path)) from None
-
-
-def list_packaged():
-    """Names of the scenarios shipped with refloat."""
-    folder = resources.files("refloat.scenario") / "library"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
-
-
-def packaged_text(name):
-    """TOML text of a packaged scenario."""
-    if name not in list_packaged():
-        close = difflib.get_close_matches(name, list_packaged(), n=1)
-        hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(list_packaged())}"
-        raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
-    return (resources.files("refloat.scenario") / "library" / f"{name}.toml").read_text(encoding="utf-8")
-
-
-def load_scenario(name_or_path, overrides=None):
-    """Load a scenario from a packaged name or a TOML path.
-
-    Parameters
-    ----------
-    name_or_path : str or pathlib.Path
-        Packaged name (see :func:`list_packaged`) or path to a ``.toml`` file.
-    overrides : dict, optional
-        Nested dict merged over the file's content before validation
-        (e.g. ``{"mode": "physical"}``).
-
-    Returns
-    -------
-    Scenario
-        The validated scenario.
-
-    Raises
-    ------
-    ScenarioError
-        With one line per problem, each naming the field and the fix.
-    """
-    text_name = str(name_or_path)
-    path = Path(text_name)
-    if text_name in list_packaged() and not path.exists():
-        data = tomllib.loads(packaged_text(text_name))
-        source = text_name
-    elif path.suffix == ".toml" or path.exists():
-        data = _read_toml(path)
-        source = str(path)
-    else:
-        packaged_text(text_name)  # raises with a suggestion
-    if overrides:
-        data = _merge(data, overrides)
-    return _parse(data, source)
-
-
-def validate_file(name_or_path):
-    """All problems of a scenario, as a list of one-line messages (empty when valid)."""
-    try:
-        load_scenario(name_or_path)
-    except ScenarioError as exc:
-        return exc.problems
-    return []
-
-
-def _merge(base, extra):
-    out = dict(base)
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def with_mode(scenario, mode):
-    """``scenario`` in ``mode``, re-validated (a problem only that mode has is reported, naming ``--mode``).
-
-    Parameters
-    ----------
-    scenario : Scenario
-    mode : str or None
-        ``"paper"`` or ``"physical"``; None keeps the scenario's own.
-
-    Returns
-    -------
-    Scenario
-
-    Raises
-    ------
-    ScenarioError
-        One line per problem, each marked ``(with --mode MODE)``.
-    """
-    if mode is None or mode == scenario.mode:
-        return scenario
-    data = scenario.model_dump()
-    data["mode"] = mode
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError([f"{p} (with --mode {mode})" for p in _problems(exc)], scenario.name) from None
-
-
-def scenario_hash(scenario: Scenario):
-    """SHA-256 of the scenario's canonical JSON (for manifests)."""
-    canonical = json.dumps(scenario.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canonical.encode()).hexdigest()
+    return [_format_error(e, model_cls) for e in errors]

@@ -27,8 +27,9 @@ Validation (at load time, before any simulation):
   sampled controller setting would have no effect (use ``refloat sweep`` for those);
 * entries the chosen mode does not read (``physical.*`` in paper mode,
   ``actuators.max_purge_rate_m3_s`` in physical mode; the table is :mod:`refloat.models.modes`)
-  are dropped from the study with one warning; list entries (``physical.bags``, ``physical.supply.charges``) have
-  no dotted path and cannot be uncertain;
+  are dropped from the study with one warning (:func:`refloat.studies.sampling.active_table`);
+  list entries (``physical.bags``, ``physical.supply.charges``) are not numeric fields and
+  cannot be uncertain;
 * the distribution's support must lie inside the field's bounds (e.g. a ``normal`` on a
   field that must be > 0 is rejected: use ``truncnormal`` with ``low``). Sampled values
   are therefore never clipped; a sample that still breaks a cross-field rule (e.g. a
@@ -36,10 +37,9 @@ Validation (at load time, before any simulation):
   repaired;
 * integer fields (``bags.count``) accept only ``choice`` with integer values.
 
-Sampling is by inverse CDF. The uniform deviate of parameter ``path`` in a run with seed
-``s`` comes from ``numpy.random.SeedSequence([STREAM_TAG, s, crc32(path)])``, so a
-sample depends only on the run's seed and the parameter's path: adding or removing
-another uncertain parameter does not change it, nor does the order of the table.
+This module is the schema of the table (the distributions and the checks above). Drawing
+the samples and setting them on a scenario is :mod:`refloat.studies.sampling`; each
+distribution's :meth:`ppf` (inverse CDF) is what it draws through.
 """
 
 from __future__ import annotations
@@ -47,13 +47,12 @@ from __future__ import annotations
 import difflib
 import functools
 import math
-import types
-import typing
-import zlib
 from typing import Annotated, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from refloat.scenario.paths import field_bounds, leaf_paths, numeric_kind, walk_fields
 
 __all__ = [
     "Distribution",
@@ -65,16 +64,8 @@ __all__ = [
     "Choice",
     "numeric_paths",
     "check_uncertainty",
-    "uniform_deviates",
-    "sample_values",
-    "apply_values",
-    "active_table",
-    "STREAM_TAG",
+    "forbidden_reason",
 ]
-
-#: First entropy word of every parameter-sampling stream (keeps them apart from the
-#: engine's own streams, which are seeded with the run seed alone).
-STREAM_TAG = 0x4D43_5041  # "MCPA"
 
 _SHARED = "every run of a batch shares the integration and sampling grids; vary them with 'refloat sweep --set'"
 _DESIGN = "the controller is designed on the nominal scenario, so a sampled setting has no effect; vary it with 'refloat sweep --set'"
@@ -93,47 +84,23 @@ _FORBIDDEN = {
 }
 
 
-def _forbidden(path):
-    """Reason why ``path`` cannot be uncertain, or None."""
+def forbidden_reason(path):
+    """Why the field at ``path`` cannot carry a distribution, or None when it can.
+
+    Parameters
+    ----------
+    path : str
+        Dotted field path, e.g. ``simulation.duration_s``.
+
+    Returns
+    -------
+    str or None
+        The reason, with what to use instead (``refloat sweep``).
+    """
     for prefix, reason in _FORBIDDEN.items():
         if path == prefix or path.startswith(prefix + "."):
             return reason
     return None
-
-
-def active_table(table, mode, scenario=None, controller=None):
-    """Entries of an uncertainty table that act in ``mode``, and the ignored paths.
-
-    Which fields a mode reads is the one table of :mod:`refloat.models.modes` (``physical.*``
-    in paper mode, ``actuators.max_purge_rate_m3_s`` in physical mode, ...): entries the
-    run would not read are left out (and listed as ignored) rather than sampled to no
-    effect. With ``scenario`` the conditional entries count too (an override that
-    replaces a field, the controller that uses it).
-
-    Parameters
-    ----------
-    table : dict
-        ``{dotted_path: Distribution}``.
-    mode : str
-        ``paper`` or ``physical``.
-    scenario : refloat.scenario.schema.Scenario, optional
-        The nominal scenario (for the conditional entries).
-    controller : str, optional
-        Controller override.
-
-    Returns
-    -------
-    tuple
-        ``(active table, sorted list of ignored paths)``.
-    """
-    from refloat.models import modes
-
-    if scenario is None:
-        never = modes.NEVER_READ.get(mode, {})
-        ignored = {p for p in table if any(modes._matches(e, p) for e in never)}
-    else:
-        ignored = set(modes.ignored_fields(scenario, mode, controller, paths=table))
-    return {p: d for p, d in table.items() if p not in ignored}, sorted(ignored)
 
 
 class _Dist(BaseModel):
@@ -327,41 +294,13 @@ Distribution = Annotated[
 # --- paths ------------------------------------------------------------------------------
 
 
-def _section_class(annotation):
-    return annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None
-
-
-def _numeric_kind(annotation):
-    """'float', 'int' or None for a field annotation (Optional allowed, bool/Literal not)."""
-    if annotation is bool:
-        return None
-    if annotation in (float, int):
-        return annotation.__name__
-    origin = typing.get_origin(annotation)
-    if origin in (Union, types.UnionType):
-        args = [a for a in typing.get_args(annotation) if a is not type(None)]
-        if len(args) == 1:
-            return _numeric_kind(args[0])
-    return None
-
-
-def _walk(model_cls, prefix=""):
-    for name, field in model_cls.model_fields.items():
-        path = f"{prefix}{name}"
-        sub = _section_class(field.annotation)
-        if sub is not None:
-            yield from _walk(sub, path + ".")
-        else:
-            yield path, field
-
-
-def numeric_paths(model_cls=None, include_forbidden=False):
-    """Dotted paths of the numeric fields of the scenario model.
+def numeric_paths(model_cls, include_forbidden=False):
+    """Dotted paths of the numeric fields of a scenario model class.
 
     Parameters
     ----------
-    model_cls : type, optional
-        Pydantic model class (default :class:`refloat.scenario.schema.Scenario`).
+    model_cls : type
+        Pydantic model class (:class:`refloat.scenario.schema.Scenario`).
     include_forbidden : bool
         Include ``simulation.*`` and ``controller.*`` (which cannot be uncertain).
 
@@ -374,44 +313,28 @@ def numeric_paths(model_cls=None, include_forbidden=False):
 
 
 @functools.lru_cache(maxsize=8)
-def _numeric_paths(model_cls=None, include_forbidden=False):
-    if model_cls is None:
-        from refloat.scenario.schema import Scenario as model_cls
+def _numeric_paths(model_cls, include_forbidden):
     out = {}
-    for path, field in _walk(model_cls):
-        kind = _numeric_kind(field.annotation)
+    for path, field in walk_fields(model_cls):
+        kind = numeric_kind(field.annotation)
         if kind is None:
             continue
-        if not include_forbidden and _forbidden(path):
+        if not include_forbidden and forbidden_reason(path):
             continue
         out[path] = (kind, field)
     return out
 
 
-def _bounds(field):
-    lo = hi = None  # (value, attained_allowed)
-    for m in field.metadata:
-        if getattr(m, "gt", None) is not None:
-            lo = (float(m.gt), False)
-        if getattr(m, "ge", None) is not None:
-            lo = (float(m.ge), True)
-        if getattr(m, "lt", None) is not None:
-            hi = (float(m.lt), False)
-        if getattr(m, "le", None) is not None:
-            hi = (float(m.le), True)
-    return lo, hi
-
-
-def _check_one(path, dist, paths, all_fields):
+def _check_one(path, dist, paths, all_fields, leaves):
     where = f"uncertainty.{path}"
     if path not in paths:
-        if _forbidden(path) and path in all_fields:
-            return f"{where}: cannot be uncertain: {_forbidden(path)}"
+        if forbidden_reason(path) and path in all_fields:
+            return f"{where}: cannot be uncertain: {forbidden_reason(path)}"
         sections = {p.split(".")[0] for p in all_fields}
         if path in sections or any(p.startswith(path + ".") for p in all_fields):
             example = next(p for p in paths if p.startswith(path + ".")) if any(p.startswith(path + ".") for p in paths) else next(iter(paths))
             return f"{where}: '{path}' is a section, not a numeric field; name a field such as '{example}'"
-        if path in _all_leaf_paths():
+        if path in leaves:
             return f"{where}: not a numeric field; only numbers can carry a distribution"
         close = difflib.get_close_matches(path, list(paths), n=1, cutoff=0.6)
         hint = f"did you mean '{close[0]}'?" if close else "see 'refloat scenarios show' for the field names"
@@ -421,7 +344,7 @@ def _check_one(path, dist, paths, all_fields):
         if not isinstance(dist, Choice) or any(v != int(v) for v in dist.values):
             return f"{where}: integer field; use dist = 'choice' with integer values (e.g. values = [5, 6, 7])"
     s_lo, s_hi, lo_att, hi_att = dist.support()
-    lo, hi = _bounds(field)
+    lo, hi = field_bounds(field)
     if lo is not None:
         bound, allowed = lo
         ok = s_lo > bound or (s_lo == bound and (allowed or not lo_att))
@@ -439,27 +362,15 @@ def _check_one(path, dist, paths, all_fields):
     return None
 
 
-_LEAVES = None
-
-
-def _all_leaf_paths():
-    global _LEAVES
-    if _LEAVES is None:
-        from refloat.scenario.schema import Scenario
-
-        _LEAVES = {p for p, _ in _walk(Scenario)}
-    return _LEAVES
-
-
-def check_uncertainty(table, model_cls=None):
+def check_uncertainty(table, model_cls):
     """Problems of an ``[uncertainty]`` table, as one-line messages (empty when valid).
 
     Parameters
     ----------
     table : dict
         ``{dotted_path: Distribution}``.
-    model_cls : type, optional
-        Scenario model class (default :class:`refloat.scenario.schema.Scenario`).
+    model_cls : type
+        Scenario model class (:class:`refloat.scenario.schema.Scenario`).
 
     Returns
     -------
@@ -468,96 +379,10 @@ def check_uncertainty(table, model_cls=None):
     """
     paths = numeric_paths(model_cls)
     all_fields = numeric_paths(model_cls, include_forbidden=True)
+    leaves = leaf_paths(model_cls)
     problems = []
     for path in table:
-        msg = _check_one(path, table[path], paths, all_fields)
+        msg = _check_one(path, table[path], paths, all_fields, leaves)
         if msg:
             problems.append(msg)
     return problems
-
-
-# --- sampling and applying ---------------------------------------------------------------
-
-
-def uniform_deviates(seeds, path):
-    """Uniform deviates in (0, 1), one per run seed, for parameter ``path``.
-
-    Parameters
-    ----------
-    seeds : sequence of int
-        Run seeds.
-    path : str
-        Dotted path of the parameter.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(len(seeds),)``; from ``SeedSequence([STREAM_TAG, seed, crc32(path)])``.
-    """
-    key = zlib.crc32(path.encode("utf-8"))
-    words = np.array([np.random.SeedSequence([STREAM_TAG, int(s), key]).generate_state(1, np.uint64)[0] for s in seeds], dtype=np.uint64)
-    return ((words >> np.uint64(11)).astype(np.float64) + 0.5) / 2.0**53
-
-
-def sample_values(table, seeds):
-    """Sampled values of every uncertain parameter for each run seed.
-
-    Parameters
-    ----------
-    table : dict
-        ``{dotted_path: Distribution}`` (a scenario's ``uncertainty``).
-    seeds : sequence of int
-        Run seeds.
-
-    Returns
-    -------
-    dict
-        ``{path: numpy.ndarray of shape (len(seeds),)}``, paths sorted.
-    """
-    return {path: np.asarray(table[path].ppf(uniform_deviates(seeds, path)), dtype=float) for path in sorted(table)}
-
-
-def apply_values(scenario, values, run=None):
-    """A copy of ``scenario`` with the dotted-path ``values`` set, re-validated.
-
-    The uncertainty table of the copy is empty (it is a plant, not a study).
-
-    Parameters
-    ----------
-    scenario : refloat.scenario.schema.Scenario
-        Nominal scenario.
-    values : dict
-        ``{dotted_path: number}``.
-    run : int, optional
-        Run number, named in error messages.
-
-    Returns
-    -------
-    refloat.scenario.schema.Scenario
-
-    Raises
-    ------
-    refloat.errors.ScenarioError
-        When the values break a rule of the scenario (never clipped).
-    """
-    from pydantic import ValidationError
-
-    from refloat.errors import ScenarioError
-    from refloat.scenario.schema import Scenario, _problems
-
-    data = scenario.model_dump()
-    data["uncertainty"] = {}
-    kinds = _numeric_paths(type(scenario), include_forbidden=True)
-    for path, value in values.items():
-        node = data
-        parts = path.split(".")
-        for part in parts[:-1]:
-            node = node[part]
-        kind = kinds.get(path, ("float",))[0]
-        node[parts[-1]] = int(round(float(value))) if kind == "int" else float(value)
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        shown = ", ".join(f"{p} = {float(v):.6g}" for p, v in values.items())
-        label = f"run {run}" if run is not None else "sample"
-        raise ScenarioError([f"{p} ({label}: {shown}); narrow the distributions so every sample is a valid scenario" for p in _problems(exc)], scenario.name) from None

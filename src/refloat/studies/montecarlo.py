@@ -10,7 +10,7 @@ batch size, the executor or the number of workers.
   ``SeedSequence(seed, spawn_key=(i,)).generate_state(1, numpy.uint64)[0] >> 1`` (63 bits,
   fits a signed int64 column). It is passed to :func:`refloat.simulation.run_batch` for the
   engine's own streams (sensor noise, currents) and seeds the parameter samples (see
-  :mod:`refloat.scenario.uncertainty`), so ``run_batch(design, [plant_i], seeds=[seed_i])``
+  :mod:`refloat.studies.sampling`), so ``run_batch(design, [plant_i], seeds=[seed_i])``
   reproduces row ``i`` on its own.
 * Runs are simulated in **chunks** (``batch_size`` runs, one vectorised
   :func:`~refloat.simulation.run_batch` call each). The controller is designed on the nominal
@@ -65,7 +65,8 @@ import numpy as np
 
 from refloat._io import atomic_write
 from refloat.errors import RefloatError
-from refloat.scenario.schema import with_mode
+from refloat.scenario import Scenario, leaf_paths, numeric_paths, scenario_hash, with_mode
+from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 
 __all__ = [
     "StudyPlan",
@@ -185,7 +186,6 @@ class StudyPlan:
     def study_hash(self):
         """SHA-256 of everything that determines the results (not the batch size)."""
         from refloat import __version__
-        from refloat.scenario.schema import scenario_hash
 
         doc = {
             "format": CHUNK_FORMAT, "refloat": __version__, "kind": self.kind,
@@ -212,8 +212,6 @@ class StudyPlan:
     @property
     def active_uncertainty(self):
         """The uncertainty entries that act in this study's mode (none in a nominal sweep)."""
-        from refloat.scenario.uncertainty import active_table
-
         if not self.samples:
             return {}
         return active_table(self.scenario.uncertainty, self.scenario.mode, self.scenario, self.controller)[0]
@@ -221,8 +219,6 @@ class StudyPlan:
     @property
     def ignored_uncertainty(self):
         """Uncertain paths the mode does not read (``physical.*`` in paper mode; :mod:`refloat.models.modes`)."""
-        from refloat.scenario.uncertainty import active_table
-
         if not self.samples:
             return []
         return active_table(self.scenario.uncertainty, self.scenario.mode, self.scenario, self.controller)[1]
@@ -265,9 +261,7 @@ def _check_counts(n_runs, seed):
 
 
 def _field_kind(path):
-    from refloat.scenario.uncertainty import numeric_paths
-
-    kinds = numeric_paths(include_forbidden=True)
+    kinds = numeric_paths(Scenario, include_forbidden=True)
     return kinds[path][0] if path in kinds else None
 
 
@@ -282,13 +276,11 @@ def parse_set(spec):
     RefloatError
         For a malformed spec or an unknown path (naming the closest valid one).
     """
-    from refloat.scenario.uncertainty import _all_leaf_paths
-
     if "=" not in spec:
         raise RefloatError(f"--set {spec}: expected path=v1,v2,... (e.g. --set bags.count=5,6,7)")
     path, _, text = spec.partition("=")
     path = path.strip()
-    valid = sorted(_all_leaf_paths() - {"uncertainty"})
+    valid = sorted(leaf_paths(Scenario) - {"uncertainty"})
     if path not in valid:
         import difflib
 
@@ -312,28 +304,6 @@ def parse_set(spec):
                 raise RefloatError(f"--set {path}: '{tok}' is not a number") from None
         values.append(val)
     return path, values
-
-
-def _set_paths(scenario, values, keep_uncertainty=True):
-    from pydantic import ValidationError
-
-    from refloat.errors import ScenarioError
-    from refloat.scenario.schema import Scenario, _problems
-
-    data = scenario.model_dump()
-    if not keep_uncertainty:
-        data["uncertainty"] = {}
-    for path, value in values.items():
-        node = data
-        parts = path.split(".")
-        for part in parts[:-1]:
-            node = node[part]
-        node[parts[-1]] = value
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        shown = ", ".join(f"{p}={v}" for p, v in values.items())
-        raise ScenarioError([f"{p} (sweep point {shown})" for p in _problems(exc)], scenario.name) from None
 
 
 def _refuse_ignored(paths, designs, mode, controller):
@@ -383,7 +353,7 @@ def sweep_plan(scenario, sets, runs_per_point=0, seed=0, mode=None, controller=N
     per = max(1, int(runs_per_point))
     points = [dict(zip(paths, combo)) for combo in itertools.product(*[v for _, v in pairs])]
     _check_counts(len(points) * per, seed)
-    designs = [_set_paths(scenario, point) for point in points]  # validate every point before anything runs
+    designs = [sweep_design(scenario, point) for point in points]  # validate every point before anything runs
     _refuse_ignored(paths, designs, scenario.mode, controller)
     groups = [(k * per, (k + 1) * per, point, runs_per_point > 0) for k, point in enumerate(points)]
     return StudyPlan("sweep", scenario, len(points) * per, int(seed), controller, groups, paths)
@@ -428,12 +398,10 @@ def _run_chunk(task):
         ``time`` (list), ``start``, ``stop``, ``elapsed_s``.
     """
     from refloat.simulation import run_batch
-    from refloat.scenario.schema import Scenario
-    from refloat.scenario.uncertainty import active_table, apply_values, sample_values
 
     t0 = time.perf_counter()
     base = Scenario.model_validate(task["scenario"])
-    design = _set_paths(base, task["overrides"]) if task["overrides"] else base
+    design = sweep_design(base, task["overrides"]) if task["overrides"] else base
     start, stop = task["start"], task["stop"]
     seeds = run_seeds(task["seed"], start, stop)
     n = stop - start
@@ -441,7 +409,7 @@ def _run_chunk(task):
     table = active_table(design.uncertainty, design.mode, design, task["controller"])[0] if task["sample"] else {}
     if table:
         sampled = sample_values(table, seeds)
-        plants = [apply_values(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
+        plants = [run_plant(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
     else:
         plants = [design] * n
     result = run_batch(design, plants, task["controller"], seeds=seeds, force=task.get("force", False))
@@ -675,7 +643,7 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
     from refloat.control.plancheck import enforce_plan
 
     for _, _, overrides, _ in plan.groups:  # every design's plan check, before anything is written
-        enforce_plan(_set_paths(plan.scenario, overrides) if overrides else plan.scenario, plan.force)
+        enforce_plan(sweep_design(plan.scenario, overrides) if overrides else plan.scenario, plan.force)
     out = Path(out_dir)
     chunk_dir = out / "chunks"
     chunk_dir.mkdir(parents=True, exist_ok=True)
@@ -920,7 +888,7 @@ def risk_summary(frame, plan):
         for gi, (a, b, overrides, _) in enumerate(plan.groups):
             sub = frame[frame["point"] == gi]
             points.append({"point": gi, "values": _jsonable(overrides), "n_runs": int(len(sub)),
-                           "failures": {k: v for k, v in _risk_block(sub, _set_paths(scenario, overrides)).items()},
+                           "failures": {k: v for k, v in _risk_block(sub, sweep_design(scenario, overrides)).items()},
                            "median": {k: _nan_none(sub[k].median()) for k in ("max_ascent_rate_m_s", "max_abs_pitch_deg", "time_to_target_s", "overshoot_m")}})
         doc["points"] = points
     return clean_json(doc)

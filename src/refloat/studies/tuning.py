@@ -63,8 +63,9 @@ import numpy as np
 
 from refloat._io import atomic_write, atomic_write_text
 from refloat.errors import RefloatError
+from refloat.scenario import load_scenario, scenario_hash, with_mode
 from refloat.studies.montecarlo import clean_json
-from refloat.scenario.schema import with_mode
+from refloat.studies.sampling import active_table, run_plant, sample_values
 
 __all__ = [
     "Knob",
@@ -274,23 +275,8 @@ def apply_gains(scenario, values):
     refloat.scenario.schema.Scenario
         Re-validated.
     """
-    from pydantic import ValidationError
-
-    from refloat.errors import ScenarioError
-    from refloat.scenario.schema import Scenario, _problems
-
-    data = scenario.model_dump()
-    for path, value in values.items():
-        target = _PHYSICAL_OVERRIDE[path] if scenario.mode == "physical" else path
-        node = data
-        parts = target.split(".")
-        for part in parts[:-1]:
-            node = node[part]
-        node[parts[-1]] = float(value)
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(_problems(exc), scenario.name) from None
+    physical = scenario.mode == "physical"
+    return scenario.with_values({_PHYSICAL_OVERRIDE[p] if physical else p: float(v) for p, v in values.items()})
 
 
 # --- common random numbers and one evaluation -----------------------------------------------------
@@ -317,15 +303,14 @@ def crn_sample(scenario, n_runs, seed):
     """Sample ``n_runs`` plants of ``scenario`` over its ``[uncertainty]`` table.
 
     The same seeds and samples as runs ``0 ... n_runs-1`` of a Monte Carlo study with root
-    ``seed`` (:func:`refloat.studies.montecarlo.run_seeds`, :func:`refloat.scenario.uncertainty.sample_values`).
+    ``seed`` (:func:`refloat.studies.montecarlo.run_seeds`, :func:`refloat.studies.sampling.sample_values`).
     """
     from refloat.studies.montecarlo import run_seeds
-    from refloat.scenario.uncertainty import active_table, apply_values, sample_values
 
     seeds = run_seeds(seed, 0, n_runs)
     table = active_table(scenario.uncertainty, scenario.mode)[0]
     sampled = sample_values(table, seeds) if table else {}
-    plants = [apply_values(scenario, {p: v[j] for p, v in sampled.items()}, run=j) for j in range(n_runs)]
+    plants = [run_plant(scenario, {p: v[j] for p, v in sampled.items()}, run=j) for j in range(n_runs)]
     return CrnSample(int(seed), seeds, plants, sampled)
 
 
@@ -577,8 +562,6 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     scenario = with_mode(scenario, mode)
     if not scenario.uncertainty:
         raise RefloatError(f"{scenario.name}: has no [uncertainty] table to tune over; add one (docs/montecarlo.md)")
-    from refloat.scenario.uncertainty import active_table
-
     if not active_table(scenario.uncertainty, scenario.mode)[0]:
         raise RefloatError(f"{scenario.name}: no [uncertainty] entry acts in {scenario.mode} mode; add a plant field to [uncertainty]")
     vseed = int(seed) + 1 if validation_seed is None else int(validation_seed)
@@ -781,7 +764,6 @@ def write_outputs(result, out, command=None):
     import tomli_w
 
     from refloat import __version__
-    from refloat.scenario.schema import load_scenario, scenario_hash
 
     out = _check_out(out)
     out.parent.mkdir(parents=True, exist_ok=True)

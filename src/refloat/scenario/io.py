@@ -1,0 +1,183 @@
+"""Reading scenarios: files and the packaged library, validation reports, hashes.
+
+``load_scenario("velayudhan2018-250m")`` reads a packaged scenario by name (the TOML files
+of ``refloat/scenario/library``); ``load_scenario("my-lift.toml")`` reads a file. Either
+way the result is a validated :class:`refloat.scenario.schema.Scenario`, or a
+:class:`refloat.errors.ScenarioError` with one line per problem.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import re
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from refloat.errors import ScenarioError
+from refloat.scenario.schema import Scenario
+
+__all__ = ["load_scenario", "list_packaged", "packaged_text", "validate_file", "with_mode", "scenario_hash"]
+
+_LIBRARY = "library"
+
+
+def _read_toml(path: Path):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError([f"cannot read the file ({exc.__class__.__name__}); check it is a UTF-8 TOML text file"], str(path)) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        # quote the line: "Cannot overwrite a value (at line 17, ...)" alone does not say which key
+        at = re.search(r"at line (\d+)", str(exc))
+        lines = text.splitlines()
+        quoted = f" in '{lines[int(at.group(1)) - 1].strip()[:60]}'" if at and 0 < int(at.group(1)) <= len(lines) else ""
+        raise ScenarioError([f"malformed TOML: {exc}{quoted}; fix the syntax at that line"], str(path)) from None
+
+
+def list_packaged():
+    """Names of the scenarios shipped with refloat (sorted).
+
+    Returns
+    -------
+    list of str
+    """
+    folder = resources.files("refloat.scenario") / _LIBRARY
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def packaged_text(name):
+    """TOML text of a packaged scenario.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`list_packaged`.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    refloat.errors.ScenarioError
+        For an unknown name, suggesting the closest packaged one.
+    """
+    names = list_packaged()
+    if name not in names:
+        close = difflib.get_close_matches(name, names, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(names)}"
+        raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
+    return (resources.files("refloat.scenario") / _LIBRARY / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def load_scenario(name_or_path, overrides=None):
+    """Load a scenario from a packaged name or a TOML path.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        Packaged name (see :func:`list_packaged`) or path to a ``.toml`` file. A file of
+        that name in the working directory wins over a packaged scenario.
+    overrides : dict, optional
+        Values set on the loaded scenario by :meth:`~refloat.scenario.schema.Scenario.with_values`
+        (dotted paths, or sections as nested dicts: ``{"mode": "physical"}``,
+        ``{"simulation": {"duration_s": 300.0}}``).
+
+    Returns
+    -------
+    refloat.scenario.schema.Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    refloat.errors.ScenarioError
+        With one line per problem, each naming the field and the fix.
+
+    Examples
+    --------
+    >>> sc = load_scenario("velayudhan2018-250m")
+    >>> sc.site.water_depth_m, sc.mode
+    (250.0, 'paper')
+    """
+    text_name = str(name_or_path)
+    path = Path(text_name)
+    if text_name in list_packaged() and not path.exists():
+        data, source = tomllib.loads(packaged_text(text_name)), text_name
+    elif path.suffix == ".toml" or path.exists():
+        data, source = _read_toml(path), str(path)
+    else:
+        packaged_text(text_name)  # raises with a suggestion
+    scenario = Scenario.from_dict(data, source)
+    if not overrides:
+        return scenario
+    try:
+        return scenario.with_values(overrides)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.problems, source) from None
+
+
+def validate_file(name_or_path):
+    """All problems of a scenario, as a list of one-line messages (empty when valid).
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+
+    Returns
+    -------
+    list of str
+    """
+    try:
+        load_scenario(name_or_path)
+    except ScenarioError as exc:
+        return exc.problems
+    return []
+
+
+def with_mode(scenario, mode):
+    """``scenario`` in ``mode``, re-validated (a problem only that mode has is reported, naming ``--mode``).
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+    mode : str or None
+        ``"paper"`` or ``"physical"``; None keeps the scenario's own.
+
+    Returns
+    -------
+    refloat.scenario.schema.Scenario
+
+    Raises
+    ------
+    refloat.errors.ScenarioError
+        One line per problem, each marked ``(with --mode MODE)``.
+    """
+    if mode is None or mode == scenario.mode:
+        return scenario
+    try:
+        return scenario.with_values({"mode": mode})
+    except ScenarioError as exc:
+        raise ScenarioError([f"{p} (with --mode {mode})" for p in exc.problems], scenario.name) from None
+
+
+def scenario_hash(scenario):
+    """SHA-256 of the scenario's canonical JSON (for manifests).
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    canonical = json.dumps(scenario.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()

@@ -1,0 +1,244 @@
+"""Dotted paths into a scenario model: which field a path names, its kind and its bounds.
+
+A dotted path names a field through its sections, as the TOML file nests them:
+``seabed.breakout_factor`` is ``breakout_factor`` in ``[seabed]``. The functions here read
+the structure of a pydantic model class, so they know nothing of any particular schema;
+:meth:`refloat.scenario.schema.Scenario.with_values` and the ``[uncertainty]`` checks
+(:mod:`refloat.scenario.uncertainty`) are built on them.
+
+Three kinds of field can be walked through:
+
+* a section (a pydantic model): the next part of the path names one of its fields;
+* a list of sections (``physical.bags``): the next part is the index of an entry
+  (``physical.bags.0.x_m``), counted from 0;
+* a table keyed by text (``uncertainty``): the rest of the path is the key, dots included
+  (``uncertainty.seabed.breakout_factor``).
+
+Every other field is a leaf: a path ends there.
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+import types
+import typing
+from typing import Union
+
+from pydantic import BaseModel
+
+__all__ = [
+    "section_class",
+    "list_item_class",
+    "is_table",
+    "walk_fields",
+    "leaf_paths",
+    "numeric_kind",
+    "field_bounds",
+    "set_path",
+]
+
+
+def _optional_inner(annotation):
+    """``X`` for ``X | None`` (and ``Optional[X]``), else ``annotation`` unchanged."""
+    if typing.get_origin(annotation) in (Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if len(args) == 1:
+            return args[0]
+    return annotation
+
+
+def section_class(annotation):
+    """The pydantic model class a field annotation holds, or None when it is not a section.
+
+    Parameters
+    ----------
+    annotation : type
+        A field's annotation (``FieldInfo.annotation``).
+
+    Returns
+    -------
+    type or None
+    """
+    return annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None
+
+
+def list_item_class(annotation):
+    """The model class of the entries of a ``list[Model]`` (or ``list[Model] | None``) field, or None."""
+    inner = _optional_inner(annotation)
+    if typing.get_origin(inner) is list:
+        args = typing.get_args(inner)
+        return section_class(args[0]) if args else None
+    return None
+
+
+def is_table(annotation):
+    """Whether a field is a table keyed by text (``dict[str, ...]``), such as ``uncertainty``."""
+    return typing.get_origin(_optional_inner(annotation)) is dict
+
+
+def walk_fields(model_cls, prefix=""):
+    """Every leaf field of ``model_cls`` with its dotted path, sections walked through.
+
+    Lists and tables are leaves here (their entries have no fixed paths).
+
+    Parameters
+    ----------
+    model_cls : type
+        A pydantic model class.
+    prefix : str
+        Prepended to every path (e.g. ``"physical."``).
+
+    Yields
+    ------
+    tuple
+        ``(path, pydantic.fields.FieldInfo)`` in declaration order.
+    """
+    for name, field in model_cls.model_fields.items():
+        path = f"{prefix}{name}"
+        sub = section_class(field.annotation)
+        if sub is not None:
+            yield from walk_fields(sub, path + ".")
+        else:
+            yield path, field
+
+
+@functools.lru_cache(maxsize=8)
+def leaf_paths(model_cls):
+    """The dotted paths of every leaf field of ``model_cls`` (see :func:`walk_fields`).
+
+    Returns
+    -------
+    frozenset of str
+    """
+    return frozenset(path for path, _ in walk_fields(model_cls))
+
+
+def numeric_kind(annotation):
+    """``"float"``, ``"int"`` or None for a field annotation (``X | None`` allowed; bool and Literal are not numbers)."""
+    if annotation is bool:
+        return None
+    if annotation in (float, int):
+        return annotation.__name__
+    inner = _optional_inner(annotation)
+    return numeric_kind(inner) if inner is not annotation else None
+
+
+def field_bounds(field):
+    """The numeric bounds a field declares (``gt``, ``ge``, ``lt``, ``le``).
+
+    Parameters
+    ----------
+    field : pydantic.fields.FieldInfo
+
+    Returns
+    -------
+    tuple
+        ``(low, high)``, each None or ``(bound, attained_allowed)``.
+    """
+    lo = hi = None
+    for m in field.metadata:
+        if getattr(m, "gt", None) is not None:
+            lo = (float(m.gt), False)
+        if getattr(m, "ge", None) is not None:
+            lo = (float(m.ge), True)
+        if getattr(m, "lt", None) is not None:
+            hi = (float(m.lt), False)
+        if getattr(m, "le", None) is not None:
+            hi = (float(m.le), True)
+    return lo, hi
+
+
+def _merged(base, extra):
+    """``extra`` laid over ``base``: tables merge key by key, anything else is replaced."""
+    if not (isinstance(base, dict) and isinstance(extra, dict)):
+        return extra
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merged(out.get(key), value) if key in out else value
+    return out
+
+
+def _unknown(where, key, valid):
+    close = difflib.get_close_matches(str(key), valid, n=1)
+    hint = f"did you mean '{close[0]}'?" if close else f"valid keys here: {', '.join(valid)}"
+    return f"{where}: unknown key; {hint}"
+
+
+def set_path(model_cls, data, path, value):
+    """Set ``value`` at the dotted ``path`` of ``data``, a dict laid out as ``model_cls``; nothing is validated.
+
+    Missing sections are created empty (the model fills their defaults when ``data`` is
+    validated). A dict value set on a section or table is merged into it key by key, as
+    a TOML table given twice would be; any other value replaces what was there.
+
+    Parameters
+    ----------
+    model_cls : type
+        The pydantic model class ``data`` is validated against.
+    data : dict
+        Modified in place.
+    path : str
+        Dotted path, e.g. ``"seabed.breakout_factor"``, ``"physical.bags.0.x_m"``.
+    value : object
+        The value (validated later, with the whole model).
+
+    Returns
+    -------
+    str
+        ``""`` when set; otherwise one line naming the path and the fix (``data`` is then
+        unchanged).
+    """
+    parts = path.split(".")
+    if not all(p.strip() == p and p for p in parts):
+        return f"{path}: empty or padded name in the dotted path; write e.g. 'seabed.breakout_factor'"
+    # walk a copy of each container on the way down, and hang the copies in only once the
+    # whole path resolved, so that a bad path leaves ``data`` as it was
+    cls, node, i = model_cls, dict(data), 0
+    top = node
+    while True:
+        part = parts[i]
+        where = ".".join(parts[: i + 1])
+        if part not in cls.model_fields:
+            return _unknown(where, part, list(cls.model_fields))
+        annotation = cls.model_fields[part].annotation
+        rest = parts[i + 1:]
+        if not rest:
+            node[part] = _merged(node[part], value) if part in node else value
+            break
+        sub, items = section_class(annotation), list_item_class(annotation)
+        if sub is not None:
+            child = node.get(part)
+            if child is not None and not isinstance(child, dict):
+                return f"{where}.{rest[0]}: {where} holds a value, not a section; set {where} itself"
+            node[part] = dict(child or {})
+            cls, node, i = sub, node[part], i + 1
+            continue
+        if items is not None:
+            entries = node.get(part)
+            count = len(entries) if isinstance(entries, list) else 0
+            index = rest[0]
+            if not index.isdigit():
+                return f"{where}.{index}: {where} is a list; name an entry by its index, e.g. {where}.0"
+            if int(index) >= count:
+                have = f"entries 0 to {count - 1}" if count else "no entries"
+                return f"{where}.{index}: the list has {have}; give the whole list in the scenario file to add entries"
+            entries = list(entries)
+            node[part] = entries
+            k = int(index)
+            if len(rest) == 1:
+                entries[k] = _merged(entries[k], value)
+                break
+            entries[k] = dict(entries[k])
+            cls, node, i = items, entries[k], i + 2
+            continue
+        if is_table(annotation):
+            key = ".".join(rest)
+            table = dict(node.get(part) or {})
+            table[key] = _merged(table[key], value) if key in table else value
+            node[part] = table
+            break
+        return f"{where}.{rest[0]}: {where} holds a value, not a section; set {where} itself"
+    data.clear()
+    data.update(top)
+    return ""
