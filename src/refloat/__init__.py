@@ -30,10 +30,10 @@ __all__ = ["__version__", "load_scenario", "Scenario", "Simulation", "Result", "
 def __getattr__(name):
     # each import written out (not looked up in a table), so that the import graph of
     # tests/test_architecture.py sees what the package re-exports
-    if name in ("load_scenario", "Scenario"):
-        from refloat.scenario.schema import Scenario, load_scenario
-
-        value = {"load_scenario": load_scenario, "Scenario": Scenario}[name]
+    if name == "load_scenario":
+        from refloat.scenario.io import load_scenario as value
+    elif name == "Scenario":
+        from refloat.scenario.schema import Scenario as value
     elif name == "Simulation":
         from refloat.simulation import Simulation as value
     elif name == "Result":

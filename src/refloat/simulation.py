@@ -202,7 +202,8 @@ def _as_scenario(scenario, mode):
     """A validated Scenario from a Scenario, a packaged name or a .toml path, in ``mode``."""
     from pathlib import Path
 
-    from refloat.scenario.schema import Scenario, load_scenario, with_mode
+    from refloat.scenario.io import load_scenario, with_mode
+    from refloat.scenario.schema import Scenario
 
     if isinstance(scenario, (str, Path)):
         scenario = load_scenario(scenario)
@@ -303,8 +304,7 @@ class Simulation:
 
     Examples
     --------
-    >>> import refloat
-    >>> result = refloat.Simulation("velayudhan2018-250m").run()  # doctest: +SKIP
+    The README's "Python API" section and ``docs/api.md`` (both run by ``tests/test_examples.py``).
     """
 
     def __init__(self, scenario, controller=None, mode=None, *, force=False):
