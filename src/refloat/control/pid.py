@@ -2,9 +2,79 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["PurgePID"]
+from refloat._jit import compiled, jitable
+
+__all__ = ["PurgePID", "pid_step", "INTEGRAL", "PREVIOUS", "DERIVATIVE", "N_PID_STATE"]
+
+#: The PID's memory, one float64 vector per run: integral [m^3 s], previous measurement [m^3]
+#: (NaN before the first sample), filtered derivative [m^3/s].
+INTEGRAL, PREVIOUS, DERIVATIVE = range(3)
+N_PID_STATE = 3
+
+
+@jitable
+def _clip(v, lo, hi):
+    """numpy.clip of a float (NaN passes through)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@jitable
+def pid_step(measurement, reference, active, kp, ki, kd, dt, derivative_filter, low, high, state):
+    """One sample of the clamped PID with conditional integration and a filtered derivative (V8, C4).
+
+    Parameters
+    ----------
+    measurement : float
+        Measured value [m^3 or m/s: the loop's error unit].
+    reference : float
+        Reference [same unit].
+    active : bool
+        False freezes the integrator (the valve is not in use, so it cannot wind up).
+    kp, ki, kd : float
+        Proportional [1/unit], integral [1/(unit s)] and derivative [s/unit] gains.
+    dt : float
+        Sample time [s].
+    derivative_filter : float
+        Time constant of the first-order derivative filter [s] (0 = unfiltered).
+    low, high : float
+        Output range [-].
+    state : numpy.ndarray
+        ``[integral, previous, derivative]``, changed in place.
+
+    Returns
+    -------
+    float
+        The command in ``[low, high]`` [-].
+    """
+    error = measurement - reference
+    previous = measurement if math.isnan(state[PREVIOUS]) else state[PREVIOUS]
+    raw = (measurement - previous) / dt
+    alpha = dt / (derivative_filter + dt)
+    state[DERIVATIVE] = state[DERIVATIVE] + alpha * (raw - state[DERIVATIVE])
+    state[PREVIOUS] = measurement
+    unclamped = kp * error + ki * state[INTEGRAL] + kd * state[DERIVATIVE]
+    # conditional integration: integrate only where it does not drive further into a limit
+    pushing_high = (unclamped >= high) and (error > 0)
+    pushing_low = (unclamped <= low) and (error < 0)
+    if active and not pushing_high and not pushing_low:
+        state[INTEGRAL] = state[INTEGRAL] + error * dt
+    out = kp * error + ki * state[INTEGRAL] + kd * state[DERIVATIVE]
+    return _clip(out, low, high)
+
+
+@compiled
+def _pid_batch(measurement, reference, active, kp, ki, kd, dt, derivative_filter, low, high, state, out):
+    for i in range(measurement.shape[0]):
+        out[i] = pid_step(measurement[i], reference[i], active[i], kp, ki, kd, dt, derivative_filter, low, high,
+                          state[i])
 
 
 class PurgePID:
@@ -40,19 +110,23 @@ class PurgePID:
 
     def reset(self, n_runs):
         """Clear the integrator and derivative memory for a batch of ``n_runs``."""
-        self.integral = np.zeros(n_runs)
-        self.previous = np.full(n_runs, np.nan)
-        self.derivative = np.zeros(n_runs)
+        self.state = np.zeros((n_runs, N_PID_STATE))
+        self.state[:, PREVIOUS] = np.nan
+
+    @property
+    def integral(self):
+        """Integrator of each run [m^3 s]."""
+        return self.state[:, INTEGRAL]
 
     def step(self, measurement, reference, active=True):
-        """One sample: the valve opening command.
+        """One sample of every run: the valve opening command (:func:`pid_step`).
 
         Parameters
         ----------
         measurement : numpy.ndarray
-            Measured ascent rate, shape (n_runs,) [m/s].
-        reference : numpy.ndarray
-            Reference ascent rate [m/s].
+            Measurement, shape (n_runs,).
+        reference : float or numpy.ndarray
+            Reference.
         active : bool or numpy.ndarray of bool
             Where False the integrator is frozen (the valve is not in use), so it cannot
             wind up while another controller acts.
@@ -62,19 +136,10 @@ class PurgePID:
         numpy.ndarray
             Valve opening in ``limits``, shape (n_runs,) [-].
         """
-        dt = self.sample_time
-        error = measurement - reference
-        previous = np.where(np.isnan(self.previous), measurement, self.previous)
-        raw = (measurement - previous) / dt
-        alpha = dt / (self.derivative_filter + dt)
-        self.derivative = self.derivative + alpha * (raw - self.derivative)
-        self.previous = measurement.copy()
-        low, high = self.limits
-        unclamped = self.kp * error + self.ki * self.integral + self.kd * self.derivative
-        # conditional integration: integrate only where it does not drive further into a limit
-        pushing_high = (unclamped >= high) & (error > 0)
-        pushing_low = (unclamped <= low) & (error < 0)
-        integrate = np.asarray(active) & ~pushing_high & ~pushing_low
-        self.integral = self.integral + np.where(integrate, error * dt, 0.0)
-        out = self.kp * error + self.ki * self.integral + self.kd * self.derivative
-        return np.clip(out, low, high)
+        measurement = np.ascontiguousarray(measurement, dtype=float)
+        n = measurement.shape[0]
+        out = np.empty(n)
+        _pid_batch(measurement, np.broadcast_to(np.asarray(reference, dtype=float), (n,)).copy(),
+                   np.broadcast_to(np.asarray(active, dtype=bool), (n,)).copy(), self.kp, self.ki, self.kd,
+                   self.sample_time, self.derivative_filter, self.limits[0], self.limits[1], self.state, out)
+        return out

@@ -19,7 +19,48 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ackermann", "sliding_vector", "SlidingModeController", "default_poles"]
+from refloat._jit import jitable
+
+__all__ = ["ackermann", "sliding_vector", "SlidingModeController", "default_poles", "smc_volume", "saturation"]
+
+
+@jitable
+def saturation(v):
+    """sat(v) = clip(v, -1, 1) [-] (NaN passes through)."""
+    if v < -1.0:
+        return -1.0
+    if v > 1.0:
+        return 1.0
+    return v
+
+
+@jitable
+def smc_volume(e0, e1, e2, e3, k, s, s_b, eta, boundary_layer):
+    """Gas volume in excess of neutral demanded by eq. (29), u_c = -k e - (s^T B)^-1 eta sat(sigma / phi) [m^3].
+
+    For a fixed target (x_d constant, so s^T xdot_d = 0), with sigma = s^T e.
+
+    Parameters
+    ----------
+    e0, e1, e2, e3 : float
+        Error e = x - x_d of the design state [q, theta, w, z] [rad/s, rad, m/s, m].
+    k, s : numpy.ndarray
+        Gain row and sliding vector, shape (4,).
+    s_b : float
+        s^T B [m per m^3].
+    eta : float
+        Reaching rate [m/s].
+    boundary_layer : float
+        phi [m].
+
+    Returns
+    -------
+    float
+        u_c [m^3].
+    """
+    sigma = e0 * s[0] + e1 * s[1] + e2 * s[2] + e3 * s[3]
+    feedback = (-e0) * k[0] + (-e1) * k[1] + (-e2) * k[2] + (-e3) * k[3]
+    return feedback + (-eta * saturation(sigma / boundary_layer)) / s_b
 
 
 def ackermann(a, b, poles):
@@ -140,8 +181,8 @@ class SlidingModeController:
         """Sliding variable sigma = s^T (x - x_d) [m], shape (n_runs,)."""
         return (np.asarray(x) - np.asarray(x_desired)) @ self.s
 
-    def volume(self, x, x_desired, x_desired_rate=None):
-        """Gas volume in excess of neutral demanded by eq. (29) [m^3].
+    def volume(self, x, x_desired):
+        """Gas volume in excess of neutral demanded by eq. (29) for a fixed target [m^3] (:func:`smc_volume`).
 
         Parameters
         ----------
@@ -149,18 +190,15 @@ class SlidingModeController:
             Design-model state [q, theta, w, z], shape (n_runs, 4).
         x_desired : numpy.ndarray
             Desired state, broadcastable to ``x``.
-        x_desired_rate : numpy.ndarray, optional
-            Time derivative of ``x_desired`` (0 for a fixed target).
 
         Returns
         -------
         numpy.ndarray
             u_c, shape (n_runs,) [m^3].
         """
-        sig = self.sigma(x, x_desired)
-        feed = 0.0 if x_desired_rate is None else np.asarray(x_desired_rate) @ self.s
-        error = np.asarray(x) - np.asarray(x_desired)
-        return -error @ self.k + (feed - self.eta * np.clip(sig / self.boundary_layer, -1.0, 1.0)) / self.s_b
+        error = np.atleast_2d(np.asarray(x, dtype=float) - np.asarray(x_desired, dtype=float))
+        return np.array([smc_volume(e[0], e[1], e[2], e[3], self.k, self.s, self.s_b, self.eta, self.boundary_layer)
+                         for e in error])
 
     def reference_ascent_rate(self, height_error):
         """Ascent rate on the sliding surface, eta sat(e / phi) [m/s].

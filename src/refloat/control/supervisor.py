@@ -24,13 +24,153 @@ import os
 
 import numpy as np
 
-from refloat.control.pid import PurgePID
-from refloat.control.smc import SlidingModeController, default_poles
-from refloat.models.paper import linear_model, neutral_volume, trim_angle
+from refloat import fuzzy
+from refloat._jit import compiled, jitable
+from refloat.control.design import AUTHORITY_GAIN
+from refloat.control.mamdani import pack_supervisor, supervisor_eval, supervisor_workspace
+from refloat.control.pid import N_PID_STATE, PREVIOUS, PurgePID, pid_step
+from refloat.control.protocol import CompiledController, ControllerFunctions
+from refloat.control.smc import SlidingModeController, default_poles, saturation, smc_volume
+from refloat.models.measurement import (
+    C_FILL, C_PURGE, COMMAND_NAMES, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    MEASUREMENT_NAMES, N_COMMANDS,
+)
+from refloat.models.paper import linear_model, neutral_gas_volume, trim_angle
+from refloat.physics.hydrostatics import wet_weight
 
-__all__ = ["FuzzySupervisor", "LiftController", "build_controller", "CONTROLLER_TYPES"]
+__all__ = ["FuzzySupervisor", "LiftController", "build_controller", "CONTROLLER_TYPES", "LIFT_RECORD", "lift_step",
+           "lift_workspace", "LIFT", "SIGNAL_NAMES", "load_supervisor_system"]
 
 CONTROLLER_TYPES = ("supervisor", "smc", "pid", "uncontrolled")
+#: The lift controller's logged signals: supervisor output [-], SMC volume demand [m^3], PID
+#: valve opening [-].
+SIGNAL_NAMES = ("fuzzy_u", "volume_demand", "valve_opening")
+
+#: One run's lift-controller parameters (SI): its design plant's numbers for the neutral-volume
+#: feedforward, the SMC, the PID and the supervisor's input scaling.
+LIFT_RECORD = np.dtype([
+    ("kind", "i8"), ("rho", "f8"), ("gravity", "f8"), ("p_atm", "f8"), ("temperature", "f8"), ("molar_mass", "f8"),
+    ("water_depth", "f8"), ("target_depth", "f8"), ("mass", "f8"), ("displacement", "f8"),
+    ("compressibility", "f8"), ("rho_reference", "f8"), ("suction_factor", "f8"), ("max_fill", "f8"),
+    ("trim", "f8"), ("k", "f8", (4,)), ("s", "f8", (4,)), ("s_b", "f8"), ("eta", "f8"), ("boundary_layer", "f8"),
+    ("sample_time", "f8"), ("authority_gain", "f8"), ("pid_kp", "f8"), ("pid_ki", "f8"), ("pid_kd", "f8"),
+    ("pid_dt", "f8"), ("pid_filter", "f8"), ("pid_low", "f8"), ("pid_high", "f8"), ("z_scale", "f8"),
+    ("r_scale", "f8"), ("r_sign", "f8"),
+], align=True)
+
+# per-run controller state: the PID's memory, then the supervisor's last inputs and output
+_Z_LAST, _R_LAST, _U_LAST = N_PID_STATE, N_PID_STATE + 1, N_PID_STATE + 2
+N_LIFT_STATE = N_PID_STATE + 3
+
+
+@jitable
+def _clip(v, lo, hi):
+    """numpy.clip of a float (NaN passes through)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@jitable
+def _pid(cp, error, active, cs):
+    return pid_step(error, 0.0, active, cp["pid_kp"], cp["pid_ki"], cp["pid_kd"], cp["pid_dt"], cp["pid_filter"],
+                    cp["pid_low"], cp["pid_high"], cs)
+
+
+@jitable
+def lift_step(t, y, cp, cs, cd, cw, u, sig):
+    """One sample of the lift controller (the class :class:`LiftController` describes the kinds).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    y : numpy.ndarray
+        Measurement (:mod:`refloat.models.measurement`).
+    cp : numpy.void or numba record
+        Parameters (:data:`LIFT_RECORD`).
+    cs : numpy.ndarray
+        State (PID memory, the supervisor's last sample), changed in place.
+    cd : tuple
+        The supervisor's packed fuzzy system (:func:`refloat.control.mamdani.pack_supervisor`).
+    cw : tuple
+        Its scratch (:func:`lift_workspace`).
+    u : numpy.ndarray
+        Output: ``[fill_rate, purge_opening]`` [m^3/s, -].
+    sig : numpy.ndarray
+        Output: ``fuzzy_u`` [-], ``volume_demand`` [m^3], ``valve_opening`` [-].
+    """
+    depth = y[M_DEPTH]
+    attached = y[M_ATTACHED] > 0.5
+    volume = y[M_VOLUME]
+    # design-state error [q, theta, w, z] in [V18]'s frame (bow-down, up positive) against the
+    # target [0, trim, 0, water depth - target depth]
+    e0 = -y[M_Q]
+    e1 = -y[M_THETA] - cp["trim"]
+    e2 = -y[M_W]
+    e3 = (cp["water_depth"] - depth) - (cp["water_depth"] - cp["target_depth"])
+    rho = cp["rho"]
+    g = cp["gravity"]
+    suction = cp["suction_factor"] * wet_weight(cp["mass"], cp["displacement"], rho, g) if attached else 0.0
+    neutral = neutral_gas_volume(depth, cp["water_depth"], cp["mass"], cp["displacement"], cp["compressibility"],
+                                 cp["rho_reference"], rho, g, cp["p_atm"], cp["temperature"], cp["molar_mass"],
+                                 suction)
+    demand = neutral + smc_volume(e0, e1, e2, e3, cp["k"], cp["s"], cp["s_b"], cp["eta"], cp["boundary_layer"])
+    gap_fill = _clip((demand - volume) / cp["sample_time"], 0.0, cp["max_fill"])
+    excess = volume - demand  # gas beyond the SMC's demand [m^3]
+    kind = cp["kind"]
+    fill = 0.0
+    purge = 0.0
+    opening = 0.0
+    fuzzy_u = 0.0
+    if kind == 0:  # supervisor
+        z_in = saturation((depth - cp["target_depth"]) / cp["z_scale"])
+        r_in = saturation(cp["r_sign"] * (-y[M_ASCENT_RATE]) / cp["r_scale"])
+        if cs[_Z_LAST] == z_in and cs[_R_LAST] == r_in:  # same inputs as last sample: same output
+            fuzzy_u = cs[_U_LAST]
+        else:
+            fuzzy_u = supervisor_eval(cd, z_in, r_in, cw)
+            cs[_Z_LAST] = z_in
+            cs[_R_LAST] = r_in
+            cs[_U_LAST] = fuzzy_u
+        gain = cp["authority_gain"] * abs(fuzzy_u)
+        authority = gain if (gain != gain or gain < 1.0) else 1.0  # numpy.minimum(1, .) (NaN propagates)
+        purging = fuzzy_u < 0
+        opening = _pid(cp, excess, purging, cs)
+        fill = authority * gap_fill if fuzzy_u > 0 else 0.0
+        purge = authority * opening if purging else 0.0
+    elif kind == 1:  # smc
+        fill = gap_fill
+    elif kind == 2:  # pid
+        opening = _pid(cp, excess, not attached, cs)
+        fill = cp["max_fill"] if attached else 0.0
+        purge = 0.0 if attached else opening
+    else:  # uncontrolled
+        fill = cp["max_fill"] if attached else 0.0
+    u[C_FILL] = fill
+    u[C_PURGE] = purge
+    sig[0] = fuzzy_u
+    sig[1] = demand
+    sig[2] = opening
+
+
+@jitable
+def lift_workspace(cd):
+    """The lift controller's scratch for one run: the supervisor's."""
+    return supervisor_workspace(cd)
+
+
+#: The lift controller's functions for the compiled loop.
+LIFT = ControllerFunctions(lift_step, lift_workspace, "lift controller")
+
+
+@compiled
+def _lift_batch(t, Y, CP, CS, cd, U, SIG):
+    for i in range(Y.shape[0]):
+        cw = lift_workspace(cd)
+        lift_step(t, Y[i], CP[i], CS[i], cd, cw, U[i], SIG[i])
 
 
 class FuzzySupervisor:
@@ -141,69 +281,78 @@ class LiftController:
         self.suction_factor = float(plant.k_p if suction_factor is None else suction_factor)
 
     def reset(self, n_runs):
-        """Prepare for a batch of ``n_runs``."""
+        """Prepare for a batch of ``n_runs``: clear the PID and the supervisor's memory."""
         self.n_runs = n_runs
         self.pid.reset(n_runs)
-        self.previous_depth_error = np.full(n_runs, np.nan)
+        self.state = np.full((n_runs, N_LIFT_STATE), np.nan)
+        self.state[:, :N_PID_STATE] = self.pid.state
+        self.signals = {name: np.zeros(n_runs) for name in SIGNAL_NAMES}
 
-    def step(self, t, meas, design_state):
-        """Actuator commands for one sample.
+    signal_names = SIGNAL_NAMES
+
+    def record(self, n_runs):
+        """The controller's parameters as :data:`LIFT_RECORD` rows, shape (n_runs,)."""
+        p, smc, pid, sup = self.plant, self.smc, self.pid, self.supervisor
+        r = np.zeros(1, dtype=LIFT_RECORD)[0]
+        values = dict(
+            kind=CONTROLLER_TYPES.index(self.kind), rho=p.rho, gravity=p.gravity, p_atm=p.p_atm,
+            temperature=p.temperature, molar_mass=p.molar_mass, water_depth=p.water_depth,
+            target_depth=p.target_depth, mass=p.mass, displacement=p.displacement, compressibility=p.compressibility,
+            rho_reference=p.rho_reference, suction_factor=self.suction_factor, max_fill=p.max_fill, trim=self.trim,
+            k=np.asarray(smc.k, dtype=float).reshape(4), s=np.asarray(smc.s, dtype=float).reshape(4), s_b=smc.s_b,
+            eta=smc.eta, boundary_layer=smc.boundary_layer, sample_time=self.sample_time,
+            authority_gain=self.authority_gain, pid_kp=pid.kp, pid_ki=pid.ki, pid_kd=pid.kd, pid_dt=pid.sample_time,
+            pid_filter=pid.derivative_filter, pid_low=pid.limits[0], pid_high=pid.limits[1],
+            z_scale=sup.depth_error_scale if sup is not None else 1.0,
+            r_scale=sup.rate_scale if sup is not None else 1.0,
+            r_sign=sup.rate_sign if sup is not None else 1.0,
+        )
+        for name, value in values.items():
+            r[name] = value
+        return np.full(n_runs, r, dtype=LIFT_RECORD)
+
+    def packed_supervisor(self):
+        """The supervisor's fuzzy system packed for the compiled loop (an empty pack without one)."""
+        if getattr(self, "_packed", None) is None:
+            self._packed = pack_supervisor(self.supervisor.system if self.kind == "supervisor" else None)
+        return self._packed
+
+    def compiled(self):
+        """This controller's arrays for the compiled loop (``reset`` first), sharing its state.
+
+        Returns
+        -------
+        refloat.control.protocol.CompiledController
+        """
+        return CompiledController(LIFT, self.record(self.n_runs), self.state, self.packed_supervisor(),
+                                  self.sample_time, SIGNAL_NAMES, N_COMMANDS)
+
+    def step(self, t, measurement):
+        """Actuator commands of every run for one sample (:func:`lift_step`, compiled).
 
         Parameters
         ----------
         t : float
             Time [s].
-        meas : dict of numpy.ndarray
-            Measurements (see :func:`refloat.models.paper.measure`).
-        design_state : numpy.ndarray
-            Design-model state [q, theta, w, z], shape (n_runs, 4).
+        measurement : dict of numpy.ndarray
+            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,).
 
         Returns
         -------
-        commands : numpy.ndarray
-            ``[fill_rate, purge_opening]``, shape (n_runs, 2): inflow demand at local
-            pressure [m^3/s] and purge-valve opening command [-].
-        signals : dict of numpy.ndarray
-            Internal signals for logging: ``fuzzy_u`` [-], ``volume_demand`` [m^3],
-            ``valve_opening`` [-].
+        numpy.ndarray
+            ``[fill_rate, purge_opening]``, shape (n_runs, 2): inflow demand at local pressure
+            [m^3/s] and purge-valve opening command [-]. The internal signals (``fuzzy_u`` [-],
+            ``volume_demand`` [m^3], ``valve_opening`` [-]) are left in ``self.signals``.
         """
-        p = self.plant
-        depth = meas["depth"]
-        attached = meas["attached"]
-        height_error = depth - p.target_depth  # z_e: target height minus height [m]
-        ascent = meas["ascent_rate"]
-        error_rate = -ascent  # d(z_e)/dt [m/s]
-        target = np.zeros_like(design_state)
-        target[:, 1] = self.trim  # [V18] frame: bow-down positive
-        target[:, 3] = p.water_depth - p.target_depth
-        suction_estimate = np.where(attached, self.suction_factor * p.wet_weight, 0.0)
-        demand = neutral_volume(depth, p, suction_estimate) + self.smc.volume(design_state, target)
-        gap_fill = np.clip((demand - meas["volume"]) / self.sample_time, 0.0, p.max_fill)
-        excess = meas["volume"] - demand  # gas beyond the SMC's demand [m^3]
-
-        n = depth.shape[0]
-        fill = np.zeros(n)
-        purge = np.zeros(n)
-        opening = np.zeros(n)
-        fuzzy_u = np.zeros(n)
-        if self.kind == "supervisor":
-            fuzzy_u = self.supervisor.step(height_error, error_rate)
-            authority = np.minimum(1.0, self.authority_gain * np.abs(fuzzy_u))
-            filling = fuzzy_u > 0
-            purging = fuzzy_u < 0
-            opening = self.pid.step(excess, 0.0, active=purging)
-            fill = np.where(filling, authority * gap_fill, 0.0)
-            purge = np.where(purging, authority * opening, 0.0)
-        elif self.kind == "smc":
-            fill = gap_fill
-        elif self.kind == "pid":
-            opening = self.pid.step(excess, 0.0, active=~attached)
-            fill = np.where(attached, p.max_fill, 0.0)
-            purge = np.where(attached, 0.0, opening)
-        else:  # uncontrolled
-            fill = np.where(attached, p.max_fill, 0.0)
-        commands = np.column_stack([fill, purge])
-        return commands, {"fuzzy_u": fuzzy_u, "volume_demand": demand, "valve_opening": opening}
+        y = np.column_stack([np.asarray(measurement[name], dtype=float) for name in MEASUREMENT_NAMES])
+        n = y.shape[0]
+        if getattr(self, "_params", None) is None or self._params.shape[0] != n:
+            self._params = self.record(n)
+        u = np.zeros((n, N_COMMANDS))
+        sig = np.zeros((n, len(SIGNAL_NAMES)))
+        _lift_batch(float(t), np.ascontiguousarray(y), self._params, self.state, self.packed_supervisor(), u, sig)
+        self.signals = {name: sig[:, c].copy() for c, name in enumerate(SIGNAL_NAMES)}
+        return u
 
 
 def build_controller(scenario, plant, kind=None):
@@ -235,8 +384,6 @@ def build_controller(scenario, plant, kind=None):
             load_supervisor_system(c.supervisor), c.supervisor.depth_error_scale_m, c.supervisor.rate_scale_m_s,
             c.sample_time_s, c.supervisor.rate_sign,
         )
-    from refloat.control.design import AUTHORITY_GAIN  # docs/design.md D9: not plant dependent
-
     return LiftController(kind, plant, smc, pid, supervisor, AUTHORITY_GAIN, suction_factor=c.staged_breakout_fraction)
 
 
@@ -253,8 +400,6 @@ def load_supervisor_system(settings):
     object with ``evaluate((n, 2)) -> (n, 1)``
         Exact system or its lookup table.
     """
-    from refloat import fuzzy
-
     key = None
     if settings.lookup_table_points > 1:  # a table is costly to sample (~0.5 s): keep the last few
         source = ("variant", settings.variant)

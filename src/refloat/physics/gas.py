@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
+
 from refloat.constants import GRAVITY, P_ATM, R_UNIVERSAL, RHO_SEA
 
 __all__ = [
@@ -20,6 +22,7 @@ __all__ = [
 ]
 
 
+@jitable
 def ambient_pressure(depth, rho_water=RHO_SEA, gravity=GRAVITY, p_atm=P_ATM):
     """Hydrostatic water pressure at a depth (G1).
 
@@ -39,7 +42,7 @@ def ambient_pressure(depth, rho_water=RHO_SEA, gravity=GRAVITY, p_atm=P_ATM):
     numpy.ndarray
         Absolute pressure [Pa].
     """
-    return p_atm + rho_water * gravity * np.asarray(depth, dtype=float)
+    return p_atm + rho_water * gravity * depth
 
 
 def specific_gas_constant(molar_mass):
@@ -58,6 +61,7 @@ def specific_gas_constant(molar_mass):
     return R_UNIVERSAL / molar_mass
 
 
+@jitable
 def gas_density(pressure, temperature, molar_mass, compressibility=1.0):
     """Ideal-gas density rho_g = p M / (Z R_u T) (G7).
 
@@ -77,7 +81,7 @@ def gas_density(pressure, temperature, molar_mass, compressibility=1.0):
     numpy.ndarray
         Gas density [kg/m^3].
     """
-    return np.asarray(pressure, dtype=float) * molar_mass / (compressibility * R_UNIVERSAL * temperature)
+    return pressure * molar_mass / (compressibility * R_UNIVERSAL * temperature)
 
 
 def gas_volume(mass, pressure, temperature, molar_mass, compressibility=1.0):
@@ -128,6 +132,7 @@ def gas_mass(volume, pressure, temperature, molar_mass, compressibility=1.0):
     return np.asarray(volume, dtype=float) * pressure * molar_mass / (compressibility * R_UNIVERSAL * temperature)
 
 
+@jitable
 def boyle_expansion_rate(volume, pressure, ascent_rate, rho_water=RHO_SEA, gravity=GRAVITY):
     """Isothermal expansion rate of a fixed gas mass while ascending (G7, second term).
 
@@ -151,4 +156,4 @@ def boyle_expansion_rate(volume, pressure, ascent_rate, rho_water=RHO_SEA, gravi
     numpy.ndarray
         Volume rate of change [m^3/s].
     """
-    return np.asarray(volume, dtype=float) * rho_water * gravity * np.asarray(ascent_rate, dtype=float) / pressure
+    return volume * rho_water * gravity * ascent_rate / pressure

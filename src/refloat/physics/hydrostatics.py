@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
+
 __all__ = [
     "hull_buoyancy",
     "wet_weight",
@@ -17,6 +19,7 @@ __all__ = [
 ]
 
 
+@jitable
 def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compressibility=0.0, rho_reference=1025.0):
     """Buoyancy of the hull structure, eq. (3): B = rho g nabla + mu z (rho / rho_0).
 
@@ -40,10 +43,10 @@ def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compres
     numpy.ndarray
         Hull buoyancy [N].
     """
-    h = np.asarray(height_above_seabed, dtype=float)
-    return rho_water * gravity * displacement + compressibility * h * (rho_water / rho_reference)
+    return rho_water * gravity * displacement + compressibility * height_above_seabed * (rho_water / rho_reference)
 
 
+@jitable
 def wet_weight(mass, displacement, rho_water, gravity):
     """Submerged weight G = W - B of a hull, eq. (9).
 
@@ -66,6 +69,7 @@ def wet_weight(mass, displacement, rho_water, gravity):
     return mass * gravity - rho_water * gravity * displacement
 
 
+@jitable
 def bag_lift(volume, rho_water, rho_gas, gravity):
     """Net lift of the bag gas, eq. (14): B_a = (rho - rho_g) g V.
 
@@ -85,7 +89,7 @@ def bag_lift(volume, rho_water, rho_gas, gravity):
     numpy.ndarray
         Upward force [N] (buoyancy less the gas weight, B1).
     """
-    return (rho_water - np.asarray(rho_gas)) * gravity * np.asarray(volume, dtype=float)
+    return (rho_water - rho_gas) * gravity * volume
 
 
 def restoring_heave(weight, buoyancy, theta):

@@ -1,0 +1,79 @@
+"""How a controller meets the closed loop: compiled (jitable functions on records) or in Python.
+
+**Compiled controllers** (the built-in ones) are a :class:`ControllerFunctions` pair of jitable
+functions and a :class:`CompiledController` of arrays, in the protocol of
+:mod:`refloat.solvers.closed_loop`:
+
+``step(t, y, cp, cs, cd, cw, u, sig)``
+    One sample: ``y`` the measurement (:mod:`refloat.models.measurement`), ``cp`` this run's
+    parameter record, ``cs`` this run's float64 state (changed in place), ``cd`` data shared by
+    the runs (a tuple of arrays), ``cw`` this run's scratch from ``workspace``; writes the
+    command ``u`` and the logged signals ``sig``.
+``workspace(cd)``
+    This run's scratch (any tuple of arrays), made once per run inside the loop.
+
+**Python controllers** are any object with
+
+``sample_time``
+    Sample time [s] (the integration step must divide it).
+``reset(n_runs)``
+    Clear the memory for a batch of ``n_runs``.
+``step(t, measurement) -> command``
+    ``measurement`` a dict of arrays over the runs, by
+    :data:`refloat.models.measurement.MEASUREMENT_NAMES`; ``command`` shape (n_runs, 2),
+    :data:`~refloat.models.measurement.COMMAND_NAMES` (inflow at local pressure [m^3/s], purge
+    opening [-]).
+``signal_names`` and ``signals`` (optional)
+    Names of signals to log, and their values (a dict of arrays) after each ``step``.
+
+They run through :meth:`refloat.solvers.closed_loop.ClosedLoop.run_python`, the same compiled plant
+advanced one control interval at a time (slower by one Python call per sample).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ControllerFunctions", "CompiledController"]
+
+
+@dataclass(frozen=True)
+class ControllerFunctions:
+    """A compiled controller's jitable ``step`` and ``workspace`` (see the module docstring)."""
+
+    step: object
+    workspace: object
+    name: str = "controller"
+
+
+@dataclass
+class CompiledController:
+    """A compiled controller's arrays for a batch.
+
+    Attributes
+    ----------
+    functions : ControllerFunctions
+        Its jitable functions.
+    params : numpy.ndarray
+        Parameter records, structured, shape (n_runs,).
+    state : numpy.ndarray
+        Per-run state, float64, shape (n_runs, n_cs); changed by the run.
+    data : tuple
+        Arrays shared by every run.
+    sample_time : float
+        Sample time [s].
+    signal_names : tuple of str
+        Names of the signals ``step`` writes.
+    n_commands : int
+        Length of the command vector.
+    """
+
+    functions: ControllerFunctions
+    params: np.ndarray
+    state: np.ndarray
+    data: tuple
+    sample_time: float
+    signal_names: tuple
+    n_commands: int

@@ -1,0 +1,501 @@
+"""The one closed-loop engine: a sampled controller over a plant, compiled once, parallel over runs.
+
+A run is advanced in fixed steps ``dt`` by classical RK4 (:mod:`refloat.solvers.rk4`). The
+controller is sampled every ``ctrl_every`` steps and its command held in between (zero-order
+hold: the step divides the sample time, so no RK4 step straddles a controller tick). After each
+step the model's discrete update applies its events; a run whose update reports a terminal event,
+or whose state stops being finite, ends there and is frozen (its state holds to the end, its
+logged signals read zero) while the other runs go on. Running extrema are taken at every step, so
+short peaks between output samples are kept; states and signals are stored every ``out_every``
+steps into preallocated arrays. One run's loop never reads another run's state, so the runs are
+spread over threads (``prange``) and each stops at its own end.
+
+The loop is built by :func:`make_closed_loop` from a model's and a controller's functions, and
+compiled with :func:`refloat._jit.compiled` (disk cache, numpy's error model). Those functions are
+closure variables of the compiled loop, not arguments, which numba caches across processes as
+long as they are plain module-level functions marked :func:`refloat._jit.jitable` (a dispatcher
+would be pickled by value and miss the cache in every new process). The first compile of a loop is
+announced on stderr (a logging warning) and takes about a minute; later processes load it from the
+cache in a second or two. A change anywhere in the package source gives new cache entries (the
+loop carries a hash of the package's files), so an edited plant is never run from a stale cache.
+
+Protocol
+--------
+Everything a model or a controller function receives is a number, a numpy array or a numpy
+record, never a Python object, so that the same source compiles into this loop (and could later
+run in lanes of runs or as a device function). Names below: ``t`` time [s]; ``x`` one run's state
+(1-D float64, the model's named indices); ``u`` the command (1-D float64); ``p`` one run's
+parameter record (a row of a structured array with named fields, one dtype per model, the same
+for any number of bags, so a new lift does not recompile); ``b`` that run's per-bag structured
+array (its own fixed dtype; a model without bags gets an array of length 0 and ignores it); ``ws``
+that run's float64 workspace (1-D; the model's own memory between calls, e.g. a sensor's held
+sample, filled by the caller before the run); ``key`` that run's uint64 random key (counter-based
+streams: the same seed gives the same noise whatever the batch).
+
+A **model** is a :class:`refloat.models.protocol.Plant` of five jitable functions:
+
+``rhs(t, x, u, p, b, ws, dx)``
+    Writes dx/dt into ``dx`` (every entry: states without dynamics get 0).
+``update(t, x, p, b, ws, key, ev) -> int``
+    The discrete update after a step ending at ``t``; changes ``x`` in place. Returns a terminal
+    event code (:data:`CONTINUE`, :data:`SURFACED`, :data:`RESETTLED`, :data:`SUPPLY_EXHAUSTED`,
+    or another code of :data:`TERMINATION_REASONS`), and writes ``ev[EV_BREAKOUT]`` (1 when the
+    hull left the seabed in this step) and ``ev[EV_PART]`` (the surfaced part's code, the model's
+    ``surfaced_part_name``). ``ev`` is int64 of length :data:`N_EV`.
+``measure(t, x, p, b, ws, key, y)``
+    Writes the controller's measurement (the layout of :mod:`refloat.models.measurement`) into
+    ``y``; sensor sampling and noise live here (their memory in ``ws``). Called at controller
+    samples only.
+``signals(t, x, u, p, b, ws, sig)``
+    Writes the model's logged signals (e.g. realised flows) at an output time into ``sig``.
+``watch(t, x, p, b, ws, e)``
+    Writes the quantities whose running maximum is kept at every step into ``e`` (NaN propagates,
+    as ``numpy.maximum``): a model reports a minimum as the maximum of its negative.
+
+A **controller** is a :class:`refloat.control.protocol.ControllerFunctions` pair of jitable
+functions: ``step(t, y, cp, cs, cd, cw, u, sig)`` with ``y`` the measurement, ``cp`` its parameter
+record for this run, ``cs`` its per-run float64 state (integrators, memories; initialised by the
+caller), ``cd`` data shared by every run (a tuple of arrays, e.g. a fuzzy system), ``cw`` its
+scratch, ``u`` the command to write, ``sig`` its logged signals to write; and ``workspace(cd)``,
+which makes that scratch once per run.
+
+A controller written in Python (an object with ``sample_time``, ``reset(n_runs)`` and
+``step(t, measurement) -> command``, see :mod:`refloat.control.protocol`) runs through
+:meth:`ClosedLoop.run_python`: the same compiled plant is advanced one control interval at a time
+for the whole batch, and the controller is called from Python between intervals, with the
+measurements as a dict of named arrays. It is slower by the cost of one Python call per sample.
+
+``n_finite`` leading states must stay finite (a model keeps its flags and times after them); a run
+whose state leaves that set is ended as ``diverged``, never carried on as garbage.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba.core import event
+
+from refloat._jit import compiled, jitable, prange
+from refloat.control.protocol import CompiledController, ControllerFunctions
+from refloat.models.protocol import Plant
+from refloat.solvers.rk4 import make_rk4
+from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
+
+__all__ = [
+    "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop", "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED",
+    "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV", "TERMINATION_REASONS",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Terminal event codes, the indices of :data:`TERMINATION_REASONS` (0: the run goes on).
+CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED = range(5)
+#: Entries of the ``ev`` array an update writes.
+EV_BREAKOUT, EV_PART = 0, 1
+N_EV = 2
+
+#: What the first compile of a loop is announced with (measured: ~40-70 s on 2 busy cores).
+COMPILE_NOTICE = "refloat: compiling the closed loop for %s (first use only; about a minute, then cached on disk)"
+
+
+def _package_stamp():
+    """A hash of the package's source files: a changed equation gives a new cache entry."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return int.from_bytes(digest.digest()[:7], "little")
+
+
+_STAMP = _package_stamp()
+
+
+@jitable
+def _running_max(a, b):
+    """numpy.maximum of two floats (NaN propagates)."""
+    if a != a or b != b:
+        return math.nan
+    return a if a >= b else b
+
+
+def _make_segment(plant):
+    """The steps of one run between two controller samples, shared by both loops."""
+    rhs, update, signals, watch = plant.rhs, plant.update, plant.signals, plant.watch
+    rk4 = make_rk4(rhs)
+
+    def segment(i, k0, k1, dt, out_every, n_finite, x, u, p, b, ws, key, sig_ctrl, scratch, ev, e, sig_model,
+                states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
+        """Steps k0 .. k1-1 of run i; returns True when the run ended."""
+        n_states = x.shape[0]
+        n_sm = sig_model.shape[0]
+        n_sc = sig_ctrl.shape[0]
+        for k in range(k0, k1):
+            t = k * dt
+            if k % out_every == 0:
+                o = k // out_every
+                for c in range(n_states):
+                    states[i, o, c] = x[c]
+                signals(t, x, u, p, b, ws, sig_model)
+                for c in range(n_sm):
+                    sigs[i, o, c] = sig_model[c]
+                for c in range(n_sc):
+                    sigs[i, o, n_sm + c] = sig_ctrl[c]
+            rk4(t, x, u, p, b, ws, dt, scratch)
+            t_end = t + dt
+            ev[EV_BREAKOUT] = 0
+            ev[EV_PART] = -1
+            code = update(t_end, x, p, b, ws, key, ev)
+            watch(t_end, x, p, b, ws, e)
+            for c in range(e.shape[0]):
+                extrema[i, c] = _running_max(extrema[i, c], e[c])
+            if ev[EV_BREAKOUT] != 0 and math.isnan(breakout_time[i]):
+                breakout_time[i] = t_end
+            for c in range(n_finite):
+                if not math.isfinite(x[c]):
+                    code = DIVERGED
+            if code != CONTINUE:
+                reason[i] = code
+                part[i] = ev[EV_PART] if code == SURFACED else -1
+                end_time[i] = t_end
+                end_step[i] = k
+                return True
+        return False
+
+    def freeze(i, x, n_out, out_every, states, sigs, end_step):
+        """After its end a run holds its final state; its signals read zero."""
+        if end_step[i] < 0:
+            return
+        for o in range(end_step[i] // out_every + 1, n_out):
+            for c in range(x.shape[0]):
+                states[i, o, c] = x[c]
+            for c in range(sigs.shape[2]):
+                sigs[i, o, c] = 0.0
+
+    return jitable(segment), jitable(freeze)
+
+
+def make_closed_loop(plant, controller=None):
+    """The compiled closed loop of a model and a controller step (memoised).
+
+    Parameters
+    ----------
+    plant : Plant
+        The model's functions.
+    controller : refloat.control.protocol.ControllerFunctions, optional
+        The controller's jitable functions; None builds only the plant kernels used with a
+        Python controller.
+
+    Returns
+    -------
+    ClosedLoop
+        Callable kernels for the batch.
+    """
+    key = (plant, controller)
+    if key not in _LOOPS:
+        _LOOPS[key] = ClosedLoop(plant, controller)
+    return _LOOPS[key]
+
+
+_LOOPS: dict = {}
+
+
+def _make_loop(plant, controller, segment, freeze):
+    measure = plant.measure
+    step = controller.step
+    workspace = controller.workspace
+    stamp = _STAMP
+
+    def loop(P, B, WS, keys, CP, CS, cd, X, n_steps, dt, ctrl_every, out_every, n_finite, n_u, n_y, n_sm, n_sc,
+             states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
+        n_runs, n_states = X.shape
+        n_out = states.shape[1]
+        for i in prange(n_runs):
+            x = X[i]
+            p = P[i]
+            b = B[i]
+            ws = WS[i]
+            key = keys[i]
+            cp = CP[i]
+            cs = CS[i]
+            u = np.zeros(n_u)
+            y = np.zeros(n_y)
+            sig_ctrl = np.zeros(n_sc)
+            sig_model = np.zeros(n_sm)
+            scratch = np.empty((5, n_states))
+            ev = np.zeros(N_EV, dtype=np.int64)
+            e = np.empty(extrema.shape[1])
+            cw = workspace(cd)
+            for k0 in range(0, n_steps, ctrl_every):
+                t = k0 * dt
+                measure(t, x, p, b, ws, key, y)
+                step(t, y, cp, cs, cd, cw, u, sig_ctrl)
+                k1 = min(k0 + ctrl_every, n_steps)
+                if segment(i, k0, k1, dt, out_every, n_finite, x, u, p, b, ws, key, sig_ctrl, scratch, ev, e,
+                           sig_model, states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
+                    break
+            freeze(i, x, n_out, out_every, states, sigs, end_step)
+        return stamp
+
+    return compiled(loop, parallel=True)
+
+
+def _make_plant_kernels(plant, segment, freeze):
+    measure = plant.measure
+    stamp = _STAMP
+
+    def sense(t, P, B, WS, keys, X, end_step, Y):
+        """Measurements of every run still going (the Python-controller loop)."""
+        for i in prange(X.shape[0]):
+            if end_step[i] < 0:
+                measure(t, X[i], P[i], B[i], WS[i], keys[i], Y[i])
+        return stamp
+
+    def advance(P, B, WS, keys, X, U, SIGC, k0, k1, dt, out_every, n_finite, n_sm, states, sigs, reason,
+                end_time, breakout_time, extrema, end_step, part):
+        """One control interval of every run still going, with its command held (ZOH)."""
+        n_runs, n_states = X.shape
+        n_out = states.shape[1]
+        for i in prange(n_runs):
+            if end_step[i] >= 0:
+                continue
+            x = X[i]
+            scratch = np.empty((5, n_states))
+            ev = np.zeros(N_EV, dtype=np.int64)
+            e = np.empty(extrema.shape[1])
+            sig_model = np.zeros(n_sm)
+            if segment(i, k0, k1, dt, out_every, n_finite, x, U[i], P[i], B[i], WS[i], keys[i], SIGC[i], scratch,
+                       ev, e, sig_model, states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
+                freeze(i, x, n_out, out_every, states, sigs, end_step)
+        return stamp
+
+    return compiled(sense, parallel=True), compiled(advance, parallel=True)
+
+
+@contextmanager
+def _announce_compile(name, dispatchers):
+    """Log a warning when one of ``dispatchers`` is compiled (not when loaded from the cache)."""
+    targets = {id(d) for d in dispatchers}
+    started = []
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            if id(ev.data["dispatcher"]) in targets and not started:
+                started.append(time.perf_counter())
+                logger.warning(COMPILE_NOTICE, name)
+
+        def on_end(self, ev):
+            pass
+
+    with event.install_listener("numba:compile", _Listener()):
+        yield
+    if started:
+        logger.info("compiled the closed loop for %s in %.1f s", name, time.perf_counter() - started[0])
+
+
+@dataclass
+class Batch:
+    """A model's arrays for a batch of runs and what the loop needs to know of its layout.
+
+    Attributes
+    ----------
+    P : numpy.ndarray
+        Parameter records, structured, shape (n_runs,).
+    B : numpy.ndarray
+        Per-bag records, structured, shape (n_runs, n_bags) (n_bags may be 0).
+    WS : numpy.ndarray
+        Workspaces, float64, shape (n_runs, n_ws); changed by the run.
+    keys : numpy.ndarray
+        Random keys, uint64, shape (n_runs,).
+    X : numpy.ndarray
+        Initial states, float64, shape (n_runs, n_states); advanced in place to the final ones.
+    state_names, signal_names, measurement_names : tuple of str
+        Names of the state columns, of the model's logged signals and of the measurement.
+    n_finite : int
+        Leading states that must stay finite.
+    n_commands : int
+        Length of the command vector.
+    n_watch : int
+        Length of the watched vector.
+    extrema : callable
+        ``extrema(raw) -> dict`` from the running maxima, shape (n_runs, n_watch).
+    surfaced_part_name : callable
+        Name of a surfaced-part code.
+    """
+
+    P: np.ndarray
+    B: np.ndarray
+    WS: np.ndarray
+    keys: np.ndarray
+    X: np.ndarray
+    state_names: tuple
+    signal_names: tuple
+    measurement_names: tuple
+    n_finite: int
+    n_commands: int
+    n_watch: int
+    extrema: object
+    surfaced_part_name: object
+
+    @property
+    def n_measurements(self):
+        """Length of the measurement vector."""
+        return len(self.measurement_names)
+
+
+class ClosedLoop:
+    """The compiled kernels of one model (and, for the compiled loop, one controller step).
+
+    Parameters
+    ----------
+    plant : Plant
+        The model's functions.
+    controller : refloat.control.protocol.ControllerFunctions or None
+        The controller's jitable functions (None: the plant kernels only).
+    """
+
+    def __init__(self, plant, controller):
+        self.plant = plant
+        self.controller = controller
+        segment, freeze = _make_segment(plant)
+        self._loop = _make_loop(plant, controller, segment, freeze) if controller is not None else None
+        self._sense, self._advance = _make_plant_kernels(plant, segment, freeze)
+
+    @staticmethod
+    def _outputs(n_runs, n_states, n_steps, dt, out_every, n_sig, n_watch):
+        n_out = n_steps // out_every + 1
+        return dict(
+            time=np.arange(n_out) * out_every * dt,
+            states=np.empty((n_runs, n_out, n_states)),
+            signals=np.zeros((n_runs, n_out, n_sig)),
+            reason=np.zeros(n_runs, dtype=np.int64),
+            end_time=np.full(n_runs, n_steps * dt),
+            breakout_time=np.full(n_runs, np.nan),
+            extrema=np.full((n_runs, n_watch), -np.inf),
+            end_step=np.full(n_runs, -1, dtype=np.int64),
+            part=np.full(n_runs, -1, dtype=np.int64),
+        )
+
+    @staticmethod
+    def _steps(duration, dt, sample_time, output_interval):
+        n_steps = int(round(duration / dt))
+        ctrl_every = max(1, int(round(sample_time / dt)))
+        out_every = max(1, int(round(output_interval / dt)))
+        return n_steps, ctrl_every, out_every
+
+    def run(self, batch, controller, duration, dt, output_interval, progress=None):
+        """Integrate a batch under the compiled controller.
+
+        Parameters
+        ----------
+        batch : Batch
+            The plant's arrays (parameters, bags, workspace, keys, initial state) and layout.
+        controller : refloat.control.protocol.CompiledController
+            The controller's arrays (parameters, state, shared data) and sample time, for the
+            functions this loop was built with.
+        duration, dt, output_interval : float
+            End time, step and output interval [s].
+        progress : callable, optional
+            ``progress(fraction)``, called at the start and the end.
+
+        Returns
+        -------
+        refloat.solvers.trajectory.SimulationResult
+            The batch's trajectory; ``batch.X`` and ``controller.state`` hold the final values.
+        """
+        if controller.functions is not self.controller:
+            raise ValueError("controller: this loop was compiled for other controller functions")
+        n_steps, ctrl_every, out_every = self._steps(duration, dt, controller.sample_time, output_interval)
+        n_runs, n_states = batch.X.shape
+        out = self._outputs(n_runs, n_states, n_steps, dt, out_every,
+                            len(batch.signal_names) + len(controller.signal_names), batch.n_watch)
+        if progress is not None:
+            progress(0.0)
+        with _announce_compile(self.plant.name, [self._loop]):
+            self._loop(batch.P, batch.B, batch.WS, batch.keys, controller.params, controller.state, controller.data,
+                       batch.X, np.int64(n_steps), float(dt), np.int64(ctrl_every), np.int64(out_every),
+                       np.int64(batch.n_finite), np.int64(controller.n_commands), np.int64(batch.n_measurements),
+                       np.int64(len(batch.signal_names)), np.int64(len(controller.signal_names)), out["states"],
+                       out["signals"], out["reason"], out["end_time"], out["breakout_time"], out["extrema"],
+                       out["end_step"], out["part"])
+        if progress is not None:
+            progress(1.0)
+        return self._result(batch, out, tuple(batch.signal_names) + tuple(controller.signal_names))
+
+    def run_python(self, batch, controller, duration, dt, output_interval, progress=None):
+        """Integrate a batch under a controller written in Python (the documented slower loop).
+
+        The compiled plant advances every run one control interval at a time; between intervals
+        ``controller.step(t, measurement)`` is called with a dict of the measurements
+        (``batch.measurement_names``, arrays over every run of the batch) and returns the
+        commands, shape (n_runs, n_commands); a run that has ended is frozen, so what it reads
+        and what is commanded to it no longer matter. A controller with ``signal_names`` has them logged after the model's signals:
+        ``step`` sets ``controller.signals`` (a dict of arrays over the same runs).
+
+        Parameters
+        ----------
+        batch : Batch
+            As :meth:`run`.
+        controller : object
+            ``sample_time`` [s], ``reset(n_runs)``, ``step(t, measurement) -> command``.
+        duration, dt, output_interval : float
+            End time, step and output interval [s].
+        progress : callable, optional
+            ``progress(fraction)``, called after each control interval at most every 1 %.
+
+        Returns
+        -------
+        refloat.solvers.trajectory.SimulationResult
+            As :meth:`run`.
+        """
+        n_steps, ctrl_every, out_every = self._steps(duration, dt, controller.sample_time, output_interval)
+        n_runs, n_states = batch.X.shape
+        csig = tuple(getattr(controller, "signal_names", ()))
+        out = self._outputs(n_runs, n_states, n_steps, dt, out_every, len(batch.signal_names) + len(csig),
+                            batch.n_watch)
+        Y = np.zeros((n_runs, batch.n_measurements))
+        U = np.zeros((n_runs, batch.n_commands))
+        SIGC = np.zeros((n_runs, len(csig)))
+        controller.reset(n_runs)
+        every = max(1, (n_steps // ctrl_every) // 100)
+        if progress is not None:
+            progress(0.0)
+        with _announce_compile(self.plant.name, [self._sense, self._advance]):
+            for j, k0 in enumerate(range(0, n_steps, ctrl_every)):
+                if not (out["end_step"] < 0).any():
+                    break
+                t = k0 * dt
+                self._sense(t, batch.P, batch.B, batch.WS, batch.keys, batch.X, out["end_step"], Y)
+                meas = {name: Y[:, c].copy() for c, name in enumerate(batch.measurement_names)}
+                U[:] = np.asarray(controller.step(t, meas), dtype=float).reshape(n_runs, batch.n_commands)
+                logged = getattr(controller, "signals", None) or {}
+                for c, name in enumerate(csig):
+                    SIGC[:, c] = logged.get(name, 0.0)
+                self._advance(batch.P, batch.B, batch.WS, batch.keys, batch.X, U, SIGC, np.int64(k0),
+                              np.int64(min(k0 + ctrl_every, n_steps)), float(dt), np.int64(out_every),
+                              np.int64(batch.n_finite), np.int64(len(batch.signal_names)), out["states"],
+                              out["signals"], out["reason"], out["end_time"], out["breakout_time"],
+                              out["extrema"], out["end_step"], out["part"])
+                if progress is not None and j % every == 0:
+                    progress(min(1.0, k0 / max(n_steps, 1)))
+        # runs still going at the end time: nothing to freeze
+        if progress is not None:
+            progress(1.0)
+        return self._result(batch, out, tuple(batch.signal_names) + csig)
+
+    @staticmethod
+    def _result(batch, out, signal_names):
+        reasons = np.array([TERMINATION_REASONS[r] for r in out["reason"]], dtype=object)
+        parts = np.array([batch.surfaced_part_name(c) if r == "surfaced" else ""
+                          for c, r in zip(out["part"], reasons)], dtype=object)
+        sig = out["signals"]
+        signals = {name: np.ascontiguousarray(sig[:, :, c]) for c, name in enumerate(signal_names)}
+        return SimulationResult(out["time"], out["states"], signals, reasons, out["end_time"], out["breakout_time"],
+                                batch.extrema(out["extrema"]), tuple(batch.state_names), parts)
