@@ -12,15 +12,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from refloat.control.design import resolve, resolve_plant
 from refloat.control.metrics import summarize
-from refloat.solvers.numpy_loop import SimulationResult, integrate
+from refloat.control.plancheck import enforce_plan
+from refloat.control.supervisor import SIGNAL_NAMES as CONTROLLER_SIGNALS
+from refloat.control.supervisor import LIFT, build_controller
+from refloat.errors import RefloatError
+from refloat.models import paper
+from refloat.models.measurement import MEASUREMENT_NAMES, N_COMMANDS
+from refloat.solvers.closed_loop import Batch, make_closed_loop
+from refloat.solvers.trajectory import SimulationResult
 
 __all__ = ["RunResult", "run_scenario", "run_batch", "SIGNALS"]
 
 logger = logging.getLogger(__name__)
 
 #: Signals logged from the controller at each output time.
-SIGNALS = ("fill_rate", "purge_rate", "fuzzy_u", "volume_demand", "valve_opening")
+SIGNALS = paper.SIGNAL_NAMES + CONTROLLER_SIGNALS
+
+#: A model without bags passes each run an empty per-bag array of this dtype.
+_NO_BAGS = np.dtype([("unused", "f8")])
 
 
 @dataclass
@@ -32,8 +43,8 @@ class RunResult:
     scenario : refloat.scenario.schema.Scenario
         The scenario that was run.
     controller : str
-        Controller kind.
-    simulation : refloat.solvers.numpy_loop.SimulationResult
+        Controller kind (a controller object: its class name).
+    simulation : refloat.solvers.trajectory.SimulationResult
         Time series and events.
     summaries : list of dict
         One summary per run (see :func:`refloat.control.metrics.summarize`).
@@ -100,8 +111,10 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
         Nominal scenario the controller is designed on.
     plants : sequence of refloat.scenario.schema.Scenario
         One scenario per run.
-    controller : str, optional
-        Controller kind overriding ``design.controller.type``.
+    controller : str or object, optional
+        Controller kind overriding ``design.controller.type``, or a controller object written
+        in Python (``sample_time``, ``reset(n_runs)``, ``step(t, measurement) -> command``;
+        :mod:`refloat.control.protocol`), run through the slower Python-controller loop.
     seeds : sequence of int, optional
         One seed per run for the random streams (sensor noise, currents); default
         ``design.simulation.seed`` for all.
@@ -121,13 +134,6 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
     refloat.control.plancheck.PlanError
         When the plan check refuses ``design`` and ``force`` is False.
     """
-    from refloat.control.supervisor import build_controller
-    from refloat.models import paper
-    from refloat.control.plancheck import enforce_plan
-
-    # derived gains, scales and equipment (refloat.control.design): the plan's, shared by every plant
-    from refloat.control.design import resolve, resolve_plant
-
     resolved = resolve(design)
     plants = [resolved if plant is design else resolve_plant(plant, resolved) for plant in plants]
     design = resolved
@@ -140,48 +146,38 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
         result.plan = plan
         return result
     if design.mode != "paper":
-        from refloat.errors import RefloatError
-
         raise RefloatError(f"mode: unknown mode '{design.mode}'; use 'paper' or 'physical'")
     sim = design.simulation
     n_runs = len(plants)
     nominal = paper.params_from_scenario(design)
     if all(plant is design for plant in plants):
         params = nominal
+        records = np.repeat(paper.records([nominal]), n_runs)
     else:
-        params = paper.stack_params([paper.params_from_scenario(plant) for plant in plants])
-    ctrl = build_controller(design, nominal, controller)
-    ctrl.reset(n_runs)
+        each = [nominal if plant is design else paper.params_from_scenario(plant) for plant in plants]
+        params = paper.stack_params(each)
+        records = paper.records(each)
     x0 = paper.initial_state(nominal, n_runs, np.array([plant.bags.initial_gas_volume_m3 for plant in plants]))
-
-    def control(t, x):
-        meas = paper.measure(x, params)
-        commands, internal = ctrl.step(t, meas, paper.to_paper_frame(x, params))
-        internal.update(paper.flows(x, commands, params))
-        return commands, internal
-
-    control.sample_time = ctrl.sample_time
-    # --- simulation.backend = "numba": compiled paper-mode loop (refloat.kernels.paper_numba) ---
-    result = None
-    if sim.backend == "numba":
-        from refloat.kernels import simulate_paper_numba
-
-        try:
-            result = simulate_paper_numba(design, params, ctrl, x0, sim.duration_s, sim.time_step_s,
-                                          sim.output_interval_s, SIGNALS, progress)
-        except NotImplementedError as exc:  # a supervisor the kernel does not implement
-            logger.info("%s; using the numpy engine", exc)
-    if result is None:
-        result = integrate(paper, params, x0, control, sim.duration_s, sim.time_step_s, sim.output_interval_s, SIGNALS, progress)
-    # --- end of the backend switch ---
+    batch = Batch(P=records, B=np.zeros((n_runs, 0), dtype=_NO_BAGS), WS=np.zeros((n_runs, 0)),
+                  keys=np.zeros(n_runs, dtype=np.uint64), X=x0, state_names=paper.STATE_NAMES,
+                  signal_names=paper.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES, n_finite=paper.N_FINITE,
+                  n_commands=N_COMMANDS, n_watch=len(paper.WATCH_NAMES), extrema=paper.extrema_from_watch,
+                  surfaced_part_name=paper.surfaced_part_name)
+    args = (sim.duration_s, sim.time_step_s, sim.output_interval_s, progress)
+    if controller is None or isinstance(controller, str):
+        ctrl = build_controller(design, nominal, controller)
+        ctrl.reset(n_runs)
+        result = make_closed_loop(paper.PLANT, LIFT).run(batch, ctrl.compiled(), *args)
+        kind = ctrl.kind
+    else:  # a controller object written in Python: the slower loop over the same compiled plant
+        result = make_closed_loop(paper.PLANT).run_python(batch, controller, *args)
+        kind = type(controller).__name__
     summaries = summarize(result, design, params, plants)
-    return RunResult(design, ctrl.kind, result, summaries, params, plan)
+    return RunResult(design, kind, result, summaries, params, plan)
 
 
 def _check_batch(design, plants):
     """Refuse batches the shared controller cannot serve (one clear line each)."""
-    from refloat.errors import RefloatError
-
     for i, plant in enumerate(plants):
         if plant.mode != design.mode or plant.simulation != design.simulation:
             raise RefloatError(f"run {i}: plants in one batch must share the mode and the [simulation] settings")

@@ -169,11 +169,10 @@ def _make_segment(plant):
                 return True
         return False
 
-    def freeze(i, x, n_out, out_every, states, sigs, end_step):
-        """After its end a run holds its final state; its signals read zero."""
-        if end_step[i] < 0:
-            return
-        for o in range(end_step[i] // out_every + 1, n_out):
+    def freeze(i, x, n_steps, n_out, out_every, states, sigs, end_step):
+        """After its last step (its end, or the end time) a run holds its final state; its signals read zero."""
+        last = end_step[i] if end_step[i] >= 0 else n_steps - 1
+        for o in range(last // out_every + 1, n_out):
             for c in range(x.shape[0]):
                 states[i, o, c] = x[c]
             for c in range(sigs.shape[2]):
@@ -241,7 +240,7 @@ def _make_loop(plant, controller, segment, freeze):
                 if segment(i, k0, k1, dt, out_every, n_finite, x, u, p, b, ws, key, sig_ctrl, scratch, ev, e,
                            sig_model, states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
                     break
-            freeze(i, x, n_out, out_every, states, sigs, end_step)
+            freeze(i, x, n_steps, n_out, out_every, states, sigs, end_step)
         return stamp
 
     return compiled(loop, parallel=True)
@@ -258,9 +257,10 @@ def _make_plant_kernels(plant, segment, freeze):
                 measure(t, X[i], P[i], B[i], WS[i], keys[i], Y[i])
         return stamp
 
-    def advance(P, B, WS, keys, X, U, SIGC, k0, k1, dt, out_every, n_finite, n_sm, states, sigs, reason,
+    def advance(P, B, WS, keys, X, U, SIGC, k0, k1, n_steps, dt, out_every, n_finite, n_sm, states, sigs, reason,
                 end_time, breakout_time, extrema, end_step, part):
-        """One control interval of every run still going, with its command held (ZOH)."""
+        """One control interval of every run still going, with its command held (ZOH); the last
+        interval (k1 == n_steps) also writes the outputs after each run's end."""
         n_runs, n_states = X.shape
         n_out = states.shape[1]
         for i in prange(n_runs):
@@ -273,7 +273,7 @@ def _make_plant_kernels(plant, segment, freeze):
             sig_model = np.zeros(n_sm)
             if segment(i, k0, k1, dt, out_every, n_finite, x, U[i], P[i], B[i], WS[i], keys[i], SIGC[i], scratch,
                        ev, e, sig_model, states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
-                freeze(i, x, n_out, out_every, states, sigs, end_step)
+                freeze(i, x, n_steps, n_out, out_every, states, sigs, end_step)
         return stamp
 
     return compiled(sense, parallel=True), compiled(advance, parallel=True)
@@ -479,13 +479,13 @@ class ClosedLoop:
                 for c, name in enumerate(csig):
                     SIGC[:, c] = logged.get(name, 0.0)
                 self._advance(batch.P, batch.B, batch.WS, batch.keys, batch.X, U, SIGC, np.int64(k0),
-                              np.int64(min(k0 + ctrl_every, n_steps)), float(dt), np.int64(out_every),
+                              np.int64(min(k0 + ctrl_every, n_steps)), np.int64(n_steps), float(dt),
+                              np.int64(out_every),
                               np.int64(batch.n_finite), np.int64(len(batch.signal_names)), out["states"],
                               out["signals"], out["reason"], out["end_time"], out["breakout_time"],
                               out["extrema"], out["end_step"], out["part"])
                 if progress is not None and j % every == 0:
                     progress(min(1.0, k0 / max(n_steps, 1)))
-        # runs still going at the end time: nothing to freeze
         if progress is not None:
             progress(1.0)
         return self._result(batch, out, tuple(batch.signal_names) + csig)

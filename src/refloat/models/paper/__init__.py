@@ -12,12 +12,12 @@ from refloat.models.paper.params import (
 )
 from refloat.models.paper.plant import (
     PLANT, WATCH_NAMES, ATTACHED, DEPTH, DRIFT, N_FINITE, N_STATES, Q, SIGNAL_NAMES, STATE_NAMES, T_LOAD, THETA, VOLUME, W, measure,
-    neutral_gas_volume, rhs, signals, surfaced_part_name, update, watch,
+    extrema_from_watch, neutral_gas_volume, rhs, signals, surfaced_part_name, update, watch,
 )
 
 __all__ = [
     "PLANT", "WATCH_NAMES", "RECORD", "PaperParams", "gas_density_at", "initial_state", "neutral_volume", "params_from_scenario", "records",
     "stack_params", "trim_angle", "linear_model", "ATTACHED", "DEPTH", "DRIFT", "N_FINITE", "N_STATES", "Q",
     "SIGNAL_NAMES", "STATE_NAMES", "T_LOAD", "THETA", "VOLUME", "W", "measure", "neutral_gas_volume", "rhs",
-    "signals", "surfaced_part_name", "update", "watch",
+    "signals", "surfaced_part_name", "update", "watch", "extrema_from_watch",
 ]

@@ -57,7 +57,7 @@ from refloat.physics.hydrostatics import bag_lift, hull_buoyancy, wet_weight
 __all__ = [
     "DEPTH", "DRIFT", "THETA", "W", "Q", "VOLUME", "ATTACHED", "T_LOAD", "N_STATES", "N_FINITE", "STATE_NAMES",
     "SIGNAL_NAMES", "WATCH_NAMES", "HULL", "BAGS", "rhs", "update", "measure", "signals", "watch",
-    "neutral_gas_volume", "surfaced_part_name", "PLANT",
+    "neutral_gas_volume", "surfaced_part_name", "extrema_from_watch", "PLANT",
 ]
 
 DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, T_LOAD = range(8)
@@ -295,3 +295,20 @@ def surfaced_part_name(code):
 
 #: The paper-mode plant for the closed loop.
 PLANT = Plant(rhs, update, measure, signals, watch, "paper mode")
+
+
+def extrema_from_watch(raw):
+    """The run extrema from the running maxima of :func:`watch`, shape (n_runs, 4).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``max_ascent_rate`` [m/s] (>= 0), ``max_abs_theta`` [rad], ``max_abs_q`` [rad/s],
+        ``min_depth`` [m].
+    """
+    return {
+        "max_ascent_rate": np.maximum(raw[:, 0], 0.0),
+        "max_abs_theta": raw[:, 1].copy(),
+        "max_abs_q": raw[:, 2].copy(),
+        "min_depth": -raw[:, 3],
+    }
