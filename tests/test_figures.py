@@ -85,13 +85,14 @@ def test_a_single_run_without_spikes_keeps_a_linear_flow_axis(tmp_path, drawn, p
     from refloat.plotting.figures import paper_figures
     from refloat.simulation import run_scenario
 
-    (tmp_path / "f").mkdir()
-    paper_figures([run_scenario(paper_scenario, "supervisor")], tmp_path / "f")
-    assert drawn["fig13_net_flow.png"].axes[0].get_yscale() == "linear"
+    figs = paper_figures([run_scenario(paper_scenario, "supervisor")])
+    assert list(figs) == ["fig09_height", "fig10_ascent_rate", "fig11_pitch", "fig12_pitch_rate", "fig13_net_flow"]
+    assert not drawn and not list(tmp_path.iterdir())  # figures are returned, never saved by the plotting layer
+    assert figs["fig13_net_flow"].axes[0].get_yscale() == "linear"
     # the figures say how their series are sampled against the summary's peaks
-    for name in ("fig09_height.png", "fig11_pitch.png", "fig12_pitch_rate.png"):
-        assert drawn[name].axes[0].get_title().endswith("\ndrawn every 1 s; summary peaks at every 0.1 s step"), name
-    assert not [ln for ln in drawn["fig09_height.png"].axes[0].get_lines() if ln.get_gid() == "end-marker"]
+    for name in ("fig09_height", "fig11_pitch", "fig12_pitch_rate"):
+        assert figs[name].axes[0].get_title().endswith("\ndrawn every 1 s; summary peaks at every 0.1 s step"), name
+    assert not [ln for ln in figs["fig09_height"].axes[0].get_lines() if ln.get_gid() == "end-marker"]
 
 
 def _renderer(fig):

@@ -18,15 +18,9 @@ pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
 
 from refloat.errors import RefloatError  # noqa: E402
-from refloat.studies.montecarlo import (  # noqa: E402
-    failure_flags,
-    montecarlo_plan,
-    parse_set,
-    run_seeds,
-    run_study,
-    sweep_plan,
-    wilson_interval,
-)
+from refloat.studies.plan import montecarlo_plan, parse_set, run_seeds, sweep_plan  # noqa: E402
+from refloat.studies.risk import failure_flags, wilson_interval  # noqa: E402
+from refloat.studies.runner import run_study  # noqa: E402
 from refloat.scenario.schema import _parse, packaged_text  # noqa: E402
 
 SHORT = 150.0  # s: the hull breaks out at 100 s, so the runs differ in ascent and pitch
@@ -60,7 +54,7 @@ def reference(tmp_path_factory):
     """A 12-run study with the default batch size (one chunk), shared by the tests."""
     out = tmp_path_factory.mktemp("mc") / "ref"
     plan = montecarlo_plan(_scenario(), 12, 2024)
-    result = run_study(plan, out, figures=False)
+    result = run_study(plan, out_dir=out, figures=False)
     return plan, out, result
 
 
@@ -131,15 +125,15 @@ def test_failure_flags_definitions():
 @pytest.mark.slow
 def test_batch_size_does_not_change_the_results(reference, tmp_path):
     plan, out, _ = reference
-    result = run_study(plan, tmp_path / "b17", batch_size=5, figures=False)
+    result = run_study(plan, out_dir=tmp_path / "b17", batch_size=5, figures=False)
     assert sorted(p.name for p in (tmp_path / "b17" / "chunks").iterdir()) == ["chunk-0-5.parquet", "chunk-10-12.parquet", "chunk-5-10.parquet"]
-    assert result["computed"] == 12
+    assert result.computed == 12
     pd.testing.assert_frame_equal(_runs(tmp_path / "b17"), _runs(out))
     # batch size 17 (> N) and a rerun that reuses everything
-    run_study(plan, tmp_path / "b17x", batch_size=17, figures=False)
+    run_study(plan, out_dir=tmp_path / "b17x", batch_size=17, figures=False)
     pd.testing.assert_frame_equal(_runs(tmp_path / "b17x"), _runs(out))
-    again = run_study(plan, tmp_path / "b17", batch_size=17, figures=False)
-    assert (again["computed"], again["reused"]) == (0, 12)
+    again = run_study(plan, out_dir=tmp_path / "b17", batch_size=17, figures=False)
+    assert (again.computed, again.reused) == (0, 12)
 
 
 @pytest.mark.slow
@@ -148,13 +142,13 @@ def test_resume_with_another_batch_size_fills_only_the_gaps(reference, tmp_path)
     part = tmp_path / "part"
     (part / "chunks").mkdir(parents=True)
     # keep runs 0-11 from the reference but delete a hole: write a chunk file set with a gap
-    src = run_study(plan, tmp_path / "b4", batch_size=4, figures=False)
-    assert src["computed"] == 12
+    src = run_study(plan, out_dir=tmp_path / "b4", batch_size=4, figures=False)
+    assert src.computed == 12
     for name in ("chunk-0-4.parquet", "chunk-8-12.parquet"):
         shutil.copy(tmp_path / "b4" / "chunks" / name, part / "chunks" / name)
     (part / "chunks" / ".tmp-leftover.parquet").write_bytes(b"half written")  # from a killed process
-    result = run_study(plan, part, batch_size=3, figures=False)
-    assert (result["computed"], result["reused"]) == (4, 8)
+    result = run_study(plan, out_dir=part, batch_size=3, figures=False)
+    assert (result.computed, result.reused) == (4, 8)
     assert not (part / "chunks" / ".tmp-leftover.parquet").exists()
     pd.testing.assert_frame_equal(_runs(part), _runs(out))
 
@@ -165,7 +159,7 @@ def test_corrupt_chunk_is_reported(reference, tmp_path):
     (bad / "chunks").mkdir(parents=True)
     (bad / "chunks" / "chunk-0-4.parquet").write_bytes(b"PAR1 not really a parquet file")
     with pytest.raises(RefloatError, match=r"chunk-0-4\.parquet: corrupt chunk file .*delete .* to recompute runs 0-3"):
-        run_study(plan, bad, figures=False)
+        run_study(plan, out_dir=bad, figures=False)
 
 
 def test_foreign_chunk_is_reported(reference, tmp_path):
@@ -175,10 +169,10 @@ def test_foreign_chunk_is_reported(reference, tmp_path):
     (foreign / "chunks").mkdir(parents=True)
     shutil.copy(next((out / "chunks").iterdir()), foreign / "chunks")
     with pytest.raises(RefloatError, match=r"chunk-0-12\.parquet: chunk of a different study"):
-        run_study(other, foreign, figures=False)
+        run_study(other, out_dir=foreign, figures=False)
     # a folder whose study.json names another study is refused before anything is read
     with pytest.raises(RefloatError, match="holds a different study"):
-        run_study(other, out, figures=False)
+        run_study(other, out_dir=out, figures=False)
 
 
 def test_sweep_is_a_cartesian_product(tmp_path):
@@ -189,9 +183,9 @@ def test_sweep_is_a_cartesian_product(tmp_path):
     with pytest.raises(RefloatError, match="not a number"):
         parse_set("bags.count=five")
     plan = sweep_plan(sc, ["bags.lift_x_m=0.0,0.2", "actuators.max_purge_rate_m3_s=4,8"], seed=3)
-    result = run_study(plan, tmp_path / "sweep", figures=False)
+    result = run_study(plan, out_dir=tmp_path / "sweep", figures=False)
     runs = _runs(tmp_path / "sweep")
-    assert result["n_runs"] == 4 and list(runs["point"]) == [0, 1, 2, 3]
+    assert result.n_runs == 4 and list(runs["point"]) == [0, 1, 2, 3]
     assert list(runs["bags.lift_x_m"]) == [0.0, 0.0, 0.2, 0.2]
     assert list(runs["actuators.max_purge_rate_m3_s"]) == [4.0, 8.0, 4.0, 8.0]
     assert runs.loc[2, "max_abs_pitch_deg"] > runs.loc[0, "max_abs_pitch_deg"]
@@ -205,7 +199,7 @@ def test_sweep_is_a_cartesian_product(tmp_path):
 def test_figures_are_written(tmp_path):
     pytest.importorskip("matplotlib")
     plan = montecarlo_plan(_scenario(duration=110.0), 6, 1)
-    run_study(plan, tmp_path / "fig")
+    run_study(plan, out_dir=tmp_path / "fig")
     for name in ("fan.png", "histograms.png", "sensitivity.png"):
         assert (tmp_path / "fig" / name).stat().st_size > 1000
     assert "![fan](fan.png)" in (tmp_path / "fig" / "report.md").read_text()
@@ -241,8 +235,8 @@ def test_local_cluster_gives_identical_runs(reference, tmp_path):
     plan, out, _ = reference
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        result = run_study(plan, tmp_path / "dask", batch_size=4, executor=client.get_executor(), figures=False)
-    assert result["computed"] == 12
+        result = run_study(plan, out_dir=tmp_path / "dask", batch_size=4, executor=client.get_executor(), figures=False)
+    assert result.computed == 12
     pd.testing.assert_frame_equal(_runs(tmp_path / "dask"), _runs(out))
 
 
@@ -384,9 +378,9 @@ def test_physical_mode_study_is_batch_size_independent(tmp_path):
         pytest.skip(f"physical mode not available: {exc}")
     plan = montecarlo_plan(sc, 6, 11, mode="physical")
     assert plan.scenario.mode == "physical" and set(plan.active_uncertainty) == set(table)
-    a = run_study(plan, tmp_path / "a", figures=False)
-    b = run_study(plan, tmp_path / "b", batch_size=4, figures=False)
-    assert a["n_runs"] == b["n_runs"] == 6
+    a = run_study(plan, out_dir=tmp_path / "a", figures=False)
+    b = run_study(plan, out_dir=tmp_path / "b", batch_size=4, figures=False)
+    assert a.n_runs == b.n_runs == 6
     runs = _runs(tmp_path / "a")
     pd.testing.assert_frame_equal(runs, _runs(tmp_path / "b"))
     assert runs["physical.hull.drag_heave"].nunique() == 6
@@ -407,7 +401,7 @@ def test_default_table_runs_in_both_modes(tmp_path):
     for mode in ("paper", "physical"):
         plan = montecarlo_plan(sc, 3, 4, mode=mode)
         try:
-            run_study(plan, tmp_path / mode, figures=False)
+            run_study(plan, out_dir=tmp_path / mode, figures=False)
         except RefloatError as exc:
             if mode == "physical" and "not available" in str(exc):
                 pytest.skip(f"physical mode not available: {exc}")
@@ -422,7 +416,7 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
     """With backend numba the default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and a
     physical-mode study gives the numpy engine's table (to the kernel's 1e-9 agreement)."""
     pytest.importorskip("numba")
-    import refloat.studies.montecarlo as mc
+    import refloat.studies.runner as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["mode"] = "physical"
@@ -436,7 +430,7 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
         plan = montecarlo_plan(_parse(data, "velayudhan2018-250m"), 5, 11)
         monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", 2)
         out = tmp_path / backend
-        run_study(plan, out, figures=False)
+        run_study(plan, out_dir=out, figures=False)
         chunks = sorted(p.name for p in (out / "chunks").iterdir())
         expected = ["chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"] if backend == "numba" else ["chunk-0-5.parquet"]
         assert chunks == expected

@@ -371,12 +371,13 @@ def test_plan_error_is_a_refloat_error():
 
 
 def test_run_study_refuses_a_failing_plan_before_writing(tmp_path):
-    from refloat.studies.montecarlo import montecarlo_plan, run_study
+    from refloat.studies.plan import montecarlo_plan
+    from refloat.studies.runner import run_study
 
     sc = load_scenario("velayudhan2018-250m", {"bags": {"count": 4}, "simulation": {"duration_s": 5.0}})
     out = tmp_path / "study"
     with pytest.raises(PlanError, match="^bags.count"):
-        run_study(montecarlo_plan(sc, 2, 0), out, figures=False)
+        run_study(montecarlo_plan(sc, 2, 0), out_dir=out, figures=False)
     assert not out.exists()
 
 

@@ -21,7 +21,9 @@ pytest.importorskip("numba")
 from click.testing import CliRunner  # noqa: E402
 
 from refloat.apps.cli import main  # noqa: E402
-from refloat.studies.montecarlo import failure_flags, montecarlo_plan, run_study  # noqa: E402
+from refloat.studies.plan import montecarlo_plan  # noqa: E402
+from refloat.studies.risk import failure_flags  # noqa: E402
+from refloat.studies.runner import run_study  # noqa: E402
 from refloat.scenario.schema import load_scenario  # noqa: E402
 from refloat.studies.tuning import (  # noqa: E402
     CONSTRAINED,
@@ -36,8 +38,8 @@ from refloat.studies.tuning import (  # noqa: E402
     knob_bounds,
     resolved_values,
     tune,
-    write_outputs,
 )
+from refloat.studies.tuning_report import write_outputs  # noqa: E402
 
 MISTUNED = Path(__file__).resolve().parents[1] / "examples" / "tune" / "mistuned.toml"
 SHORT = {"site": {"water_depth_m": 150.0}, "simulation": {"duration_s": 600.0, "backend": "numba"}}
@@ -129,7 +131,7 @@ def test_allowed_failures_is_the_clopper_pearson_rule():
 def test_crn_sample_is_the_montecarlo_sample():
     scen = _short()
     crn = crn_sample(scen, 5, 11)
-    from refloat.studies.montecarlo import run_seeds
+    from refloat.studies.plan import run_seeds
     from refloat.scenario.uncertainty import active_table, sample_values
 
     assert crn.seeds == run_seeds(11, 0, 5)
@@ -193,13 +195,13 @@ def test_outputs_written_valid_and_reproducible(tuned, tmp_path):
     assert "| ascent_above_limit |" in md and "Wilson" in md
     # the tuned file reproduces the reported "after" risk as an ordinary Monte Carlo study
     plan = montecarlo_plan(tuned_scen, v["n_runs"], v["seed"])
-    study = run_study(plan, tmp_path / "mc", batch_size=7, figures=False)
-    got = {n: f["count"] for n, f in study["risk"]["failures"].items()}
+    study = run_study(plan, out_dir=tmp_path / "mc", batch_size=7, figures=False)
+    got = {n: f["count"] for n, f in study.risk["failures"].items()}
     assert got == {n: f["count"] for n, f in v["after"]["failures"].items()}
     # ... and the input file the "before" risk
     plan0 = montecarlo_plan(scen, v["n_runs"], v["seed"])
-    study0 = run_study(plan0, tmp_path / "mc0", figures=False)
-    assert {n: f["count"] for n, f in study0["risk"]["failures"].items()} == {n: f["count"] for n, f in v["before"]["failures"].items()}
+    study0 = run_study(plan0, out_dir=tmp_path / "mc0", figures=False)
+    assert {n: f["count"] for n, f in study0.risk["failures"].items()} == {n: f["count"] for n, f in v["before"]["failures"].items()}
 
 
 @pytest.mark.slow  # the shared tuning takes ~20 s

@@ -1,7 +1,9 @@
 """Atomic file writing: write to a temporary file in the destination folder, then rename.
 
-One implementation for every writer in refloat (results, fuzzy files and plots, Monte
+One implementation for every writer in refloat (results, fuzzy files, figures, Monte
 Carlo chunks and tables), so that a crash or Ctrl-C never leaves a half-written file.
+The figure functions of :mod:`refloat.plotting` return figures; their callers save them
+with :func:`save_figure`.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_text"]
+__all__ = ["atomic_write", "atomic_write_text", "save_figure"]
 
 
 def _file_mode():
@@ -66,3 +68,26 @@ def atomic_write_text(path, text):
             fh.write(text)
 
     atomic_write(path, write)
+
+
+def save_figure(figure, path, dpi=None):
+    """Save a matplotlib figure to ``path`` atomically, in the format of its extension.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure (any object with matplotlib's ``savefig``).
+    path : str or pathlib.Path
+        Destination file, e.g. ``fig.png``; its folder must exist.
+    dpi : float, optional
+        Resolution [dots per inch] (default: the figure's).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    path = Path(path)
+    fmt = path.suffix[1:].lower() or "png"
+    atomic_write(path, lambda tmp: figure.savefig(tmp, dpi=dpi if dpi is not None else "figure", format=fmt))
+    return path

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import refloat
-from refloat._io import atomic_write_text
+from refloat._io import atomic_write_text, save_figure
 from refloat.control.metrics import SUMMARY_KEYS
 from refloat.scenario.schema import scenario_hash
 
@@ -297,11 +297,12 @@ def write_run(result, out_dir, figures=True, command=None):
         (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         (stage / "scenario.toml").write_text(_scenario_toml(result.scenario), encoding="utf-8")
         if figures:
-            from refloat.plotting.figures import paper_figures
+            from refloat.plotting import figures as plots
 
             (stage / "figures").mkdir()
             sup = _supervisor_of(result)
-            paper_figures([result], stage / "figures", supervisor=sup[0], supervisor_scales=sup[1])
+            for name, fig in plots.paper_figures([result], supervisor=sup[0], supervisor_scales=sup[1]).items():
+                save_figure(fig, stage / "figures" / f"{name}.png", dpi=120)
         files = sorted(p for p in stage.rglob("*") if p.is_file())
         plan = getattr(result, "plan", None)
         overridden = [e.message for e in plan.errors] if plan is not None else []

@@ -7,6 +7,7 @@ import pytest
 
 from refloat.fuzzy import (FisFormatError, FuzzySystem, MembershipFunction as MF, Rule, Variable,
                            compile_lookup, describe, paper_supervisor, read_any, write_any)
+from refloat._io import save_figure
 from refloat.plotting.fuzzy import plot_membership, plot_surface
 
 
@@ -40,12 +41,16 @@ def test_lookup_one_input_and_refusals():
         compile_lookup(three)
 
 
-def test_plots_write_files(tmp_path):
+def test_plots_return_figures_that_save(tmp_path):
     sup = paper_supervisor()
     fig = plot_membership(sup, units={"ze": "-", "w": "-", "u": "-"})
     assert len(fig.axes) == 3
     assert fig.axes[0].get_xlabel() == "input ze [-]"
-    out = plot_surface(sup, tmp_path / "surface.png", units=("-", "-", "-"), resolution=21)
+    fig = plot_surface(sup, units=("-", "-", "-"), resolution=21)
+    ax = fig.axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("ze [-]", "w [-]", "u [-]")
+    assert not list(tmp_path.iterdir())  # a plot writes nothing
+    out = save_figure(fig, tmp_path / "surface.png")
     assert out.exists() and out.stat().st_size > 1000
     assert not list(tmp_path.glob(".*"))  # no temp file left behind
 
@@ -83,8 +88,10 @@ def test_describe_and_plots_on_other_shapes(tmp_path):
                       (Variable("y", (0, 1), (MF("B", "trimf", (0, 0, 1)),)),),
                       (Rule((-1,), (1,), weight=0.5, connective=2),))
     assert "if x is not A then y is B (weight 0.5)" in describe(one)
-    out = plot_surface(one, tmp_path / "curve.png", units={"x": "m", "y": "m/s"}, resolution=11)
-    assert out.exists()
+    (curve,) = plot_surface(one, units={"x": "m", "y": "m/s"}, resolution=11).axes[0].get_lines()
+    x = curve.get_xdata()
+    assert len(x) == 11 and x[0] == one.inputs[0].range[0] and x[-1] == one.inputs[0].range[1]
+    np.testing.assert_allclose(curve.get_ydata(), one.evaluate(x[:, None])[:, 0], rtol=0, atol=0)  # the system itself
     tsk = FuzzySystem("tsk", "sugeno", one.inputs,
                       (Variable("z", (0, 2), (MF("c", "constant", (1,)), MF("l", "linear", (2, 0)))),),
                       (Rule((1,), (2,)), Rule((0,), (1,))))
@@ -92,4 +99,4 @@ def test_describe_and_plots_on_other_shapes(tmp_path):
     assert "sugeno" in text and "if (always) then z is c" in text
     assert len(plot_membership(tsk).axes) == 1  # Sugeno outputs are not fuzzy sets
     with pytest.raises(ValueError, match="input_indices"):
-        plot_surface(paper_supervisor(), tmp_path / "bad.png", input_indices=(0, 5))
+        plot_surface(paper_supervisor(), input_indices=(0, 5))

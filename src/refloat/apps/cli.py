@@ -14,6 +14,9 @@ from pathlib import Path
 import click
 
 from refloat import __version__
+from refloat.apps.cli_mc import montecarlo, sweep
+from refloat.apps.cli_tune import tune
+from refloat.apps.console import Progress, plan_gate
 from refloat.errors import RefloatError
 
 __all__ = ["main"]
@@ -56,104 +59,6 @@ def handle_errors(func):
     return wrapper
 
 
-class _Progress:
-    """Progress of long work on stderr (never stdout): done, rate and time left.
-
-    On a terminal a tqdm bar that redraws in place; otherwise (a log file, a pipe, CI)
-    one plain line every ``interval`` seconds and one at the end, so that a log gets
-    readable lines and no carriage-return spam. Call the object with the amount done
-    (runs, or simulated seconds) and optionally the total and a new label.
-
-    Parameters
-    ----------
-    label : str
-        What is running (e.g. the scenario and mode).
-    total : float
-        Amount of work (runs, or simulated seconds).
-    unit : str
-        Unit of ``total`` (``run``, ``sim-s``).
-    tty : bool, optional
-        Force the bar (True) or the plain lines (False); default: whether stderr is a terminal.
-    interval : float, optional
-        Seconds between the plain lines [s] (default :attr:`INTERVAL_S`).
-    """
-
-    #: Seconds between two plain progress lines when stderr is not a terminal.
-    INTERVAL_S = 10.0
-    _FORMAT = "{desc}: {percentage:3.0f}% {n_fmt}/{total_fmt} {unit} [{elapsed}<{remaining}, {rate_fmt}]"
-
-    def __init__(self, label, total, unit="run", tty=None, interval=None):
-        self.label = label
-        self.total = float(total)
-        self.unit = unit
-        self.file = sys.stderr  # looked up now: click's test runner swaps sys.stderr
-        self.tty = self.file.isatty() if tty is None else bool(tty)
-        self.interval = self.INTERVAL_S if interval is None else float(interval)
-        self.bar = None
-        self.done = 0.0
-        self.t0 = None
-        self.last_line = None
-        self.lines = 0
-
-    def __enter__(self):
-        import time
-
-        from tqdm import tqdm
-
-        self.t0 = time.monotonic()
-        self.last_line = self.t0
-        if self.tty:
-            self.bar = tqdm(total=self._round(self.total), desc=self.label, unit=self.unit, file=self.file,
-                            bar_format=self._FORMAT.replace("% ", "%|{bar}| ", 1), dynamic_ncols=True, leave=True)
-        return self
-
-    def _round(self, value):
-        # whole runs and simulated seconds; a fraction of a run shows as one decimal
-        value = min(max(float(value), 0.0), self.total)
-        return int(value) if float(value).is_integer() or self.unit != "run" else round(value, 1)
-
-    def __call__(self, done, total=None, label=None):
-        import time
-
-        if total is not None and float(total) != self.total:
-            self.total = float(total)
-            if self.bar is not None:
-                self.bar.total = self._round(self.total)
-        if label is not None and label != self.label:
-            self.label = label
-            if self.bar is not None:
-                self.bar.set_description_str(label, refresh=False)
-        self.done = max(self.done, min(float(done), self.total))
-        if self.bar is not None:
-            self.bar.n = self._round(self.done)
-            self.bar.refresh()
-            return
-        now = time.monotonic()
-        if now - self.last_line >= self.interval and self.done < self.total:
-            self._line(now)
-
-    def _line(self, now):
-        from tqdm import tqdm
-
-        self.last_line = now
-        self.lines += 1
-        text = tqdm.format_meter(self._round(self.done), self._round(self.total), now - self.t0, prefix=self.label,
-                                 unit=self.unit, bar_format=self._FORMAT)
-        print(text, file=self.file, flush=True)
-
-    def fraction(self, fraction):
-        """Progress as a fraction of the total (the solver's ``progress(fraction)``)."""
-        self(fraction * self.total)
-
-    def __exit__(self, exc_type, *exc):
-        import time
-
-        if self.bar is not None:
-            self.bar.close()
-        elif exc_type is None:
-            self._line(time.monotonic())  # the final line: total done, rate, elapsed
-
-
 def _parse_sets(pairs):
     """``["seabed.breakout_factor=0.35", ...]`` -> nested override dict (values parsed as TOML)."""
     import tomllib
@@ -193,29 +98,6 @@ def _load(scenario, mode=None, sets=()):
         return load_scenario(scenario, overrides)
     except ScenarioError as exc:
         raise ScenarioError([_blame_override(p, sets, mode) for p in exc.problems], "") from None
-
-
-def plan_gate(sc, force=False, prefix=""):
-    """Run the plan check before anything is simulated: warnings one line each on stderr;
-    errors one line each and exit 2 unless ``force`` (then they are shown as overridden).
-
-    Returns
-    -------
-    refloat.control.plancheck.PlanReport
-    """
-    from refloat.control.plancheck import check_plan
-
-    report = check_plan(sc)
-    for w in report.warnings:
-        click.echo(f"warning: {prefix}{w.message}", err=True)
-    if report.errors and not force:
-        for e in report.errors:
-            click.echo(f"error: {prefix}{e.message}", err=True)
-        click.echo("error: the plan check refused the lift (fix the fields above, or pass --force to run anyway)", err=True)
-        sys.exit(2)
-    for e in report.errors:
-        click.echo(f"warning: {prefix}plan check overridden by --force: {e.message}", err=True)
-    return report
 
 
 _FORCE = click.option("--force", is_flag=True, help="Run even when the plan check refuses the lift (recorded in the manifest).")
@@ -345,7 +227,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, output
     ignored = ignored_settings_line(sc, controller)
     if ignored:
         click.echo(f"warning: {ignored}", err=True)
-    with _Progress(f"{sc.name} ({sc.mode} mode)", sc.simulation.duration_s, "sim-s") as bar:
+    with Progress(f"{sc.name} ({sc.mode} mode)", sc.simulation.duration_s, "sim-s") as bar:
         result = run_scenario(sc, controller, progress=bar.fraction, force=force)
     s = result.summary
     if s["termination_reason"] == "diverged":
@@ -479,7 +361,7 @@ def reproduce(paper, mode, out_dir, overwrite):
     for m in modes:  # every case is checked before the first one runs
         for name in PAPERS.get(paper, ()):
             plan_gate(load_scenario(name, {"mode": m}), prefix=f"{name} ({m}): ")
-    with _Progress(f"{paper}", len(PAPERS[paper]) * len(modes), "run") as bar:
+    with Progress(f"{paper}", len(PAPERS[paper]) * len(modes), "run") as bar:
         run_reproduction(paper, out_dir, modes, progress=bar)
     click.echo((out_dir / "reproduction.md").read_text(encoding="utf-8"))
     click.echo(f"wrote {out_dir}/reproduction.md and reproduction.json")
@@ -503,7 +385,7 @@ def compare(scenario, mode, out_dir, overwrite, force):
     plan_gate(sc, force)
     from refloat.apps.compare import BASELINES
 
-    with _Progress(f"{sc.name} ({sc.mode} mode)", len(BASELINES), "run") as bar:
+    with Progress(f"{sc.name} ({sc.mode} mode)", len(BASELINES), "run") as bar:
         text = run_compare(sc, out_dir, progress=bar, force=force)
     click.echo(text)
     click.echo(f"wrote {out_dir}/compare.json, compare.md and compare.png")
@@ -573,9 +455,11 @@ def fis_eval(file, inputs, lenient):
 @handle_errors
 def fis_surface(file, out_path, input_indices, output_index, lenient):
     """Plot the control surface of FILE to a PNG."""
-    from refloat import fuzzy
+    from refloat._io import save_figure
+    from refloat.plotting.fuzzy import plot_surface
 
-    fuzzy.plot_surface(_read_fis(file, lenient), out_path, input_indices=tuple(input_indices), output_index=output_index)
+    fig = plot_surface(_read_fis(file, lenient), input_indices=tuple(input_indices), output_index=output_index)
+    save_figure(fig, out_path)
     click.echo(f"wrote {out_path}")
 
 
@@ -592,22 +476,9 @@ def fis_convert(src, dest, lenient):
     click.echo(f"wrote {dest}")
 
 
-def _register_optional_commands():
-    import importlib
-    import importlib.util
-
-    if importlib.util.find_spec("refloat.apps.cli_mc") is None:  # Monte Carlo commands live in their own module
-        return
-    cli_mc = importlib.import_module("refloat.apps.cli_mc")
-    for name in ("montecarlo", "sweep"):
-        cmd = getattr(cli_mc, name, None)
-        if cmd is not None:
-            main.add_command(cmd, name)
-    if importlib.util.find_spec("refloat.apps.cli_tune") is not None:  # tuning under uncertainty (refloat.studies.tuning)
-        main.add_command(importlib.import_module("refloat.apps.cli_tune").tune, "tune")
-
-
-_register_optional_commands()
+main.add_command(montecarlo, "montecarlo")
+main.add_command(sweep, "sweep")
+main.add_command(tune, "tune")
 
 from refloat.apps.cli_design import make_design_command  # noqa: E402  (refloat design, docs/design.md)
 

@@ -1,12 +1,21 @@
-"""Click commands ``montecarlo`` and ``sweep`` (registered by :mod:`refloat.apps.cli`)."""
+"""Click commands ``montecarlo`` and ``sweep`` (registered by :mod:`refloat.apps.cli`).
+
+Both are :func:`refloat.studies.runner.run_study` with an output folder, after the checks
+only a command line needs: the plan gate (warnings on stderr, exit 2 on errors unless
+``--force``) and what ``--out`` may already hold.
+"""
 
 from __future__ import annotations
 
+import json
+import shutil
 import sys
+from pathlib import Path
 
 import click
 
-from refloat.errors import RefloatError
+from refloat.apps.console import Progress, plan_gate
+from refloat.errors import RefloatError, ScenarioError
 
 __all__ = ["montecarlo", "sweep"]
 
@@ -39,7 +48,6 @@ def _common(f):
 
 def _load(scenario, backend, mode=None):
     """The scenario with --backend and --mode applied and validated (a --mode problem is put on --mode)."""
-    from refloat.errors import ScenarioError
     from refloat.scenario.schema import load_scenario
 
     overrides = {"simulation": {"backend": backend}} if backend else {}
@@ -54,12 +62,9 @@ def _load(scenario, backend, mode=None):
 
 def _check_plans(plan, force):
     """The plan check of every design in the study (each sweep point is a plan) before any run."""
-    from refloat.apps.cli import plan_gate
-    from refloat.studies.montecarlo import _set_paths
-
     overridden = []
-    for start, stop, overrides, _ in plan.groups:
-        design = _set_paths(plan.scenario, overrides) if overrides else plan.scenario
+    for gi, (start, stop, overrides, _) in enumerate(plan.groups):
+        design = plan.design(gi)
         label = ("point " + ", ".join(f"{k}={v}" for k, v in overrides.items()) + ": ") if overrides else ""
         report = plan_gate(design, force, prefix=label)
         overridden += [label + e.message for e in report.errors]
@@ -74,10 +79,6 @@ def _check_study_out(plan, out, overwrite):
     so that none of its runs is mixed into the new tables; other files are replaced by
     name, as ``refloat run --overwrite`` does.
     """
-    import json
-    import shutil
-    from pathlib import Path
-
     from refloat.result import check_output_dir
 
     out = Path(out)
@@ -101,23 +102,21 @@ def _check_study_out(plan, out, overwrite):
 
 
 def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=False):
-    from refloat.apps.cli import _Progress
-    from refloat.studies.montecarlo import StudyInterrupted, run_study
+    from refloat.studies.runner import StudyInterrupted, run_study
 
     _check_study_out(plan, out, overwrite)
     if plan.ignored_uncertainty:  # one line: the table names inputs this mode's run never reads
         click.echo(f"warning: {plan.scenario.mode} mode does not read {len(plan.ignored_uncertainty)} of the "
                    f"[uncertainty] inputs, left out of the study: {', '.join(plan.ignored_uncertainty)}", err=True)
     try:
-        with _Progress(f"{plan.kind} {plan.scenario.name} ({plan.scenario.mode} mode)", plan.n_runs, "run") as bar:
-            result = run_study(plan, out, batch_size=batch_size, workers=workers, scheduler=scheduler,
+        with Progress(f"{plan.kind} {plan.scenario.name} ({plan.scenario.mode} mode)", plan.n_runs, "run") as bar:
+            result = run_study(plan, out_dir=out, batch_size=batch_size, workers=workers, scheduler=scheduler,
                                progress=bar, figures=not no_figures)
     except (StudyInterrupted, KeyboardInterrupt):
         click.echo("\ninterrupted; rerun the same command to resume", err=True)
         sys.exit(130)
-    risk = result["risk"]
-    click.echo(f"{result['n_runs']} runs ({result['computed']} computed, {result['reused']} reused) in {result['elapsed_s']:.1f} s -> {out}")
-    for name, f in risk["failures"].items():
+    click.echo(f"{result.n_runs} runs ({result.computed} computed, {result.reused} reused) in {result.elapsed_s:.1f} s -> {out}")
+    for name, f in result.failures.items():
         lo, hi = f["wilson95"]
         click.echo(f"  {name:<20} {f['count']:>7}  {100 * f['probability']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %")
 
@@ -142,7 +141,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
     sensitivity figures. Results depend only on the scenario, --runs, --seed and
     --mode, never on --batch-size, --workers or --scheduler.
     """
-    from refloat.studies.montecarlo import montecarlo_plan
+    from refloat.studies.plan import montecarlo_plan
 
     try:
         scen = _load(scenario, backend, mode)
@@ -171,7 +170,7 @@ def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_siz
     tables are those of 'refloat montecarlo' plus a 'point' column and one column per
     swept field.
     """
-    from refloat.studies.montecarlo import sweep_plan
+    from refloat.studies.plan import sweep_plan
 
     try:
         scen = _load(scenario, backend, mode)

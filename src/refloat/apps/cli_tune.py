@@ -89,13 +89,13 @@ def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, valida
     far (validated); a second Ctrl-C abandons the run (nothing written, exit 130).
     """
     from refloat.scenario.schema import load_scenario
-    from refloat.studies.tuning import _check_out, risk_table_markdown, write_outputs
     from refloat.studies.tuning import tune as run_tune
+    from refloat.studies.tuning_report import check_out_dir, risk_table_markdown, write_outputs
 
     command = "refloat tune " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     progress = None
     try:
-        _check_out(out)
+        check_out_dir(out)
         # --mode is applied while loading, so a problem only that mode has is reported as one line
         scen = load_scenario(scenario, {"simulation": {"backend": backend}, **({"mode": mode} if mode else {})})
         progress = _Progress(budget_s if budget_s > 0 else 1.0)

@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from refloat._io import save_figure
 from refloat.control.supervisor import CONTROLLER_TYPES
-from refloat.studies.montecarlo import OVERSHOOT_LIMIT_M
+from refloat.plotting.figures import controller_overlay, paper_figures
 from refloat.result import staged_output
+from refloat.simulation import run_scenario
+from refloat.studies.risk import OVERSHOOT_LIMIT_M
 
 __all__ = ["compare", "BASELINES", "verdict"]
 
@@ -72,9 +75,6 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
     str
         The markdown table.
     """
-    from refloat.plotting.figures import paper_figures
-    from refloat.simulation import run_scenario
-
     results = {}
     for kind in controllers:
         if kind not in CONTROLLER_TYPES:
@@ -107,40 +107,8 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
         (stage / "compare.md").write_text(text, encoding="utf-8")
         fig_dir = stage / "figures"
         fig_dir.mkdir()
-        paper_figures(list(results.values()), fig_dir, labels=list(results))
-        # the overlay the issue asks for: height and ascent rate side by side
-        _overlay(results, stage / "compare.png", scenario)
+        for name, fig in paper_figures(list(results.values()), labels=list(results)).items():
+            save_figure(fig, fig_dir / f"{name}.png", dpi=120)
+        # depth, ascent rate and pitch side by side
+        save_figure(controller_overlay(results, scenario), stage / "compare.png", dpi=120)
     return text
-
-
-def _overlay(results, path, scenario):
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), layout="constrained")
-    for kind, res in results.items():
-        sim = res.simulation
-        end = sim.time <= sim.end_time[0] + 1e-9
-        ended = res.summary["termination_reason"] != "end_time"
-        label = f"{kind} ({res.summary['termination_reason']} at {sim.end_time[0]:.0f} s)" if ended else kind
-        for ax, y in zip(axes, (sim.series("depth"), sim.ascent_rate(), np.degrees(sim.series("theta")))):
-            (line,) = ax.plot(sim.time[end], y[end], label=label)
-            if ended:  # the same end marker as the figure set
-                ax.plot(sim.time[end][-1:], y[end][-1:], marker="X", ms=8, ls="none", color=line.get_color(), mec="k", mew=0.6)
-    axes[0].axhline(scenario.site.target_depth_m, color="k", ls="--", lw=0.8, label="target")
-    axes[0].invert_yaxis()
-    axes[0].set_ylabel("depth [m]")
-    axes[1].axhline(scenario.simulation.ascent_rate_limit_m_s, color="k", ls="--", lw=0.8, label="limit")
-    axes[1].set_ylabel("ascent rate [m/s]")
-    axes[2].axhline(scenario.simulation.pitch_limit_deg, color="k", ls="--", lw=0.8, label="limit")
-    axes[2].set_ylabel("pitch [deg]")
-    for ax in axes:
-        ax.set_xlabel("time [s]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.suptitle(f"{scenario.name}: controllers compared ({scenario.mode} mode)", fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

@@ -1,29 +1,25 @@
 """Figures of a run: the counterparts of [V18] Figs. 5-7 and 9-13, labelled with units.
 
-matplotlib is imported inside the functions (Agg backend), so importing refloat never
-needs a display. Each function takes ``ax=None`` and returns the figure it drew on.
+New figures come from :func:`refloat.plotting.canvas.new_figure` (no pyplot, the caller's
+backend untouched), so importing refloat never needs a display. Each function takes
+``ax=None`` and returns the figure it drew on; none writes a file (the callers save them,
+:func:`refloat._io.save_figure`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["paper_figures", "plot_time_series", "plot_membership_functions", "plot_control_surface"]
+from refloat.fuzzy import evaluate_mf
+from refloat.plotting.canvas import new_figure
+
+__all__ = ["paper_figures", "plot_time_series", "plot_membership_functions", "plot_control_surface", "controller_overlay"]
 
 _LABELS = {
     "ze": "depth error $z_e$ (normalised) [-]",
     "w": "depth-error rate $\\dot z_e$ (normalised) [-]",
     "u": "control action $u$ [-]",
 }
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_membership_functions(system, variable, kind="input", scale=None, unit=None, ax=None):
@@ -49,12 +45,10 @@ def plot_membership_functions(system, variable, kind="input", scale=None, unit=N
     matplotlib.figure.Figure
         The figure.
     """
-    from refloat.fuzzy import evaluate_mf
-
-    plt = _pyplot()
     var = (system.inputs if kind == "input" else system.outputs)[variable]
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 3.2), layout="constrained")
+        fig = new_figure(figsize=(6.4, 3.2), layout="constrained")
+        ax = fig.subplots()
     else:
         fig = ax.figure
     x = np.linspace(var.range[0], var.range[1], 401)
@@ -94,12 +88,11 @@ def plot_control_surface(system, n=41, ax=None):
     matplotlib.figure.Figure
         The figure.
     """
-    plt = _pyplot()
     a, b = system.inputs[0], system.inputs[1]
     x1, x2 = np.meshgrid(np.linspace(*a.range, n), np.linspace(*b.range, n))
     u = system.evaluate(np.column_stack([x1.ravel(), x2.ravel()]))[:, 0].reshape(x1.shape)
     if ax is None:
-        fig = plt.figure(figsize=(6.4, 4.8), layout="constrained")
+        fig = new_figure(figsize=(6.4, 4.8), layout="constrained")
         ax = fig.add_subplot(projection="3d")
     else:
         fig = ax.figure
@@ -148,9 +141,9 @@ def plot_time_series(time, series, ylabel, title=None, labels=None, limit=None, 
     matplotlib.figure.Figure
         The figure.
     """
-    plt = _pyplot()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
+        fig = new_figure(figsize=(6.4, 3.6), layout="constrained")
+        ax = fig.subplots()
     else:
         fig = ax.figure
     time = np.asarray(time, dtype=float)
@@ -209,15 +202,13 @@ def _net_flow_linthresh(results, net):
     return fill_cap / 10.0 if largest > 10.0 * fill_cap else None
 
 
-def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_scales=None):
-    """Write the [V18] figure set for one or more runs (overlaid) into ``out_dir``.
+def paper_figures(results, labels=None, supervisor=None, supervisor_scales=None):
+    """The [V18] figure set for one or more runs (overlaid).
 
     Parameters
     ----------
     results : sequence of refloat.simulation.RunResult
         Runs to overlay (e.g. the three depths, or the controllers of a comparison).
-    out_dir : pathlib.Path
-        Folder for the PNG files (must exist).
     labels : sequence of str, optional
         Legend entries, one per result.
     supervisor : refloat.fuzzy.FuzzySystem, optional
@@ -227,21 +218,19 @@ def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_sca
 
     Returns
     -------
-    list of pathlib.Path
-        The files written.
+    dict
+        ``{file stem: matplotlib.figure.Figure}`` in the order of the paper, e.g.
+        ``"fig09_height"``; save each as ``<stem>.png``.
     """
-    plt = _pyplot()
-    written = []
+    figures = {}
 
     def save(fig, name):
-        path = out_dir / name
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+        figures[name.removesuffix(".png")] = fig
 
     if supervisor is not None:
         scales = supervisor_scales or (None, None)
-        fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.6), layout="constrained")
+        fig = new_figure(figsize=(6.4, 5.6), layout="constrained")
+        axes = fig.subplots(2, 1)
         plot_membership_functions(supervisor, 0, "input", scales[0], "m", ax=axes[0])
         plot_membership_functions(supervisor, 1, "input", scales[1], "m/s", ax=axes[1])
         fig.suptitle("Fig. 5: input membership functions", fontsize=10)
@@ -295,4 +284,44 @@ def paper_figures(results, out_dir, labels=None, supervisor=None, supervisor_sca
                            titled("Fig. 13: net flow in (+) and out (−) of the lift bags"), labels, ends=ends,
                            linthresh=linthresh)
     save(fig, "fig13_net_flow.png")
-    return written
+    return figures
+
+
+def controller_overlay(results, scenario):
+    """Depth, ascent rate and pitch of several runs side by side, with the target and limits.
+
+    Parameters
+    ----------
+    results : dict
+        ``{label: refloat.simulation.RunResult}`` (e.g. one run per controller).
+    scenario : refloat.scenario.schema.Scenario
+        For the target and the limits.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = new_figure(figsize=(13, 3.8), layout="constrained")
+    axes = fig.subplots(1, 3)
+    for kind, res in results.items():
+        sim = res.simulation
+        end = sim.time <= sim.end_time[0] + 1e-9
+        ended = res.summary["termination_reason"] != "end_time"
+        label = f"{kind} ({res.summary['termination_reason']} at {sim.end_time[0]:.0f} s)" if ended else kind
+        for ax, y in zip(axes, (sim.series("depth"), sim.ascent_rate(), np.degrees(sim.series("theta")))):
+            (line,) = ax.plot(sim.time[end], y[end], label=label)
+            if ended:  # the same end marker as the figure set
+                ax.plot(sim.time[end][-1:], y[end][-1:], marker="X", ms=8, ls="none", color=line.get_color(), mec="k", mew=0.6)
+    axes[0].axhline(scenario.site.target_depth_m, color="k", ls="--", lw=0.8, label="target")
+    axes[0].invert_yaxis()
+    axes[0].set_ylabel("depth [m]")
+    axes[1].axhline(scenario.simulation.ascent_rate_limit_m_s, color="k", ls="--", lw=0.8, label="limit")
+    axes[1].set_ylabel("ascent rate [m/s]")
+    axes[2].axhline(scenario.simulation.pitch_limit_deg, color="k", ls="--", lw=0.8, label="limit")
+    axes[2].set_ylabel("pitch [deg]")
+    for ax in axes:
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{scenario.name}: controllers compared ({scenario.mode} mode)", fontsize=10)
+    return fig

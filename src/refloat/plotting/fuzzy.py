@@ -1,17 +1,17 @@
-"""Plots of membership functions and control surfaces (matplotlib, Agg, imported lazily).
+"""Plots of membership functions and control surfaces of any fuzzy system.
 
-Figures are built with :class:`matplotlib.figure.Figure` directly, so the global
-pyplot backend of the caller is left alone.
+Figures come from :func:`refloat.plotting.canvas.new_figure` (matplotlib imported lazily,
+no pyplot), so the caller's backend is left alone; they are returned, never written
+(the caller saves them, e.g. :func:`refloat._io.save_figure`).
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 
 from refloat.fuzzy.mf import MF_FUNCTIONS
 from refloat.fuzzy.system import FuzzySystem
+from refloat.plotting.canvas import new_figure
 
 __all__ = ["plot_membership", "plot_surface"]
 
@@ -48,13 +48,11 @@ def plot_membership(system: FuzzySystem, ax=None, units=None):
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib.figure import Figure
-
     variables = list(system.inputs)
     if system.kind == "mamdani":
         variables += list(system.outputs)
     if ax is None:
-        fig = Figure(figsize=(6.0, 2.2 * len(variables)), constrained_layout=True)
+        fig = new_figure(figsize=(6.0, 2.2 * len(variables)), layout="constrained")
         axes = fig.subplots(len(variables), 1, squeeze=False)[:, 0]
     else:
         axes = np.atleast_1d(np.asarray(ax, dtype=object))
@@ -79,16 +77,14 @@ def plot_membership(system: FuzzySystem, ax=None, units=None):
     return fig
 
 
-def plot_surface(system: FuzzySystem, out_path, input_indices=(0, 1), output_index: int = 0,
+def plot_surface(system: FuzzySystem, input_indices=(0, 1), output_index: int = 0,
                  units=None, resolution: int = 61, fixed=None):
-    """Plot an output against one or two inputs and save it (atomically).
+    """Plot an output against one or two inputs (a curve or a 3-D surface).
 
     Parameters
     ----------
     system : FuzzySystem
         The system.
-    out_path : str or os.PathLike
-        Image file to write (format from the extension, e.g. ``.png``).
     input_indices : tuple of int
         The one or two inputs on the axes; the others are held at ``fixed``.
     output_index : int
@@ -102,12 +98,8 @@ def plot_surface(system: FuzzySystem, out_path, input_indices=(0, 1), output_ind
 
     Returns
     -------
-    pathlib.Path
-        The written file.
+    matplotlib.figure.Figure
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     idx = tuple(int(i) for i in np.atleast_1d(input_indices))
     if system.n_inputs == 1:
         idx = (0,)
@@ -118,8 +110,7 @@ def plot_surface(system: FuzzySystem, out_path, input_indices=(0, 1), output_ind
     base = np.array(fixed if fixed is not None else [sum(v.range) / 2 for v in system.inputs], dtype=float)
     out_var = system.outputs[output_index]
     out_label = _label(out_var, units, system.n_inputs + output_index)
-    fig = Figure(figsize=(6.4, 4.8), constrained_layout=True)
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=(6.4, 4.8), layout="constrained")
     axes_vals = [np.linspace(*system.inputs[i].range, resolution) for i in idx]
     if len(idx) == 1:
         x = np.tile(base, (resolution, 1))
@@ -141,8 +132,4 @@ def plot_surface(system: FuzzySystem, out_path, input_indices=(0, 1), output_ind
         ax.set_ylabel(_label(system.inputs[idx[1]], units, idx[1]))
         ax.set_zlabel(out_label)
     ax.set_title(f"{system.name}: {out_var.name}")
-    out_path = Path(out_path)
-    from refloat._io import atomic_write
-
-    atomic_write(out_path, lambda tmp: fig.savefig(tmp, format=(out_path.suffix[1:] or "png")))
-    return out_path
+    return fig

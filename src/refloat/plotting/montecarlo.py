@@ -1,30 +1,18 @@
 """Figures of a Monte Carlo study: fan chart, metric histograms, sensitivity chart.
 
-matplotlib is imported lazily with the Agg backend; every function takes ``ax=None``
-(or ``fig=None``) and returns the figure, so callers can restyle or save it.
+They take plain arrays, tables and dicts (never a study object), take ``ax=None`` (or
+``fig=None``) and return the figure, so callers can restyle or save it; they never write
+files (:meth:`refloat.studies.result.StudyResult.save` does). New figures come from
+:func:`refloat.plotting.canvas.new_figure` (no pyplot).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-__all__ = ["fan_chart", "metric_histograms", "sensitivity_chart", "write_figures"]
+from refloat.plotting.canvas import new_figure
 
-
-def _plt():
-    try:
-        import matplotlib
-    except ImportError:
-        from refloat.errors import RefloatError
-
-        raise RefloatError("figures need matplotlib; pip install matplotlib (or pass figures=False)") from None
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo"):
-        matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+__all__ = ["fan_chart", "metric_histograms", "sensitivity_chart"]
 
 
 def fan_chart(time_s, quantiles, target_depth_m=None, water_depth_m=None, ax=None, title=None):
@@ -44,9 +32,9 @@ def fan_chart(time_s, quantiles, target_depth_m=None, water_depth_m=None, ax=Non
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(7, 4.2))
+        fig = new_figure(figsize=(7, 4.2))
+        ax = fig.subplots()
     else:
         fig = ax.figure
     ax.fill_between(time_s, quantiles[0], quantiles[2], color="tab:blue", alpha=0.25, label="5-95 % of runs")
@@ -88,9 +76,8 @@ def metric_histograms(frame, limits, fig=None):
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
     if fig is None:
-        fig = plt.figure(figsize=(9, 6))
+        fig = new_figure(figsize=(9, 6))
     axes = fig.subplots(2, 2).ravel()
     for ax, (col, label, lim_key, lim_label, unit) in zip(axes, _HISTS):
         values = frame[col].to_numpy(dtype=float) if col in frame.columns else np.array([])
@@ -128,12 +115,12 @@ def sensitivity_chart(sens, ax=None):
     sens = {k: row for k, row in sens.items() if any(v is not None for v in row.values())}
     if not sens:
         return None
-    plt = _plt()
     inputs = list(sens)
     margins = list(next(iter(sens.values())))
     grid = np.array([[np.nan if sens[i][m] is None else sens[i][m] for m in margins] for i in inputs], dtype=float)
     if ax is None:
-        fig, ax = plt.subplots(figsize=(1.4 * len(margins) + 3.5, 0.55 * len(inputs) + 2.2))
+        fig = new_figure(figsize=(1.4 * len(margins) + 3.5, 0.55 * len(inputs) + 2.2))
+        ax = fig.subplots()
     else:
         fig = ax.figure
     im = ax.imshow(np.ma.masked_invalid(grid), cmap="RdBu", vmin=-1, vmax=1, aspect="auto")
@@ -147,27 +134,3 @@ def sensitivity_chart(sens, ax=None):
     ax.set_title("Sensitivity of the failure margins")
     fig.tight_layout()
     return fig
-
-
-def write_figures(out_dir, frame, time_s, quantiles, risk, plan):
-    """Write ``fan.png``, ``histograms.png`` and ``sensitivity.png``; return their paths."""
-    plt = _plt()
-    out = Path(out_dir)
-    paths = {}
-    scen = plan.scenario
-    figs = {
-        "fan": fan_chart(time_s, quantiles, scen.site.target_depth_m, scen.site.water_depth_m,
-                         title=f"{scen.name}: depth, {len(frame)} runs"),
-        "histograms": metric_histograms(frame, risk["limits"]),
-        "sensitivity": sensitivity_chart(risk.get("sensitivity") or {}),
-    }
-    from refloat.studies.montecarlo import _atomic_write
-
-    for name, fig in figs.items():
-        if fig is None:
-            continue
-        path = out / f"{name}.png"
-        _atomic_write(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
-        plt.close(fig)
-        paths[name] = str(path)
-    return paths

@@ -6,7 +6,7 @@ time to target** subject to each of five failure probabilities being at most a t
 
 ``ascent_above_limit``, ``pitch_above_limit``, ``overshoot_over_limit`` (more than 0.5 m
 above the target), ``broached`` (reached the surface) and ``re_landing`` -- the
-definitions of :func:`refloat.studies.montecarlo.failure_flags`.
+definitions of :func:`refloat.studies.risk.failure_flags`.
 
 * **Common random numbers.** The ``N`` plants (and their engine seeds) are sampled once,
   exactly as run ``0 ... N-1`` of ``refloat montecarlo --seed S``, and every candidate is
@@ -49,22 +49,23 @@ scenario's resolved value); the resolved values are read through
 
 from __future__ import annotations
 
-import json
 import logging
 import math
-import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 
-from refloat._io import atomic_write, atomic_write_text
-from refloat.errors import RefloatError
-from refloat.studies.montecarlo import clean_json
-from refloat.scenario.schema import with_mode
+from refloat.control.design import resolve
+from refloat.control.metrics import SUMMARY_KEYS
+from refloat.errors import RefloatError, ScenarioError
+from refloat.models.physical import controller_scenario
+from refloat.scenario.schema import Scenario, _problems, with_mode
+from refloat.scenario.uncertainty import active_table, apply_values, sample_values
+from refloat.simulation import run_batch
+from refloat.studies.plan import run_seeds
+from refloat.studies.risk import OVERSHOOT_LIMIT_M, failure_flags, wilson_interval
 
 __all__ = [
     "Knob",
@@ -81,13 +82,12 @@ __all__ = [
     "evaluate",
     "TuneResult",
     "tune",
-    "write_outputs",
-    "risk_table_markdown",
+    "METHODS",
 ]
 
 logger = logging.getLogger(__name__)
 
-#: Failures constrained by the search (names of :func:`refloat.studies.montecarlo.failure_flags`).
+#: Failures constrained by the search (names of :func:`refloat.studies.risk.failure_flags`).
 CONSTRAINED = ("ascent_above_limit", "pitch_above_limit", "overshoot_over_limit", "broached", "re_landing")
 
 
@@ -162,10 +162,7 @@ def resolved_controller(scenario):
     -------
     refloat.scenario.schema.Controller
     """
-    from refloat.control.design import resolve  # derived (None) gains take their design-rule values
-    from refloat.models.physical import controller_scenario
-
-    scenario = resolve(scenario)
+    scenario = resolve(scenario)  # derived (None) gains take their design-rule values
     if scenario.mode == "physical":
         return controller_scenario(scenario).controller
     return scenario.controller
@@ -274,11 +271,6 @@ def apply_gains(scenario, values):
     refloat.scenario.schema.Scenario
         Re-validated.
     """
-    from pydantic import ValidationError
-
-    from refloat.errors import ScenarioError
-    from refloat.scenario.schema import Scenario, _problems
-
     data = scenario.model_dump()
     for path, value in values.items():
         target = _PHYSICAL_OVERRIDE[path] if scenario.mode == "physical" else path
@@ -317,11 +309,8 @@ def crn_sample(scenario, n_runs, seed):
     """Sample ``n_runs`` plants of ``scenario`` over its ``[uncertainty]`` table.
 
     The same seeds and samples as runs ``0 ... n_runs-1`` of a Monte Carlo study with root
-    ``seed`` (:func:`refloat.studies.montecarlo.run_seeds`, :func:`refloat.scenario.uncertainty.sample_values`).
+    ``seed`` (:func:`refloat.studies.plan.run_seeds`, :func:`refloat.scenario.uncertainty.sample_values`).
     """
-    from refloat.studies.montecarlo import run_seeds
-    from refloat.scenario.uncertainty import active_table, apply_values, sample_values
-
     seeds = run_seeds(seed, 0, n_runs)
     table = active_table(scenario.uncertainty, scenario.mode)[0]
     sampled = sample_values(table, seeds) if table else {}
@@ -331,8 +320,6 @@ def crn_sample(scenario, n_runs, seed):
 
 def _exceedances(frame, flags, scenario):
     """Continuous exceedance per constrained failure: > 0 exactly where the run fails [-]."""
-    from refloat.studies.montecarlo import OVERSHOOT_LIMIT_M
-
     sim = scenario.simulation
     raw = {
         "ascent_above_limit": frame["max_ascent_rate_m_s"].to_numpy(dtype=float) / sim.ascent_rate_limit_m_s - 1.0,
@@ -427,11 +414,7 @@ def evaluate(design, crn, values=None, controller=None, allowed=0):
         (``{failure: runs}`` for every failure of ``failure_flags``), ``frame``
         (run table).
     """
-    import pandas as pd
-
-    from refloat.control.metrics import SUMMARY_KEYS
-    from refloat.studies.montecarlo import failure_flags
-    from refloat.simulation import run_batch
+    import pandas as pd  # an optional dependency (refloat[mc])
 
     tuned = apply_gains(design, values) if values else design
     result = run_batch(tuned, crn.plants, controller, seeds=crn.seeds)
@@ -500,8 +483,6 @@ class TuneResult:
 
 
 def _risk_rows(counts, n):
-    from refloat.studies.montecarlo import wilson_interval
-
     rows = {}
     for name, k in counts.items():
         lo, hi = wilson_interval(k, n)
@@ -577,8 +558,6 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     scenario = with_mode(scenario, mode)
     if not scenario.uncertainty:
         raise RefloatError(f"{scenario.name}: has no [uncertainty] table to tune over; add one (docs/montecarlo.md)")
-    from refloat.scenario.uncertainty import active_table
-
     if not active_table(scenario.uncertainty, scenario.mode)[0]:
         raise RefloatError(f"{scenario.name}: no [uncertainty] entry acts in {scenario.mode} mode; add a plant field to [uncertainty]")
     vseed = int(seed) + 1 if validation_seed is None else int(validation_seed)
@@ -705,135 +684,6 @@ def _better(a, b):
     return (a["violation"], a["objective_s"]) < (b["violation"], b["objective_s"])
 
 
-# --- outputs ---------------------------------------------------------------------------------------
-
-
-def _pct(x):
-    return f"{100 * x:.2f} %"
-
-
-def risk_table_markdown(result):
-    """Before/after risk table (markdown) of a :class:`TuneResult`."""
-    v = result.validation
-    lines = []
-    if v:
-        lines += [f"Validation on a fresh sample: {v['n_runs']} runs, seed {v['seed']} (the search used seed "
-                  f"{result.search['seed']}); target {_pct(v['target'])} per failure; Wilson 95 % intervals.", "",
-                  "| failure | before | before 95 % | after | after 95 % | constrained |", "|---|---:|---|---:|---|:-:|"]
-        for name in v["before"]["failures"]:
-            b, a = v["before"]["failures"][name], v["after"]["failures"][name]
-            lines.append(f"| {name} | {b['count']} ({_pct(b['probability'])}) | {_pct(b['wilson95'][0])} - {_pct(b['wilson95'][1])} "
-                         f"| {a['count']} ({_pct(a['probability'])}) | {_pct(a['wilson95'][0])} - {_pct(a['wilson95'][1])} "
-                         f"| {'yes' if name in CONSTRAINED else ''} |")
-        lines.append(f"| mean time to target [s] | {v['before']['objective_s']:.1f} | | {v['after']['objective_s']:.1f} | | |")
-    else:
-        lines.append("No validation was run (validation runs = 0).")
-    lines += ["", "| field | before | after | searched |", "|---|---:|---:|---|"]
-    for path in result.best:
-        a, b = result.bounds[path]
-        lines.append(f"| `{path}` | {result.initial[path]:.6g} | {result.best[path]:.6g} | [{a:.4g}, {b:.4g}] |")
-    return "\n".join(lines) + "\n"
-
-
-def _convergence_figure(history, path):
-    from refloat.plotting.montecarlo import _plt
-
-    plt = _plt()
-    ev = np.array([r["eval"] for r in history])
-    obj = np.array([r["objective_s"] if r["feasible"] else np.nan for r in history])
-    best = np.array([np.nan if r["best_objective_s"] is None else r["best_objective_s"] for r in history])
-    viol = np.array([r["violation"] for r in history])
-    best_viol = np.array([r["best_violation"] for r in history])
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    ax1.plot(ev, obj, ".", color="tab:gray", ms=4, label="feasible candidate")
-    ax1.step(ev, best, where="post", color="tab:blue", lw=1.8, label="best feasible")
-    ax1.set_ylabel("Mean time to target [s]")
-    ax1.legend(loc="upper right", fontsize=8)
-    ax2.plot(ev, viol, ".", color="tab:gray", ms=4, label="candidate")
-    ax2.step(ev, best_viol, where="post", color="tab:red", lw=1.8, label="best candidate")
-    ax2.set_ylabel("Constraint violation [-]")
-    ax2.set_xlabel("Evaluation")
-    ax2.set_yscale("symlog", linthresh=1e-2)
-    ax2.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-
-
-def _check_out(out):
-    out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise RefloatError(f"--out {out}: exists and is not an empty folder; choose another --out or remove it")
-    return out
-
-
-def write_outputs(result, out, command=None):
-    """Write the tuned scenario, risk table, convergence plot and manifest into ``out``.
-
-    Everything is written into a temporary folder next to ``out`` and renamed at the end,
-    so ``out`` is either complete or absent. An existing non-empty ``out`` is refused.
-
-    Returns
-    -------
-    dict
-        ``{kind: path}`` of the files written.
-    """
-    import tomli_w
-
-    from refloat import __version__
-    from refloat.scenario.schema import load_scenario, scenario_hash
-
-    out = _check_out(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        names = {"scenario": "tuned.toml", "risk_md": "risk.md", "risk_json": "risk.json",
-                 "convergence_png": "convergence.png", "convergence_csv": "convergence.csv", "manifest": "manifest.json"}
-        header = (f"# {result.tuned.name}: written by refloat tune {__version__}; tuned fields are explicit\n"
-                  + "".join(f"# {p} = {result.best[p]:.6g} (was {result.initial[p]:.6g})\n" for p in result.best))
-        atomic_write_text(tmp / names["scenario"], header + tomli_w.dumps(result.tuned.to_toml_dict()))
-        reloaded = load_scenario(tmp / names["scenario"])  # complete and valid, or this raises
-        if resolved_values(reloaded, result.best) != {p: float(v) for p, v in result.best.items()}:
-            raise RefloatError(f"{names['scenario']}: the written scenario does not resolve to the tuned values")
-        title = f"# refloat tune: {result.scenario.name} ({result.scenario.mode} mode)\n\n"
-        atomic_write_text(tmp / names["risk_md"], title + risk_table_markdown(result))
-        doc = {"scenario": result.scenario.name, "mode": result.scenario.mode, "constrained": list(CONSTRAINED),
-               "confidence": "Wilson score interval, 95 %", "search": result.search, "validation": result.validation,
-               "initial": result.initial, "tuned": result.best}
-        atomic_write_text(tmp / names["risk_json"], json.dumps(clean_json(doc), indent=2, allow_nan=False) + "\n")
-        lines = ["eval,elapsed_s,objective_s,violation,feasible,best_objective_s,best_violation," + ",".join(result.best)]
-        for r in result.history:
-            lines.append(",".join([str(r["eval"]), f"{r['elapsed_s']:.3f}", f"{r['objective_s']:.6g}", f"{r['violation']:.6g}",
-                                   str(r["feasible"]), "" if r["best_objective_s"] is None else f"{r['best_objective_s']:.6g}",
-                                   f"{r['best_violation']:.6g}"] + [f"{r['values'][p]:.6g}" for p in result.best]))
-        atomic_write_text(tmp / names["convergence_csv"], "\n".join(lines) + "\n")
-        _convergence_figure(result.history, tmp / names["convergence_png"])
-        manifest = {
-            "refloat": __version__, "command": command, "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "scenario": result.scenario.name, "mode": result.scenario.mode,
-            "scenario_sha256": scenario_hash(result.scenario), "tuned_sha256": scenario_hash(reloaded),
-            "optimiser": {"method": _METHODS[result.search["method"]], "constraint": "count <= allowed_failures (one-sided "
-                          "Clopper-Pearson bound at the confidence within the target), as the (allowed + 1)-th largest "
-                          "exceedance <= 0", "common_random_numbers": True},
-            "tunable": {p: {"low": result.bounds[p][0], "high": result.bounds[p][1], "scale": result.table[p].scale,
-                            "why": result.table[p].why}
-                        for p in result.best},
-            "search": {k: v for k, v in result.search.items() if k not in ("initial", "best")},
-            "validation": {k: result.validation.get(k) for k in ("n_runs", "seed", "meets_target")},
-            "elapsed_s": result.elapsed_s, "files": names,
-        }
-        atomic_write_text(tmp / names["manifest"], json.dumps(clean_json(manifest), indent=2, allow_nan=False) + "\n")
-        _check_out(out)
-        if out.exists():
-            out.rmdir()
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {k: str(out / v) for k, v in names.items()}
-
-
-_METHODS = {"cobyqa": "scipy.optimize.minimize(method='COBYQA'), restarted from the best point while a pass improves",
-            "de": "scipy.optimize.differential_evolution"}
-
-
+#: The optimisers of :func:`tune`, as the manifest names them.
+METHODS = {"cobyqa": "scipy.optimize.minimize(method='COBYQA'), restarted from the best point while a pass improves",
+           "de": "scipy.optimize.differential_evolution"}

@@ -1,0 +1,292 @@
+"""Risk of a study: failure definitions, Wilson intervals, sensitivity, the risk table.
+
+Failure definitions (``risk.json``; each with a Wilson 95 % interval):
+
+``ascent_above_limit``   ``max_ascent_rate_m_s > simulation.ascent_rate_limit_m_s``
+``pitch_above_limit``    ``max_abs_pitch_deg > simulation.pitch_limit_deg``
+``overshoot_over_limit`` ``overshoot_m > OVERSHOOT_LIMIT_M``: rose more than 0.5 m above
+                         the target (not the surface: that is ``broached``)
+``broached``             ``termination_reason == "surfaced"``: reached the surface
+``no_breakout``          ``breakout_time_s`` undefined (the hull never left the seabed)
+``re_landing``           ``termination_reason == "resettled"``
+``supply_exhausted``     ``termination_reason == "supply_exhausted"``
+``diverged``             ``termination_reason == "diverged"`` (numerical failure)
+``any_failure``          any of the above
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from refloat.studies.plan import jsonable
+
+__all__ = [
+    "OVERSHOOT_LIMIT_M",
+    "FAILURES",
+    "wilson_interval",
+    "failure_flags",
+    "failure_margins",
+    "input_columns",
+    "sensitivity",
+    "risk_block",
+    "risk_summary",
+    "clean_json",
+]
+
+#: Rise above the target depth counted as a failure (``overshoot_over_limit``) [m].
+OVERSHOOT_LIMIT_M = 0.5
+
+#: Failure names and their one-line definitions.
+FAILURES = {
+    "ascent_above_limit": "max_ascent_rate_m_s > simulation.ascent_rate_limit_m_s",
+    "pitch_above_limit": "max_abs_pitch_deg > simulation.pitch_limit_deg",
+    "overshoot_over_limit": f"overshoot_m > {OVERSHOOT_LIMIT_M} m (rose that far above the target)",
+    "broached": "termination_reason == 'surfaced' (reached the surface)",
+    "no_breakout": "breakout_time_s undefined (never left the seabed)",
+    "re_landing": "termination_reason == 'resettled'",
+    "supply_exhausted": "termination_reason == 'supply_exhausted'",
+    "diverged": "termination_reason == 'diverged' (numerical failure)",
+}
+
+
+def wilson_interval(k, n, z=1.959963984540054):
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    k : int
+        Number of failures.
+    n : int
+        Number of runs.
+    z : float
+        Normal quantile (default: 95 % two-sided).
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)``; ``(0, 1)`` when ``n == 0``.
+    """
+    if n <= 0:
+        return (0.0, 1.0)
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def failure_flags(frame, scenario):
+    """Boolean failure columns (see the module docstring for the definitions).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table.
+    scenario : refloat.scenario.schema.Scenario
+        For the limits.
+
+    Returns
+    -------
+    dict of numpy.ndarray of bool
+    """
+    sim = scenario.simulation
+    reason = frame["termination_reason"].astype(str).to_numpy()
+    ascent = frame["max_ascent_rate_m_s"].to_numpy(dtype=float)
+    pitch = frame["max_abs_pitch_deg"].to_numpy(dtype=float)
+    overshoot = frame["overshoot_m"].to_numpy(dtype=float)
+    with np.errstate(invalid="ignore"):
+        flags = {
+            "ascent_above_limit": ascent > sim.ascent_rate_limit_m_s,
+            "pitch_above_limit": pitch > sim.pitch_limit_deg,
+            "overshoot_over_limit": overshoot > OVERSHOOT_LIMIT_M,
+            "broached": reason == "surfaced",
+            "no_breakout": ~np.isfinite(frame["breakout_time_s"].to_numpy(dtype=float)),
+            "re_landing": reason == "resettled",
+            "supply_exhausted": reason == "supply_exhausted",
+            "diverged": reason == "diverged",
+        }
+    flags["any_failure"] = np.logical_or.reduce(list(flags.values()))
+    return flags
+
+
+def failure_margins(frame, scenario):
+    """Continuous margins (positive = safe) used for the sensitivity analysis.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table.
+    scenario : refloat.scenario.schema.Scenario
+        For the limits and the duration.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``{margin name: values}`` (the name carries the unit).
+    """
+    sim = scenario.simulation
+    duration = sim.duration_s
+    bt = frame["breakout_time_s"].to_numpy(dtype=float)
+    reason = frame["termination_reason"].astype(str).to_numpy()
+    return {
+        "ascent_margin_m_s": sim.ascent_rate_limit_m_s - frame["max_ascent_rate_m_s"].to_numpy(dtype=float),
+        "pitch_margin_deg": sim.pitch_limit_deg - frame["max_abs_pitch_deg"].to_numpy(dtype=float),
+        "overshoot_margin_m": OVERSHOOT_LIMIT_M - frame["overshoot_m"].to_numpy(dtype=float),
+        "not_broached": (reason != "surfaced").astype(float),
+        "breakout_margin_s": duration - np.where(np.isfinite(bt), bt, duration),
+        "no_re_landing": (reason != "resettled").astype(float),
+        "supply_left": (reason != "supply_exhausted").astype(float),
+    }
+
+
+def input_columns(frame, plan):
+    """Uncertain (sampled) and swept numeric input columns that actually vary.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table.
+    plan : refloat.studies.plan.StudyPlan
+        The study (its swept and sampled paths).
+
+    Returns
+    -------
+    list of str
+    """
+    names = list(plan.swept) + sorted(plan.active_uncertainty)
+    out = []
+    for name in dict.fromkeys(names):
+        if name in frame.columns:
+            col = frame[name]
+            if np.issubdtype(col.dtype, np.number) and col.nunique() > 1:
+                out.append(name)
+    return out
+
+
+def sensitivity(frame, plan):
+    """Spearman rank correlation of each varying input with each failure margin.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table.
+    plan : refloat.studies.plan.StudyPlan
+        The study.
+
+    Returns
+    -------
+    dict
+        ``{input: {margin: rho or None}}`` (None where a column is constant).
+    """
+    from scipy.stats import spearmanr  # scipy.stats takes ~0.3 s to import: only when a study ends
+
+    margins = failure_margins(frame, plan.scenario)
+    out = {}
+    for name in input_columns(frame, plan):
+        x = frame[name].to_numpy(dtype=float)
+        row = {}
+        for mname, m in margins.items():
+            ok = np.isfinite(x) & np.isfinite(m)
+            if ok.sum() < 3 or np.ptp(m[ok]) == 0 or np.ptp(x[ok]) == 0:
+                row[mname] = None
+                continue
+            rho = spearmanr(x[ok], m[ok]).statistic
+            row[mname] = None if not np.isfinite(rho) else float(rho)
+        out[name] = row
+    return out
+
+
+def risk_block(frame, scenario):
+    """Count, probability and Wilson 95 % interval of every failure of ``frame``.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table.
+    scenario : refloat.scenario.schema.Scenario
+        For the limits.
+
+    Returns
+    -------
+    dict
+        ``{failure: {"count", "probability", "wilson95", "definition"}}``.
+    """
+    flags = failure_flags(frame, scenario)
+    n = len(frame)
+    block = {}
+    for name, flag in flags.items():
+        k = int(np.count_nonzero(flag))
+        lo, hi = wilson_interval(k, n)
+        block[name] = {"count": k, "probability": k / n if n else None, "wilson95": [lo, hi],
+                       "definition": FAILURES.get(name, "any of the failures above")}
+    return block
+
+
+def _nan_none(v):
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def risk_summary(frame, plan):
+    """The ``risk.json`` document of a finished study.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table (one row per run, ordered by run).
+    plan : refloat.studies.plan.StudyPlan
+        The study.
+
+    Returns
+    -------
+    dict
+        JSON-able: study description, limits, failures, termination reasons,
+        sensitivity and, for a sweep, one block per point.
+    """
+    scenario = plan.scenario
+    sim = scenario.simulation
+    doc = {
+        "study": plan.describe(),
+        "n_runs": int(len(frame)),
+        "limits": {"ascent_rate_limit_m_s": sim.ascent_rate_limit_m_s, "pitch_limit_deg": sim.pitch_limit_deg,
+                   "overshoot_limit_m": OVERSHOOT_LIMIT_M},
+        "confidence": "Wilson score interval, 95 %",
+        "failures": risk_block(frame, scenario),
+        "termination_reasons": {str(k): int(v) for k, v in frame["termination_reason"].value_counts().sort_index().items()},
+        "sensitivity": sensitivity(frame, plan),
+    }
+    if plan.kind == "sweep":
+        points = []
+        medians = ("max_ascent_rate_m_s", "max_abs_pitch_deg", "time_to_target_s", "overshoot_m")
+        for gi, (a, b, overrides, _) in enumerate(plan.groups):
+            sub = frame[frame["point"] == gi]
+            points.append({"point": gi, "values": jsonable(overrides), "n_runs": int(len(sub)),
+                           "failures": risk_block(sub, plan.design(gi)),
+                           "median": {k: _nan_none(sub[k].median()) for k in medians}})
+        doc["points"] = points
+    return clean_json(doc)
+
+
+def clean_json(obj):
+    """JSON-able copy: numpy scalars as Python numbers, non-finite floats as None (for ``allow_nan=False``).
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, tuples, numbers and strings.
+
+    Returns
+    -------
+    object
+    """
+    if isinstance(obj, dict):
+        return {str(k): clean_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [clean_json(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, np.generic):
+        return clean_json(obj.item())
+    return obj

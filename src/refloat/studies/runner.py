@@ -1,0 +1,308 @@
+"""Running a study: chunks on local processes or a Dask cluster, resume, progress.
+
+Runs are simulated in **chunks** (``batch_size`` runs, one vectorised
+:func:`refloat.simulation.run_batch` call each) by :func:`run_chunk`, which an executor
+can pickle. Finished chunks go to a store (:mod:`refloat.studies.store`): a folder, from
+which a rerun of the same study resumes, or memory. At the end the chunks are collected
+into a :class:`refloat.studies.result.StudyResult`; with a folder its tables, risk
+summary, report and figures are saved there too (what ``refloat montecarlo`` writes).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+
+from refloat.control.metrics import SUMMARY_KEYS
+from refloat.control.plancheck import enforce_plan
+from refloat.errors import RefloatError
+from refloat.scenario.schema import Scenario, load_scenario
+from refloat.scenario.uncertainty import active_table, apply_values, sample_values
+from refloat.simulation import run_batch
+from refloat.studies.plan import StudyPlan, montecarlo_plan, run_seeds, set_paths
+from refloat.studies.result import StudyResult
+from refloat.studies.risk import risk_summary
+from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
+
+__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "NUMBA_DEFAULT_BATCH"]
+
+logger = logging.getLogger(__name__)
+
+#: Number of depth samples kept per run for the fan chart (at most).
+FAN_POINTS = 201
+#: Default chunk size with the numba backend: ~5-10 s of work on 2 cores, the latency of Ctrl-C.
+NUMBA_DEFAULT_BATCH = 250
+
+
+class StudyInterrupted(RefloatError):
+    """The study was interrupted; finished chunks are kept, rerun to resume."""
+
+
+def _summary_types():
+    return {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
+            for key in SUMMARY_KEYS}
+
+
+def run_chunk(task):
+    """Simulate one chunk of a study (top-level, so that executors can pickle it).
+
+    Parameters
+    ----------
+    task : dict
+        ``scenario`` (JSON dict), ``overrides``, ``sample``, ``start``, ``stop``,
+        ``seed``, ``controller``, ``point`` (or None), ``swept``, ``force``.
+
+    Returns
+    -------
+    dict
+        ``columns`` (name -> list), ``depth`` (float32 array [m], runs x FAN_POINTS at most),
+        ``time`` (list [s]), ``start``, ``stop``, ``elapsed_s``.
+
+    Raises
+    ------
+    RefloatError
+        A user error, as a plain RefloatError (a ScenarioError does not survive pickling
+        to another process).
+    """
+    try:
+        return _run_chunk(task)
+    except RefloatError as exc:
+        raise RefloatError(str(exc)) from None
+
+
+def _run_chunk(task):
+    t0 = time.perf_counter()
+    base = Scenario.model_validate(task["scenario"])
+    design = set_paths(base, task["overrides"]) if task["overrides"] else base
+    start, stop = task["start"], task["stop"]
+    seeds = run_seeds(task["seed"], start, stop)
+    n = stop - start
+    sampled = {}
+    table = active_table(design.uncertainty, design.mode, design, task["controller"])[0] if task["sample"] else {}
+    if table:
+        sampled = sample_values(table, seeds)
+        plants = [apply_values(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
+    else:
+        plants = [design] * n
+    result = run_batch(design, plants, task["controller"], seeds=seeds, force=task.get("force", False))
+    columns = {"run": list(range(start, stop)), "seed": seeds}
+    if task["point"] is not None:
+        columns["point"] = [task["point"]] * n
+        for path in task["swept"]:
+            columns[path] = [task["overrides"][path]] * n
+    for path, vals in sampled.items():
+        columns[path] = [float(v) for v in vals]
+    for key, kind in _summary_types().items():
+        vals = [s.get(key) for s in result.summaries]
+        if kind == "float":
+            vals = [math.nan if v is None else float(v) for v in vals]
+        elif kind == "bool":
+            vals = [bool(v) for v in vals]
+        else:
+            vals = [str(v) for v in vals]
+        columns[key] = vals
+    sim = result.simulation
+    depth_col = list(sim.state_names).index("depth") if hasattr(sim, "state_names") else 0
+    every = max(1, math.ceil((len(sim.time) - 1) / (FAN_POINTS - 1))) if len(sim.time) > 1 else 1
+    depth = np.ascontiguousarray(sim.states[:, ::every, depth_col], dtype=np.float32)
+    return {"columns": columns, "depth": depth, "time": [float(t) for t in sim.time[::every]],
+            "start": start, "stop": stop, "elapsed_s": time.perf_counter() - t0}
+
+
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# --- executors ---------------------------------------------------------------------------------
+
+
+class _InProcess:
+    """Runs tasks lazily in the calling process, one at a time (same interface)."""
+
+    n_workers = 1
+
+    def map_completed(self, fn, tasks):
+        for task in tasks:
+            yield fn(task)
+
+
+class _Pool:
+    def __init__(self, executor, owned, closer=None, n_workers=1):
+        self.executor, self.owned, self.closer, self.n_workers = executor, owned, closer, n_workers
+
+    def map_completed(self, fn, tasks):
+        futures = [self.executor.submit(fn, t) for t in tasks]
+        try:
+            for fut in cf.as_completed(futures):
+                try:
+                    result = fut.result()
+                except cf.BrokenExecutor:
+                    raise RefloatError("a worker process died; the finished chunks are kept: rerun the same command to resume") from None
+                yield result
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+    def close(self, interrupted=False):
+        if self.owned:
+            if interrupted:  # do not wait for running chunks: stop the processes we started
+                for proc in list(getattr(self.executor, "_processes", {}).values()):
+                    proc.terminate()
+            self.executor.shutdown(wait=not interrupted, cancel_futures=True)
+        if self.closer is not None:
+            self.closer()
+
+
+def _make_executor(executor=None, scheduler=None, workers=1):
+    if executor is not None:
+        return _Pool(executor, owned=False)
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise RefloatError(f"--scheduler needs dask.distributed; {MC_HINT}") from None
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise RefloatError(f"--scheduler {scheduler}: cannot connect ({exc.__class__.__name__}); check the address "
+                               "and that 'dask scheduler' is running") from None
+        # the threads of the cluster now
+        return _Pool(client.get_executor(), owned=False, closer=client.close, n_workers=max(1, sum(client.nthreads().values())))
+    if workers and workers > 1:
+        return _Pool(cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint), owned=True, n_workers=workers)
+    return _InProcess()
+
+
+# --- the study ---------------------------------------------------------------------------------
+
+
+def _plan_of(study, n_runs, seed, mode, controller):
+    if isinstance(study, StudyPlan):
+        given = [name for name, v in (("n_runs", n_runs), ("seed", seed), ("mode", mode), ("controller", controller))
+                 if v is not None]
+        if given:
+            raise RefloatError(f"{given[0]}: the StudyPlan already fixes it; build the plan with the value you want")
+        return study
+    scenario = study if isinstance(study, Scenario) else load_scenario(study)
+    return montecarlo_plan(scenario, 1000 if n_runs is None else n_runs,
+                           scenario.simulation.seed if seed is None else seed, mode, controller)
+
+
+def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_dir=None, figures=True,
+              batch_size=None, workers=1, executor=None, scheduler=None, progress=None, force=None):
+    """Run (or resume) a Monte Carlo study or a sweep and return its :class:`StudyResult`.
+
+    ``refloat montecarlo`` and ``refloat sweep`` are this function with ``out_dir``.
+
+    Parameters
+    ----------
+    study : refloat.scenario.schema.Scenario, str, pathlib.Path or refloat.studies.plan.StudyPlan
+        A scenario (or a packaged name or a file) whose ``[uncertainty]`` table is
+        sampled, or a plan from :func:`refloat.studies.plan.montecarlo_plan` or
+        :func:`refloat.studies.plan.sweep_plan`.
+    n_runs : int, optional
+        Number of runs (default 1000; a plan fixes its own).
+    seed : int, optional
+        Root seed (default ``simulation.seed`` of the scenario; a plan fixes its own).
+    mode : str, optional
+        ``"paper"`` or ``"physical"``, overriding the scenario's mode.
+    controller : str, optional
+        Controller kind overriding ``controller.type``.
+    out_dir : str or pathlib.Path, optional
+        Study folder: each chunk is written to ``out_dir/chunks`` as it finishes (a rerun
+        of the same study resumes from them), and at the end the files of
+        :meth:`StudyResult.save`. None: everything stays in memory.
+    figures : bool
+        With ``out_dir``: also write the PNG figures (needs matplotlib).
+    batch_size : int, optional
+        Runs per chunk (one vectorised solver call each); default
+        ``min(1000, ceil(N / workers))`` with the local workers or the cluster's threads
+        (``min(NUMBA_DEFAULT_BATCH, ...)`` with ``simulation.backend = "numba"``, whose
+        chunks cannot be interrupted midway). Does not change the results.
+    workers : int
+        Local worker processes when neither ``executor`` nor ``scheduler`` is given
+        (1 = in this process).
+    executor : concurrent.futures.Executor, optional
+        Where chunks run (e.g. ``distributed.Client(...).get_executor()``).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``).
+    progress : callable, optional
+        ``progress(runs_done, n_runs)``.
+    force : bool, optional
+        Run even when a design's plan check refuses it (default: the plan's ``force``,
+        False for a scenario).
+
+    Returns
+    -------
+    StudyResult
+
+    Raises
+    ------
+    RefloatError
+        Bad arguments, foreign or corrupt chunk files; ``refloat.control.plancheck.PlanError``
+        when a design's plan check refuses it and ``force`` is not set.
+    StudyInterrupted
+        On Ctrl-C (finished chunks stay in ``out_dir``).
+    """
+    require_tables()
+    plan = _plan_of(study, n_runs, seed, mode, controller)
+    if force is not None:
+        plan.force = bool(force)
+    if batch_size is not None and int(batch_size) < 1:
+        raise RefloatError(f"--batch-size: must be at least 1 (got {batch_size})")
+    t0 = time.perf_counter()
+    for gi in range(len(plan.groups)):  # every design's plan check, before anything is written
+        enforce_plan(plan.design(gi), plan.force)
+    store = (ChunkStore(out_dir, plan) if out_dir is not None else MemoryStore(plan)).open(plan.describe())
+    done = store.done()
+    reused = sum(b - a for a, b, _ in done)
+    pool = _make_executor(executor, scheduler, max(1, int(workers or 1))) if reused < plan.n_runs else _InProcess()
+    n_workers = max(1, int(workers or 1), pool.n_workers)
+    if batch_size is None:
+        # a compiled kernel cannot be interrupted: Ctrl-C waits for the chunk in flight (and
+        # loses it), so numba chunks stay near 5-10 s of work; the numpy engine gains from
+        # larger batches (its per-step overhead is shared)
+        cap = NUMBA_DEFAULT_BATCH if plan.scenario.simulation.backend == "numba" else 1000
+        batch_size = min(cap, max(1, math.ceil(plan.n_runs / n_workers)))
+    scenario_json = plan.scenario.model_dump(mode="json")
+    payloads = [{"scenario": scenario_json, "overrides": plan.groups[gi][2], "sample": plan.groups[gi][3], "start": a,
+                 "stop": b, "seed": plan.seed, "controller": plan.controller, "point": gi if plan.kind == "sweep" else None,
+                 "swept": plan.swept, "force": plan.force}
+                for gi, a, b in missing_ranges(plan.groups, done, int(batch_size))]
+    runs_done = reused
+    if progress is not None:
+        progress(runs_done, plan.n_runs)
+    computed = 0
+    interrupted = False
+    try:
+        for chunk in pool.map_completed(run_chunk, payloads):
+            store.write(chunk)
+            n = chunk["stop"] - chunk["start"]
+            computed += n
+            runs_done += n
+            logger.info("runs %d-%d done in %.2f s", chunk["start"], chunk["stop"] - 1, chunk["elapsed_s"])
+            if progress is not None:
+                progress(runs_done, plan.n_runs)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise StudyInterrupted(f"interrupted after {runs_done} of {plan.n_runs} runs; rerun the same command to resume") from None
+    finally:
+        if hasattr(pool, "close"):
+            pool.close(interrupted)
+    elapsed_compute = time.perf_counter() - t0
+    frame, depth, time_s = store.collect()
+    risk = risk_summary(frame, plan)
+    risk["timing"] = {"elapsed_s": elapsed_compute, "runs_computed": computed, "runs_reused": reused,
+                      "runs_per_s": computed / elapsed_compute if computed and elapsed_compute > 0 else None}
+    result = StudyResult(plan, frame, depth, time_s, risk, computed=computed, reused=reused,
+                         elapsed_s=time.perf_counter() - t0)
+    if out_dir is not None:
+        result.save(Path(out_dir), figures=figures)
+        result.elapsed_s = time.perf_counter() - t0
+    return result

@@ -1,0 +1,152 @@
+"""What ``refloat tune`` writes: the tuned scenario, the before/after risk table, the convergence record.
+
+The search itself is :mod:`refloat.studies.tuning`; this module turns its
+:class:`refloat.studies.tuning.TuneResult` into files (each written atomically, the folder
+renamed into place at the end).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import tomli_w
+
+from refloat._io import atomic_write_text, save_figure
+from refloat.errors import RefloatError
+from refloat.plotting.tuning import convergence_figure
+from refloat.scenario.schema import load_scenario, scenario_hash
+from refloat.studies.risk import clean_json
+from refloat.studies.tuning import CONSTRAINED, METHODS, resolved_values
+
+__all__ = ["risk_table_markdown", "check_out_dir", "write_outputs"]
+
+
+def _pct(x):
+    return f"{100 * x:.2f} %"
+
+
+def risk_table_markdown(result):
+    """Before/after risk table (markdown) of a :class:`refloat.studies.tuning.TuneResult`.
+
+    Parameters
+    ----------
+    result : refloat.studies.tuning.TuneResult
+
+    Returns
+    -------
+    str
+    """
+    v = result.validation
+    lines = []
+    if v:
+        lines += [f"Validation on a fresh sample: {v['n_runs']} runs, seed {v['seed']} (the search used seed "
+                  f"{result.search['seed']}); target {_pct(v['target'])} per failure; Wilson 95 % intervals.", "",
+                  "| failure | before | before 95 % | after | after 95 % | constrained |", "|---|---:|---|---:|---|:-:|"]
+        for name in v["before"]["failures"]:
+            b, a = v["before"]["failures"][name], v["after"]["failures"][name]
+            lines.append(f"| {name} | {b['count']} ({_pct(b['probability'])}) | {_pct(b['wilson95'][0])} - {_pct(b['wilson95'][1])} "
+                         f"| {a['count']} ({_pct(a['probability'])}) | {_pct(a['wilson95'][0])} - {_pct(a['wilson95'][1])} "
+                         f"| {'yes' if name in CONSTRAINED else ''} |")
+        lines.append(f"| mean time to target [s] | {v['before']['objective_s']:.1f} | | {v['after']['objective_s']:.1f} | | |")
+    else:
+        lines.append("No validation was run (validation runs = 0).")
+    lines += ["", "| field | before | after | searched |", "|---|---:|---:|---|"]
+    for path in result.best:
+        a, b = result.bounds[path]
+        lines.append(f"| `{path}` | {result.initial[path]:.6g} | {result.best[path]:.6g} | [{a:.4g}, {b:.4g}] |")
+    return "\n".join(lines) + "\n"
+
+
+def check_out_dir(out):
+    """Refuse an ``--out`` that exists and is not an empty folder (one line naming the fix).
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The output folder.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise RefloatError(f"--out {out}: exists and is not an empty folder; choose another --out or remove it")
+    return out
+
+
+def write_outputs(result, out, command=None):
+    """Write the tuned scenario, risk table, convergence plot and manifest into ``out``.
+
+    Everything is written into a temporary folder next to ``out`` and renamed at the end,
+    so ``out`` is either complete or absent. An existing non-empty ``out`` is refused.
+
+    Parameters
+    ----------
+    result : refloat.studies.tuning.TuneResult
+        What :func:`refloat.studies.tuning.tune` found.
+    out : str or pathlib.Path
+        The output folder (absent or empty).
+    command : str, optional
+        The command line, recorded in the manifest.
+
+    Returns
+    -------
+    dict
+        ``{kind: path}`` of the files written.
+    """
+    version = importlib.metadata.version("refloat")
+    out = check_out_dir(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        names = {"scenario": "tuned.toml", "risk_md": "risk.md", "risk_json": "risk.json",
+                 "convergence_png": "convergence.png", "convergence_csv": "convergence.csv", "manifest": "manifest.json"}
+        header = (f"# {result.tuned.name}: written by refloat tune {version}; tuned fields are explicit\n"
+                  + "".join(f"# {p} = {result.best[p]:.6g} (was {result.initial[p]:.6g})\n" for p in result.best))
+        atomic_write_text(tmp / names["scenario"], header + tomli_w.dumps(result.tuned.to_toml_dict()))
+        reloaded = load_scenario(tmp / names["scenario"])  # complete and valid, or this raises
+        if resolved_values(reloaded, result.best) != {p: float(v) for p, v in result.best.items()}:
+            raise RefloatError(f"{names['scenario']}: the written scenario does not resolve to the tuned values")
+        title = f"# refloat tune: {result.scenario.name} ({result.scenario.mode} mode)\n\n"
+        atomic_write_text(tmp / names["risk_md"], title + risk_table_markdown(result))
+        doc = {"scenario": result.scenario.name, "mode": result.scenario.mode, "constrained": list(CONSTRAINED),
+               "confidence": "Wilson score interval, 95 %", "search": result.search, "validation": result.validation,
+               "initial": result.initial, "tuned": result.best}
+        atomic_write_text(tmp / names["risk_json"], json.dumps(clean_json(doc), indent=2, allow_nan=False) + "\n")
+        lines = ["eval,elapsed_s,objective_s,violation,feasible,best_objective_s,best_violation," + ",".join(result.best)]
+        for r in result.history:
+            lines.append(",".join([str(r["eval"]), f"{r['elapsed_s']:.3f}", f"{r['objective_s']:.6g}", f"{r['violation']:.6g}",
+                                   str(r["feasible"]), "" if r["best_objective_s"] is None else f"{r['best_objective_s']:.6g}",
+                                   f"{r['best_violation']:.6g}"] + [f"{r['values'][p]:.6g}" for p in result.best]))
+        atomic_write_text(tmp / names["convergence_csv"], "\n".join(lines) + "\n")
+        save_figure(convergence_figure(result.history), tmp / names["convergence_png"], dpi=110)
+        manifest = {
+            "refloat": version, "command": command, "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "scenario": result.scenario.name, "mode": result.scenario.mode,
+            "scenario_sha256": scenario_hash(result.scenario), "tuned_sha256": scenario_hash(reloaded),
+            "optimiser": {"method": METHODS[result.search["method"]], "constraint": "count <= allowed_failures (one-sided "
+                          "Clopper-Pearson bound at the confidence within the target), as the (allowed + 1)-th largest "
+                          "exceedance <= 0", "common_random_numbers": True},
+            "tunable": {p: {"low": result.bounds[p][0], "high": result.bounds[p][1], "scale": result.table[p].scale,
+                            "why": result.table[p].why}
+                        for p in result.best},
+            "search": {k: v for k, v in result.search.items() if k not in ("initial", "best")},
+            "validation": {k: result.validation.get(k) for k in ("n_runs", "seed", "meets_target")},
+            "elapsed_s": result.elapsed_s, "files": names,
+        }
+        atomic_write_text(tmp / names["manifest"], json.dumps(clean_json(manifest), indent=2, allow_nan=False) + "\n")
+        check_out_dir(out)
+        if out.exists():
+            out.rmdir()
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {k: str(out / v) for k, v in names.items()}
