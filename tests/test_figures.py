@@ -23,7 +23,11 @@ def drawn(monkeypatch):
     real = matplotlib.figure.Figure.savefig
 
     def savefig(self, fname, *args, **kwargs):
-        figures[str(getattr(fname, "name", fname)).rsplit("/", 1)[-1]] = self
+        name = str(getattr(fname, "name", fname)).rsplit("/", 1)[-1]
+        if name.startswith("."):  # refloat._io's temporary file ".<stem>.<random><suffix>", renamed to <stem><suffix>
+            parts = name[1:].split(".")
+            name = ".".join(parts[:-2]) + "." + parts[-1]
+        figures[name] = self
         return real(self, fname, *args, **kwargs)
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
@@ -142,3 +146,19 @@ def test_fig05_and_fig07_labels_stay_inside(tmp_path, drawn, paper_scenario):
         for t in names:
             ext = t.get_window_extent(renderer)
             assert ax.bbox.x0 - 0.5 <= ext.x0 and ext.x1 <= ax.bbox.x1 + 0.5, t.get_text()
+
+
+def test_fis_surface_command_saves_the_figure(tmp_path, drawn):
+    from click.testing import CliRunner
+
+    from refloat.apps.cli import main
+    from refloat.fuzzy import paper_supervisor, write_fis
+
+    src = tmp_path / "sup.fis"
+    write_fis(paper_supervisor(), src)
+    out = tmp_path / "surface.png"
+    res = CliRunner().invoke(main, ["fis", "surface", str(src), "--out", str(out), "--inputs", "1", "0"])
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not list(tmp_path.glob(".*"))  # renamed into place
+    ax = drawn["surface.png"].axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("w", "ze")  # the inputs in the order asked for

@@ -106,7 +106,7 @@ def test_constraint_is_the_count_rule(monkeypatch):
         class Fake:
             summaries = frame.to_dict("records")
 
-        monkeypatch.setattr("refloat.simulation.run_batch", lambda *a, **k: Fake)
+        monkeypatch.setattr(tm, "run_batch", lambda *a, **k: Fake)
         for allowed in range(4):
             ev = tm.evaluate(scen, crn, None, allowed=allowed)
             assert ev["counts"]["ascent_above_limit"] == n_fail
