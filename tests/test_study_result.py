@@ -12,7 +12,7 @@ pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
 
 from refloat.errors import RefloatError  # noqa: E402
-from refloat.scenario.schema import _parse, packaged_text  # noqa: E402
+from refloat.scenario import Scenario, packaged_text  # noqa: E402
 from refloat.studies.plan import montecarlo_plan, sweep_plan  # noqa: E402
 from refloat.studies.result import StudyResult  # noqa: E402
 from refloat.studies.risk import wilson_interval  # noqa: E402
@@ -28,7 +28,7 @@ def _scenario(duration=150.0):
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["simulation"]["duration_s"] = duration  # breakout at ~100 s, then the runs differ in ascent and pitch
     data["uncertainty"] = TABLE
-    return _parse(data, "velayudhan2018-250m")
+    return Scenario.from_dict(data, "velayudhan2018-250m")
 
 
 @pytest.fixture(scope="module")

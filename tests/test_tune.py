@@ -24,7 +24,7 @@ from refloat.apps.cli import main  # noqa: E402
 from refloat.studies.plan import montecarlo_plan  # noqa: E402
 from refloat.studies.risk import failure_flags  # noqa: E402
 from refloat.studies.runner import run_study  # noqa: E402
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 from refloat.studies.tuning import (  # noqa: E402
     CONSTRAINED,
     TUNABLE,
@@ -132,7 +132,7 @@ def test_crn_sample_is_the_montecarlo_sample():
     scen = _short()
     crn = crn_sample(scen, 5, 11)
     from refloat.studies.plan import run_seeds
-    from refloat.scenario.uncertainty import active_table, sample_values
+    from refloat.studies.sampling import active_table, sample_values
 
     assert crn.seeds == run_seeds(11, 0, 5)
     expect = sample_values(active_table(scen.uncertainty, "physical")[0], crn.seeds)

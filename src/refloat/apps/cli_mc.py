@@ -48,7 +48,7 @@ def _common(f):
 
 def _load(scenario, backend, mode=None):
     """The scenario with --backend and --mode applied and validated (a --mode problem is put on --mode)."""
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     overrides = {"simulation": {"backend": backend}} if backend else {}
     base = load_scenario(scenario, overrides or None)

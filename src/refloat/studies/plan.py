@@ -33,12 +33,11 @@ import json
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import ValidationError
 
-from refloat.errors import RefloatError, ScenarioError
+from refloat.errors import RefloatError
 from refloat.models.modes import ignored_reason, used_in
-from refloat.scenario.schema import Scenario, _problems, scenario_hash, with_mode
-from refloat.scenario.uncertainty import _all_leaf_paths, active_table, numeric_paths
+from refloat.scenario import Scenario, leaf_paths, numeric_paths, scenario_hash, with_mode
+from refloat.studies.sampling import active_table, sweep_design
 
 __all__ = [
     "StudyPlan",
@@ -46,7 +45,6 @@ __all__ = [
     "sweep_plan",
     "parse_set",
     "run_seeds",
-    "set_paths",
     "STUDY_FORMAT",
 ]
 
@@ -129,7 +127,7 @@ class StudyPlan:
     def design(self, group):
         """The scenario of group ``group`` (a sweep point's lift plan; the base scenario otherwise)."""
         overrides = self.groups[group][2]
-        return set_paths(self.scenario, overrides) if overrides else self.scenario
+        return sweep_design(self.scenario, overrides) if overrides else self.scenario
 
     def describe(self):
         """Small JSON-able description (for ``study.json`` and ``risk.json``)."""
@@ -195,7 +193,7 @@ def check_counts(n_runs, seed):
 
 
 def _field_kind(path):
-    kinds = numeric_paths(include_forbidden=True)
+    kinds = numeric_paths(Scenario, include_forbidden=True)
     return kinds[path][0] if path in kinds else None
 
 
@@ -224,7 +222,7 @@ def parse_set(spec):
         raise RefloatError(f"--set {spec}: expected path=v1,v2,... (e.g. --set bags.count=5,6,7)")
     path, _, text = spec.partition("=")
     path = path.strip()
-    valid = sorted(_all_leaf_paths() - {"uncertainty"})
+    valid = sorted(leaf_paths(Scenario) - {"uncertainty"})
     if path not in valid:
         close = difflib.get_close_matches(path, valid, n=1, cutoff=0.6)
         hint = f"did you mean '{close[0]}'?" if close else "see 'refloat scenarios show' for the field names"
@@ -246,38 +244,6 @@ def parse_set(spec):
                 raise RefloatError(f"--set {path}: '{tok}' is not a number") from None
         values.append(val)
     return path, values
-
-
-def set_paths(scenario, values):
-    """``scenario`` with the dotted-path ``values`` set (a sweep point), re-validated.
-
-    Parameters
-    ----------
-    scenario : refloat.scenario.schema.Scenario
-    values : dict
-        ``{dotted_path: value}``.
-
-    Returns
-    -------
-    refloat.scenario.schema.Scenario
-
-    Raises
-    ------
-    refloat.errors.ScenarioError
-        One line per problem, naming the sweep point.
-    """
-    data = scenario.model_dump()
-    for path, value in values.items():
-        node = data
-        parts = path.split(".")
-        for part in parts[:-1]:
-            node = node[part]
-        node[parts[-1]] = value
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        shown = ", ".join(f"{p}={v}" for p, v in values.items())
-        raise ScenarioError([f"{p} (sweep point {shown})" for p in _problems(exc)], scenario.name) from None
 
 
 def _refuse_ignored(paths, designs, mode, controller):
@@ -329,7 +295,7 @@ def sweep_plan(scenario, sets, runs_per_point=0, seed=0, mode=None, controller=N
     per = max(1, int(runs_per_point))
     points = [dict(zip(paths, combo)) for combo in itertools.product(*[v for _, v in pairs])]
     check_counts(len(points) * per, seed)
-    designs = [set_paths(scenario, point) for point in points]  # validate every point before anything runs
+    designs = [sweep_design(scenario, point) for point in points]  # validate every point before anything runs
     _refuse_ignored(paths, designs, scenario.mode, controller)
     groups = [(k * per, (k + 1) * per, point, runs_per_point > 0) for k, point in enumerate(points)]
     return StudyPlan("sweep", scenario, len(points) * per, int(seed), controller, groups, paths)

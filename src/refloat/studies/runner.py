@@ -22,12 +22,12 @@ import numpy as np
 from refloat.control.metrics import SUMMARY_KEYS
 from refloat.control.plancheck import enforce_plan
 from refloat.errors import RefloatError
-from refloat.scenario.schema import Scenario, load_scenario
-from refloat.scenario.uncertainty import active_table, apply_values, sample_values
+from refloat.scenario import Scenario, load_scenario
 from refloat.simulation import run_batch
-from refloat.studies.plan import StudyPlan, montecarlo_plan, run_seeds, set_paths
+from refloat.studies.plan import StudyPlan, montecarlo_plan, run_seeds
 from refloat.studies.result import StudyResult
 from refloat.studies.risk import risk_summary
+from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
 
 __all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "NUMBA_DEFAULT_BATCH"]
@@ -79,7 +79,7 @@ def run_chunk(task):
 def _run_chunk(task):
     t0 = time.perf_counter()
     base = Scenario.model_validate(task["scenario"])
-    design = set_paths(base, task["overrides"]) if task["overrides"] else base
+    design = sweep_design(base, task["overrides"]) if task["overrides"] else base
     start, stop = task["start"], task["stop"]
     seeds = run_seeds(task["seed"], start, stop)
     n = stop - start
@@ -87,7 +87,7 @@ def _run_chunk(task):
     table = active_table(design.uncertainty, design.mode, design, task["controller"])[0] if task["sample"] else {}
     if table:
         sampled = sample_values(table, seeds)
-        plants = [apply_values(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
+        plants = [run_plant(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
     else:
         plants = [design] * n
     result = run_batch(design, plants, task["controller"], seeds=seeds, force=task.get("force", False))

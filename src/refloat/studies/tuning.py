@@ -55,17 +55,16 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import ValidationError
 
 from refloat.control.design import resolve
 from refloat.control.metrics import SUMMARY_KEYS
-from refloat.errors import RefloatError, ScenarioError
+from refloat.errors import RefloatError
 from refloat.models.physical import controller_scenario
-from refloat.scenario.schema import Scenario, _problems, with_mode
-from refloat.scenario.uncertainty import active_table, apply_values, sample_values
+from refloat.scenario import with_mode
 from refloat.simulation import run_batch
 from refloat.studies.plan import run_seeds
 from refloat.studies.risk import OVERSHOOT_LIMIT_M, failure_flags, wilson_interval
+from refloat.studies.sampling import active_table, run_plant, sample_values
 
 __all__ = [
     "Knob",
@@ -271,18 +270,8 @@ def apply_gains(scenario, values):
     refloat.scenario.schema.Scenario
         Re-validated.
     """
-    data = scenario.model_dump()
-    for path, value in values.items():
-        target = _PHYSICAL_OVERRIDE[path] if scenario.mode == "physical" else path
-        node = data
-        parts = target.split(".")
-        for part in parts[:-1]:
-            node = node[part]
-        node[parts[-1]] = float(value)
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(_problems(exc), scenario.name) from None
+    physical = scenario.mode == "physical"
+    return scenario.with_values({_PHYSICAL_OVERRIDE[p] if physical else p: float(v) for p, v in values.items()})
 
 
 # --- common random numbers and one evaluation -----------------------------------------------------
@@ -309,12 +298,12 @@ def crn_sample(scenario, n_runs, seed):
     """Sample ``n_runs`` plants of ``scenario`` over its ``[uncertainty]`` table.
 
     The same seeds and samples as runs ``0 ... n_runs-1`` of a Monte Carlo study with root
-    ``seed`` (:func:`refloat.studies.plan.run_seeds`, :func:`refloat.scenario.uncertainty.sample_values`).
+    ``seed`` (:func:`refloat.studies.plan.run_seeds`, :func:`refloat.studies.sampling.sample_values`).
     """
     seeds = run_seeds(seed, 0, n_runs)
     table = active_table(scenario.uncertainty, scenario.mode)[0]
     sampled = sample_values(table, seeds) if table else {}
-    plants = [apply_values(scenario, {p: v[j] for p, v in sampled.items()}, run=j) for j in range(n_runs)]
+    plants = [run_plant(scenario, {p: v[j] for p, v in sampled.items()}, run=j) for j in range(n_runs)]
     return CrnSample(int(seed), seeds, plants, sampled)
 
 

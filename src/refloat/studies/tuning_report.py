@@ -20,7 +20,7 @@ import tomli_w
 from refloat._io import atomic_write_text, save_figure
 from refloat.errors import RefloatError
 from refloat.plotting.tuning import convergence_figure
-from refloat.scenario.schema import load_scenario, scenario_hash
+from refloat.scenario import load_scenario, scenario_hash
 from refloat.studies.risk import clean_json
 from refloat.studies.tuning import CONSTRAINED, METHODS, resolved_values
 
