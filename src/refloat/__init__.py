@@ -38,10 +38,10 @@ def __getattr__(name):
         from refloat.simulation import Simulation as value
     elif name == "Result":
         from refloat.result import Result as value
-    elif name in ("run_study", "StudyResult"):
-        from refloat.studies import montecarlo
-
-        value = getattr(montecarlo, name)
+    elif name == "run_study":
+        from refloat.studies.runner import run_study as value
+    elif name == "StudyResult":
+        from refloat.studies.result import StudyResult as value
     elif name == "fuzzy":
         import refloat.fuzzy as value
     else:
