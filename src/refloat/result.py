@@ -657,18 +657,22 @@ class Result:
             fig = axes[0].figure
         time = self.time
         end = np.asarray(self.run_result.simulation.end_time, dtype=float)
+        shared = len(names) > 1 and len({id(a) for a in axes}) == 1  # several names on one Axes
         for name, axis in zip(names, axes):
             label = self._series[name][0]
             for i in range(self.n_runs):
                 keep = time <= end[i] + 1e-9
-                run_label = f"run {i} (seed {self.seeds[i]})" if self.n_runs > 1 else None
-                text = label if axis is axes[0] and len(set(map(id, axes))) == 1 and len(names) > 1 else run_label
-                axis.plot(time[keep], self.series(name, i)[keep], lw=1.2, label=text)
-            axis.set_ylabel(label if len(set(map(id, axes))) > 1 or len(names) == 1 else "value")
+                parts = ([label] if shared else []) + ([f"run {i} (seed {self.seeds[i]})"] if self.n_runs > 1 else [])
+                axis.plot(time[keep], self.series(name, i)[keep], lw=1.2, label=", ".join(parts) or None)
+            if not shared:
+                axis.set_ylabel(label)
             axis.grid(alpha=0.3)
+        if shared:
+            axes[0].set_ylabel("; ".join(self._series[name][0] for name in names))
         axes[-1].set_xlabel("time [s]")
-        if self.n_runs > 1 or (len(names) > 1 and len(set(map(id, axes))) == 1):
-            axes[0].legend(fontsize=8)
+        for axis in dict.fromkeys(axes):
+            if axis.get_legend_handles_labels()[1]:
+                axis.legend(fontsize=8)
         axes[0].set_title(f"{self.scenario.name}: {self.scenario.mode} mode, {self.controller} controller", fontsize=10)
         return fig
 

@@ -226,13 +226,13 @@ def _check_controller(controller):
             hint = f"did you mean '{close[0]}'? " if close else ""
             raise RefloatError(f"controller: unknown controller {controller!r}; {hint}choose one of "
                                f"{', '.join(CONTROLLER_TYPES)}, None (the scenario's controller.type) or a "
-                               "Controller object (reset, step, sample_time)")
+                               "Controller object (sample_time, reset, step)")
         return controller
     missing = [name for name in ("reset", "step", "sample_time") if not hasattr(controller, name)]
     if missing:
         raise TypeError(f"controller: a {type(controller).__name__} is not a Controller (it lacks "
                         f"{', '.join(missing)}); give a kind name such as 'supervisor', or an object with "
-                        "reset(), step(t, measurement) -> command and sample_time")
+                        "sample_time, reset(n_runs) and step(t, measurement) -> command")
     return controller
 
 
@@ -272,9 +272,11 @@ class Simulation:
         (loaded with :func:`refloat.load_scenario`).
     controller : str or Controller, optional
         None: the scenario's ``controller.type``; a kind (``"supervisor"``, ``"smc"``,
-        ``"pid"``, ``"uncontrolled"``); or an object with ``reset()``,
-        ``step(t, measurement) -> command`` and ``sample_time`` [s], run by the slower
-        Python loop over the compiled plant.
+        ``"pid"``, ``"uncontrolled"``); or an object with ``sample_time`` [s],
+        ``reset(n_runs)`` and ``step(t, measurement) -> command`` (the protocol of
+        :mod:`refloat.control.protocol`: a dict of measurement arrays in, an ``(n_runs, 2)``
+        command of inflow [m^3/s] and purge opening [-] out), run by the slower Python loop
+        over the compiled plant.
     mode : {"paper", "physical"}, optional
         Model to run; None: the scenario's ``mode``.
     force : bool
