@@ -108,10 +108,11 @@ def test_save_refuses_an_earlier_result_unless_asked(result, tmp_path):
 
 
 def test_save_writes_the_chosen_run_of_a_batch_with_its_seed(short, tmp_path):
-    ctrl = ConstantInflow(0.05)
-    batch = refloat.Simulation(short, controller=ctrl).run(n_runs=2, seeds=[11, 12])
+    batch = refloat.Simulation(short).run(n_runs=2, seeds=[11, 12])
     out = batch.save(tmp_path / "second", run=1, figures=False)
     assert json.loads((out / "manifest.json").read_text())["seed"] == 12
+    with open(out / "timeseries.csv", newline="") as f:
+        assert len(list(csv.reader(f))) == len(batch.time) + 1  # header + the run's rows
     with pytest.raises(RefloatError, match="run: 2 is not a run"):
         batch.save(tmp_path / "third", run=2)
     assert not (tmp_path / "third").exists()
