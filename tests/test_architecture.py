@@ -14,6 +14,7 @@ How imports become edges of the module graph (each edge runs when the importing 
   on the way that does not contain the importer (a module's own packages are already being
   imported when it runs, so they are not edges; without that rule every module of a package
   whose ``__init__`` imports it would be a cycle).
+* ``importlib.import_module("a.b")`` with a constant name counts as ``import a.b``.
 * Imports under ``if TYPE_CHECKING:`` never run and are left out.
 """
 
@@ -74,7 +75,19 @@ def _import_nodes(tree):
             continue
         if isinstance(node, (ast.Import, ast.ImportFrom)):
             yield node
+        elif _dynamic_import(node):  # import_module("refloat.x") imports as surely as "import refloat.x"
+            yield ast.copy_location(ast.Import(names=[ast.alias(name=node.args[0].value)]), node)
         stack.extend(ast.iter_child_nodes(node))
+
+
+def _dynamic_import(node):
+    """``importlib.import_module("<name>")`` or ``__import__("<name>")`` with a constant name."""
+    if not (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)):
+        return False
+    func = node.func
+    name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", None)
+    return name in ("import_module", "__import__")
 
 
 def _targets(importer, node):
@@ -128,6 +141,9 @@ def test_the_import_graph_is_read_correctly():
     assert graph.has_edge("refloat.fuzzy", "refloat.fuzzy.system")  # fuzzy/__init__ re-exports
     # importing a module of another package runs that package's __init__ first
     assert graph.has_edge("refloat.apps.cli", "refloat.fuzzy")
+    # a dynamic import with a constant name is an edge
+    planted = ast.parse("import importlib\ndef f():\n    return importlib.import_module('refloat.simulation')\n")
+    assert sorted(n.names[0].name for n in _import_nodes(planted)) == ["importlib", "refloat.simulation"]
     # a module's own package is no edge (it is being imported already)
     assert not graph.has_edge("refloat.fuzzy.system", "refloat.fuzzy")
     assert graph.has_edge("refloat.fuzzy.system", "refloat.fuzzy._kernels")  # from . import _kernels
