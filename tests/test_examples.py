@@ -69,3 +69,13 @@ def test_the_readme_api_example_does_what_its_comments_say(tmp_path, monkeypatch
     out = tmp_path / "results" / "api-example"
     manifest = json.loads((out / "manifest.json").read_text())
     assert set(manifest["files"]) >= {"timeseries.csv", "summary.json", "scenario.toml", "figures/fig09_height.png"}
+
+
+def test_the_controller_example_of_docs_api_fills_as_its_comment_says(tmp_path, monkeypatch):
+    line, code = next((n, c) for n, c in python_blocks("docs/api.md") if "class Fill" in c)
+    ns = run_block("docs/api.md", line, code, tmp_path, monkeypatch)
+    result = ns["result"]
+    assert result.controller == "Fill" and result.termination_reason == "end_time"
+    # on the seabed the whole time, so the volume is the integral of the constant inflow: 0.05 m^3/s x t
+    assert result.attached.min() == 1.0
+    assert result.gas_volume_m3 == pytest.approx(0.05 * result.time, rel=1e-12, abs=1e-12)
