@@ -176,3 +176,17 @@ def test_simulation_takes_a_name_and_applies_the_mode(short):
     sim = refloat.Simulation("velayudhan2018-250m", mode="physical")
     assert sim.scenario.mode == "physical" and sim.scenario.name == "velayudhan2018-250m"
     assert refloat.Simulation(short).scenario is short
+
+
+def test_physical_mode_names_each_bag_and_its_runs_differ_by_seed_only(short):
+    res = refloat.Simulation(short, mode="physical").run(n_runs=3, seeds=[1, 2, 1])
+    n_bags = short.bags.count
+    per_bag = [f"gas_mass_bag{j}_kg" for j in range(1, n_bags + 1)]
+    assert set(per_bag) | {f"valve_opening_bag{j}" for j in range(1, n_bags + 1)} <= set(res.names)
+    assert {"supply_gas_kg", "gas_injected_kg", "breakout_progress", "surge_velocity_m_s"} <= set(res.names)
+    # the summary's gas in the bags (from the final state) is the sum of the per-bag series
+    for i, row in enumerate(res.summary):
+        assert row["gas_in_bags_kg"] == pytest.approx(sum(res.series(n, i)[-1] for n in per_bag), rel=1e-12)
+    # the seeds drive the sensor noise the supervisor reads: the same seed gives the same run
+    np.testing.assert_array_equal(res.fuzzy_u[0], res.fuzzy_u[2])
+    assert np.abs(res.fuzzy_u[0] - res.fuzzy_u[1]).max() > 0.0
