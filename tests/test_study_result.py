@@ -120,3 +120,16 @@ def test_run_study_takes_a_scenario_file_or_a_plan(tmp_path):
         run_study(sweep, 3)
     with pytest.raises(TypeError):
         run_study(sweep, outdir=tmp_path)  # unknown keywords are refused
+
+
+def test_the_python_example_of_docs_montecarlo_runs_as_written(tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "montecarlo.md").read_text(encoding="utf-8")
+    section = text.split("## From Python: `run_study` -> `StudyResult`", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/montecarlo.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("{'count': ") and "'wilson95': [" in printed[0]
+    assert (tmp_path / "study-250m" / "risk.json").is_file() and not (tmp_path / "study-250m" / "chunks").exists()
