@@ -156,7 +156,17 @@ class StudyResult:
         return {name: fig for name, fig in figs.items() if fig is not None}
 
     def report(self, figure_files=None):
-        """The markdown report (:func:`report_markdown`)."""
+        """The markdown report of ``report.md`` (:func:`report_markdown`).
+
+        Parameters
+        ----------
+        figure_files : dict, optional
+            ``{name: path}`` of saved figures to link from the report.
+
+        Returns
+        -------
+        str
+        """
         return report_markdown(self.risk, self.plan, figure_files)
 
     def save(self, out_dir, figures=True):
