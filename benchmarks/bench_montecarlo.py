@@ -10,7 +10,7 @@ Usage::
   and the purge-rate limit stand in for them; the script prints the paths it used).
 * ``--mode`` defaults to ``physical`` when the engine supports it, else ``paper``
   (printed).
-* The study runs through :func:`refloat.studies.montecarlo.run_study` exactly as
+* The study runs through :func:`refloat.studies.runner.run_study` exactly as
   ``refloat montecarlo`` does (chunking, chunk files, tables, risk.json; figures off),
   so the time includes all of that.
 * "Looping single runs" is ``run_batch(design, [plant_i], seeds=[seed_i])`` for
@@ -91,7 +91,8 @@ def main(argv=None):
     parser.add_argument("--lookup-table", type=int, default=0, help="supervisor lookup table points (0 = exact)")
     args = parser.parse_args(argv)
 
-    from refloat.studies.montecarlo import montecarlo_plan, run_seeds, run_study
+    from refloat.studies.plan import montecarlo_plan, run_seeds
+    from refloat.studies.runner import run_study
     from refloat.simulation import run_batch
     from refloat.studies.sampling import run_plant, sample_values
 
@@ -118,9 +119,9 @@ def main(argv=None):
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        result = run_study(plan, os.path.join(tmp, "study"), batch_size=args.batch_size, workers=args.workers, figures=False)
+        result = run_study(plan, out_dir=os.path.join(tmp, "study"), batch_size=args.batch_size, workers=args.workers, figures=False)
         study_s = time.perf_counter() - t0
-    assert result["n_runs"] == args.runs and result["computed"] == args.runs
+    assert result.n_runs == args.runs and result.computed == args.runs
     rate = args.runs / study_s
     doc = {
         "mode": mode, "backend": sc.simulation.backend, "numba_num_threads": os.environ.get("NUMBA_NUM_THREADS"), "runs": args.runs, "workers": args.workers, "batch_size": args.batch_size,

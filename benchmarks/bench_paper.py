@@ -139,7 +139,7 @@ def part_single(args):
 
 # --------------------------------------------------------------------------- batch
 def _plants(design, n, seed):
-    from refloat.studies.montecarlo import run_seeds
+    from refloat.studies.plan import run_seeds
     from refloat.studies.sampling import run_plant, sample_values
 
     seeds = run_seeds(seed, 0, n)
