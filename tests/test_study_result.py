@@ -42,6 +42,7 @@ def studies(tmp_path_factory):
 def test_in_memory_and_on_disk_give_the_same_runs(studies, tmp_path, monkeypatch):
     plan, memory, disk, out = studies
     assert isinstance(memory, StudyResult) and (memory.n_runs, memory.computed, memory.reused) == (8, 8, 0)
+    assert memory.termination_reason == tuple(memory.runs["termination_reason"]) and len(memory.termination_reason) == 8
     frame = memory.to_pandas()
     assert list(frame["run"]) == list(range(8)) and frame["bags.lift_x_m"].nunique() == 8
     pd.testing.assert_frame_equal(frame, disk.to_pandas())
@@ -79,12 +80,22 @@ def test_save_writes_the_files_of_refloat_montecarlo(studies, tmp_path):
     fan = pd.read_csv(saved / "fan.csv")
     np.testing.assert_allclose(fan["depth_median_m"], np.median(memory.depth_m.astype(float), axis=0), rtol=0, atol=1e-9)
     assert "![fan](fan.png)" in (saved / "report.md").read_text()
-    # a folder that holds another study is refused
+    # saving again into the same study's folder replaces its files
+    assert memory.save(saved, figures=False) == saved
+    # a folder that holds another study, or anything else, is refused unless overwrite
     other = montecarlo_plan(_scenario(), 8, 32)
-    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "chunks").mkdir(parents=True)
+    (tmp_path / "other" / "chunks" / "chunk-0-8.parquet").write_bytes(b"another study's runs")
     (tmp_path / "other" / "study.json").write_text(json.dumps(other.describe()))
-    with pytest.raises(RefloatError, match="holds a different study"):
+    with pytest.raises(RefloatError, match=r"holds a different study \(velayudhan2018-250m, 8 runs, seed 32\); .*overwrite=True"):
         memory.save(tmp_path / "other")
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "todo.txt").write_text("mine")
+    with pytest.raises(RefloatError, match="exists and is not empty"):
+        memory.save(tmp_path / "notes")
+    memory.save(tmp_path / "other", figures=False, overwrite=True)
+    assert not (tmp_path / "other" / "chunks").exists()  # nothing of the other study is left to be resumed
+    assert json.loads((tmp_path / "other" / "study.json").read_text())["seed"] == 31
 
 
 def test_plot_returns_figures_drawn_from_the_runs(studies):
@@ -94,7 +105,7 @@ def test_plot_returns_figures_drawn_from_the_runs(studies):
     fig = memory.plot()
     assert isinstance(fig, matplotlib.figure.Figure)
     median = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "median"][0]
-    np.testing.assert_allclose(median.get_xdata(), memory.time_s)
+    np.testing.assert_allclose(median.get_xdata(), memory.time)
     np.testing.assert_allclose(median.get_ydata(), np.median(memory.depth_m.astype(float), axis=0), rtol=0, atol=1e-9)
     # on the caller's axes
     own = matplotlib.figure.Figure()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -47,8 +48,8 @@ class StudyResult:
         One row per run, ordered by run: ``run``, ``seed``, the sampled (and swept) inputs
         by dotted path, the summary metrics with unit suffixes.
     depth_m : numpy.ndarray
-        Depth of every run at ``time_s`` [m], shape (n_runs, n_t) (at most 201 samples).
-    time_s : numpy.ndarray
+        Depth of every run at ``time`` [m], shape (n_runs, n_t) (at most 201 samples).
+    time : numpy.ndarray
         Times of the depth samples [s].
     risk : dict
         The ``risk.json`` document (:func:`refloat.studies.risk.risk_summary`).
@@ -60,11 +61,11 @@ class StudyResult:
         Wall time of the call [s].
     """
 
-    def __init__(self, plan, runs, depth_m, time_s, risk, computed=0, reused=0, elapsed_s=0.0):
+    def __init__(self, plan, runs, depth_m, time, risk, computed=0, reused=0, elapsed_s=0.0):
         self.plan = plan
         self.runs = runs
         self.depth_m = depth_m
-        self.time_s = time_s
+        self.time = time
         self.risk = risk
         self.computed = int(computed)
         self.reused = int(reused)
@@ -96,8 +97,13 @@ class StudyResult:
         return self.runs
 
     @property
+    def termination_reason(self):
+        """Why each run ended (``end_time``, ``surfaced``, ``resettled``, ...): a tuple of str, one per run."""
+        return tuple(str(r) for r in self.runs["termination_reason"])
+
+    @property
     def depth_quantiles_m(self):
-        """5 %, 50 % and 95 % depth quantiles at ``time_s`` [m], shape (3, n_t)."""
+        """5 %, 50 % and 95 % depth quantiles at ``time`` [m], shape (3, n_t)."""
         return fan_quantiles(self.depth_m)
 
     def to_pandas(self):
@@ -142,7 +148,7 @@ class StudyResult:
         """
         if kind == "fan":
             sc = self.scenario
-            return fan_chart(self.time_s, self.depth_quantiles_m, sc.site.target_depth_m, sc.site.water_depth_m, ax=ax,
+            return fan_chart(self.time, self.depth_quantiles_m, sc.site.target_depth_m, sc.site.water_depth_m, ax=ax,
                              title=f"{sc.name}: depth, {self.n_runs} runs")
         if kind == "histograms":
             return metric_histograms(self.runs, self.risk["limits"], fig=ax)
@@ -169,7 +175,7 @@ class StudyResult:
         """
         return report_markdown(self.risk, self.plan, figure_files)
 
-    def save(self, out_dir, figures=True):
+    def save(self, out_dir, figures=True, overwrite=False):
         """Write the files of ``refloat montecarlo`` into ``out_dir`` (each atomically).
 
         ``study.json``, ``runs.parquet`` and ``runs.csv`` (one row per run), ``fan.csv``
@@ -179,9 +185,14 @@ class StudyResult:
         Parameters
         ----------
         out_dir : str or pathlib.Path
-            Folder (created). A folder whose ``study.json`` describes another study is refused.
+            Folder (created). A folder that is not empty is refused unless it holds this
+            study (its own study folder) or ``overwrite`` is given.
         figures : bool
             Also write the PNG figures (needs matplotlib).
+        overwrite : bool
+            Replace the files of another study (or other files of the same names) in
+            ``out_dir``; another study's ``chunks/`` is removed so that nothing of it
+            is taken for this one's.
 
         Returns
         -------
@@ -190,22 +201,28 @@ class StudyResult:
         """
         pd, _, _ = require_tables()
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        study = out / "study.json"
         description = self.plan.describe()
-        if study.exists():
+        study = out / "study.json"
+        if out.exists() and not out.is_dir():
+            raise RefloatError(f"{out}: is a file, not a folder; save to a folder")
+        if out.is_dir() and any(out.iterdir()):
             try:
-                old = json.loads(study.read_text(encoding="utf-8"))
-            except ValueError:
+                old = json.loads(study.read_text(encoding="utf-8")) if study.is_file() else None
+            except (OSError, ValueError):
                 old = None
-            if isinstance(old, dict) and old.get("study_hash") not in (None, description["study_hash"]):
-                raise RefloatError(f"{out}: holds a different study ({old.get('scenario')}, {old.get('n_runs')} runs, "
-                                   f"seed {old.get('seed')}); save to another folder or remove it")
+            same = isinstance(old, dict) and old.get("study_hash") == description["study_hash"]
+            if not same and not overwrite:
+                what = (f"holds a different study ({old.get('scenario')}, {old.get('n_runs')} runs, seed {old.get('seed')})"
+                        if isinstance(old, dict) else "exists and is not empty")
+                raise RefloatError(f"{out}: {what}; save to another folder or pass overwrite=True")
+            if not same:
+                shutil.rmtree(out / "chunks", ignore_errors=True)
+        out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(study, json.dumps(description, indent=2, allow_nan=False) + "\n")
         atomic_write(out / "runs.parquet", lambda tmp: self.runs.to_parquet(tmp, index=False))
         atomic_write(out / "runs.csv", lambda tmp: self.runs.to_csv(tmp, index=False))
         q = self.depth_quantiles_m
-        fan = pd.DataFrame({"time_s": self.time_s, "depth_p05_m": q[0], "depth_median_m": q[1], "depth_p95_m": q[2]})
+        fan = pd.DataFrame({"time_s": self.time, "depth_p05_m": q[0], "depth_median_m": q[1], "depth_p95_m": q[2]})
         atomic_write(out / "fan.csv", lambda tmp: fan.to_csv(tmp, index=False))
         atomic_write_text(out / "risk.json", json.dumps(self.risk, indent=2, allow_nan=False) + "\n")
         written = {}

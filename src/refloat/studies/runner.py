@@ -303,6 +303,6 @@ def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_
     result = StudyResult(plan, frame, depth, time_s, risk, computed=computed, reused=reused,
                          elapsed_s=time.perf_counter() - t0)
     if out_dir is not None:
-        result.save(Path(out_dir), figures=figures)
+        result.save(Path(out_dir), figures=figures)  # the study folder: study.json names this study
         result.elapsed_s = time.perf_counter() - t0
     return result
