@@ -104,6 +104,7 @@ def test_plot_returns_figures_drawn_from_the_runs(studies):
     _, memory, _, _ = studies
     fig = memory.plot()
     assert isinstance(fig, matplotlib.figure.Figure)
+    assert fig._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"  # what a notebook displays
     median = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "median"][0]
     np.testing.assert_allclose(median.get_xdata(), memory.time)
     np.testing.assert_allclose(median.get_ydata(), np.median(memory.depth_m.astype(float), axis=0), rtol=0, atol=1e-9)
