@@ -11,7 +11,7 @@ at the seabed, and 2 x the breakout gas mass on board. Every outcome is one of
 * ``UNSAFE``   - anything else (the defect this survey looks for).
 
 Usage: ``python scripts/lift_survey.py --lifts 40 --seed 1 [--mode both] [--out survey.md]``.
-The numba backend is used (``pip install '.[fast]'``); a lift costs ~0.1-0.5 s per mode.
+Runs go through the compiled closed loop; a lift costs ~0.1-0.5 s per mode.
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def size_lift(doc):
     fill_time = 100.0  # the pontoon's rule of thumb: the breakout gas in ~100 s
     doc["actuators"] = {"max_fill_rate_m3_s": round(v_need / fill_time, 4)}
     trip = depth - doc["site"]["target_depth_m"]
-    doc["simulation"] = {"duration_s": float(math.ceil(600.0 + 4.0 * trip / 0.6)), "backend": "numba"}
+    doc["simulation"] = {"duration_s": float(math.ceil(600.0 + 4.0 * trip / 0.6))}
     return doc
 
 

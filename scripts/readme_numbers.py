@@ -12,10 +12,9 @@ block from the command's own output files (``reproduction.json``, ``compare.json
 
 The printed commands are run as printed (with ``--out`` pointed at a temporary folder,
 which changes no number) through the installed ``refloat``. ``--fast`` is the test's
-shortcut: the same runs through the library with the numba backend, which gives the
-numpy engine's numbers to far below the printed digits (tests/test_readme_numbers.py
-checks the two agree). The Monte Carlo command already uses the numba backend, so it
-runs as printed either way.
+shortcut: the same runs through the library in this process (the same engine, so the same
+numbers; tests/test_readme_numbers.py checks the two agree). The Monte Carlo command runs as
+printed either way.
 """
 
 from __future__ import annotations
@@ -36,7 +35,7 @@ README = ROOT / "README.md"
 REPRODUCE = "refloat reproduce velayudhan2018 --mode both"
 COMPARE_PAPER = "refloat compare velayudhan2018-250m"
 COMPARE_PHYSICAL = "refloat compare velayudhan2018-250m --mode physical"
-MONTECARLO = "refloat montecarlo velayudhan2018-250m --mode physical --runs 200 --backend numba"
+MONTECARLO = "refloat montecarlo velayudhan2018-250m --mode physical --runs 200"
 
 _BLOCK = re.compile(r"(<!-- readme-numbers: (?P<name>[a-z-]+) -->\n)(?P<body>.*?)(<!-- /readme-numbers -->)", re.S)
 
@@ -62,7 +61,7 @@ def reproduction_summaries(fast=False):
         from refloat.simulation import run_scenario
         from refloat.scenario.schema import load_scenario
 
-        return {mode: {name: run_scenario(load_scenario(name, {"mode": mode, "simulation": {"backend": "numba"}})).summary
+        return {mode: {name: run_scenario(load_scenario(name, {"mode": mode})).summary
                        for name in PAPERS["velayudhan2018"]} for mode in ("paper", "physical")}
     with tempfile.TemporaryDirectory() as tmp:
         _refloat(REPRODUCE, Path(tmp) / "out")
@@ -77,7 +76,7 @@ def uncontrolled_summaries(fast=False):
             from refloat.simulation import run_scenario
             from refloat.scenario.schema import load_scenario
 
-            sc = load_scenario("velayudhan2018-250m", {"mode": mode, "simulation": {"backend": "numba"}})
+            sc = load_scenario("velayudhan2018-250m", {"mode": mode})
             out[mode] = run_scenario(sc, "uncontrolled").summary
             continue
         with tempfile.TemporaryDirectory() as tmp:
@@ -87,7 +86,7 @@ def uncontrolled_summaries(fast=False):
 
 
 def montecarlo_risk():
-    """``risk.json`` of the printed Monte Carlo command (numba backend as printed)."""
+    """``risk.json`` of the printed Monte Carlo command."""
     with tempfile.TemporaryDirectory() as tmp:
         _refloat(MONTECARLO + " --no-figures", Path(tmp) / "out")
         return json.loads((Path(tmp) / "out" / "risk.json").read_text(encoding="utf-8"))
@@ -187,7 +186,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help="rewrite README.md")
     parser.add_argument("--check", action="store_true", help="exit 1 with a diff if README.md differs")
-    parser.add_argument("--fast", action="store_true", help="numba backend through the library (the test's shortcut)")
+    parser.add_argument("--fast", action="store_true", help="the runs through the library in this process (the test's shortcut)")
     parser.add_argument("--only", nargs="*", help="blocks to regenerate (default: all)")
     args = parser.parse_args(argv)
     text = README.read_text(encoding="utf-8")

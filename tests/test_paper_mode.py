@@ -7,9 +7,26 @@ import pytest
 
 from refloat.models import paper
 from refloat.physics.gas import ambient_pressure
-from refloat.simulation import run_scenario
 from refloat.scenario.schema import load_scenario
-from refloat.solvers.numpy_loop import integrate
+from refloat.simulation import paper_batch, run_scenario
+from refloat.solvers.closed_loop import make_closed_loop
+
+
+def integrate(p, x0, controller, duration, dt, output_interval):
+    """The compiled paper plant from ``x0`` under a controller written in Python."""
+    batch = paper_batch(paper.records([p] * x0.shape[0]), x0)
+    return make_closed_loop(paper.PLANT).run_python(batch, controller, duration, dt, output_interval)
+
+
+def update(t, x, p):
+    """The discrete update of each row of ``x`` (in place); the breakout flag and the end code of each."""
+    rec = paper.records([p])[0]
+    ev = np.zeros(2, dtype=np.int64)
+    breakout, codes = [], []
+    for row in x:
+        codes.append(paper.update(t, row, rec, None, None, 0, ev))
+        breakout.append(bool(ev[0]))
+    return breakout, codes
 
 
 class _Hold:
@@ -20,8 +37,11 @@ class _Hold:
     def __init__(self, fill=0.0, purge=0.0):
         self.u = np.array([fill, purge])  # [fill rate m^3/s, purge opening -]
 
-    def __call__(self, t, x):
-        return np.tile(self.u, (x.shape[0], 1)), {}
+    def reset(self, n_runs):
+        pass
+
+    def step(self, t, measurement):
+        return np.tile(self.u, (measurement["depth"].shape[0], 1))
 
 
 @pytest.fixture
@@ -40,7 +60,7 @@ def _free_state(p, depth, volume, n=1):
 def test_neutral_body_stays_at_rest(plant):
     p = replace(plant, lift_x=0.0)  # no trim moment
     x0 = _free_state(p, 120.0, paper.neutral_volume(120.0, p))
-    res = integrate(paper, p, x0, _Hold(), 300.0, 0.05, 1.0)
+    res = integrate(p, x0, _Hold(), 300.0, 0.05, 1.0)
     depth = res.states[0, :, paper.DEPTH]
     # exact equilibrium: only round-off can move it (forces cancel to ~1e-11 N)
     assert np.max(np.abs(depth - 120.0)) < 1e-9
@@ -53,7 +73,7 @@ def test_gas_mass_conserved_with_valves_shut(plant):
     p = replace(plant, lift_x=0.0)
     v0 = paper.neutral_volume(200.0, p) * 1.002  # slightly buoyant: it rises
     x0 = _free_state(p, 200.0, v0)
-    res = integrate(paper, p, x0, _Hold(), 400.0, 0.05, 1.0)
+    res = integrate(p, x0, _Hold(), 400.0, 0.05, 1.0)
     depth = res.states[0, :, paper.DEPTH]
     vol = res.states[0, :, paper.VOLUME]
     below_capacity = vol < 0.999 * p.bag_capacity  # once full, open bags spill (G5)
@@ -75,16 +95,19 @@ def test_terminal_speed_from_linear_damping(plant):
     class _HoldLift:
         sample_time = 0.05
 
-        def __call__(self, t, x):
+        def reset(self, n_runs):
+            pass
+
+        def step(self, t, m):
             # drive V onto the volume giving exactly G + F at the current depth, and cancel
             # the Boyle expansion over the coming sample (else V lags by ~6e-4 m^3 = 3 %)
-            d = x[:, paper.DEPTH]
-            boyle = x[:, paper.VOLUME] * p.rho * p.gravity * (-x[:, paper.W]) / ambient_pressure(d, p.rho, p.gravity, p.p_atm)
-            net = (volume_for_excess(d) - x[:, paper.VOLUME]) / self.sample_time - boyle
-            return np.column_stack([np.maximum(net, 0.0), np.maximum(-net, 0.0) / p.max_purge]), {}
+            d = m["depth"]
+            boyle = m["volume"] * p.rho * p.gravity * (-m["w"]) / ambient_pressure(d, p.rho, p.gravity, p.p_atm)
+            net = (volume_for_excess(d) - m["volume"]) / self.sample_time - boyle
+            return np.column_stack([np.maximum(net, 0.0), np.maximum(-net, 0.0) / p.max_purge])
 
     x0 = _free_state(p, 200.0, volume_for_excess(200.0))
-    res = integrate(paper, p, x0, _HoldLift(), 150.0, 0.05, 1.0)  # 11 time constants (m - Z_wdot)/|Z_w|
+    res = integrate(p, x0, _HoldLift(), 150.0, 0.05, 1.0)  # 11 time constants (m - Z_wdot)/|Z_w|
     w_up = -res.states[0, -1, paper.W]
     # what remains is the drift of the target volume within a sample (~1e-7 m^3): 0.1 %
     assert w_up == pytest.approx(excess / abs(p.derivatives.z_w), rel=1e-3)
@@ -101,29 +124,49 @@ def test_immediate_breakout_when_lift_exceeds_suction(plant):
     vol_hold = paper.neutral_volume(plant.water_depth, plant, plant.k_p * plant.wet_weight)
     x[0, paper.VOLUME] = vol_hold * 0.999
     x[1, paper.VOLUME] = vol_hold * 1.001
-    x, ev = paper.update_discrete(50.0, x, plant)
-    assert list(ev["breakout"]) == [False, True]
+    breakout, _ = update(50.0, x, plant)
+    assert breakout == [False, True]
     # after t_b the lift need only beat the wet weight
-    x, ev = paper.update_discrete(100.0, x, plant)
-    assert ev["breakout"][0]
+    breakout, _ = update(100.0, x, plant)
+    assert breakout[0]
 
 
 def test_breakout_time_counted_from_load(plant):
     p = replace(plant, breakout_from_load=True)
     x = paper.initial_state(p, 1)
     x[0, paper.VOLUME] = paper.neutral_volume(p.water_depth, p) * 1.01  # above G, below 1.3 G
-    x, ev = paper.update_discrete(40.0, x, p)
-    assert not ev["breakout"][0] and x[0, paper.T_LOAD] == 40.0
-    x, ev = paper.update_discrete(139.0, x, p)
-    assert not ev["breakout"][0]
-    x, ev = paper.update_discrete(140.0, x, p)
-    assert ev["breakout"][0]
+    breakout, _ = update(40.0, x, p)
+    assert not breakout[0] and x[0, paper.T_LOAD] == 40.0
+    breakout, _ = update(139.0, x, p)
+    assert not breakout[0]
+    breakout, _ = update(140.0, x, p)
+    assert breakout[0]
 
 
 def test_open_bags_spill_above_capacity(plant):
     x = _free_state(plant, 100.0, plant.bag_capacity * 1.2)
-    x, _ = paper.update_discrete(0.0, x, plant)
-    assert x[0, paper.VOLUME] == pytest.approx(plant.bag_capacity)
+    update(0.0, x, plant)
+    assert x[0, paper.VOLUME] == plant.bag_capacity
+
+
+def test_surfacing_names_the_part_that_broke_the_surface(plant):
+    """The hull's origin at z = 0, or the bags' centre of lift (above the origin) first."""
+    x = _free_state(plant, 0.0, 1.0, n=2)
+    x[1, paper.DEPTH] = -plant.lift_z * 0.5  # origin still below, the centre of lift (z_L < 0) above
+    rec = paper.records([plant])[0]
+    ev = np.zeros(2, dtype=np.int64)
+    codes, parts = [], []
+    for row in x:
+        codes.append(paper.update(0.0, row, rec, None, None, 0, ev))
+        parts.append(paper.surfaced_part_name(ev[1]))
+    assert plant.lift_z < 0 and codes == [1, 1] and parts == ["hull", "bags"]
+
+
+def test_a_free_hull_that_sinks_back_resettles_on_the_seabed(plant):
+    x = _free_state(plant, plant.water_depth + 0.01, 0.0)
+    x[0, paper.W] = 0.2  # sinking
+    _, codes = update(10.0, x, plant)
+    assert codes == [2] and x[0, paper.DEPTH] == plant.water_depth and x[0, paper.W] == 0.0
 
 
 def test_wrong_sign_of_rate_input_runs_away(short_scenario):
@@ -181,10 +224,10 @@ def test_min_max_variant_also_meets_the_limits():
 def test_non_finite_state_ends_the_run_as_diverged(plant):
     x0 = _free_state(plant, 100.0, paper.neutral_volume(100.0, plant), n=2)
     x0[1, paper.VOLUME] = np.nan  # a poisoned run in the batch
-    res = integrate(paper, plant, x0, _Hold(), 10.0, 0.1, 1.0)
+    res = integrate(plant, x0, _Hold(), 10.0, 0.1, 1.0)
     assert list(res.termination_reason) == ["end_time", "diverged"]
     assert res.end_time[1] == pytest.approx(0.1)
-    assert np.isfinite(res.states[0][:, paper.CONTINUOUS]).all()  # the healthy run goes on
+    assert np.isfinite(res.states[0][:, :paper.N_FINITE]).all()  # the healthy run goes on
 
 
 def test_batch_summaries_carry_each_plants_own_lift_force(short_scenario):
@@ -210,26 +253,38 @@ def test_an_ended_run_is_frozen_while_the_batch_goes_on(plant):
     """After its end a run's state holds and its logged signals read zero."""
 
     class _Logged(_Hold):
-        def __call__(self, t, x):
-            u, _ = super().__call__(t, x)
-            return u, {"fill_rate": u[:, 0]}
+        signal_names = ("command",)
+
+        def step(self, t, m):
+            u = super().step(t, m)
+            self.signals = {"command": u[:, 0]}
+            return u
 
     x0 = _free_state(plant, 100.0, paper.neutral_volume(100.0, plant), n=2)
     x0[1, paper.VOLUME] = np.nan
-    res = integrate(paper, plant, x0, _Logged(fill=0.01), 10.0, 0.1, 1.0, signal_names=("fill_rate",))
+    res = integrate(plant, x0, _Logged(fill=0.01), 10.0, 0.1, 1.0)
     assert res.termination_reason[1] == "diverged"
-    assert np.all(res.signals["fill_rate"][1, 1:] == 0.0)
-    # the healthy run logs its command (the last slot, after the final step, reads zero)
-    assert np.all(res.signals["fill_rate"][0, :-1] == 0.01)
+    final = res.states[1, 1]
+    assert all(np.array_equal(row, final, equal_nan=True) for row in res.states[1, 1:])  # held
+    for name in ("fill_rate", "command"):
+        assert np.all(res.signals[name][1, 1:] == 0.0)
+        # the healthy run logs its command (the last slot, after the final step, reads zero)
+        assert np.all(res.signals[name][0, :-1] == 0.01) and res.signals[name][0, -1] == 0.0
 
 
 def test_logged_ascent_rate_is_the_models_own(short_scenario):
     """Outputs (CSV, figures) use the same earth-frame ascent rate as the controllers and metrics."""
-    from refloat.solvers.numpy_loop import SimulationResult
+    from refloat.models.measurement import M_ASCENT_RATE
+    from refloat.solvers.trajectory import SimulationResult
 
     res = run_scenario(short_scenario)
-    sim, p = res.simulation, res.params
-    measured = np.array([paper.measure(sim.states[0, k][None, :], p)["ascent_rate"][0] for k in range(sim.time.size)])
+    sim = res.simulation
+    rec = paper.records([res.params])[0]
+    y = np.zeros(7)
+    measured = []
+    for k in range(sim.time.size):
+        paper.measure(0.0, sim.states[0, k].copy(), rec, None, None, 0, y)
+        measured.append(y[M_ASCENT_RATE])
     np.testing.assert_allclose(sim.ascent_rate(0), measured, rtol=0, atol=1e-15)
     # with a surge state (physical mode) the u sin(theta) term counts, as in physical.measure
     names = ("depth", "theta", "w", "u", "attached")

@@ -23,7 +23,7 @@ from refloat.models.measurement import MEASUREMENT_NAMES, N_COMMANDS
 from refloat.solvers.closed_loop import Batch, make_closed_loop
 from refloat.solvers.trajectory import SimulationResult
 
-__all__ = ["RunResult", "run_scenario", "run_batch", "SIGNALS"]
+__all__ = ["RunResult", "run_scenario", "run_batch", "paper_batch", "SIGNALS"]
 
 logger = logging.getLogger(__name__)
 
@@ -158,11 +158,7 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
         params = paper.stack_params(each)
         records = paper.records(each)
     x0 = paper.initial_state(nominal, n_runs, np.array([plant.bags.initial_gas_volume_m3 for plant in plants]))
-    batch = Batch(P=records, B=np.zeros((n_runs, 0), dtype=_NO_BAGS), WS=np.zeros((n_runs, 0)),
-                  keys=np.zeros(n_runs, dtype=np.uint64), X=x0, state_names=paper.STATE_NAMES,
-                  signal_names=paper.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES, n_finite=paper.N_FINITE,
-                  n_commands=N_COMMANDS, n_watch=len(paper.WATCH_NAMES), extrema=paper.extrema_from_watch,
-                  surfaced_part_name=paper.surfaced_part_name)
+    batch = paper_batch(records, x0)
     args = (sim.duration_s, sim.time_step_s, sim.output_interval_s, progress)
     if controller is None or isinstance(controller, str):
         ctrl = build_controller(design, nominal, controller)
@@ -174,6 +170,32 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
         kind = type(controller).__name__
     summaries = summarize(result, design, params, plants)
     return RunResult(design, kind, result, summaries, params, plan)
+
+
+def paper_batch(records, x0):
+    """The closed loop's view of a batch of paper-mode plants.
+
+    Parameters
+    ----------
+    records : numpy.ndarray
+        Parameter records (:func:`refloat.models.paper.records`), shape (n_runs,).
+    x0 : numpy.ndarray
+        Initial states, shape (n_runs, N_STATES); copied.
+
+    Returns
+    -------
+    refloat.solvers.closed_loop.Batch
+    """
+    x0 = np.array(x0, dtype=float, copy=True)
+    n_runs = x0.shape[0]
+    if x0.ndim != 2 or x0.shape[1] != paper.N_STATES or records.shape != (n_runs,):
+        raise ValueError(f"x0: expected shape (n_runs, {paper.N_STATES}) and one record per run, "
+                         f"got {x0.shape} and {records.shape}")
+    return Batch(P=records, B=np.zeros((n_runs, 0), dtype=_NO_BAGS), WS=np.zeros((n_runs, 0)),
+                 keys=np.zeros(n_runs, dtype=np.uint64), X=x0, state_names=paper.STATE_NAMES,
+                 signal_names=paper.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES, n_finite=paper.N_FINITE,
+                 n_commands=N_COMMANDS, n_watch=len(paper.WATCH_NAMES), extrema=paper.extrema_from_watch,
+                 surfaced_part_name=paper.surfaced_part_name)
 
 
 def _check_batch(design, plants):

@@ -25,8 +25,6 @@ def _common(f):
                      help="Local worker processes (1 = run in this process)."),
         click.option("--scheduler", default=None, metavar="ADDRESS",
                      help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (needs refloat[mc])."),
-        click.option("--backend", type=click.Choice(["numpy", "numba"]), default=None,
-                     help="Override simulation.backend (numba needs refloat[fast])."),
         click.option("--no-figures", is_flag=True, help="Skip the PNG figures."),
         click.option("--force", is_flag=True, help="Run even when the plan check refuses the lift (recorded in study.json)."),
         click.option("--overwrite", is_flag=True,
@@ -37,17 +35,16 @@ def _common(f):
     return f
 
 
-def _load(scenario, backend, mode=None):
-    """The scenario with --backend and --mode applied and validated (a --mode problem is put on --mode)."""
+def _load(scenario, mode=None):
+    """The scenario with --mode applied and validated (a --mode problem is put on --mode)."""
     from refloat.errors import ScenarioError
     from refloat.scenario.schema import load_scenario
 
-    overrides = {"simulation": {"backend": backend}} if backend else {}
-    base = load_scenario(scenario, overrides or None)
+    base = load_scenario(scenario)
     if mode is None or mode == base.mode:
         return base
     try:
-        return load_scenario(scenario, {**overrides, "mode": mode})
+        return load_scenario(scenario, {"mode": mode})
     except ScenarioError as exc:
         raise ScenarioError([f"--mode {mode}: {p}" for p in exc.problems], "") from None
 
@@ -133,7 +130,7 @@ def _fail(exc):
 @click.option("--out", type=click.Path(), default=None,
               help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
 @_common
-def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, backend, force,
+def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, force,
                overwrite):
     """Monte Carlo risk study of SCENARIO over its [uncertainty] table.
 
@@ -145,7 +142,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
     from refloat.studies.montecarlo import montecarlo_plan
 
     try:
-        scen = _load(scenario, backend, mode)
+        scen = _load(scenario, mode)
         plan = montecarlo_plan(scen, n_runs, scen.simulation.seed if seed is None else seed, mode, controller)
         _check_plans(plan, force)
         _execute(plan, out or f"montecarlo-{scen.name}", batch_size, workers, scheduler, no_figures, overwrite)
@@ -161,7 +158,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
               help="0: one nominal run per point; R > 0: a Monte Carlo study of R runs per point.")
 @click.option("--out", type=click.Path(), default=None, help="Output folder (default: sweep-<scenario>).")
 @_common
-def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, backend,
+def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures,
           force, overwrite):
     """Parameter sweep of SCENARIO over the Cartesian product of the --set values.
 
@@ -174,7 +171,7 @@ def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_siz
     from refloat.studies.montecarlo import sweep_plan
 
     try:
-        scen = _load(scenario, backend, mode)
+        scen = _load(scenario, mode)
         plan = sweep_plan(scen, list(sets), runs_per_point, scen.simulation.seed if seed is None else seed, mode, controller)
         _check_plans(plan, force)
         _execute(plan, out or f"sweep-{scen.name}", batch_size, workers, scheduler, no_figures, overwrite)

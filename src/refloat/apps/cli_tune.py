@@ -75,9 +75,7 @@ def _fail(message, code=2):
 @click.option("--max-evals", type=int, default=None, help="Stop the search after this many evaluations.")
 @click.option("--method", type=click.Choice(["cobyqa", "de"]), default="cobyqa", show_default=True,
               help="Optimiser: COBYQA from the scenario's values (local, few evaluations) or differential evolution (global).")
-@click.option("--backend", type=click.Choice(["numpy", "numba"]), default="numba", show_default=True,
-              help="Engine of the evaluations (numba needs refloat[fast]).")
-def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, validation_runs, validation_seed, max_evals, method, backend):
+def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, validation_runs, validation_seed, max_evals, method):
     """Tune the controller of SCENARIO under its [uncertainty] table.
 
     Minimises the mean time to target subject to P(ascent over limit), P(pitch over
@@ -97,7 +95,7 @@ def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, valida
     try:
         _check_out(out)
         # --mode is applied while loading, so a problem only that mode has is reported as one line
-        scen = load_scenario(scenario, {"simulation": {"backend": backend}, **({"mode": mode} if mode else {})})
+        scen = load_scenario(scenario, {"mode": mode} if mode else None)
         progress = _Progress(budget_s if budget_s > 0 else 1.0)
         result = run_tune(scen, n_runs=n_runs, budget_s=budget_s, target=target, confidence=confidence,
                           seed=scen.simulation.seed if seed is None else seed, validation_runs=validation_runs,

@@ -118,6 +118,28 @@ class PurgePID:
         """Integrator of each run [m^3 s]."""
         return self.state[:, INTEGRAL]
 
+    @integral.setter
+    def integral(self, value):
+        self.state[:, INTEGRAL] = value
+
+    @property
+    def previous(self):
+        """Previous measurement of each run (NaN before the first sample)."""
+        return self.state[:, PREVIOUS]
+
+    @previous.setter
+    def previous(self, value):
+        self.state[:, PREVIOUS] = value
+
+    @property
+    def derivative(self):
+        """Filtered derivative of each run."""
+        return self.state[:, DERIVATIVE]
+
+    @derivative.setter
+    def derivative(self, value):
+        self.state[:, DERIVATIVE] = value
+
     def step(self, measurement, reference, active=True):
         """One sample of every run: the valve opening command (:func:`pid_step`).
 

@@ -1202,8 +1202,9 @@ def run_physical_batch(design, plants, controller=None, seeds=None, progress=Non
     aligned = abs(ratio - round(ratio)) < 1e-9
 
     def control(t, x):
-        meas, design_state = sensors.read(t, x)
-        commands, internal = ctrl.step(t, meas, design_state)
+        meas, _ = sensors.read(t, x)
+        commands = ctrl.step(t, meas)
+        internal = dict(ctrl.signals)
         # the realised flows are logged only at output times: skip them between
         k = t / out_every
         internal.update(flows(x, commands, params, t) if not aligned or abs(k - round(k)) < 1e-6 else zeros)
@@ -1212,7 +1213,7 @@ def run_physical_batch(design, plants, controller=None, seeds=None, progress=Non
     control.sample_time = ctrl.sample_time
     dt = params.time_step
     result = None
-    if sim.backend == "numba":  # compiled closed loop (refloat.kernels.physical_numba)
+    if True:  # compiled closed loop (refloat.kernels.physical_numba) until the plant is on solvers.closed_loop
         from refloat.kernels import simulate_physical_numba
 
         try:

@@ -184,7 +184,6 @@ class Simulation(_Section):
 
     duration_s: float = Field(2000.0, gt=0, le=1e6, description="End time [s].")
     time_step_s: float = Field(0.1, gt=0, le=1.0, description="Fixed RK4 step [s]; must divide the controller sample time.")
-    backend: Literal["numpy", "numba"] = Field("numpy", description="Solver backend: vectorised numpy, or the compiled numba kernel (extra 'fast').")
     output_interval_s: float = Field(1.0, gt=0, description="Interval of the written time series [s].")
     seed: int = Field(0, ge=0, description="Root seed of every random stream.")
     target_band_m: float = Field(1.0, gt=0, description="Half-width of the band used for time_to_target_s [m].")

@@ -271,8 +271,10 @@ def _make_plant_kernels(plant, segment, freeze):
             ev = np.zeros(N_EV, dtype=np.int64)
             e = np.empty(extrema.shape[1])
             sig_model = np.zeros(n_sm)
-            if segment(i, k0, k1, dt, out_every, n_finite, x, U[i], P[i], B[i], WS[i], keys[i], SIGC[i], scratch,
-                       ev, e, sig_model, states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
+            ended = segment(i, k0, k1, dt, out_every, n_finite, x, U[i], P[i], B[i], WS[i], keys[i], SIGC[i],
+                            scratch, ev, e, sig_model, states, sigs, reason, end_time, breakout_time, extrema,
+                            end_step, part)
+            if ended or k1 == n_steps:
                 freeze(i, x, n_steps, n_out, out_every, states, sigs, end_step)
         return stamp
 

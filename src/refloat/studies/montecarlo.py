@@ -107,7 +107,7 @@ FAILURES = {
 }
 
 
-#: Default chunk size with the numba backend: ~5-10 s of work on 2 cores, the latency of Ctrl-C.
+#: Default chunk size of the compiled loop: ~5-10 s of work on 2 cores, the latency of Ctrl-C.
 NUMBA_DEFAULT_BATCH = 250
 
 
@@ -640,9 +640,8 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
         Output folder (created; resumed when it holds the same study).
     batch_size : int, optional
         Runs per chunk (one vectorised solver call each); default
-        ``min(1000, ceil(N / workers))`` with the local workers or the cluster's threads
-        (``min(NUMBA_DEFAULT_BATCH, ...)`` with ``simulation.backend = "numba"``, whose chunks
-        cannot be interrupted midway).
+        ``min(NUMBA_DEFAULT_BATCH, ceil(N / workers))`` with the local workers or the
+        cluster's threads (a compiled chunk cannot be interrupted midway).
         Does not change the results.
     executor : concurrent.futures.Executor, optional
         Where chunks run (e.g. ``distributed.Client(...).get_executor()``).
@@ -689,11 +688,9 @@ def run_study(plan, out_dir, batch_size=None, executor=None, scheduler=None, wor
     pool = _make_executor(executor, scheduler, n_workers) if reused < plan.n_runs else _InProcess()
     n_workers = max(n_workers, getattr(pool, "n_workers", 1))
     if batch_size is None:
-        # a compiled kernel cannot be interrupted: Ctrl-C waits for the chunk in flight (and
-        # loses it), so numba chunks stay near 5-10 s of work; the numpy engine gains from
-        # larger batches (its per-step overhead is shared)
-        cap = NUMBA_DEFAULT_BATCH if plan.scenario.simulation.backend == "numba" else 1000
-        batch_size = min(cap, max(1, math.ceil(plan.n_runs / n_workers)))
+        # a compiled loop cannot be interrupted: Ctrl-C waits for the chunk in flight (and
+        # loses it), so chunks stay near 5-10 s of work
+        batch_size = min(NUMBA_DEFAULT_BATCH, max(1, math.ceil(plan.n_runs / n_workers)))
     tasks = _missing_ranges(plan.groups, done, int(batch_size))
     scenario_json = plan.scenario.model_dump(mode="json")
     payloads = []
