@@ -1,6 +1,6 @@
 """Physical-mode hydrodynamics: plate added mass, quadratic cross-flow drag, linear damping.
 
-Pure array functions (docs/PHYSICS.md H1 physical mode, H3, H4). Every argument
+Pure functions of numbers or numpy arrays (the drag terms compiled into the engine as they are) (docs/PHYSICS.md H1 physical mode, H3, H4). Every argument
 broadcasts, so batches of shape ``(n_runs,)`` or ``(n_runs, n_bags)`` pass straight
 through; nothing is mutated in place and no Python loop runs over the batch.
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
 from refloat.constants import GRAVITY, RHO_SEA
 
 __all__ = [
@@ -133,6 +134,7 @@ def surge_added_mass(length, breadth, height, coefficient=0.1, rho_water=RHO_SEA
     )
 
 
+@jitable
 def _strip_integrals(w, q, length):
     """Exact I0 = int |f| f dx and I1 = int x |f| f dx, f = w - q x, x in [-L/2, L/2]."""
     half = 0.5 * length
@@ -152,6 +154,7 @@ def _strip_integrals(w, q, length):
     return np.where(sign_change, i0_root, i0_poly), np.where(sign_change, i1_root, i1_poly)
 
 
+@jitable
 def crossflow_drag(w_r, q, breadth, length, cd=1.2, rho_water=RHO_SEA):
     """Quadratic cross-flow drag on the hull, strip integral over the length in closed form (H3).
 
@@ -186,13 +189,12 @@ def crossflow_drag(w_r, q, breadth, length, cd=1.2, rho_water=RHO_SEA):
     -----
     ASSUMED (H3): the hull spans x in [-L/2, L/2] about CO with constant breadth.
     """
-    w = np.asarray(w_r, dtype=float)
-    q = np.asarray(q, dtype=float)
-    i0, i1 = _strip_integrals(w, q, np.asarray(length, dtype=float))
-    k = 0.5 * rho_water * np.asarray(cd, dtype=float) * np.asarray(breadth, dtype=float)
+    i0, i1 = _strip_integrals(w_r, q, length)
+    k = 0.5 * rho_water * cd * breadth
     return -k * i0, k * i1
 
 
+@jitable
 def bag_drag(w_r, q, x_bag, area, cd=0.85, rho_water=RHO_SEA):
     """Quadratic drag of a bag moving with the hull, acting at its attachment x_b (H3).
 
@@ -224,12 +226,12 @@ def bag_drag(w_r, q, x_bag, area, cd=0.85, rho_water=RHO_SEA):
     -----
     ASSUMED (B2, H3): the bag moves rigidly with its attachment (no swing).
     """
-    x_b = np.asarray(x_bag, dtype=float)
-    v = np.asarray(w_r, dtype=float) - x_b * np.asarray(q, dtype=float)
-    z = -0.5 * rho_water * np.asarray(cd, dtype=float) * np.asarray(area, dtype=float) * np.abs(v) * v
-    return z, -x_b * z
+    v = w_r - x_bag * q
+    z = -0.5 * rho_water * cd * area * np.abs(v) * v
+    return z, -x_bag * z
 
 
+@jitable
 def surge_drag(u_r, breadth, height, cd=1.1, rho_water=RHO_SEA):
     """Quadratic surge drag, X_d = -1/2 rho C_D,x B H_p |u_r| u_r (H3).
 
@@ -251,16 +253,7 @@ def surge_drag(u_r, breadth, height, cd=1.1, rho_water=RHO_SEA):
     numpy.ndarray
         Surge drag force along body x [N].
     """
-    u = np.asarray(u_r, dtype=float)
-    return (
-        -0.5
-        * rho_water
-        * np.asarray(cd, dtype=float)
-        * np.asarray(breadth, dtype=float)
-        * np.asarray(height, dtype=float)
-        * np.abs(u)
-        * u
-    )
+    return -0.5 * rho_water * cd * breadth * height * np.abs(u_r) * u_r
 
 
 def critical_damping(mass, stiffness, fraction=0.01):

@@ -1,6 +1,6 @@
 """Environment: ocean current (constant + Gauss-Markov, depth profile) and relative velocity.
 
-Pure array functions (docs/PHYSICS.md E1 and the nu_r of R1). Random numbers are never
+Pure functions of numbers or numpy arrays (those the plant calls compiled into the engine as they are) (docs/PHYSICS.md E1 and the nu_r of R1). Random numbers are never
 drawn here: the caller passes pre-drawn standard normals (e.g. from
 ``numpy.random.default_rng(seed).standard_normal(shape)``), so seeding and batch
 layout stay in the caller's hands. Every argument broadcasts over leading batch
@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
+
 __all__ = [
     "gauss_markov_step",
     "current_step",
@@ -20,6 +22,7 @@ __all__ = [
 ]
 
 
+@jitable
 def gauss_markov_step(x, dt, normals, mu, sigma, mean=0.0):
     """One exact step of a first-order Gauss-Markov (Ornstein-Uhlenbeck) process (E1).
 
@@ -48,13 +51,11 @@ def gauss_markov_step(x, dt, normals, mu, sigma, mean=0.0):
     numpy.ndarray
         Value after the step [u].
     """
-    x = np.asarray(x, dtype=float)
-    mean = np.asarray(mean, dtype=float)
-    decay_arg = -np.asarray(mu, dtype=float) * np.asarray(dt, dtype=float)
+    decay_arg = -mu * dt
     decay = np.exp(decay_arg)
     # 1 - e^{-2 mu dt} via expm1 keeps small steps accurate
-    spread = np.asarray(sigma, dtype=float) * np.sqrt(-np.expm1(2.0 * decay_arg))
-    return mean + (x - mean) * decay + spread * np.asarray(normals, dtype=float)
+    spread = sigma * np.sqrt(-np.expm1(2.0 * decay_arg))
+    return mean + (x - mean) * decay + spread * normals
 
 
 def current_step(
@@ -103,7 +104,8 @@ def current_step(
     ASSUMED: exact (not Euler) discretisation and saturation of the speed only; the
     direction is not wrapped (continuous angle).
     """
-    new = gauss_markov_step(state, dt, rng_normals, mu, sigma, mean)
+    new = gauss_markov_step(np.asarray(state, dtype=float), dt, rng_normals, np.asarray(mu, dtype=float),
+                            np.asarray(sigma, dtype=float), np.asarray(mean, dtype=float))
     speed = np.clip(new[..., :1], speed_min, speed_max)
     return np.concatenate([speed, new[..., 1:]], axis=-1)
 
@@ -142,6 +144,7 @@ def current_profile(depth, table_depth, table_value):
     return np.interp(np.asarray(depth, dtype=float), table_depth, table_value)
 
 
+@jitable
 def current_components(speed, direction, heading=0.0, elevation=0.0):
     """Earth-frame current components in the vessel's vertical plane (E1).
 
@@ -171,12 +174,11 @@ def current_components(speed, direction, heading=0.0, elevation=0.0):
     ASSUMED: 3-DOF longitudinal model, the cross-plane component V_c sin(beta - psi)
     is discarded.
     """
-    speed = np.asarray(speed, dtype=float)
-    alpha = np.asarray(elevation, dtype=float)
-    u_current = speed * np.cos(alpha) * np.cos(np.asarray(direction, dtype=float) - np.asarray(heading, dtype=float))
-    return u_current, speed * np.sin(alpha)
+    u_current = speed * np.cos(elevation) * np.cos(direction - heading)
+    return u_current, speed * np.sin(elevation)
 
 
+@jitable
 def relative_velocity(u, w, theta, u_current, w_current):
     """Body-frame velocity relative to the water, nu_r = nu - nu_c (R1).
 
@@ -203,8 +205,6 @@ def relative_velocity(u, w, theta, u_current, w_current):
     w_r : numpy.ndarray
         Relative heave velocity [m/s].
     """
-    c = np.cos(np.asarray(theta, dtype=float))
-    s = np.sin(np.asarray(theta, dtype=float))
-    uc = np.asarray(u_current, dtype=float)
-    wc = np.asarray(w_current, dtype=float)
-    return np.asarray(u, dtype=float) - (uc * c - wc * s), np.asarray(w, dtype=float) - (uc * s + wc * c)
+    c = np.cos(theta)
+    s = np.sin(theta)
+    return u - (u_current * c - w_current * s), w - (u_current * s + w_current * c)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
+
 __all__ = [
     "hull_buoyancy",
     "wet_weight",
@@ -17,6 +19,7 @@ __all__ = [
 ]
 
 
+@jitable
 def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compressibility=0.0, rho_reference=1025.0):
     """Buoyancy of the hull structure, eq. (3): B = rho g nabla + mu z (rho / rho_0).
 
@@ -40,8 +43,7 @@ def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compres
     numpy.ndarray
         Hull buoyancy [N].
     """
-    h = np.asarray(height_above_seabed, dtype=float)
-    return rho_water * gravity * displacement + compressibility * h * (rho_water / rho_reference)
+    return rho_water * gravity * displacement + compressibility * height_above_seabed * (rho_water / rho_reference)
 
 
 def wet_weight(mass, displacement, rho_water, gravity):

@@ -1,6 +1,6 @@
 """Seabed: breakout progress, immediate breakout, release transient, keel contact, soils.
 
-Pure array functions (docs/PHYSICS.md S1-S6 and [V18] eq. 10). Every argument broadcasts,
+Pure functions of numbers or numpy arrays (those the plant calls compiled into the engine as they are) (docs/PHYSICS.md S1-S6 and [V18] eq. 10). Every argument broadcasts,
 so batches of shape ``(n_runs,)`` pass straight through; nothing is mutated in place
 and no Python loop runs over the batch.
 """
@@ -8,6 +8,8 @@ and no Python loop runs over the batch.
 from __future__ import annotations
 
 import numpy as np
+
+from refloat._jit import jitable
 
 __all__ = [
     "SOILS",
@@ -86,6 +88,7 @@ def net_uplift(buoyancy, weight):
     return np.maximum(np.asarray(buoyancy, dtype=float) - np.asarray(weight, dtype=float), 0.0)
 
 
+@jitable
 def breakout_progress_rate(uplift, s_ref, t_ref, s0=0.0, n=1.0):
     """Breakout progress ("critical impulse") rate, xi_dot = [max(0, S - S0)/(S_ref - S0)]^n / t_ref (S2).
 
@@ -115,11 +118,8 @@ def breakout_progress_rate(uplift, s_ref, t_ref, s0=0.0, n=1.0):
     ASSUMED (S2): the critical-impulse form itself, chosen to be consistent with the
     Foda / Mei gap-opening physics; none of the sources gives this law.
     """
-    s0 = np.asarray(s0, dtype=float)
-    excess = np.maximum(np.asarray(uplift, dtype=float) - s0, 0.0)
-    return (excess / (np.asarray(s_ref, dtype=float) - s0)) ** np.asarray(n, dtype=float) / np.asarray(
-        t_ref, dtype=float
-    )
+    excess = np.maximum(uplift - s0, 0.0)
+    return (excess / (s_ref - s0)) ** n / t_ref
 
 
 def breakout_time(uplift, s_ref, t_ref, s0=0.0, n=1.0):
@@ -159,6 +159,7 @@ def breakout_time(uplift, s_ref, t_ref, s0=0.0, n=1.0):
     return np.where(positive, t_b, np.inf)
 
 
+@jitable
 def immediate_breakout(uplift, s_ref, factor=2.0):
     """Immediate breakout test, S >= S_imm = factor * S_ref (S3).
 
@@ -178,9 +179,10 @@ def immediate_breakout(uplift, s_ref, factor=2.0):
     numpy.ndarray of bool
         True where the uplift tears the object out immediately [-].
     """
-    return np.asarray(uplift, dtype=float) >= np.asarray(factor, dtype=float) * np.asarray(s_ref, dtype=float)
+    return uplift >= factor * s_ref
 
 
+@jitable
 def residual_suction(time, breakout_time, uplift_at_breakout, tau_s=0.0):
     """Residual seabed suction after breakout, R(t) = S(t_b) exp(-(t - t_b)/tau_s) (S4).
 
@@ -209,16 +211,16 @@ def residual_suction(time, breakout_time, uplift_at_breakout, tau_s=0.0):
     -----
     ASSUMED (S4): exponential release; tau_s is not known from any source.
     """
-    t = np.asarray(time, dtype=float)
-    t_b = np.asarray(breakout_time, dtype=float)
-    tau_s = np.asarray(tau_s, dtype=float)
-    elapsed = np.maximum(t - t_b, 0.0)  # 0 before breakout and while t_b = inf
-    with np.errstate(over="ignore"):  # elapsed/tau_s -> inf only for a vanishing tau_s: exp gives 0
-        smooth = np.exp(-elapsed / np.where(tau_s > 0.0, tau_s, 1.0))
-    step = (t < t_b).astype(float)
-    return np.asarray(uplift_at_breakout, dtype=float) * np.where(tau_s > 0.0, smooth, step)
+    elapsed = np.maximum(time - breakout_time, 0.0)  # 0 before breakout and while t_b = inf
+    positive = tau_s > 0.0
+    # the exponent is capped at 745 (exp(-745) is the last non-zero double), so that a vanishing
+    # tau_s gives 0 without an overflow
+    smooth = np.exp(-np.minimum(elapsed, 745.0 * np.where(positive, tau_s, 1.0)) / np.where(positive, tau_s, 1.0))
+    step = np.where(time < breakout_time, 1.0, 0.0)
+    return uplift_at_breakout * np.where(positive, smooth, step)
 
 
+@jitable
 def keel_contact_force(penetration, penetration_rate, stiffness=2.0e6, damping=2.0e5):
     """Unilateral seabed contact force on a keel point, spring-damper without pulling (S6).
 
@@ -248,8 +250,5 @@ def keel_contact_force(penetration, penetration_rate, stiffness=2.0e6, damping=2
     ASSUMED (S6): no re-embedment, i.e. no suction after re-landing; the damper
     cannot pull the keel down while it rebounds (force floored at 0).
     """
-    delta = np.asarray(penetration, dtype=float)
-    force = np.asarray(stiffness, dtype=float) * delta + np.asarray(damping, dtype=float) * np.asarray(
-        penetration_rate, dtype=float
-    )
-    return np.where(delta > 0.0, np.maximum(force, 0.0), 0.0)
+    force = stiffness * penetration + damping * penetration_rate
+    return np.where(penetration > 0.0, np.maximum(force, 0.0), 0.0)

@@ -1,6 +1,6 @@
 """Sensors: pressure-derived depth with noise and quantisation, sample-and-hold, ascent rate.
 
-Pure array functions (docs/PHYSICS.md E3, with the differencing of V8). Random numbers
+Pure functions of numbers or numpy arrays (those the plant calls compiled into the engine as they are) (docs/PHYSICS.md E3, with the differencing of V8). Random numbers
 are never drawn here: the caller passes pre-drawn standard normals, so seeding and
 batch layout stay in the caller's hands. Every argument broadcasts over leading
 batch dimensions; nothing is mutated in place.
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import ambient_pressure
 
@@ -25,6 +26,7 @@ __all__ = [
 ]
 
 
+@jitable
 def quantize(value, resolution):
     """Round to the nearest multiple of a resolution (ties rounded up), E3.
 
@@ -40,13 +42,12 @@ def quantize(value, resolution):
     numpy.ndarray
         Quantised value [u].
     """
-    value = np.asarray(value, dtype=float)
-    resolution = np.asarray(resolution, dtype=float)
     positive = resolution > 0.0
     res_safe = np.where(positive, resolution, 1.0)
     return np.where(positive, res_safe * np.floor(value / res_safe + 0.5), value)
 
 
+@jitable
 def pressure_sensor(
     depth,
     normals,
@@ -88,10 +89,11 @@ def pressure_sensor(
     ASSUMED: white Gaussian noise, constant bias, no drift or lag of the transducer.
     """
     p = ambient_pressure(depth, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
-    p = p + np.asarray(bias, dtype=float) + np.asarray(noise_std, dtype=float) * np.asarray(normals, dtype=float)
+    p = p + bias + noise_std * normals
     return quantize(p, resolution)
 
 
+@jitable
 def depth_from_pressure(pressure, rho_water=RHO_SEA, gravity=GRAVITY, p_atm=P_ATM):
     """Depth from an absolute pressure, d = (p - p_atm)/(rho g) (inverse of G1), E3.
 
@@ -111,9 +113,10 @@ def depth_from_pressure(pressure, rho_water=RHO_SEA, gravity=GRAVITY, p_atm=P_AT
     numpy.ndarray
         Depth, positive down [m].
     """
-    return (np.asarray(pressure, dtype=float) - p_atm) / (rho_water * gravity)
+    return (pressure - p_atm) / (rho_water * gravity)
 
 
+@jitable
 def pressure_depth(
     depth,
     normals,
@@ -150,9 +153,8 @@ def pressure_depth(
     numpy.ndarray
         Measured depth [m].
     """
-    kw = dict(rho_water=rho_water, gravity=gravity, p_atm=p_atm)
-    p = pressure_sensor(depth, normals, noise_std=noise_std, resolution=resolution, bias=bias, **kw)
-    return depth_from_pressure(p, **kw)
+    p = pressure_sensor(depth, normals, noise_std, resolution, bias, rho_water, gravity, p_atm)
+    return depth_from_pressure(p, rho_water, gravity, p_atm)
 
 
 def sample_and_hold(time, last_sample_time, held_value, new_value, interval, tolerance=1e-9):
@@ -200,6 +202,7 @@ def sample_and_hold(time, last_sample_time, held_value, new_value, interval, tol
     return value, sample_time, due
 
 
+@jitable
 def low_pass_step(previous, value, dt, tau):
     """One exact step of a first-order low-pass filter, y + (1 - e^{-dt/tau})(x - y) (E3, V8).
 
@@ -219,13 +222,12 @@ def low_pass_step(previous, value, dt, tau):
     numpy.ndarray
         Filter output y_k [u].
     """
-    tau = np.asarray(tau, dtype=float)
     positive = tau > 0.0
-    gain = np.where(positive, -np.expm1(-np.asarray(dt, dtype=float) / np.where(positive, tau, 1.0)), 1.0)
-    previous = np.asarray(previous, dtype=float)
-    return previous + gain * (np.asarray(value, dtype=float) - previous)
+    gain = np.where(positive, -np.expm1(-dt / np.where(positive, tau, 1.0)), 1.0)
+    return previous + gain * (value - previous)
 
 
+@jitable
 def differenced_ascent_rate(depth_previous, depth_now, interval):
     """Ascent rate by differencing two consecutive depth samples, (d_{k-1} - d_k)/Delta t_s (E3, V8).
 
@@ -243,11 +245,10 @@ def differenced_ascent_rate(depth_previous, depth_now, interval):
     numpy.ndarray
         Ascent rate, positive up [m/s].
     """
-    return (np.asarray(depth_previous, dtype=float) - np.asarray(depth_now, dtype=float)) / np.asarray(
-        interval, dtype=float
-    )
+    return (depth_previous - depth_now) / interval
 
 
+@jitable
 def ascent_rate_estimate(depth_previous, depth_now, interval, rate_previous, tau=0.0):
     """Low-pass filtered differenced ascent rate, the velocity fed to the Farrell PID (E3, V8).
 

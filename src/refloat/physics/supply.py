@@ -1,6 +1,6 @@
 """Inflation supply: reservoir blow-down, injector flow, finite gas budget, gas generators.
 
-Pure array functions (docs/PHYSICS.md A1-A4). Every argument broadcasts, so batches of
+Pure functions of numbers or numpy arrays (those the plant calls compiled into the engine as they are) (docs/PHYSICS.md A1-A4). Every argument broadcasts, so batches of
 shape ``(n_runs,)``, ``(n_runs, n_bags)`` or ``(n_runs, n_charges)`` pass straight
 through; nothing is mutated in place and no Python loop runs over the batch.
 
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
 from refloat.physics.gas import specific_gas_constant
 from refloat.physics.valves import orifice_mass_flow
 
@@ -26,6 +27,7 @@ __all__ = [
 ]
 
 
+@jitable
 def reservoir_pressure(mass, volume, temperature, molar_mass, compressibility=1.0):
     """Reservoir (bottle / plenum) pressure, isothermal blow-down p_s = Z m_s R_s T_s / V_s (A1).
 
@@ -47,16 +49,10 @@ def reservoir_pressure(mass, volume, temperature, molar_mass, compressibility=1.
     numpy.ndarray
         Absolute reservoir pressure [Pa].
     """
-    mass = np.maximum(np.asarray(mass, dtype=float), 0.0)
-    return (
-        np.asarray(compressibility, dtype=float)
-        * mass
-        * specific_gas_constant(np.asarray(molar_mass, dtype=float))
-        * np.asarray(temperature, dtype=float)
-        / np.asarray(volume, dtype=float)
-    )
+    return compressibility * np.maximum(mass, 0.0) * specific_gas_constant(molar_mass) * temperature / volume
 
 
+@jitable
 def reservoir_adiabatic_state(mass, initial_mass, initial_pressure, initial_temperature, gamma):
     """Reservoir pressure and temperature for an adiabatic (isentropic) blow-down (A1 option).
 
@@ -89,13 +85,13 @@ def reservoir_adiabatic_state(mass, initial_mass, initial_pressure, initial_temp
     ASSUMED: no heat exchange with the bottle wall (the isothermal default is the
     opposite limit); the real blow-down lies between the two.
     """
-    gamma = np.asarray(gamma, dtype=float)
-    ratio = np.maximum(np.asarray(mass, dtype=float), 0.0) / np.asarray(initial_mass, dtype=float)
-    pressure = np.asarray(initial_pressure, dtype=float) * ratio**gamma
-    temperature = np.asarray(initial_temperature, dtype=float) * ratio ** (gamma - 1.0)
+    ratio = np.maximum(mass, 0.0) / initial_mass
+    pressure = initial_pressure * ratio**gamma
+    temperature = initial_temperature * ratio ** (gamma - 1.0)
     return pressure, temperature
 
 
+@jitable
 def injector_mass_flow(
     supply_pressure,
     bag_pressure,
@@ -139,9 +135,9 @@ def injector_mass_flow(
     numpy.ndarray
         Injected mass flow, >= 0 [kg/s].
     """
-    area = np.clip(np.asarray(opening, dtype=float), 0.0, 1.0) * np.asarray(area_max, dtype=float)
+    area = np.minimum(np.maximum(opening, 0.0), 1.0) * area_max
     mdot = orifice_mass_flow(supply_pressure, bag_pressure, area, cd, temperature, molar_mass, gamma)
-    return np.where(np.asarray(supply_mass, dtype=float) > 0.0, mdot, 0.0)
+    return np.where(supply_mass > 0.0, mdot, 0.0)
 
 
 def limit_total_flow(flows, max_total, axis=-1):
@@ -187,6 +183,7 @@ def supply_mass_rate(inflows, axis=-1):
     return -np.sum(np.asarray(inflows, dtype=float), axis=axis)
 
 
+@jitable
 def generator_mass_flow(time, fire_time, burn_time, charge_mass):
     """Gas-generator charge output, fixed burn m_c/t_burn on [t_fire, t_fire + t_burn) (A3).
 
@@ -212,13 +209,11 @@ def generator_mass_flow(time, fire_time, burn_time, charge_mass):
     isothermal default takes it at the water temperature). The rate is discontinuous
     at t_fire and t_fire + t_burn: adaptive integrators should stop at these times.
     """
-    t = np.asarray(time, dtype=float)
-    t_fire = np.asarray(fire_time, dtype=float)
-    t_burn = np.asarray(burn_time, dtype=float)
-    burning = (t >= t_fire) & (t < t_fire + t_burn) & (t_burn > 0.0)
-    return np.where(burning, np.asarray(charge_mass, dtype=float) / np.where(t_burn > 0.0, t_burn, 1.0), 0.0)
+    burning = (time >= fire_time) & (time < fire_time + burn_time) & (burn_time > 0.0)
+    return np.where(burning, charge_mass / np.where(burn_time > 0.0, burn_time, 1.0), 0.0)
 
 
+@jitable
 def generator_mass_released(time, fire_time, burn_time, charge_mass):
     """Cumulative gas mass released by each charge, m_c clip((t - t_fire)/t_burn, 0, 1) (A3).
 
@@ -241,10 +236,8 @@ def generator_mass_released(time, fire_time, burn_time, charge_mass):
     numpy.ndarray
         Mass released so far by each charge [kg].
     """
-    t = np.asarray(time, dtype=float)
-    t_fire = np.asarray(fire_time, dtype=float)
-    t_burn = np.asarray(burn_time, dtype=float)
-    elapsed = np.maximum(t - t_fire, 0.0)  # an unfired charge (t_fire = inf) gives 0
-    burn_safe = np.where(t_burn > 0.0, t_burn, 1.0)
-    fraction = np.where(t_burn > 0.0, np.clip(elapsed / burn_safe, 0.0, 1.0), (elapsed > 0.0).astype(float))
-    return np.asarray(charge_mass, dtype=float) * fraction
+    elapsed = np.maximum(time - fire_time, 0.0)  # an unfired charge (t_fire = inf) gives 0
+    burn_safe = np.where(burn_time > 0.0, burn_time, 1.0)
+    fraction = np.where(burn_time > 0.0, np.minimum(np.maximum(elapsed / burn_safe, 0.0), 1.0),
+                        np.where(elapsed > 0.0, 1.0, 0.0))
+    return charge_mass * fraction

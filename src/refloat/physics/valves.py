@@ -1,6 +1,6 @@
 """Purge, relief and injector valves: driving pressures, orifice flow, actuator lag.
 
-Pure array functions (docs/PHYSICS.md V1-V8). Every argument broadcasts, so batches of
+Pure functions of numbers or numpy arrays (those the plant calls compiled into the engine as they are) (docs/PHYSICS.md V1-V8). Every argument broadcasts, so batches of
 shape ``(n_runs,)`` or ``(n_runs, n_bags)`` pass straight through; nothing is
 mutated in place and no Python loop runs over the batch.
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import ambient_pressure, specific_gas_constant
 
@@ -28,6 +29,7 @@ __all__ = [
 ]
 
 
+@jitable
 def open_bag_valve_pressures(
     gas_pressure,
     gas_density,
@@ -66,13 +68,12 @@ def open_bag_valve_pressures(
     p_dn : numpy.ndarray
         Water pressure at the valve outlet [Pa].
     """
-    p_up = np.asarray(gas_pressure, dtype=float) - np.asarray(gas_density, dtype=float) * gravity * np.asarray(
-        column_height, dtype=float
-    )
+    p_up = gas_pressure - gas_density * gravity * column_height
     p_dn = ambient_pressure(depth_top, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
     return p_up, p_dn
 
 
+@jitable
 def open_bag_overpressure(column_height, gas_density, rho_water=RHO_SEA, gravity=GRAVITY):
     """Driving overpressure of an open-bottom bag's purge valve, (rho - rho_g) g h (V2).
 
@@ -95,9 +96,10 @@ def open_bag_overpressure(column_height, gas_density, rho_water=RHO_SEA, gravity
     numpy.ndarray
         Pressure difference across the valve, p_up - p_dn [Pa].
     """
-    return (rho_water - np.asarray(gas_density, dtype=float)) * gravity * np.asarray(column_height, dtype=float)
+    return (rho_water - gas_density) * gravity * column_height
 
 
+@jitable
 def closed_bag_valve_pressures(gas_pressure, depth_top, rho_water=RHO_SEA, gravity=GRAVITY, p_atm=P_ATM):
     """Valve pressures of a closed bag, Delta p = p_j - p_w(d_top) (V2, closed bag).
 
@@ -124,11 +126,12 @@ def closed_bag_valve_pressures(gas_pressure, depth_top, rho_water=RHO_SEA, gravi
     p_dn : numpy.ndarray
         Water pressure at the valve outlet [Pa].
     """
-    p_up = np.asarray(gas_pressure, dtype=float)
+    p_up = gas_pressure
     p_dn = ambient_pressure(depth_top, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
     return p_up, p_dn
 
 
+@jitable
 def critical_pressure_ratio(gamma):
     """Critical (choking) pressure ratio r_cr = (2/(gamma+1))^(gamma/(gamma-1)) (V4).
 
@@ -143,10 +146,10 @@ def critical_pressure_ratio(gamma):
         Downstream-to-upstream pressure ratio below which the flow chokes [-]
         (0.528 for gamma = 1.4).
     """
-    gamma = np.asarray(gamma, dtype=float)
     return (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
 
 
+@jitable
 def orifice_mass_flow(p_up, p_dn, area, cd, temperature, molar_mass, gamma):
     """Compressible isentropic orifice mass flow, subsonic (V3) or choked (V4), with check valve (V5).
 
@@ -187,10 +190,7 @@ def orifice_mass_flow(p_up, p_dn, area, cd, temperature, molar_mass, gamma):
     numpy.ndarray
         Mass flow from upstream to downstream, >= 0 [kg/s].
     """
-    p_up = np.asarray(p_up, dtype=float)
-    p_dn = np.asarray(p_dn, dtype=float)
-    gamma = np.asarray(gamma, dtype=float)
-    r_s = specific_gas_constant(np.asarray(molar_mass, dtype=float))
+    r_s = specific_gas_constant(molar_mass)
     flowing = (p_up > 0.0) & (p_up > p_dn)
     p_up_safe = np.where(flowing, p_up, 1.0)
     # fractional pressure drop x = (p_up - p_dn)/p_up in (0, 1]; clamp at the choking ratio
@@ -200,15 +200,16 @@ def orifice_mass_flow(p_up, p_dn, area, cd, temperature, molar_mass, gamma):
     # r^(2/g) - r^((g+1)/g) = r^(2/g) * (1 - r^((g-1)/g)), both factors >= 0
     psi = np.exp(2.0 / gamma * log_r) * -np.expm1((gamma - 1.0) / gamma * log_r)
     mdot = (
-        np.asarray(cd, dtype=float)
-        * np.asarray(area, dtype=float)
+        cd
+        * area
         * p_up_safe
-        * np.sqrt(2.0 * gamma / ((gamma - 1.0) * r_s * np.asarray(temperature, dtype=float)))
+        * np.sqrt(2.0 * gamma / ((gamma - 1.0) * r_s * temperature))
         * np.sqrt(np.maximum(psi, 0.0))
     )
     return np.where(flowing, mdot, 0.0)
 
 
+@jitable
 def valve_opening_rate(a, a_cmd, tau, max_rate=np.inf):
     """Valve actuator: first-order lag with a rate limit, kept inside [0, 1] (V6).
 
@@ -237,13 +238,10 @@ def valve_opening_rate(a, a_cmd, tau, max_rate=np.inf):
     ValueError
         If any ``tau`` is not positive.
     """
-    tau = np.asarray(tau, dtype=float)
-    if np.any(tau <= 0.0):
+    if np.any(np.asarray(tau <= 0.0)):
         raise ValueError("tau must be positive; use a small tau for a near-instant valve")
-    a = np.asarray(a, dtype=float)
-    target = np.clip(np.asarray(a_cmd, dtype=float), 0.0, 1.0)
-    max_rate = np.asarray(max_rate, dtype=float)
-    rate = np.clip((target - a) / tau, -max_rate, max_rate)
+    target = np.minimum(np.maximum(a_cmd, 0.0), 1.0)
+    rate = np.minimum(np.maximum((target - a) / tau, -max_rate), max_rate)
     rate = np.where((a >= 1.0) & (rate > 0.0), 0.0, rate)
     return np.where((a <= 0.0) & (rate < 0.0), 0.0, rate)
 
@@ -269,8 +267,8 @@ def solenoid_opening(time, duty, period, phase=0.0):
     numpy.ndarray
         Opening fraction, 0.0 or 1.0 [-].
     """
-    local = np.mod(np.asarray(time, dtype=float) - phase, period)
-    on = local < np.clip(np.asarray(duty, dtype=float), 0.0, 1.0) * period
+    local = np.mod(time - phase, period)
+    on = local < np.clip(duty, 0.0, 1.0) * period
     return on.astype(float)
 
 
@@ -298,5 +296,5 @@ def farrell_velocity_estimate(pressure_previous, pressure_now, sample_interval, 
     numpy.ndarray
         Estimated earth-frame ascent rate, positive up [m/s].
     """
-    dp = np.asarray(pressure_previous, dtype=float) - np.asarray(pressure_now, dtype=float)
-    return dp / (rho_water * gravity * np.asarray(sample_interval, dtype=float))
+    dp = pressure_previous - pressure_now
+    return dp / (rho_water * gravity * sample_interval)
