@@ -325,22 +325,24 @@ def design_plant(scenario, model="plant", eta=None):
     base = paper.params_from_scenario(scenario)
     if model == "paper":
         return base
-    from refloat.models import physical
+    from refloat.models.physical.params import params_from_scenario
 
-    pp = physical.params_from_scenario(scenario)
+    pp, bags = params_from_scenario(scenario)
     s, ph = scenario, scenario.physical
     rho = s.site.water_density_kg_m3
-    vmax = np.asarray(pp.bag_vmax, dtype=float)
-    lift_x = float(np.sum(vmax * pp.bag_x) / np.sum(vmax))
-    lift_z = float(np.sum(vmax * pp.bag_z) / np.sum(vmax))
-    drag_area = ph.hull.drag_heave * s.vessel.length_m * s.vessel.breadth_m + ph.hull.drag_bag * float(np.sum(pp.bag_area))
+    vmax = bags["volume_max"]
+    lift_x = float(np.sum(vmax * bags["x"]) / np.sum(vmax))
+    lift_z = float(np.sum(vmax * bags["z"]) / np.sum(vmax))
+    drag_area = (ph.hull.drag_heave * s.vessel.length_m * s.vessel.breadth_m
+                 + ph.hull.drag_bag * float(np.sum(bags["plan_area"])))
     w = ETA_FRACTION * s.simulation.ascent_rate_limit_m_s if eta is None else eta
-    damping = float(pp.c_w) + 0.5 * rho * drag_area * w * SECANT_FRACTION
+    damping = float(pp["c_w"]) + 0.5 * rho * drag_area * w * SECANT_FRACTION
     d = base.derivatives
-    deriv = dataclasses.replace(d, z_wdot=-float(pp.m_az), z_w=-damping, m_qdot=-float(pp.i_ay))
+    deriv = dataclasses.replace(d, z_wdot=-float(pp["m_az"]), z_w=-damping, m_qdot=-float(pp["i_ay"]))
     m, xg = base.mass, base.x_g
-    mass_matrix = np.array([[m - deriv.z_wdot, -m * xg - deriv.z_qdot], [-m * xg - deriv.m_wdot, pp.inertia - deriv.m_qdot]])
-    return dataclasses.replace(base, lift_x=lift_x, lift_z=lift_z, inertia=float(pp.inertia), derivatives=deriv,
+    inertia = float(pp["inertia"])
+    mass_matrix = np.array([[m - deriv.z_wdot, -m * xg - deriv.z_qdot], [-m * xg - deriv.m_wdot, inertia - deriv.m_qdot]])
+    return dataclasses.replace(base, lift_x=lift_x, lift_z=lift_z, inertia=inertia, derivatives=deriv,
                                mass_matrix_inv=np.linalg.inv(mass_matrix))
 
 

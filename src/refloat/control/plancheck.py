@@ -320,15 +320,16 @@ class _Plan:
         self.k_p = float(s.seabed.breakout_factor)
         self.paper = paper.params_from_scenario(s)
         if mode == "physical":
-            from refloat.models import physical
             from refloat.models.layout import bag_layout
+            from refloat.models.physical.params import params_from_scenario
 
-            self.phys = physical.params_from_scenario(s)
+            self.phys, self.phys_bags = params_from_scenario(s)
             self.bags = bag_layout(s)
-            self.capacity = float(np.sum(self.phys.bag_vmax))
+            self.capacity = float(np.sum(self.phys_bags["volume_max"]))
             self.bags_field = "physical.bags" if s.physical.bags else "bags.count"
         else:
             self.phys = None
+            self.phys_bags = None
             self.bags = None
             self.capacity = float(self.paper.bag_capacity)
             self.bags_field = "bags.count"
@@ -355,7 +356,7 @@ class _Plan:
 
         sup = self.s.physical.supply
         t_sup = sup.temperature_k or self.temp
-        inj = float(injector_mass_flow(sup.pressure_pa, self.p(self.depth), 1.0, self.phys.injector_area,
+        inj = float(injector_mass_flow(sup.pressure_pa, self.p(self.depth), 1.0, float(self.phys["injector_area"]),
                                        sup.injector_discharge_coefficient, t_sup, self.molar, self.gamma,
                                        max(sup.mass_kg, 1e-9)))
         if sup.mass_kg <= 0:
@@ -373,16 +374,16 @@ class _Plan:
             return self.s.actuators.max_purge_rate_m3_s
         from refloat.physics.valves import orifice_mass_flow
 
-        ph = self.phys
+        ph, bags = self.phys, self.phys_bags
         frac = min(1.0, max(volume, 0.0) / self.capacity)
-        heights = frac * np.asarray(ph.bag_len, dtype=float)
+        heights = frac * bags["height"]
         rho_g = self.rho_g(d)
         # the valve sits on the bag top; the gas there is above the water by (rho - rho_g) g h (V1)
-        d_top = d + np.asarray(ph.bag_z) - np.asarray(ph.bag_sling) - np.asarray(ph.bag_len)  # level hull
+        d_top = d + bags["z"] - bags["sling"] - bags["height"]  # level hull
         p_dn = ambient_pressure(np.maximum(d_top, 0.0), self.rho, self.g, self.p_atm)
         p_up = p_dn + (self.rho - rho_g) * self.g * heights
         opening = min(1.0, t / self.s.physical.valves.stroke_time_s) if math.isfinite(t) else 1.0
-        mdot = orifice_mass_flow(p_up, p_dn, opening * ph.valve_area, ph.valve_cd, self.temp, self.molar, self.gamma)
+        mdot = orifice_mass_flow(p_up, p_dn, opening * ph["valve_area"], ph["valve_cd"], self.temp, self.molar, self.gamma)
         return float(np.sum(mdot)) / rho_g
 
     def purge_field(self):
@@ -392,7 +393,7 @@ class _Plan:
     def heave_mass(self):
         if self.mode == "paper":
             return self.s.vessel.mass_kg - self.paper.derivatives.z_wdot
-        return self.phys.m_hull + self.phys.m_az
+        return float(self.phys["m_hull"] + self.phys["m_az"])
 
     def drag(self, w):
         """Heave drag opposing an upward velocity w [N] (paper: linear Z_w of eq. 8; physical: quadratic hull + bags + linear)."""
@@ -400,10 +401,10 @@ class _Plan:
             return -self.paper.derivatives.z_w * w
         from refloat.physics.drag import bag_drag, crossflow_drag
 
-        ph = self.phys
-        hull = -float(crossflow_drag(w, 0.0, ph.breadth, ph.length, ph.cd_z, self.rho)[0])
-        bags = -float(np.sum(bag_drag(w, 0.0, ph.bag_x, ph.bag_area, ph.cd_bag, self.rho)[0]))
-        return hull + bags + ph.c_w * w
+        ph, bags = self.phys, self.phys_bags
+        hull = -float(crossflow_drag(w, 0.0, ph["breadth"], ph["length"], ph["cd_z"], self.rho)[0])
+        bag = -float(np.sum(bag_drag(w, 0.0, bags["x"], bags["plan_area"], ph["cd_bag"], self.rho)[0]))
+        return hull + bag + float(ph["c_w"]) * w
 
 
 def check_plan(scenario, mode=None):
@@ -556,20 +557,21 @@ def _purge_authority(plan, report):
 def _relief_set_point(plan, report):
     """Closed bags relieve at the top, where a gas column of height h stands (rho - rho_g) g h above the
     water (V1, V7): a set point below that at full height vents the bag before it is full."""
-    from refloat.physics.bags import shape_height, shape_volume, shape_volume_at_height
+    from refloat.physics.bags import shape_volume_at_height
 
-    ph, valves = plan.phys, plan.s.physical.valves
-    closed = ~np.asarray(ph.bag_open, dtype=bool)
+    bags, valves = plan.phys_bags, plan.s.physical.valves
+    closed = ~bags["open"]
     if not closed.any():
         return
-    height = shape_height(ph.bag_shape, ph.bag_diameter, ph.bag_length)[closed]
+    shut = bags[closed]
+    height = shut["height"]
     column = plan.lift_per_m3(plan.depth) * height  # full-bag overpressure at the seabed [Pa]
     if valves.relief_set_pa >= column.min():
         return
     h_set = np.minimum(valves.relief_set_pa / plan.lift_per_m3(plan.depth), height)
-    held = shape_volume_at_height(h_set, ph.bag_shape[closed], ph.bag_diameter[closed], ph.bag_length[closed])
-    fraction = float(np.sum(held) / np.sum(shape_volume(ph.bag_shape, ph.bag_diameter, ph.bag_length)[closed]))
-    usable = plan.capacity - float(np.sum(ph.bag_vmax[closed])) + float(np.sum(held))
+    held = shape_volume_at_height(h_set, shut["shape"], shut["diameter"], shut["length"])
+    fraction = float(np.sum(held) / np.sum(shut["volume_max"]))
+    usable = plan.capacity - float(np.sum(shut["volume_max"])) + float(np.sum(held))
     need = (1.0 + plan.k_p) * plan.g_wet / plan.lift_per_m3(plan.depth)
     # a set point that leaves too little volume for the breakout lift refuses the plan; otherwise it warns
     report_as = _error if usable < need else _warn
@@ -602,8 +604,9 @@ def _breakout_jolt(plan, report):
         tau_s = 0.0
     else:
         ph, sb = plan.phys, s.physical.seabed
-        excess, t_b = breakout_excess_lift(lift_rate, plan.g_wet, plan.k_p, lift0, s0=ph.s0, t_ref=ph.t_ref,
-                                           n=ph.n_exp, immediate_factor=ph.imm_factor, lift_cap=cap)
+        excess, t_b = breakout_excess_lift(lift_rate, plan.g_wet, plan.k_p, lift0, s0=float(ph["s0"]),
+                                           t_ref=float(ph["t_ref"]), n=float(ph["n_exp"]),
+                                           immediate_factor=float(ph["imm_factor"]), lift_cap=cap)
         tau_s = sb.release_time_constant_s
     q["breakout_time_predicted_s"] = t_b
     q["breakout_excess_n"] = excess
@@ -676,7 +679,7 @@ def _controller_scales(plan, report, given=None):
     s = plan.s
     c = s.controller
     if plan.mode == "physical":
-        from refloat.models.physical import controller_scenario
+        from refloat.models.physical.params import controller_scenario
 
         c = controller_scenario(s).controller
     trip = plan.depth - plan.target

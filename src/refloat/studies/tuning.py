@@ -152,7 +152,7 @@ def resolved_controller(scenario):
 
     The one place that knows how a mode resolves its controller settings: fields left out
     take their design rule (:func:`refloat.control.design.resolve`), and in physical mode the
-    ``[physical.controller]`` overrides apply (:func:`refloat.models.physical.controller_scenario`).
+    ``[physical.controller]`` overrides apply (:func:`refloat.models.physical.params.controller_scenario`).
 
     Parameters
     ----------
@@ -163,7 +163,7 @@ def resolved_controller(scenario):
     refloat.scenario.schema.Controller
     """
     from refloat.control.design import resolve  # derived (None) gains take their design-rule values
-    from refloat.models.physical import controller_scenario
+    from refloat.models.physical.params import controller_scenario
 
     scenario = resolve(scenario)
     if scenario.mode == "physical":

@@ -1,0 +1,32 @@
+"""What a lift controller measures: one layout shared by every model and every controller.
+
+A model's ``measure`` writes these entries (SI) into the measurement vector ``y`` at each
+controller sample; the lift controllers of :mod:`refloat.control` read them by these indices,
+and a controller written in Python receives them as a dict by these names.
+
+=============  ==============================================================  ======
+name           meaning                                                         unit
+=============  ==============================================================  ======
+depth          measured depth of the hull's origin                             m
+ascent_rate    earth-frame ascent rate, positive up (0 while held)             m/s
+theta          pitch, bow-up positive (NED)                                    rad
+q              pitch rate, bow-up positive                                     rad/s
+w              body heave velocity, positive down (its estimate)               m/s
+volume         gas volume in the bags at local pressure                        m^3
+attached       1 while the hull is held by the seabed, else 0                  -
+=============  ==============================================================  ======
+"""
+
+from __future__ import annotations
+
+__all__ = ["MEASUREMENT_NAMES", "N_MEASUREMENTS", "M_DEPTH", "M_ASCENT_RATE", "M_THETA", "M_Q", "M_W", "M_VOLUME",
+           "M_ATTACHED", "COMMAND_NAMES", "N_COMMANDS", "C_FILL", "C_PURGE"]
+
+MEASUREMENT_NAMES = ("depth", "ascent_rate", "theta", "q", "w", "volume", "attached")
+M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED = range(len(MEASUREMENT_NAMES))
+N_MEASUREMENTS = len(MEASUREMENT_NAMES)
+
+#: The lift command: inflow at local pressure [m^3/s] and purge-valve opening [-].
+COMMAND_NAMES = ("fill_rate", "purge_opening")
+C_FILL, C_PURGE = range(len(COMMAND_NAMES))
+N_COMMANDS = len(COMMAND_NAMES)

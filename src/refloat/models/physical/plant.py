@@ -1,0 +1,645 @@
+"""Physical-mode plant, written once: real bags, valves, a finite supply and a seabed (docs/PHYSICS.md 2-10).
+
+Every function here follows the protocol of :mod:`refloat.solvers.closed_loop` for one run and
+calls the equations of :mod:`refloat.physics`; nothing is re-typed. ``p`` is a record of
+:data:`refloat.models.physical.params.RUN`, ``b`` the run's bags (:data:`~refloat.models.physical.params.BAG`),
+``ws`` its workspace and ``x`` its state (:mod:`refloat.models.physical.state`). The functions are
+compiled inside the closed loop and callable from Python with a numpy record and 1-D arrays.
+
+The [V18] controllers act through hardware here. Gas *mass* per bag is a state; the volume
+follows from the ideal gas at the hydrostatic pressure of the gas-water interface,
+p = p_w(d_top + h(V)) with the bag shape's gas-column height h(V) (G4): open bags spill when
+full (G5); closed bags follow the same law while slack and hold V_max at p = m R T / V_max
+when full, venting through a relief valve on the top (G4c as refloat takes it, V7;
+docs/physical-mode.md says why not the centroid). Gas mass is conserved to round-off on
+every path (:func:`refloat.models.physical.summary.gas_balance`). Purge valves on the bag tops
+pass the compressible orifice flow (V3-V5) driven by the gas-column overpressure (V2), through
+a first-order actuator with a rate limit (V6). Inflation comes from a reservoir through a
+choked injector with a finite budget (A1, A2, A4), optionally topped up by gas-generator
+charges (A3). The hull is held by the seabed while a breakout progress variable builds
+(S1-S3), lets go through a residual-suction transient (S4) and can land again on a unilateral
+keel contact (S6). Hydrodynamics: plate added mass (H1), quadratic cross-flow drag of hull
+and bags (H3), small linear damping (H4), optional surge with the Munk moment (R1), a
+horizontal Gauss-Markov current (E1).
+
+Frames: NED body frame, x forward, z down, pitch bow-up positive (docs/PHYSICS.md section 2).
+
+Input ``u`` (:data:`refloat.models.measurement.COMMAND_NAMES`): the controller's inflow demand
+at local pressure [m^3/s] and its purge-valve opening command [-] (C3).
+
+Actuator realisation (C3). The fill demand times the gas density at each bag's pressure is a
+mass-flow demand, split over the bags in proportion to their remaining capacity
+(``physical.supply.distribution = "capacity"``; the share tapers to 0 as the free volume falls
+below 0.02 m^3, where the gas would only spill) or equally; the total is limited by the choked
+injector capacity of the reservoir at its current pressure against the highest bag pressure
+(A2), by ``max_inflow_kg_s`` (A4) and by what is left (the flow tapers to 0 over the last
+0.5 kg). The purge opening command goes to every bag's valve (equal openings).
+
+ASSUMED choices (besides those of docs/PHYSICS.md section 12; see ``docs/physical-mode.md``):
+
+* Bags hang vertically from taut, massless slings (B2): the mouth is ``sling_m`` above the
+  attachment point, the top a bag height higher, and the bag's net force acts vertically at
+  its attachment. The gas column's tilt is neglected (G4).
+* Injector valve without lag (opening = realised / capacity); the purge valves lag.
+* The polytropic option takes T_j = T_w (p_top,j / p_w(H))^((n-1)/n), the gas starting at the
+  water temperature on the seabed; n = 1 (default) is isothermal.
+* Gas masses enter the weight exactly and the inertia as point masses at the bag attachments
+  on the diagonal only (gas heave-pitch coupling, < 1 % of the effective mass, neglected); the
+  bags' added mass C_A,bag rho V_bag adds to heave and, at their x_j, to the pitch added inertia.
+* Linear damping coefficients are constant (:mod:`refloat.models.physical.params`).
+* Keel contact points at the origin's level, x = +/-L/2, so that the resting depth is
+  ``site.water_depth_m`` as in paper mode. The origin back within 1 cm of the seabed, sinking,
+  with a net downward force ends the run as ``resettled`` (a pitched keel corner touching is
+  only contact).
+* Residual suction (S4) acts vertically at the origin, evaluated for 40 tau_s after breakout
+  (e^-40 ~ 0).
+* Breakout progress counts from when the uplift first exceeds S0 (S5, physical mode).
+* ``supply_exhausted``: the reservoir is empty or down to the bag pressure (the rest of its gas
+  cannot flow into the bags), no charge is left to burn, and the hull is still on the seabed
+  with an uplift that cannot complete the breakout before the end of the simulation.
+* The current is horizontal and updated every ``update_interval_s`` by the exact Gauss-Markov
+  step; random numbers come from a counter-based generator keyed by each run's seed
+  (:mod:`refloat.physics.random`), so a run's numbers do not depend on its batch.
+* Pitch, pitch rate (IMU), the gas volume (gas-level sensors) and the attachment (load cell)
+  are measured without noise; the depth comes from the pressure sensor (E3) and the ascent
+  rate from its differenced, low-pass filtered samples (V8).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from refloat._jit import jitable
+from refloat.models.measurement import (
+    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+)
+from refloat.models.physical.state import (
+    ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
+    R_INFLOW, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_VOL, RELIEVED, S_BREAK, SPILLED, SUPPLY, THETA,
+    U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_RATE, XI, breakout_index, mass_index, n_states, valve_index,
+    workspace_size,
+)
+from refloat.physics.bags import (
+    bag_buoyancy,
+    bag_gas_state,
+    open_bag_full_mass,
+    open_bag_spill_rate,
+    relief_valve_mass_flow,
+    shape_column_height,
+)
+from refloat.physics.drag import bag_drag, crossflow_drag, surge_drag
+from refloat.physics.environment import current_components, gauss_markov_step, relative_velocity
+from refloat.physics.gas import ambient_pressure, gas_density, gas_mass, polytropic_temperature
+from refloat.physics.hydrostatics import hull_buoyancy
+from refloat.physics.random import STREAM_CURRENT, STREAM_SENSOR, counter_normal
+from refloat.physics.seabed import breakout_progress_rate, immediate_breakout, keel_contact_force, residual_suction
+from refloat.physics.sensors import ascent_rate_estimate, pressure_depth
+from refloat.physics.supply import generator_mass_flow, generator_mass_released, injector_mass_flow, reservoir_pressure
+from refloat.physics.valves import open_bag_valve_pressures, orifice_mass_flow, valve_opening_rate
+
+__all__ = ["rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift", "initial_state",
+           "initial_workspace", "surfaced_part_name", "HULL", "CONTINUE", "SURFACED", "RESETTLED",
+           "SUPPLY_EXHAUSTED"]
+
+#: Surfaced-part code of the hull; bag j (0-based) surfacing is code j + 1.
+HULL = 0
+# the closed loop's terminal codes (refloat.solvers.closed_loop)
+CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED = 0, 1, 2, 3
+
+#: The inflow tapers to 0 over the last of the reservoir's gas [kg].
+SUPPLY_TAPER_KG = 0.5
+#: Valve openings below this are seated (shut) after each step [-].
+VALVE_SHUT = 1e-6
+#: Residual suction is evaluated until this many tau_s after breakout (e^-40 ~ 0) [-].
+SUCTION_SPAN = 40.0
+#: Inflow tapers to 0 as the free bag volume falls below this (capacity split) [m^3].
+ROOM_TAPER_M3 = 0.02
+#: The origin within this of the seabed, sinking with negative net lift: re-landed [m].
+LANDED_M = 0.01
+#: Relative margin below the full mass at which an open bag counts as full (G5 rate) [-].
+FULL_TOLERANCE = 1e-9
+
+
+@jitable
+def _row(k, j, n_bags):
+    """Workspace index of scratch row k, bag j."""
+    return WS_BAGS + k * n_bags + j
+
+
+@jitable
+def _clip01(v):
+    return min(max(v, 0.0), 1.0)
+
+
+@jitable
+def bag_states(x, p, b, ws):
+    """Bag-top depth, temperature, volume, pressure, gas density and column height of every bag (G2-G4c, G6).
+
+    Written into the scratch rows of ``ws`` (:mod:`refloat.models.physical.state`).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        State.
+    p : numpy.void or numba record
+        Run parameters.
+    b : numpy.ndarray
+        Bags.
+    ws : numpy.ndarray
+        Workspace (scratch rows written).
+    """
+    n_b = b.shape[0]
+    theta = x[THETA]
+    c = math.cos(theta)
+    s = math.sin(theta)
+    isothermal = p["poly_n"] == 1.0
+    p_ref = ambient_pressure(p["water_depth"], p["rho"], p["gravity"], p["p_atm"])
+    for j in range(n_b):
+        bj = b[j]
+        d_top = x[DEPTH] + (bj["z"] * c - bj["x"] * s - (bj["sling"] + bj["height"]))
+        if isothermal:
+            temp = p["temperature"]
+        else:
+            temp = polytropic_temperature(ambient_pressure(d_top, p["rho"], p["gravity"], p["p_atm"]), p_ref,
+                                          p["temperature"], p["poly_n"])
+        h, vol, pres, _ = bag_gas_state(x[mass_index(j)], d_top, bj["shape"], bj["diameter"], bj["length"], temp,
+                                        p["molar_mass"], not bj["open"], p["z_factor"], p["rho"], p["gravity"],
+                                        p["p_atm"])
+        ws[_row(R_DTOP, j, n_b)] = d_top
+        ws[_row(R_TEMP, j, n_b)] = temp
+        ws[_row(R_VOL, j, n_b)] = vol
+        ws[_row(R_PRES, j, n_b)] = pres
+        ws[_row(R_RHOG, j, n_b)] = gas_density(pres, temp, p["molar_mass"], p["z_factor"])
+        ws[_row(R_HEIGHT, j, n_b)] = h
+
+
+@jitable
+def gas_flows(t, x, u, p, b, ws):
+    """Injected, purged and relieved mass flow of every bag (A1-A4, V1-V7), after :func:`bag_states`.
+
+    The flows go into the scratch rows of ``ws`` [kg/s].
+
+    Returns
+    -------
+    float
+        Rate of change of the reservoir mass (charges in, injection out) [kg/s].
+    """
+    n_b = b.shape[0]
+    rho, g, p_atm = p["rho"], p["gravity"], p["p_atm"]
+    molar, gamma = p["molar_mass"], p["gamma"]
+    for j in range(n_b):
+        d_top = ws[_row(R_DTOP, j, n_b)]
+        temp = ws[_row(R_TEMP, j, n_b)]
+        # purge and relief valves on the bag tops (V1-V5, V7): gas pressure less its column weight
+        # against the water at the top, for open and closed bags alike (a slack closed bag's gas
+        # is at the interface pressure as an open bag's, so an empty bag has no overpressure)
+        p_up, p_dn = open_bag_valve_pressures(ws[_row(R_PRES, j, n_b)], ws[_row(R_RHOG, j, n_b)],
+                                              ws[_row(R_HEIGHT, j, n_b)], d_top, rho, g, p_atm)
+        opening = x[valve_index(j, n_b)]
+        purge = 0.0
+        if opening != 0.0:  # a shut valve passes nothing: skip the orifice
+            purge = orifice_mass_flow(p_up, p_dn, _clip01(opening) * p["valve_area"], p["valve_cd"], temp, molar,
+                                      gamma)
+        relief = 0.0
+        if not b[j]["open"]:
+            relief = relief_valve_mass_flow(p_up, p_dn, p["relief_area"], temp, molar, gamma, p["valve_cd"],
+                                            p["relief_set"], p["relief_band"])
+        ws[_row(R_PURGE, j, n_b)] = purge
+        ws[_row(R_RELIEF, j, n_b)] = relief
+        ws[_row(R_INFLOW, j, n_b)] = 0.0
+    # inflow (C3, A1-A2, A4)
+    fill = max(u[C_FILL], 0.0)
+    total = 0.0
+    ms = x[SUPPLY]
+    if fill != 0.0:
+        total_room = 0.0
+        if p["split_capacity"]:
+            for j in range(n_b):
+                total_room += max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
+        taper = _clip01(total_room / ROOM_TAPER_M3)
+        demand_total = 0.0
+        p_max = -math.inf
+        for j in range(n_b):
+            if p["split_capacity"]:
+                # shares sum to 1 while there is room; the realisation stops injecting into full bags
+                room = max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
+                share = room / max(total_room, 1e-12) * taper
+            else:
+                share = 1.0 / n_b
+            demand = fill * share * ws[_row(R_RHOG, j, n_b)]
+            ws[_row(R_INFLOW, j, n_b)] = demand
+            demand_total += demand
+            p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
+        p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], molar, p["z_factor"])
+        capacity = injector_mass_flow(p_s, p_max, 1.0, p["injector_area"], p["injector_cd"], p["supply_temperature"],
+                                      molar, gamma, ms)
+        total = min(min(demand_total, capacity), p["max_inflow"]) * _clip01(ms / SUPPLY_TAPER_KG)
+        scale = total / max(demand_total, 1e-12)
+        for j in range(n_b):
+            ws[_row(R_INFLOW, j, n_b)] *= scale
+    rate = -total
+    for k in range(p["n_charges"]):
+        rate += generator_mass_flow(t, p["charge_fire"][k], p["charge_burn"][k], p["charge_mass"][k])
+    return rate
+
+
+@jitable
+def net_lift(x, p, b, ws):
+    """Net upward force on hull and bags B - W [N] (B1, eq. 3), and its moments about the body axes [N m].
+
+    After :func:`bag_states`. The bags' net forces act vertically at their attachments (B2).
+
+    Returns
+    -------
+    lift : float
+        Hull buoyancy plus the bags' rho g V - m g, less the hull's weight [N].
+    moment_x, moment_z : float
+        Sums of x F and z F over hull buoyancy, bags and weight [N m].
+    """
+    n_b = b.shape[0]
+    g = p["gravity"]
+    hull_b = hull_buoyancy(p["displacement"], p["water_depth"] - x[DEPTH], p["rho"], g, p["compressibility"],
+                           p["rho_reference"])
+    weight = p["m_hull"] * g
+    f = 0.0
+    fx = 0.0
+    fz = 0.0
+    for j in range(n_b):
+        fj = bag_buoyancy(ws[_row(R_VOL, j, n_b)], x[mass_index(j)], p["rho"], g)
+        f += fj
+        fx += fj * b[j]["x"]
+        fz += fj * b[j]["z"]
+    return hull_b + f - weight, p["x_b"] * hull_b + fx - p["x_g"] * weight, p["z_b"] * hull_b + fz - p["z_g"] * weight
+
+
+@jitable
+def rhs(t, x, u, p, b, ws, dx):
+    """Time derivative of one run's state, dx/dt = f(t, x, u, params), written into ``dx``.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : numpy.ndarray
+        State (:mod:`refloat.models.physical.state`).
+    u : numpy.ndarray
+        ``[fill_rate [m^3/s], purge_opening [-]]``.
+    p : numpy.void or numba record
+        Run parameters.
+    b : numpy.ndarray
+        Bags.
+    ws : numpy.ndarray
+        Workspace (scratch rows overwritten).
+    dx : numpy.ndarray
+        Output, same length as ``x``.
+    """
+    n_b = b.shape[0]
+    rho, g = p["rho"], p["gravity"]
+    bag_states(x, p, b, ws)
+    supply_rate = gas_flows(t, x, u, p, b, ws)
+    theta, w, q, uu = x[THETA], x[W], x[Q], x[U]
+    c = math.cos(theta)
+    s = math.sin(theta)
+    free = 1.0 - x[ATTACHED]
+    z_rate = free * (w * c - uu * s)  # d(depth)/dt (R2)
+    injected = 0.0
+    purged = 0.0
+    spilled = 0.0
+    relieved = 0.0
+    for j in range(n_b):
+        bj = b[j]
+        inflow = ws[_row(R_INFLOW, j, n_b)]
+        purge = ws[_row(R_PURGE, j, n_b)]
+        relief = ws[_row(R_RELIEF, j, n_b)]
+        net = inflow - purge - relief
+        spill = 0.0
+        if bj["open"]:
+            top_rate = z_rate - free * q * (bj["x"] * c + bj["z"] * s)
+            spill = open_bag_spill_rate(x[mass_index(j)], net, ws[_row(R_DTOP, j, n_b)], top_rate, bj["plan_area"],
+                                        bj["volume_max"], ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"],
+                                        FULL_TOLERANCE, rho, g, p["p_atm"], bj["height"])
+        ws[_row(R_SPILL, j, n_b)] = spill
+        dx[mass_index(j)] = net - spill
+        dx[valve_index(j, n_b)] = valve_opening_rate(x[valve_index(j, n_b)], u[C_PURGE], p["tau_v"], p["valve_rate"])
+        injected += inflow
+        purged += purge
+        spilled += spill
+        relieved += relief
+    # hydrostatics (B1, B2)
+    lift, mom_x, mom_z = net_lift(x, p, b, ws)
+    fx = lift * s
+    fz = -lift * c
+    mq = mom_z * s + mom_x * c
+    for k in range(mass_index(0)):
+        dx[k] = 0.0
+    dx[breakout_index(n_b)] = 0.0
+    if free != 0.0:
+        # current and relative velocity (E1, R1)
+        uc, wc = current_components(x[CUR_SPEED], x[CUR_DIR], 0.0, 0.0)
+        u_r, w_r = relative_velocity(uu, w, theta, uc, wc)
+        # drag (H3) and linear damping (H4)
+        zd, md = crossflow_drag(w_r, q, p["breadth"], p["length"], p["cd_z"], rho)
+        for j in range(n_b):
+            zb, mb = bag_drag(w_r, q, b[j]["x"], b[j]["plan_area"], p["cd_bag"], rho)
+            zd += zb
+            md += mb
+        fz = fz + zd - p["c_w"] * w_r
+        mq = mq + md - p["c_q"] * q
+        # residual suction after breakout (S4), vertical down at the origin
+        t_b = x[breakout_index(n_b)]
+        tau_s = p["tau_s"]
+        if tau_s > 0.0 and t >= t_b and t - t_b < SUCTION_SPAN * tau_s:
+            resid = free * residual_suction(t, t_b, x[S_BREAK], tau_s)
+            fx = fx - resid * s
+            fz = fz + resid * c
+        # keel contact (S6) at x = +/- L/2 on the origin's level
+        half = 0.5 * p["length"]
+        depth = x[DEPTH]
+        if p["k_contact"] > 0.0 and depth + half * abs(s) > p["water_depth"]:
+            for side in range(2):
+                xk = half if side == 0 else -half
+                pen = depth - xk * s - p["water_depth"]
+                pen_rate = z_rate - free * xk * c * q
+                fk = free * keel_contact_force(pen, pen_rate, p["k_contact"], p["c_contact"])
+                fx = fx + fk * s
+                fz = fz - fk * c
+                mq = mq + xk * fk * c
+        # rigid body + added mass (R1): gas as point masses on the diagonal
+        gas = 0.0
+        gas_inertia = 0.0
+        for j in range(n_b):
+            m = x[mass_index(j)]
+            gas += m
+            gas_inertia += m * (b[j]["x"] ** 2 + b[j]["z"] ** 2)
+        mh = p["m_hull"]
+        mass = mh + gas
+        inertia = p["inertia"] + p["i_ay"] + gas_inertia
+        z_g, x_g, m_az, m_ax = p["z_g"], p["x_g"], p["m_az"], p["m_ax"]
+        fz = fz + mh * z_g * q * q
+        mq = mq - mh * z_g * w * q
+        bb = mass + m_az
+        e = -mh * x_g
+        cc = inertia
+        if p["surge"]:
+            fx = (fx - (mass + m_az) * w * q + mh * x_g * q * q
+                  + surge_drag(u_r, p["breadth"], p["height"], p["cd_x"], rho) - p["c_u"] * u_r)
+            fz = fz + (mass + m_ax) * uu * q
+            mq = mq + (m_az - m_ax) * uu * w - mh * x_g * uu * q
+            a11 = mass + m_ax
+            d = mh * z_g
+            det = a11 * (bb * cc - e * e) - bb * d * d
+            dx[U] = free * ((bb * cc - e * e) * fx + e * d * fz - bb * d * mq) / det
+            wdot = (e * d * fx + (a11 * cc - d * d) * fz - a11 * e * mq) / det
+            qdot = (-bb * d * fx - a11 * e * fz + a11 * bb * mq) / det
+        else:
+            det = bb * cc - e * e
+            wdot = (cc * fz - e * mq) / det
+            qdot = (-e * fz + bb * mq) / det
+        dx[W] = free * wdot
+        dx[Q] = free * qdot
+        dx[DEPTH] = z_rate
+        dx[DRIFT] = free * (uu * c + w * s)
+        dx[THETA] = free * q
+    else:
+        # seabed progress while attached (S1-S2)
+        dx[XI] = breakout_progress_rate(max(lift, 0.0), p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
+    dx[SUPPLY] = supply_rate
+    dx[INJECTED] = injected
+    dx[PURGED] = purged
+    dx[SPILLED] = spilled
+    dx[RELIEVED] = relieved
+
+
+@jitable
+def update(t, x, p, b, ws, key, ev):
+    """Events and projections after a step ending at ``t`` (G5 spill, S2-S3 breakout, S6 re-landing, E1 current).
+
+    Changes ``x`` in place; writes ``ev[0]`` (1 at breakout) and ``ev[1]`` (the surfaced part,
+    :func:`surfaced_part_name`).
+
+    Returns
+    -------
+    int
+        ``CONTINUE`` (0), ``SURFACED``, ``RESETTLED`` or ``SUPPLY_EXHAUSTED`` (the later in this
+        order wins when several hold).
+    """
+    n_b = b.shape[0]
+    rho, g, p_atm = p["rho"], p["gravity"], p["p_atm"]
+    # a bag whose outflow overshot its last gas within a step: the overshoot was never vented,
+    # so it comes off the counter of the outflow that caused it (mass stays conserved)
+    for j in range(n_b):
+        m = x[mass_index(j)]
+        if m < 0.0:
+            if (not b[j]["open"]) and x[valve_index(j, n_b)] <= 0.0:
+                x[RELIEVED] += m
+            else:
+                x[PURGED] += m
+            x[mass_index(j)] = 0.0
+        opening = _clip01(x[valve_index(j, n_b)])
+        x[valve_index(j, n_b)] = 0.0 if opening < VALVE_SHUT else opening  # this close to its seat: shut
+    x[SUPPLY] = max(x[SUPPLY], 0.0)
+    # G5 projection: remove integration drift above the full mass of open bags
+    bag_states(x, p, b, ws)
+    projected = False
+    for j in range(n_b):
+        if b[j]["open"]:
+            m_full = open_bag_full_mass(ws[_row(R_DTOP, j, n_b)], b[j]["plan_area"], b[j]["volume_max"],
+                                        ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"], rho, g, p_atm,
+                                        b[j]["height"])
+            excess = x[mass_index(j)] - m_full
+            if excess > 0.0:
+                x[mass_index(j)] -= excess
+                x[SPILLED] += excess
+                projected = True
+    if projected:  # the bag states follow the projected masses
+        bag_states(x, p, b, ws)
+    total = 0.0
+    fill = -math.inf
+    p_max = -math.inf
+    for j in range(n_b):
+        vol = ws[_row(R_VOL, j, n_b)]
+        total += vol
+        fill = max(fill, vol / b[j]["volume_max"])
+        p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
+    x[VOLUME] = total
+    x[MAX_FILL] = max(x[MAX_FILL], fill) if fill == fill else fill  # NaN propagates, as numpy.maximum
+    lift = net_lift(x, p, b, ws)[0]
+    attached = x[ATTACHED] > 0.5
+    uplift = max(lift, 0.0)
+    breakout = attached and uplift > 0.0 and (x[XI] >= 1.0 or immediate_breakout(uplift, p["s_ref"], p["imm_factor"]))
+    if breakout:
+        x[ATTACHED] = 0.0
+        x[breakout_index(n_b)] = t
+        x[S_BREAK] = uplift
+        ev[0] = 1
+    theta = x[THETA]
+    c = math.cos(theta)
+    s = math.sin(theta)
+    depth = x[DEPTH]
+    free = not attached
+    ascent = (x[U] * s - x[W] * c) if free else 0.0
+    landed = free and depth >= p["water_depth"] - LANDED_M
+    resettled = landed and lift < 0.0 and ascent <= 0.0
+    # surfacing: a hull end or a bag top at z = 0 (the surface phase, W1-W4, is not modelled, and a
+    # bag above the water would put a pressure below p_atm into its gas law)
+    part = -1
+    shallowest = math.inf
+    for j in range(n_b):
+        d_top = ws[_row(R_DTOP, j, n_b)]
+        if d_top <= 0.0 and d_top < shallowest:
+            part = j + 1
+            shallowest = d_top
+    if part < 0 and depth - 0.5 * p["length"] * abs(s) <= 0.0:
+        part = HULL
+    surfaced = free and part >= 0
+    # supply exhausted with the hull still held and the breakout out of reach
+    exhausted = False
+    if attached:
+        ms = x[SUPPLY]
+        # empty: nothing left, or the reservoir no longer above the bag pressure (its check valve
+        # holds the rest: that gas is on board but cannot be delivered at this depth)
+        p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], p["molar_mass"], p["z_factor"])
+        empty = ms <= 1e-9 or p_s <= p_max * (1.0 + 1e-6)
+        left = 0.0
+        for k in range(p["n_charges"]):
+            mass_k = p["charge_mass"][k]
+            left += mass_k - generator_mass_released(t, p["charge_fire"][k], p["charge_burn"][k], mass_k)
+        empty = empty and left <= 1e-9
+        if empty:
+            rate = breakout_progress_rate(uplift, p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
+            hopeless = rate <= 0.0 or (1.0 - x[XI]) > rate * (p["duration"] - t)
+            exhausted = (not breakout) and hopeless
+    # current (E1): the exact Gauss-Markov step every update interval
+    if p["current_speed_sigma"] > 0.0 or p["current_dir_sigma"] > 0.0:
+        interval = p["current_interval"]
+        k_float = np.rint(t / interval)
+        if abs(t - k_float * interval) < 0.5 * p["time_step"]:
+            k = np.int64(k_float)
+            n0 = counter_normal(key, STREAM_CURRENT, k, 2, 0)
+            n1 = counter_normal(key, STREAM_CURRENT, k, 2, 1)
+            speed = gauss_markov_step(x[CUR_SPEED], interval, n0, p["current_mu"], p["current_speed_sigma"],
+                                      p["current_speed"])
+            x[CUR_SPEED] = max(speed, 0.0)
+            x[CUR_DIR] = gauss_markov_step(x[CUR_DIR], interval, n1, p["current_mu"], p["current_dir_sigma"],
+                                           p["current_dir"])
+    if exhausted:
+        return SUPPLY_EXHAUSTED
+    if resettled:
+        return RESETTLED
+    if surfaced:
+        ev[1] = part
+        return SURFACED
+    return CONTINUE
+
+
+@jitable
+def measure(t, x, p, b, ws, key, y):
+    """The controller's measurements (:mod:`refloat.models.measurement` layout) from the sensors (E3, V8).
+
+    The pressure sensor is sampled every ``sensor_dt`` and held in between; the ascent rate is
+    the differenced, low-pass filtered depth (0 while the hull is held). Its memory is in ``ws``.
+    """
+    dt_s = p["sensor_dt"]
+    if t - ws[WS_LAST] >= dt_s - 1e-9:
+        k = np.rint(t / dt_s)
+        normal = counter_normal(key, STREAM_SENSOR, np.int64(k), 1, 0) if p["sigma_p"] > 0.0 else 0.0
+        depth = pressure_depth(x[DEPTH], normal, p["sigma_p"], p["resolution_p"], 0.0, p["rho"], p["gravity"],
+                               p["p_atm"])
+        if math.isfinite(ws[WS_LAST]):
+            ws[WS_RATE] = ascent_rate_estimate(ws[WS_DEPTH], depth, dt_s, ws[WS_RATE], p["rate_tau"])
+        ws[WS_DEPTH] = depth
+        ws[WS_LAST] = k * dt_s
+    attached = x[ATTACHED] > 0.5
+    rate = 0.0 if attached else ws[WS_RATE]
+    theta = x[THETA]
+    y[M_DEPTH] = ws[WS_DEPTH]
+    y[M_ASCENT_RATE] = rate
+    y[M_THETA] = theta
+    y[M_Q] = x[Q]
+    y[M_W] = -rate / math.cos(theta)
+    y[M_VOLUME] = x[VOLUME]
+    y[M_ATTACHED] = 1.0 if attached else 0.0
+
+
+@jitable
+def signals(t, x, u, p, b, ws, sig):
+    """Realised gas flows at local pressure (C3): into the bags and out through the purge valves [m^3/s]."""
+    n_b = b.shape[0]
+    bag_states(x, p, b, ws)
+    gas_flows(t, x, u, p, b, ws)
+    fill = 0.0
+    purge = 0.0
+    for j in range(n_b):
+        rho_g = ws[_row(R_RHOG, j, n_b)]
+        fill += ws[_row(R_INFLOW, j, n_b)] / rho_g
+        purge += ws[_row(R_PURGE, j, n_b)] / rho_g
+    sig[0] = fill
+    sig[1] = purge
+
+
+@jitable
+def watch(t, x, p, b, ws, e):
+    """Quantities whose running maxima are kept: ascent rate (earth frame, up) [m/s], |theta| [rad],
+    |q| [rad/s], -depth [m]."""
+    theta = x[THETA]
+    e[0] = (x[U] * math.sin(theta) - x[W] * math.cos(theta)) * (1.0 - x[ATTACHED])
+    e[1] = abs(theta)
+    e[2] = abs(x[Q])
+    e[3] = -x[DEPTH]
+
+
+def surfaced_part_name(code):
+    """``hull``, ``bag j`` or ``""`` for a surfacing part code."""
+    code = int(code)
+    return "" if code < 0 else ("hull" if code == HULL else f"bag {code}")
+
+
+def initial_workspace(n_bags):
+    """A run's workspace before its first sample: no depth held, rate 0, never sampled."""
+    ws = np.zeros(workspace_size(n_bags))
+    ws[WS_DEPTH] = np.nan
+    ws[WS_LAST] = -np.inf
+    return ws
+
+
+def initial_state(p, b, key=np.uint64(0)):
+    """State of a vessel resting on the seabed, after the discrete update at t = 0.
+
+    The gas already in the bags (``p["initial_volume"]``, total over the bags at their pressure
+    [m^3]) is split in proportion to the bag volumes.
+
+    Parameters
+    ----------
+    p : numpy.void or numpy.ndarray
+        Run record.
+    b : numpy.ndarray
+        Bags.
+    key : numpy.uint64
+        The run's random key.
+
+    Returns
+    -------
+    numpy.ndarray
+        State, shape (n_states,).
+    """
+    n_b = b.shape[0]
+    x = np.zeros(n_states(n_b))
+    x[DEPTH] = p["water_depth"]
+    x[ATTACHED] = 1.0
+    x[SUPPLY] = p["initial_supply"]
+    x[breakout_index(n_b)] = np.inf
+    x[CUR_SPEED], x[CUR_DIR] = p["current_speed"], p["current_dir"]
+    ws = initial_workspace(n_b)
+    v0 = float(p["initial_volume"])
+    if v0 > 0.0 and n_b:
+        bag_states(x, p, b, ws)
+        d_top = ws[_row(R_DTOP, 0, n_b):_row(R_DTOP, 0, n_b) + n_b]
+        temp = ws[_row(R_TEMP, 0, n_b):_row(R_TEMP, 0, n_b) + n_b]
+        v_j = np.minimum(v0 * b["volume_max"] / np.sum(b["volume_max"]), b["volume_max"])
+        h_j = shape_column_height(v_j, b["shape"], b["diameter"], b["length"])
+        pres = ambient_pressure(d_top + h_j, p["rho"], p["gravity"], p["p_atm"])
+        x[mass_index(0):mass_index(0) + n_b] = gas_mass(v_j, pres, temp, p["molar_mass"], p["z_factor"])
+    update(0.0, x, p, b, ws, key, np.zeros(2, dtype=np.int64))
+    return x
