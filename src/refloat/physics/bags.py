@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import uniform, where
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import (
     ambient_pressure,
@@ -36,7 +37,6 @@ from refloat.physics.shapes import (
     shape_section_at_height,
     shape_volume,
     shape_volume_at_height,
-    uniform,
 )
 from refloat.physics.valves import orifice_mass_flow
 
@@ -291,7 +291,7 @@ def open_bag_spill(
     mass_retained = np.minimum(mass, m_full)
     volume = open_bag_volume(mass_retained, depth_top, area, temperature, molar_mass, **kw)
     # the root at m_full is V_max up to round-off; pin it
-    volume = np.where(mass >= m_full, np.asarray(volume_max, dtype=float), np.minimum(volume, volume_max))
+    volume = where(mass >= m_full, np.asarray(volume_max, dtype=float), np.minimum(volume, volume_max))
     return volume, mass_retained, mass - mass_retained
 
 
@@ -372,7 +372,7 @@ def open_bag_volume_rate(
     )
     rate = numerator / (p + rg * volume / np.asarray(area, dtype=float))
     # a full bag cannot grow (the excess spills) but shrinks at once when it loses gas
-    return np.where((volume >= np.asarray(volume_max, dtype=float)) & (rate > 0.0), 0.0, rate)
+    return where((volume >= np.asarray(volume_max, dtype=float)) & (rate > 0.0), 0.0, rate)
 
 
 @jitable
@@ -447,7 +447,7 @@ def open_bag_spill_rate(
     zrt = compressibility * specific_gas_constant(molar_mass) * temperature
     dm_full = rho_water * gravity * volume_max * depth_rate / zrt
     full = mass >= m_full * (1.0 - full_tolerance)
-    return np.where(full, np.maximum(mass_rate - dm_full, 0.0), 0.0)
+    return where(full, np.maximum(mass_rate - dm_full, 0.0), 0.0)
 
 
 def closed_bag_state(
@@ -590,15 +590,15 @@ def bag_gas_state(
     area = np.pi / 4.0 * d * d
     v_vert = open_bag_volume(m, depth_top, area, temperature, molar_mass, compressibility, rho_water, gravity, p_atm)
     if uniform(vertical):
-        h = np.where(full, height, np.minimum(v_vert / area, height))
-        vol = np.where(full, vmax, np.minimum(v_vert, vmax))
+        h = where(full, height, np.minimum(v_vert / area, height))
+        vol = where(full, vmax, np.minimum(v_vert, vmax))
     else:
-        guess = np.minimum(np.maximum(height * c / np.where(p_bottom * vmax > 0.0, p_bottom * vmax, 1.0), 0.0), height)
+        guess = np.minimum(np.maximum(height * c / where(p_bottom * vmax > 0.0, p_bottom * vmax, 1.0), 0.0), height)
         h_gen = interface_height(p_top, rg, c, shape, d, ln, guess, 80)
-        h = np.where(full, height, np.minimum(np.where(vertical, v_vert / area, h_gen), height))
-        vol = np.where(full, vmax, np.where(vertical, np.minimum(v_vert, vmax), shape_volume_at_height(h, shape, d, ln)))
-    pressure = np.where(full & closed, np.maximum(c / vmax, p_bottom), p_top + rg * h)
-    excess = np.where(full & np.logical_not(closed), m - m_full, 0.0)
+        h = where(full, height, np.minimum(where(vertical, v_vert / area, h_gen), height))
+        vol = where(full, vmax, where(vertical, np.minimum(v_vert, vmax), shape_volume_at_height(h, shape, d, ln)))
+    pressure = where(full & closed, np.maximum(c / vmax, p_bottom), p_top + rg * h)
+    excess = where(full & np.logical_not(closed), m - m_full, 0.0)
     return h, vol, pressure, excess
 
 
@@ -630,9 +630,9 @@ def relief_valve_area(overpressure, area_max, dp_set=10_000.0, dp_band=2_000.0):
     ASSUMED: the 2 kPa default proportional band (docs/PHYSICS.md gives no value).
     """
     excess = overpressure - dp_set
-    band_safe = np.where(dp_band > 0.0, dp_band, 1.0)
-    fraction = np.where(dp_band > 0.0, np.minimum(np.maximum(excess / band_safe, 0.0), 1.0),
-                        np.where(excess > 0.0, 1.0, 0.0))
+    band_safe = where(dp_band > 0.0, dp_band, 1.0)
+    fraction = where(dp_band > 0.0, np.minimum(np.maximum(excess / band_safe, 0.0), 1.0),
+                        where(excess > 0.0, 1.0, 0.0))
     return area_max * fraction
 
 
@@ -748,7 +748,7 @@ def bag_point_of_action(x_bag, z_ref, column_height, internal, shape=None, diame
     h = np.asarray(column_height, dtype=float)
     internal = np.asarray(internal, dtype=bool)
     below = 0.5 * h if shape is None else shape_centroid_depth(h, shape, diameter, length)
-    z = np.where(internal, z_ref + below, z_ref)
+    z = where(internal, z_ref + below, z_ref)
     x = np.broadcast_to(x_bag, np.broadcast_shapes(x_bag.shape, z.shape)).copy()
     return x, z
 

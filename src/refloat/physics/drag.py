@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import where
 from refloat.constants import GRAVITY, RHO_SEA
 
 __all__ = [
@@ -146,12 +147,12 @@ def _strip_integrals(w, q, length):
     # polynomial pieces on either side of the root x = w/q and simplifying gives
     #   I0 = q|q| (L/2)^3 (2 s + 2 s^3/3),   I1 = -q|q| (L/2)^4 (3 + 6 s^2 - s^4)/6,
     # which match the polynomial branch at |s| = 1 and never divide by a small q
-    q_half = np.where(sign_change, q * half, 1.0)
-    s = np.where(sign_change, w / q_half, 0.0)
+    q_half = where(sign_change, q * half, 1.0)
+    s = where(sign_change, w / q_half, 0.0)
     qq = q * np.abs(q)
     i0_root = qq * half**3 * (2.0 * s + 2.0 * s**3 / 3.0)
     i1_root = -qq * half**4 * (3.0 + 6.0 * s * s - s**4) / 6.0
-    return np.where(sign_change, i0_root, i0_poly), np.where(sign_change, i1_root, i1_poly)
+    return where(sign_change, i0_root, i0_poly), where(sign_change, i1_root, i1_poly)
 
 
 @jitable

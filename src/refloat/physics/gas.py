@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import where
 from refloat.constants import GRAVITY, P_ATM, R_UNIVERSAL, RHO_SEA
 
 __all__ = [
@@ -297,4 +298,4 @@ def gas_temperature_rate(
         + np.asarray(heat_transfer, dtype=float) * (np.asarray(water_temperature, dtype=float) - t)
     )
     present = m > mass_floor
-    return np.where(present, power / (np.where(present, m, 1.0) * cv), 0.0)
+    return where(present, power / (where(present, m, 1.0) * cv), 0.0)

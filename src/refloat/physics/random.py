@@ -10,6 +10,7 @@ take numbers or numpy arrays of ``uint64`` keys and are compiled into the engine
 from __future__ import annotations
 
 import numpy as np
+from numba.extending import overload
 
 from refloat._jit import jitable
 
@@ -57,6 +58,12 @@ def splitmix64(z):
 
 
 @jitable
+def _hashed_uniform(key, stream, index):
+    base = key ^ splitmix64(np.uint64(stream) * _GOLDEN + _STREAM_OFFSET)
+    z = splitmix64(base + (np.uint64(index) + _ONE) * _GOLDEN)
+    return ((z >> _S11) * 1.0 + 0.5) * _INV53
+
+
 def counter_uniform(key, stream, index):
     """The ``index``-th uniform in (0, 1) of a run's stream [-].
 
@@ -74,9 +81,15 @@ def counter_uniform(key, stream, index):
     float or numpy.ndarray
         Uniform number, (k + 0.5) 2^-53 with k a 53-bit integer [-].
     """
-    base = key ^ splitmix64(np.uint64(stream) * _GOLDEN + _STREAM_OFFSET)
-    z = splitmix64(base + (np.uint64(index) + _ONE) * _GOLDEN)
-    return ((z >> _S11) * 1.0 + 0.5) * _INV53
+    with np.errstate(over="ignore"):  # the hash wraps around 2^64 by design
+        return _hashed_uniform(key, stream, index)
+
+
+@overload(counter_uniform)
+def _counter_uniform_compiled(key, stream, index):
+    def uniform(key, stream, index):
+        return _hashed_uniform(key, stream, index)
+    return uniform
 
 
 @jitable
@@ -129,5 +142,4 @@ def counter_normals(keys, stream, counter, width=1):
         Shape (n_runs, width) [-].
     """
     keys = np.asarray(keys, dtype=np.uint64)[:, None]
-    with np.errstate(over="ignore"):  # the hash wraps around 2^64 by design
-        return counter_normal(keys, stream, int(counter), int(width), np.arange(int(width), dtype=np.int64))
+    return counter_normal(keys, stream, int(counter), int(width), np.arange(int(width), dtype=np.int64))

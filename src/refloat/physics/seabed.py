@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import where
 
 __all__ = [
     "SOILS",
@@ -153,10 +154,10 @@ def breakout_time(uplift, s_ref, t_ref, s0=0.0, n=1.0):
     s0 = np.asarray(s0, dtype=float)
     excess = np.asarray(uplift, dtype=float) - s0
     positive = excess > 0.0
-    ratio = (np.asarray(s_ref, dtype=float) - s0) / np.where(positive, excess, 1.0)
+    ratio = (np.asarray(s_ref, dtype=float) - s0) / where(positive, excess, 1.0)
     with np.errstate(over="ignore"):  # a vanishing excess overflows to inf: "never", which is right
         t_b = np.asarray(t_ref, dtype=float) * ratio ** np.asarray(n, dtype=float)
-    return np.where(positive, t_b, np.inf)
+    return where(positive, t_b, np.inf)
 
 
 @jitable
@@ -215,9 +216,9 @@ def residual_suction(time, breakout_time, uplift_at_breakout, tau_s=0.0):
     positive = tau_s > 0.0
     # the exponent is capped at 745 (exp(-745) is the last non-zero double), so that a vanishing
     # tau_s gives 0 without an overflow
-    smooth = np.exp(-np.minimum(elapsed, 745.0 * np.where(positive, tau_s, 1.0)) / np.where(positive, tau_s, 1.0))
-    step = np.where(time < breakout_time, 1.0, 0.0)
-    return uplift_at_breakout * np.where(positive, smooth, step)
+    smooth = np.exp(-np.minimum(elapsed, 745.0 * where(positive, tau_s, 1.0)) / where(positive, tau_s, 1.0))
+    step = where(time < breakout_time, 1.0, 0.0)
+    return uplift_at_breakout * where(positive, smooth, step)
 
 
 @jitable
@@ -251,4 +252,4 @@ def keel_contact_force(penetration, penetration_rate, stiffness=2.0e6, damping=2
     cannot pull the keel down while it rebounds (force floored at 0).
     """
     force = stiffness * penetration + damping * penetration_rate
-    return np.where(penetration > 0.0, np.maximum(force, 0.0), 0.0)
+    return where(penetration > 0.0, np.maximum(force, 0.0), 0.0)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import where
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import ambient_pressure
 
@@ -43,8 +44,8 @@ def quantize(value, resolution):
         Quantised value [u].
     """
     positive = resolution > 0.0
-    res_safe = np.where(positive, resolution, 1.0)
-    return np.where(positive, res_safe * np.floor(value / res_safe + 0.5), value)
+    res_safe = where(positive, resolution, 1.0)
+    return where(positive, res_safe * np.floor(value / res_safe + 0.5), value)
 
 
 @jitable
@@ -194,11 +195,11 @@ def sample_and_hold(time, last_sample_time, held_value, new_value, interval, tol
     last = np.asarray(last_sample_time, dtype=float)
     interval = np.asarray(interval, dtype=float)
     first = ~np.isfinite(last)
-    last_safe = np.where(first, t, last)
+    last_safe = where(first, t, last)
     steps = np.floor((t - last_safe) / interval + tolerance)
     due = first | (steps >= 1.0)
-    sample_time = np.where(first, t, np.where(due, last_safe + steps * interval, last))
-    value = np.where(due, np.asarray(new_value, dtype=float), np.asarray(held_value, dtype=float))
+    sample_time = where(first, t, where(due, last_safe + steps * interval, last))
+    value = where(due, np.asarray(new_value, dtype=float), np.asarray(held_value, dtype=float))
     return value, sample_time, due
 
 
@@ -223,7 +224,7 @@ def low_pass_step(previous, value, dt, tau):
         Filter output y_k [u].
     """
     positive = tau > 0.0
-    gain = np.where(positive, -np.expm1(-dt / np.where(positive, tau, 1.0)), 1.0)
+    gain = where(positive, -np.expm1(-dt / where(positive, tau, 1.0)), 1.0)
     return previous + gain * (value - previous)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import uniform, where
 
 # A bag shape is given by a code and two lengths, D (diameter) and L (the second length):
 #
@@ -32,18 +33,8 @@ SHAPES = {"vertical_cylinder": VERTICAL_CYLINDER, "horizontal_cylinder": HORIZON
 __all__ = [
     "VERTICAL_CYLINDER", "HORIZONTAL_CYLINDER", "PARACHUTE", "SHAPES", "shape_height", "shape_volume",
     "shape_plan_area", "shape_volume_at_height", "shape_section_at_height", "shape_column_height",
-    "shape_centroid_depth", "interface_height", "uniform",
+    "shape_centroid_depth", "interface_height",
 ]
-
-
-@jitable
-def uniform(flag):
-    """True when ``flag`` holds everywhere: for one bag's scalars, the flag itself [-].
-
-    The whole-shape branches test it, so that a compiled call evaluates one shape's formula
-    and an array of mixed shapes evaluates all of them and selects.
-    """
-    return np.all(np.asarray(flag))
 
 
 @jitable
@@ -66,7 +57,7 @@ def shape_height(shape, diameter, length):
         Height H [m]: L, D and L respectively.
     """
     d, ln = diameter, length
-    return np.where(shape == HORIZONTAL_CYLINDER, d, ln) + 0.0 * d * ln
+    return where(shape == HORIZONTAL_CYLINDER, d, ln) + 0.0 * d * ln
 
 
 @jitable
@@ -87,7 +78,7 @@ def shape_volume(shape, diameter, length):
     cyl = np.pi / 4.0 * d * d * ln
     r = 0.5 * d
     para = 2.0 * np.pi * r**3 / 3.0 + np.pi * r * r * np.maximum(ln - r, 0.0) / 3.0
-    return np.where(shape == PARACHUTE, para, cyl)
+    return where(shape == PARACHUTE, para, cyl)
 
 
 @jitable
@@ -105,7 +96,7 @@ def shape_plan_area(shape, diameter, length):
         pi D^2 / 4 (vertical cylinder, parachute) or D L (horizontal cylinder) [m^2].
     """
     d, ln = diameter, length
-    return np.where(shape == HORIZONTAL_CYLINDER, d * ln, np.pi / 4.0 * d * d)
+    return where(shape == HORIZONTAL_CYLINDER, d * ln, np.pi / 4.0 * d * d)
 
 
 @jitable
@@ -113,7 +104,7 @@ def _segment(h, r):
     """Area [m^2] and area moment about the chord-parallel top tangent [m^3] of a circular
     segment of height h cut from the top of a circle of radius r."""
     h = np.minimum(np.maximum(h, 0.0), 2.0 * r)
-    c = np.minimum(np.maximum((r - h) / np.where(r > 0.0, r, 1.0), -1.0), 1.0)
+    c = np.minimum(np.maximum((r - h) / where(r > 0.0, r, 1.0), -1.0), 1.0)
     alpha = 2.0 * np.arccos(c)  # central angle
     area = 0.5 * r * r * (alpha - np.sin(alpha))
     # centroid of a segment, distance from the circle centre: 4 r sin^3(alpha/2) / (3 (alpha - sin alpha))
@@ -155,11 +146,11 @@ def shape_volume_at_height(h, shape, diameter, length):
     hc = np.minimum(hh, r)
     cap = np.pi * hc * hc * (3.0 * r - hc) / 3.0
     cone_h = np.maximum(ln - r, 0.0)
-    safe = np.where(cone_h > 0.0, cone_h, 1.0)
+    safe = where(cone_h > 0.0, cone_h, 1.0)
     below = np.maximum(ln - np.maximum(hh, r), 0.0)
-    cone = np.where(cone_h > 0.0, np.pi * r * r * (cone_h**3 - below**3) / (3.0 * safe * safe), 0.0)
+    cone = where(cone_h > 0.0, np.pi * r * r * (cone_h**3 - below**3) / (3.0 * safe * safe), 0.0)
     para = cap + cone
-    return np.where(shape == VERTICAL_CYLINDER, vert, np.where(shape == HORIZONTAL_CYLINDER, horiz, para))
+    return where(shape == VERTICAL_CYLINDER, vert, where(shape == HORIZONTAL_CYLINDER, horiz, para))
 
 
 @jitable
@@ -186,10 +177,10 @@ def shape_section_at_height(h, shape, diameter, length):
         return np.pi * r * r + 0.0 * hh
     chord = 2.0 * np.sqrt(np.maximum(2.0 * r * hh - hh * hh, 0.0))
     cone_h = np.maximum(ln - r, 0.0)
-    safe = np.where(cone_h > 0.0, cone_h, 1.0)
-    para = np.where(hh <= r, np.pi * (2.0 * r * hh - hh * hh), np.pi * r * r * ((ln - hh) / safe) ** 2)
-    return np.where(shape == VERTICAL_CYLINDER, np.pi * r * r + 0.0 * hh,
-                    np.where(shape == HORIZONTAL_CYLINDER, ln * chord, para))
+    safe = where(cone_h > 0.0, cone_h, 1.0)
+    para = where(hh <= r, np.pi * (2.0 * r * hh - hh * hh), np.pi * r * r * ((ln - hh) / safe) ** 2)
+    return where(shape == VERTICAL_CYLINDER, np.pi * r * r + 0.0 * hh,
+                    where(shape == HORIZONTAL_CYLINDER, ln * chord, para))
 
 
 def shape_centroid_depth(h, shape, diameter, length):
@@ -216,16 +207,16 @@ def shape_centroid_depth(h, shape, diameter, length):
     # crown: int_0^h y pi (2 r y - y^2) dy; cone: int_r^h y pi r^2 ((L - y)/(L - r))^2 dy
     cap_moment = np.pi * (2.0 * r * hc**3 / 3.0 - hc**4 / 4.0)
     cone_h = np.maximum(ln - r, 0.0)
-    safe = np.where(cone_h > 0.0, cone_h, 1.0)
+    safe = where(cone_h > 0.0, cone_h, 1.0)
     u1, u0 = np.maximum(ln - np.maximum(hh, r), 0.0), cone_h
 
     def prim(u):
         return ln * u**3 / 3.0 - u**4 / 4.0
 
-    cone_moment = np.where(cone_h > 0.0, np.pi * r * r * (prim(u0) - prim(u1)) / (safe * safe), 0.0)
-    moment = np.where(shape == HORIZONTAL_CYLINDER, ln * seg_moment, cap_moment + cone_moment)
-    general = moment / np.where(vol > 0.0, vol, 1.0)
-    return np.where(shape == VERTICAL_CYLINDER, 0.5 * hh, np.where(vol > 0.0, general, 0.0))
+    cone_moment = where(cone_h > 0.0, np.pi * r * r * (prim(u0) - prim(u1)) / (safe * safe), 0.0)
+    moment = where(shape == HORIZONTAL_CYLINDER, ln * seg_moment, cap_moment + cone_moment)
+    general = moment / where(vol > 0.0, vol, 1.0)
+    return where(shape == VERTICAL_CYLINDER, 0.5 * hh, where(vol > 0.0, general, 0.0))
 
 
 @jitable
@@ -257,18 +248,18 @@ def interface_height(p_top, rg, gas_pv, shape, diameter, length, guess, iteratio
         Gas column height h [m].
     """
     height = shape_height(shape, diameter, length)
-    lo = np.zeros_like(guess + height)
+    lo = (guess + height) * 0.0  # zeros of the broadcast shape (a number for one bag)
     hi = lo + height
     x = np.minimum(np.maximum(guess, lo), hi)
     for _ in range(iterations):
         v = shape_volume_at_height(x, shape, diameter, length)
         fx = (p_top + rg * x) * v - gas_pv
-        lo = np.where(fx <= 0.0, x, lo)
-        hi = np.where(fx >= 0.0, x, hi)
+        lo = where(fx <= 0.0, x, lo)
+        hi = where(fx >= 0.0, x, hi)
         slope = rg * v + (p_top + rg * x) * shape_section_at_height(x, shape, diameter, length)
-        newton = x - fx / np.where(slope > 0.0, slope, 1.0)
+        newton = x - fx / where(slope > 0.0, slope, 1.0)
         inside = (slope > 0.0) & (newton > lo) & (newton < hi) & np.isfinite(newton)
-        x_new = np.where(inside, newton, 0.5 * (lo + hi))
+        x_new = where(inside, newton, 0.5 * (lo + hi))
         if uniform(x_new == x):
             break
         x = x_new
@@ -298,5 +289,5 @@ def shape_column_height(volume, shape, diameter, length, iterations=60):
     vmax = shape_volume(shape, d, ln)
     v = np.clip(np.asarray(volume, dtype=float), 0.0, vmax)
     height = shape_height(shape, d, ln)
-    h = interface_height(1.0, 0.0, v, shape, d, ln, height * v / np.where(vmax > 0.0, vmax, 1.0), iterations)
-    return np.where(shape == VERTICAL_CYLINDER, v / (np.pi / 4.0 * d * d), h)
+    h = interface_height(1.0, 0.0, v, shape, d, ln, height * v / where(vmax > 0.0, vmax, 1.0), iterations)
+    return where(shape == VERTICAL_CYLINDER, v / (np.pi / 4.0 * d * d), h)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import where
 from refloat.physics.gas import specific_gas_constant
 from refloat.physics.valves import orifice_mass_flow
 
@@ -137,7 +138,7 @@ def injector_mass_flow(
     """
     area = np.minimum(np.maximum(opening, 0.0), 1.0) * area_max
     mdot = orifice_mass_flow(supply_pressure, bag_pressure, area, cd, temperature, molar_mass, gamma)
-    return np.where(supply_mass > 0.0, mdot, 0.0)
+    return where(supply_mass > 0.0, mdot, 0.0)
 
 
 def limit_total_flow(flows, max_total, axis=-1):
@@ -161,7 +162,7 @@ def limit_total_flow(flows, max_total, axis=-1):
     flows = np.asarray(flows, dtype=float)
     total = np.sum(flows, axis=axis, keepdims=True)
     limit = np.expand_dims(np.asarray(max_total, dtype=float), axis) if np.ndim(max_total) else max_total
-    scale = np.where(total > limit, limit / np.where(total > 0.0, total, 1.0), 1.0)
+    scale = where(total > limit, limit / where(total > 0.0, total, 1.0), 1.0)
     return flows * scale
 
 
@@ -210,7 +211,7 @@ def generator_mass_flow(time, fire_time, burn_time, charge_mass):
     at t_fire and t_fire + t_burn: adaptive integrators should stop at these times.
     """
     burning = (time >= fire_time) & (time < fire_time + burn_time) & (burn_time > 0.0)
-    return np.where(burning, charge_mass / np.where(burn_time > 0.0, burn_time, 1.0), 0.0)
+    return where(burning, charge_mass / where(burn_time > 0.0, burn_time, 1.0), 0.0)
 
 
 @jitable
@@ -237,7 +238,7 @@ def generator_mass_released(time, fire_time, burn_time, charge_mass):
         Mass released so far by each charge [kg].
     """
     elapsed = np.maximum(time - fire_time, 0.0)  # an unfired charge (t_fire = inf) gives 0
-    burn_safe = np.where(burn_time > 0.0, burn_time, 1.0)
-    fraction = np.where(burn_time > 0.0, np.minimum(np.maximum(elapsed / burn_safe, 0.0), 1.0),
-                        np.where(elapsed > 0.0, 1.0, 0.0))
+    burn_safe = where(burn_time > 0.0, burn_time, 1.0)
+    fraction = where(burn_time > 0.0, np.minimum(np.maximum(elapsed / burn_safe, 0.0), 1.0),
+                        where(elapsed > 0.0, 1.0, 0.0))
     return charge_mass * fraction

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.physics.numeric import where
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import ambient_pressure, specific_gas_constant
 
@@ -192,9 +193,9 @@ def orifice_mass_flow(p_up, p_dn, area, cd, temperature, molar_mass, gamma):
     """
     r_s = specific_gas_constant(molar_mass)
     flowing = (p_up > 0.0) & (p_up > p_dn)
-    p_up_safe = np.where(flowing, p_up, 1.0)
+    p_up_safe = where(flowing, p_up, 1.0)
     # fractional pressure drop x = (p_up - p_dn)/p_up in (0, 1]; clamp at the choking ratio
-    x = np.where(flowing, (p_up - p_dn) / p_up_safe, 0.0)
+    x = where(flowing, (p_up - p_dn) / p_up_safe, 0.0)
     x = np.minimum(x, 1.0 - critical_pressure_ratio(gamma))
     log_r = np.log1p(-x)  # x <= 1 - r_cr < 1, so finite
     # r^(2/g) - r^((g+1)/g) = r^(2/g) * (1 - r^((g-1)/g)), both factors >= 0
@@ -206,7 +207,7 @@ def orifice_mass_flow(p_up, p_dn, area, cd, temperature, molar_mass, gamma):
         * np.sqrt(2.0 * gamma / ((gamma - 1.0) * r_s * temperature))
         * np.sqrt(np.maximum(psi, 0.0))
     )
-    return np.where(flowing, mdot, 0.0)
+    return where(flowing, mdot, 0.0)
 
 
 @jitable
@@ -242,8 +243,8 @@ def valve_opening_rate(a, a_cmd, tau, max_rate=np.inf):
         raise ValueError("tau must be positive; use a small tau for a near-instant valve")
     target = np.minimum(np.maximum(a_cmd, 0.0), 1.0)
     rate = np.minimum(np.maximum((target - a) / tau, -max_rate), max_rate)
-    rate = np.where((a >= 1.0) & (rate > 0.0), 0.0, rate)
-    return np.where((a <= 0.0) & (rate < 0.0), 0.0, rate)
+    rate = where((a >= 1.0) & (rate > 0.0), 0.0, rate)
+    return where((a <= 0.0) & (rate < 0.0), 0.0, rate)
 
 
 def solenoid_opening(time, duty, period, phase=0.0):
