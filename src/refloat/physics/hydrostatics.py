@@ -46,6 +46,7 @@ def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compres
     return rho_water * gravity * displacement + compressibility * height_above_seabed * (rho_water / rho_reference)
 
 
+@jitable
 def wet_weight(mass, displacement, rho_water, gravity):
     """Submerged weight G = W - B of a hull, eq. (9).
 
@@ -68,6 +69,7 @@ def wet_weight(mass, displacement, rho_water, gravity):
     return mass * gravity - rho_water * gravity * displacement
 
 
+@jitable
 def bag_lift(volume, rho_water, rho_gas, gravity):
     """Net lift of the bag gas, eq. (14): B_a = (rho - rho_g) g V.
 
@@ -87,7 +89,7 @@ def bag_lift(volume, rho_water, rho_gas, gravity):
     numpy.ndarray
         Upward force [N] (buoyancy less the gas weight, B1).
     """
-    return (rho_water - np.asarray(rho_gas)) * gravity * np.asarray(volume, dtype=float)
+    return (rho_water - rho_gas) * gravity * volume
 
 
 def restoring_heave(weight, buoyancy, theta):

@@ -72,6 +72,7 @@ import math
 import numpy as np
 
 from refloat._jit import jitable
+from refloat.models.protocol import Plant
 from refloat.models.measurement import (
     C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
 )
@@ -99,9 +100,9 @@ from refloat.physics.sensors import ascent_rate_estimate, pressure_depth
 from refloat.physics.supply import generator_mass_flow, generator_mass_released, injector_mass_flow, reservoir_pressure
 from refloat.physics.valves import open_bag_valve_pressures, orifice_mass_flow, valve_opening_rate
 
-__all__ = ["rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift", "initial_state",
-           "initial_workspace", "surfaced_part_name", "HULL", "CONTINUE", "SURFACED", "RESETTLED",
-           "SUPPLY_EXHAUSTED"]
+__all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift",
+           "initial_state", "initial_workspace", "batch_state", "extrema_from_watch", "surfaced_part_name", "HULL",
+           "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED"]
 
 #: Surfaced-part code of the hull; bag j (0-based) surfacing is code j + 1.
 HULL = 0
@@ -641,5 +642,55 @@ def initial_state(p, b, key=np.uint64(0)):
         h_j = shape_column_height(v_j, b["shape"], b["diameter"], b["length"])
         pres = ambient_pressure(d_top + h_j, p["rho"], p["gravity"], p["p_atm"])
         x[mass_index(0):mass_index(0) + n_b] = gas_mass(v_j, pres, temp, p["molar_mass"], p["z_factor"])
-    update(0.0, x, p, b, ws, key, np.zeros(2, dtype=np.int64))
+    # the t = 0 update settles the bags; the current starts at its mean and takes its first
+    # Gauss-Markov step one update interval later, so this update draws no random numbers
+    still = np.array(p, dtype=p.dtype)
+    still["current_speed_sigma"] = 0.0
+    still["current_dir_sigma"] = 0.0
+    update(0.0, x, still[()], b, ws, key, np.zeros(2, dtype=np.int64))
     return x
+
+
+def batch_state(P, B, keys):
+    """Initial states and workspaces of a batch, shapes (n_runs, n_states) and (n_runs, n_ws).
+
+    Runs with equal records share one computation (a study's plants often differ in a few).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        Run records, shape (n_runs,).
+    B : numpy.ndarray
+        Bags, shape (n_runs, n_bags).
+    keys : numpy.ndarray of uint64
+        Random keys, shape (n_runs,).
+    """
+    n_runs, n_b = B.shape
+    X = np.empty((n_runs, n_states(n_b)))
+    done = {}
+    for i in range(n_runs):
+        tag = (P[i].tobytes(), B[i].tobytes())  # the t = 0 state does not depend on the key
+        if tag not in done:
+            done[tag] = initial_state(P[i], B[i], keys[i])
+        X[i] = done[tag]
+    WS = np.tile(initial_workspace(n_b), (n_runs, 1))
+    return X, WS
+
+
+def extrema_from_watch(raw):
+    """The run extrema from the running maxima of :func:`watch`, shape (n_runs, 4).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``max_ascent_rate`` [m/s] (>= 0), ``max_abs_theta`` [rad], ``max_abs_q`` [rad/s], ``min_depth`` [m].
+    """
+    return {
+        "max_ascent_rate": np.maximum(raw[:, 0], 0.0),
+        "max_abs_theta": raw[:, 1].copy(),
+        "max_abs_q": raw[:, 2].copy(),
+        "min_depth": -raw[:, 3],
+    }
+
+
+PLANT = Plant(rhs, update, measure, signals, watch, "physical mode")
