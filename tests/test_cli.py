@@ -489,7 +489,7 @@ def test_run_says_which_part_reached_the_surface(runner, tmp_path):
     """An uncontrolled pontoon surfaces; the one-line result names the part and the time."""
     out = tmp_path / "out"
     res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=300.0)), "--controller", "uncontrolled",
-                               "--set", "simulation.backend=numba", "--out", str(out)])
+                               "--out", str(out)])
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["termination_reason"] == "surfaced" and summary["surfaced_part"]

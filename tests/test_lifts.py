@@ -12,13 +12,11 @@ from refloat.control.design import breakout_gas, resolve
 from refloat.simulation import run_scenario
 from refloat.scenario.schema import load_scenario
 
-pytest.importorskip("numba")
-
 LIFTS = sorted((Path(__file__).resolve().parents[1] / "examples" / "lifts").glob("*.toml"))
 #: Rise above the target allowed [m] (the acceptance bound).
 OVERSHOOT_M = 0.5
 def _run(path, mode):
-    s = load_scenario(path, {"mode": mode, "simulation": {"backend": "numba"}})
+    s = load_scenario(path, {"mode": mode})
     return s, run_scenario(s).summary
 
 
@@ -55,12 +53,12 @@ def test_lift_reaches_and_holds_its_target(path, mode):
 def test_short_trip_breaks_out_within_twice_its_fill_time():
     """A 25 m trip is not throttled by a 1000 m depth scale: full fill authority from the seabed."""
     path = next(p for p in LIFTS if p.stem.startswith("workboat"))
-    s = resolve(load_scenario(path, {"seabed": {"breakout_time_s": 0.0}, "simulation": {"backend": "numba"}}))
+    s = resolve(load_scenario(path, {"seabed": {"breakout_time_s": 0.0}}))
     fill_time = breakout_gas(s)[0] / s.actuators.max_fill_rate_m3_s
     m = run_scenario(s).summary
     assert m["breakout_time_s"] <= 2.0 * fill_time
     # the pontoon's scales would throttle it (the defect this rule removes)
-    old = load_scenario(path, {"seabed": {"breakout_time_s": 0.0}, "simulation": {"backend": "numba"},
+    old = load_scenario(path, {"seabed": {"breakout_time_s": 0.0},
                                "controller": {"supervisor": {"depth_error_scale_m": 1000.0}}})
     throttled = run_scenario(old).summary["breakout_time_s"]  # None: not even within the run
     assert throttled is None or throttled > 2.0 * fill_time
@@ -72,16 +70,3 @@ def test_small_box_holds_its_target(mode):
     s, m = _run(path, mode)
     assert m["overshoot_m"] <= OVERSHOOT_M
     assert abs(m["final_depth_m"] - s.site.target_depth_m) <= s.simulation.target_band_m
-
-
-@pytest.mark.parametrize("mode", ["paper", "physical"])
-def test_numpy_and_numba_use_the_same_derived_design(mode):
-    """The resolved design reaches both engines (the kernels pack the same controller)."""
-    path = next(p for p in LIFTS if p.stem.startswith("box"))
-    runs = []
-    for backend in ("numpy", "numba"):
-        s = load_scenario(path, {"mode": mode, "simulation": {"backend": backend, "duration_s": 200.0}})
-        runs.append(run_scenario(s).simulation)
-    a, b = runs
-    assert a.breakout_time[0] == b.breakout_time[0]
-    np.testing.assert_allclose(a.states[0, :, 0], b.states[0, :, 0], rtol=0, atol=1e-6)  # depth [m]

@@ -54,8 +54,7 @@ def test_the_default_series_misses_the_breakout_spike_and_the_summary_says_so(tm
 
 
 def test_physical_mode_writes_at_its_own_finer_step(tmp_path):
-    pytest.importorskip("numba")
-    res, out = _run(tmp_path, "--mode", "physical", "--set", "simulation.backend=numba", "--set", "physical.time_step_s=0.05",
+    res, out = _run(tmp_path, "--mode", "physical", "--set", "physical.time_step_s=0.05",
                     "--set", "simulation.duration_s=300", "--output-interval", "step")
     assert res.exit_code == 0, res.output
     summary, csv, table = _peaks(out)

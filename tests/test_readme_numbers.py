@@ -2,8 +2,8 @@
 
 scripts/readme_numbers.py regenerates every numbers block of the README from its
 command; this test regenerates them (with the script's --fast shortcut for the
-reproduction and compare blocks: the same runs through the library on the numba
-backend; the Monte Carlo command runs as printed) and compares with the README.
+reproduction and compare blocks: the same runs through the library in this process;
+the Monte Carlo command runs as printed) and compares with the README.
 After a change that moves the numbers: python scripts/readme_numbers.py --write.
 """
 
@@ -17,9 +17,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-
-pytest.importorskip("numba")
-
 
 def _script():
     spec = importlib.util.spec_from_file_location("readme_numbers", ROOT / "scripts" / "readme_numbers.py")

@@ -92,11 +92,11 @@ def _num(value):
 
 
 def summarize(result, scenario, params, plants=None):
-    """Metrics of each run of a :class:`~refloat.solvers.numpy_loop.SimulationResult`.
+    """Metrics of each run of a :class:`~refloat.solvers.trajectory.SimulationResult`.
 
     Parameters
     ----------
-    result : refloat.solvers.numpy_loop.SimulationResult
+    result : refloat.solvers.trajectory.SimulationResult
         Solver output.
     scenario : refloat.scenario.schema.Scenario
         The scenario (targets, limits).

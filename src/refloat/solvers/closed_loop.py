@@ -90,7 +90,7 @@ from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
 
 __all__ = [
     "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop", "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED",
-    "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV", "TERMINATION_REASONS",
+    "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV", "TERMINATION_REASONS", "announce_compile",
 ]
 
 logger = logging.getLogger(__name__)
@@ -282,7 +282,7 @@ def _make_plant_kernels(plant, segment, freeze):
 
 
 @contextmanager
-def _announce_compile(name, dispatchers):
+def announce_compile(name, dispatchers):
     """Log a warning when one of ``dispatchers`` is compiled (not when loaded from the cache)."""
     targets = {id(d) for d in dispatchers}
     started = []
@@ -420,7 +420,7 @@ class ClosedLoop:
                             len(batch.signal_names) + len(controller.signal_names), batch.n_watch)
         if progress is not None:
             progress(0.0)
-        with _announce_compile(self.plant.name, [self._loop]):
+        with announce_compile(self.plant.name, [self._loop]):
             self._loop(batch.P, batch.B, batch.WS, batch.keys, controller.params, controller.state, controller.data,
                        batch.X, np.int64(n_steps), float(dt), np.int64(ctrl_every), np.int64(out_every),
                        np.int64(batch.n_finite), np.int64(controller.n_commands), np.int64(batch.n_measurements),
@@ -469,7 +469,7 @@ class ClosedLoop:
         every = max(1, (n_steps // ctrl_every) // 100)
         if progress is not None:
             progress(0.0)
-        with _announce_compile(self.plant.name, [self._sense, self._advance]):
+        with announce_compile(self.plant.name, [self._sense, self._advance]):
             for j, k0 in enumerate(range(0, n_steps, ctrl_every)):
                 if not (out["end_step"] < 0).any():
                     break
