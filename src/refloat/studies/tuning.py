@@ -59,7 +59,7 @@ import numpy as np
 from refloat.control.design import resolve
 from refloat.control.metrics import SUMMARY_KEYS
 from refloat.errors import RefloatError
-from refloat.models.physical import controller_scenario
+from refloat.models.physical.params import controller_scenario
 from refloat.scenario import with_mode
 from refloat.simulation import run_batch
 from refloat.studies.plan import run_seeds
@@ -151,7 +151,7 @@ def resolved_controller(scenario):
 
     The one place that knows how a mode resolves its controller settings: fields left out
     take their design rule (:func:`refloat.control.design.resolve`), and in physical mode the
-    ``[physical.controller]`` overrides apply (:func:`refloat.models.physical.controller_scenario`).
+    ``[physical.controller]`` overrides apply (:func:`refloat.models.physical.params.controller_scenario`).
 
     Parameters
     ----------
