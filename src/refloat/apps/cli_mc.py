@@ -29,7 +29,7 @@ def _common(f):
         click.option("--mode", type=_MODE, default=None, help="Override the scenario's mode."),
         click.option("--controller", type=_CONTROLLER, default=None, help="Override the scenario's controller.type."),
         click.option("--batch-size", type=click.IntRange(min=1), default=None,
-                     help="Runs per chunk (one vectorised solver call each); does not change the results."),
+                     help="Runs per chunk (one compiled solver call each; default up to 250); does not change the results."),
         click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
                      help="Local worker processes (1 = run in this process)."),
         click.option("--scheduler", default=None, metavar="ADDRESS",
