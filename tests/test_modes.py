@@ -212,7 +212,7 @@ def test_montecarlo_leaves_out_ignored_inputs_with_one_warning(tmp_path):
     import json
 
     out = tmp_path / "mc"
-    res = CliRunner().invoke(main, ["montecarlo", "velayudhan2018-250m", "--runs", "3", "--backend", "numba", "--no-figures",
+    res = CliRunner().invoke(main, ["montecarlo", "velayudhan2018-250m", "--runs", "3", "--no-figures",
                                     "--out", str(out)])
     assert res.exit_code == 0, res.output
     warning = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
@@ -232,7 +232,7 @@ def test_montecarlo_leaves_out_ignored_inputs_with_one_warning(tmp_path):
 def test_nominal_sweep_report_lists_no_uncertain_inputs(tmp_path):
     pytest.importorskip("pandas")
     out = tmp_path / "sweep"
-    res = CliRunner().invoke(main, ["sweep", "velayudhan2018-250m", "--set", "bags.count=6,7", "--backend", "numba",
+    res = CliRunner().invoke(main, ["sweep", "velayudhan2018-250m", "--set", "bags.count=6,7",
                                     "--no-figures", "--out", str(out)])
     assert res.exit_code == 0, res.output
     report = (out / "report.md").read_text()
