@@ -412,10 +412,9 @@ def test_default_table_runs_in_both_modes(tmp_path):
         assert (ignored == []) == (mode == "paper")
 
 
-def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path, monkeypatch):
-    """With backend numba the default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and a
-    physical-mode study gives the numpy engine's table (to the kernel's 1e-9 agreement)."""
-    pytest.importorskip("numba")
+def test_default_chunks_are_small_and_do_not_change_the_results(tmp_path, monkeypatch):
+    """The default chunk is DEFAULT_BATCH runs (a compiled chunk cannot be interrupted, so Ctrl-C
+    waits for it), and a physical-mode study in those chunks gives the one-chunk study's table."""
     import refloat.studies.runner as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
@@ -424,22 +423,13 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
     data["uncertainty"] = {k: v for k, v in data["uncertainty"].items()
                            if k in ("seabed.breakout_factor", "physical.hull.drag_heave",
                                     "physical.valves.discharge_coefficient")}
-    tables = {}
-    for backend in ("numpy", "numba"):
-        data["simulation"]["backend"] = backend
-        plan = montecarlo_plan(Scenario.from_dict(data, "velayudhan2018-250m"), 5, 11)
-        monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", 2)
-        out = tmp_path / backend
-        run_study(plan, out_dir=out, figures=False)
-        chunks = sorted(p.name for p in (out / "chunks").iterdir())
-        expected = ["chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"] if backend == "numba" else ["chunk-0-5.parquet"]
-        assert chunks == expected
-        tables[backend] = _runs(out)
-    a, b = tables["numpy"], tables["numba"]
-    assert list(a.columns) == list(b.columns)
-    for col in a.columns:
-        if pd.api.types.is_numeric_dtype(a[col]) and not pd.api.types.is_bool_dtype(a[col]):
-            np.testing.assert_allclose(b[col].to_numpy(float), a[col].to_numpy(float), rtol=1e-9, atol=1e-9,
-                                       err_msg=col)
-        else:
-            assert list(b[col]) == list(a[col]), col
+    plan = montecarlo_plan(Scenario.from_dict(data, "velayudhan2018-250m"), 5, 11)
+    monkeypatch.setattr(mc, "DEFAULT_BATCH", 2)
+    run_study(plan, out_dir=tmp_path / "small", figures=False)
+    assert sorted(p.name for p in (tmp_path / "small" / "chunks").iterdir()) == [
+        "chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"]
+    run_study(plan, out_dir=tmp_path / "one", batch_size=5, figures=False)
+    assert sorted(p.name for p in (tmp_path / "one" / "chunks").iterdir()) == ["chunk-0-5.parquet"]
+    a, b = _runs(tmp_path / "one"), _runs(tmp_path / "small")
+    assert a["physical.hull.drag_heave"].nunique() == 5
+    pd.testing.assert_frame_equal(a, b)  # the same runs, bit for bit

@@ -12,18 +12,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from refloat.control.design import resolve, resolve_plant
+from refloat.control.design import design_plant, resolve, resolve_plant
 from refloat.control.metrics import summarize
 from refloat.control.plancheck import enforce_plan
 from refloat.control.supervisor import SIGNAL_NAMES as CONTROLLER_SIGNALS
 from refloat.control.supervisor import LIFT, build_controller
 from refloat.errors import RefloatError
-from refloat.models import paper
+from refloat.models import paper, physical
+from refloat.models.physical import summary as physical_summary
 from refloat.models.measurement import MEASUREMENT_NAMES, N_COMMANDS
+from refloat.physics.random import seed_keys
 from refloat.solvers.closed_loop import Batch, make_closed_loop
 from refloat.solvers.trajectory import SimulationResult
 
-__all__ = ["RunResult", "run_scenario", "run_batch", "SIGNALS"]
+__all__ = ["RunResult", "run_scenario", "run_batch", "paper_batch", "SIGNALS"]
 
 logger = logging.getLogger(__name__)
 
@@ -140,11 +142,7 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
     _check_batch(design, plants)
     plan = enforce_plan(design, force)  # before anything is simulated, in either mode
     if design.mode == "physical":
-        from refloat.models import physical
-
-        result = physical.run_physical_batch(design, plants, controller, seeds, progress)
-        result.plan = plan
-        return result
+        return _run_physical(design, plants, controller, seeds, progress, plan)
     if design.mode != "paper":
         raise RefloatError(f"mode: unknown mode '{design.mode}'; use 'paper' or 'physical'")
     sim = design.simulation
@@ -158,11 +156,7 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
         params = paper.stack_params(each)
         records = paper.records(each)
     x0 = paper.initial_state(nominal, n_runs, np.array([plant.bags.initial_gas_volume_m3 for plant in plants]))
-    batch = Batch(P=records, B=np.zeros((n_runs, 0), dtype=_NO_BAGS), WS=np.zeros((n_runs, 0)),
-                  keys=np.zeros(n_runs, dtype=np.uint64), X=x0, state_names=paper.STATE_NAMES,
-                  signal_names=paper.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES, n_finite=paper.N_FINITE,
-                  n_commands=N_COMMANDS, n_watch=len(paper.WATCH_NAMES), extrema=paper.extrema_from_watch,
-                  surfaced_part_name=paper.surfaced_part_name)
+    batch = paper_batch(records, x0)
     args = (sim.duration_s, sim.time_step_s, sim.output_interval_s, progress)
     if controller is None or isinstance(controller, str):
         ctrl = build_controller(design, nominal, controller)
@@ -174,6 +168,73 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
         kind = type(controller).__name__
     summaries = summarize(result, design, params, plants)
     return RunResult(design, kind, result, summaries, params, plan)
+
+
+def paper_batch(records, x0):
+    """The closed loop's view of a batch of paper-mode plants.
+
+    Parameters
+    ----------
+    records : numpy.ndarray
+        Parameter records (:func:`refloat.models.paper.records`), shape (n_runs,).
+    x0 : numpy.ndarray
+        Initial states, shape (n_runs, N_STATES); copied.
+
+    Returns
+    -------
+    refloat.solvers.closed_loop.Batch
+    """
+    x0 = np.array(x0, dtype=float, copy=True)
+    n_runs = x0.shape[0]
+    if x0.ndim != 2 or x0.shape[1] != paper.N_STATES or records.shape != (n_runs,):
+        raise ValueError(f"x0: expected shape (n_runs, {paper.N_STATES}) and one record per run, "
+                         f"got {x0.shape} and {records.shape}")
+    return Batch(P=records, B=np.zeros((n_runs, 0), dtype=_NO_BAGS), WS=np.zeros((n_runs, 0)),
+                 keys=np.zeros(n_runs, dtype=np.uint64), X=x0, state_names=paper.STATE_NAMES,
+                 signal_names=paper.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES, n_finite=paper.N_FINITE,
+                 n_commands=N_COMMANDS, n_watch=len(paper.WATCH_NAMES), extrema=paper.extrema_from_watch,
+                 surfaced_part_name=paper.surfaced_part_name)
+
+
+# --- physical mode: the plant of refloat.models.physical on the same loop -----------------------------
+
+
+def _run_physical(design, plants, controller, seeds, progress, plan):
+    """Physical-mode body of :func:`run_batch` (same arguments and result)."""
+    sim = design.simulation
+    n_runs = len(plants)
+    if all(plant is design for plant in plants):
+        run, bags = physical.params_from_scenario(design)
+        P, B = np.repeat(run[None], n_runs), np.repeat(bags[None], n_runs, axis=0)
+    else:
+        P, B = physical.batch_params(plants)
+    seeds = [sim.seed] * n_runs if seeds is None else list(seeds)
+    if len(seeds) != n_runs:
+        raise RefloatError(f"seeds: {len(seeds)} seeds for {n_runs} plants; give one seed per plant")
+    keys = seed_keys(seeds)
+    X, WS = physical.batch_state(P, B, keys)
+    n_b = B.shape[1]
+    batch = Batch(P=P, B=B, WS=WS, keys=keys, X=X, state_names=physical.state_names(n_b),
+                  signal_names=physical.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES,
+                  n_finite=physical.n_finite(n_b), n_commands=N_COMMANDS, n_watch=len(physical.WATCH_NAMES),
+                  extrema=physical.extrema_from_watch, surfaced_part_name=physical.surfaced_part_name)
+    # the SMC is designed on the physical plant unless [physical.controller] design_model = "paper"
+    cdesign = physical.controller_scenario(design)
+    plant_model = design_plant(cdesign, cdesign.physical.controller.design_model or "plant",
+                               cdesign.controller.smc.eta_m_s)
+    args = (sim.duration_s, float(P["time_step"][0]), sim.output_interval_s, progress)
+    if controller is None or isinstance(controller, str):
+        ctrl = build_controller(cdesign, plant_model, controller)
+        ctrl.reset(n_runs)
+        result = make_closed_loop(physical.PLANT, LIFT).run(batch, ctrl.compiled(), *args)
+        kind = ctrl.kind
+    else:  # a controller object written in Python: the slower loop over the same compiled plant
+        result = make_closed_loop(physical.PLANT).run_python(batch, controller, *args)
+        kind = type(controller).__name__
+    summaries = summarize(result, design, P, plants)
+    for summary, extra in zip(summaries, physical_summary.physical_metrics(result, P, n_b)):
+        summary.update(extra)
+    return RunResult(design, kind, result, summaries, (P, B), plan)
 
 
 def _check_batch(design, plants):

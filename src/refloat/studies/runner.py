@@ -30,14 +30,14 @@ from refloat.studies.risk import risk_summary
 from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
 
-__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "NUMBA_DEFAULT_BATCH"]
+__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH"]
 
 logger = logging.getLogger(__name__)
 
 #: Number of depth samples kept per run for the fan chart (at most).
 FAN_POINTS = 201
-#: Default chunk size with the numba backend: ~5-10 s of work on 2 cores, the latency of Ctrl-C.
-NUMBA_DEFAULT_BATCH = 250
+#: Largest default chunk [runs]: ~5-10 s of the compiled loop on 2 cores, the latency of Ctrl-C.
+DEFAULT_BATCH = 250
 
 
 class StudyInterrupted(RefloatError):
@@ -221,10 +221,9 @@ def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_
     figures : bool
         With ``out_dir``: also write the PNG figures (needs matplotlib).
     batch_size : int, optional
-        Runs per chunk (one vectorised solver call each); default
-        ``min(1000, ceil(N / workers))`` with the local workers or the cluster's threads
-        (``min(NUMBA_DEFAULT_BATCH, ...)`` with ``simulation.backend = "numba"``, whose
-        chunks cannot be interrupted midway). Does not change the results.
+        Runs per chunk (one compiled solver call each); default
+        ``min(DEFAULT_BATCH, ceil(N / workers))`` with the local workers or the cluster's
+        threads (a chunk cannot be interrupted midway). Does not change the results.
     workers : int
         Local worker processes when neither ``executor`` nor ``scheduler`` is given
         (1 = in this process).
@@ -265,11 +264,9 @@ def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_
     pool = _make_executor(executor, scheduler, max(1, int(workers or 1))) if reused < plan.n_runs else _InProcess()
     n_workers = max(1, int(workers or 1), pool.n_workers)
     if batch_size is None:
-        # a compiled kernel cannot be interrupted: Ctrl-C waits for the chunk in flight (and
-        # loses it), so numba chunks stay near 5-10 s of work; the numpy engine gains from
-        # larger batches (its per-step overhead is shared)
-        cap = NUMBA_DEFAULT_BATCH if plan.scenario.simulation.backend == "numba" else 1000
-        batch_size = min(cap, max(1, math.ceil(plan.n_runs / n_workers)))
+        # a compiled loop cannot be interrupted: Ctrl-C waits for the chunk in flight (and
+        # loses it), so chunks stay near 5-10 s of work
+        batch_size = min(DEFAULT_BATCH, max(1, math.ceil(plan.n_runs / n_workers)))
     scenario_json = plan.scenario.model_dump(mode="json")
     payloads = [{"scenario": scenario_json, "overrides": plan.groups[gi][2], "sample": plan.groups[gi][3], "start": a,
                  "stop": b, "seed": plan.seed, "controller": plan.controller, "point": gi if plan.kind == "sweep" else None,
@@ -303,6 +300,6 @@ def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_
     result = StudyResult(plan, frame, depth, time_s, risk, computed=computed, reused=reused,
                          elapsed_s=time.perf_counter() - t0)
     if out_dir is not None:
-        result.save(Path(out_dir), figures=figures)
+        result.save(Path(out_dir), figures=figures)  # the study folder: study.json names this study
         result.elapsed_s = time.perf_counter() - t0
     return result
