@@ -52,7 +52,8 @@ def test_a_python_controller_fills_the_bags_as_the_analytic_integral(short):
     assert ctrl.seen == set(MEASUREMENT_NAMES)
     assert np.all(res.attached == 1.0)
     np.testing.assert_allclose(res.gas_volume_m3, 0.05 * res.time, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(res.fill_rate_m3_s, 0.05, rtol=1e-12)
+    # the commands held over each step; the last sample is the end time, where nothing is commanded any more
+    np.testing.assert_allclose(res.fill_rate_m3_s[:-1], 0.05, rtol=1e-12)
     np.testing.assert_allclose(res.depth_m, 250.0, rtol=0, atol=0)
 
 
