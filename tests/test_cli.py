@@ -406,7 +406,7 @@ def test_every_numeric_field_refuses_nan_and_inf():
     paths = list(float_fields(Scenario))
     assert len(paths) > 80  # the sections really were walked
     for path in paths:
-        dotted = ".".join(key for key, _ in path)
+        dotted = ".".join(key if item_cls is None else f"{key}.0" for key, item_cls in path)  # a list entry by its index
         for bad in (float("nan"), float("inf"), float("-inf")):
             with pytest.raises(ScenarioError) as info:
                 load_scenario("velayudhan2018-250m", nest(path, bad))
