@@ -393,18 +393,16 @@ def resolve_plant(plant, design):
     -------
     refloat.scenario.schema.Scenario
     """
-    data = plant.model_dump(mode="python")
-    ref = design.model_dump(mode="python")
-    changed = False
-    for path in _DESIGNED_PATHS:
-        node, src = data, ref
-        *head, last = path.split(".")
-        for key in head:
-            node, src = node[key], src[key]
-        if node[last] is None:
-            node[last] = src[last]
-            changed = True
-    return type(plant).model_validate(data) if changed else plant
+    taken = {path: _value_at(design, path) for path in _DESIGNED_PATHS if _value_at(plant, path) is None}
+    return plant.with_values(taken) if taken else plant
+
+
+def _value_at(scenario, path):
+    """The value of the field at dotted ``path``."""
+    value = scenario
+    for key in path.split("."):
+        value = getattr(value, key)
+    return value
 
 
 #: Every field :func:`design_items` may fill in.
@@ -423,16 +421,7 @@ _DESIGNED_PATHS = (
 
 
 def _apply(scenario, items):
-    data = scenario.model_dump(mode="python")
-    for item in items:
-        if not item.derived:
-            continue
-        node = data
-        *head, last = item.path.split(".")
-        for key in head:
-            node = node[key]
-        node[last] = item.value
-    return type(scenario).model_validate(data)
+    return scenario.with_values({item.path: item.value for item in items if item.derived})
 
 
 def design_items(scenario):
