@@ -189,13 +189,54 @@ def set_path(model_cls, data, path, value):
         ``""`` when set; otherwise one line naming the path and the fix (``data`` is then
         unchanged).
     """
+    steps = _steps(model_cls, path)
+    if isinstance(steps, str):
+        return steps
+    # walk a copy of each container on the way down, and hang the copies in only once the
+    # whole path resolved, so that a bad path leaves ``data`` as it was
+    top = node = dict(data)
+    for step in steps:
+        kind, name, where = step[:3]
+        if kind == "leaf":
+            node[name] = _merged(node[name], value) if name in node else value
+        elif kind == "table":
+            table = dict(node.get(name) or {})
+            table[step[3]] = _merged(table[step[3]], value) if step[3] in table else value
+            node[name] = table
+        elif kind == "section":
+            child = node.get(name)
+            if child is not None and not isinstance(child, dict):
+                return f"{path}: {where} holds a value, not a section; set {where} itself"
+            node[name] = node = dict(child or {})
+        else:  # an entry of a list, by its index
+            index, last = step[3], step[4]
+            entries = node.get(name)
+            count = len(entries) if isinstance(entries, list) else 0
+            if index >= count:
+                have = f"entries 0 to {count - 1}" if count else "no entries"
+                return f"{where}.{index}: the list has {have}; give the whole list in the scenario file to add entries"
+            node[name] = entries = list(entries)
+            if last:
+                entries[index] = _merged(entries[index], value)
+            else:
+                entries[index] = node = dict(entries[index])
+    data.clear()
+    data.update(top)
+    return ""
+
+
+@functools.lru_cache(maxsize=4096)
+def _steps(model_cls, path):
+    """How ``path`` walks through ``model_cls``: a tuple of steps, or the one-line problem.
+
+    A step is ``("section", name, where)``, ``("list", name, where, index, last)``,
+    ``("table", name, where, key)`` or ``("leaf", name, where)``; ``where`` is the dotted
+    path up to the step. Cached: a study sets the same few paths on every run.
+    """
     parts = path.split(".")
     if not all(p.strip() == p and p for p in parts):
         return f"{path}: empty or padded name in the dotted path; write e.g. 'seabed.breakout_factor'"
-    # walk a copy of each container on the way down, and hang the copies in only once the
-    # whole path resolved, so that a bad path leaves ``data`` as it was
-    cls, node, i = model_cls, dict(data), 0
-    top = node
+    cls, i, steps = model_cls, 0, []
     while True:
         part = parts[i]
         where = ".".join(parts[: i + 1])
@@ -204,41 +245,19 @@ def set_path(model_cls, data, path, value):
         annotation = cls.model_fields[part].annotation
         rest = parts[i + 1:]
         if not rest:
-            node[part] = _merged(node[part], value) if part in node else value
-            break
+            return (*steps, ("leaf", part, where))
         sub, items = section_class(annotation), list_item_class(annotation)
         if sub is not None:
-            child = node.get(part)
-            if child is not None and not isinstance(child, dict):
-                return f"{where}.{rest[0]}: {where} holds a value, not a section; set {where} itself"
-            node[part] = dict(child or {})
-            cls, node, i = sub, node[part], i + 1
-            continue
-        if items is not None:
-            entries = node.get(part)
-            count = len(entries) if isinstance(entries, list) else 0
-            index = rest[0]
-            if not index.isdigit():
-                return f"{where}.{index}: {where} is a list; name an entry by its index, e.g. {where}.0"
-            if int(index) >= count:
-                have = f"entries 0 to {count - 1}" if count else "no entries"
-                return f"{where}.{index}: the list has {have}; give the whole list in the scenario file to add entries"
-            entries = list(entries)
-            node[part] = entries
-            k = int(index)
+            steps.append(("section", part, where))
+            cls, i = sub, i + 1
+        elif items is not None:
+            if not rest[0].isdigit():
+                return f"{where}.{rest[0]}: {where} is a list; name an entry by its index, e.g. {where}.0"
+            steps.append(("list", part, where, int(rest[0]), len(rest) == 1))
             if len(rest) == 1:
-                entries[k] = _merged(entries[k], value)
-                break
-            entries[k] = dict(entries[k])
-            cls, node, i = items, entries[k], i + 2
-            continue
-        if is_table(annotation):
-            key = ".".join(rest)
-            table = dict(node.get(part) or {})
-            table[key] = _merged(table[key], value) if key in table else value
-            node[part] = table
-            break
-        return f"{where}.{rest[0]}: {where} holds a value, not a section; set {where} itself"
-    data.clear()
-    data.update(top)
-    return ""
+                return tuple(steps)
+            cls, i = items, i + 2
+        elif is_table(annotation):
+            return (*steps, ("table", part, where, ".".join(rest)))
+        else:
+            return f"{where}.{rest[0]}: {where} holds a value, not a section; set {where} itself"

@@ -192,16 +192,16 @@ class PhysicalControllerOverrides(_Section):
 class PhysicalSettings(_Section):
     """Everything the physical mode adds to a scenario (docs/PHYSICS.md sections 2-10)."""
 
-    hull: HullSettings = HullSettings()
-    valves: ValveSettings = ValveSettings()
-    supply: SupplySettings = SupplySettings()
-    seabed: PhysicalSeabed = PhysicalSeabed()
-    current: CurrentSettings = CurrentSettings()
-    sensors: SensorSettings = SensorSettings()
-    gas: GasSettings = GasSettings()
+    hull: HullSettings = Field(default_factory=HullSettings)
+    valves: ValveSettings = Field(default_factory=ValveSettings)
+    supply: SupplySettings = Field(default_factory=SupplySettings)
+    seabed: PhysicalSeabed = Field(default_factory=PhysicalSeabed)
+    current: CurrentSettings = Field(default_factory=CurrentSettings)
+    sensors: SensorSettings = Field(default_factory=SensorSettings)
+    gas: GasSettings = Field(default_factory=GasSettings)
     bags: list[BagSpec] | None = Field(None, description="Explicit bags; default: [bags].count equal bags packed around the lift point (refloat.models.layout.bag_layout).")
     bag_centre_x_m: float | None = Field(None, description="Mean x of the default bag layout [m]; default the lift point x_L (refloat.models.layout.lift_point).")
-    controller: PhysicalControllerOverrides = PhysicalControllerOverrides()
+    controller: PhysicalControllerOverrides = Field(default_factory=PhysicalControllerOverrides)
     time_step_s: float | None = Field(None, gt=0, le=0.5, description="Physical-mode RK4 step [s]; default simulation.time_step_s. Keep tau_v >= 0.4 dt.")
 
     @model_validator(mode="after")

@@ -174,9 +174,9 @@ class Controller(_Section):
 
     type: Literal["supervisor", "smc", "pid", "uncontrolled"] = "supervisor"
     sample_time_s: float = Field(0.1, gt=0, le=10, description="Controller sample time (zero-order hold) [s].")
-    smc: SmcSettings = SmcSettings()
-    pid: PidSettings = PidSettings()
-    supervisor: SupervisorSettings = SupervisorSettings()
+    smc: SmcSettings = Field(default_factory=SmcSettings)
+    pid: PidSettings = Field(default_factory=PidSettings)
+    supervisor: SupervisorSettings = Field(default_factory=SupervisorSettings)
     staged_breakout_fraction: float | None = Field(
         None, gt=0, le=2.0,
         description="Staged breakout: while the hull is held, fill only to (1 + this) G and let the suction let go with "
@@ -205,13 +205,13 @@ class Scenario(_Section):
     mode: Literal["paper", "physical"] = Field("paper", description="'paper' replicates [V18]; 'physical' closes its gaps.")
     site: Site
     vessel: Vessel
-    bags: Bags = Bags()
-    hydrodynamics: Hydrodynamics = Hydrodynamics()
-    seabed: Seabed = Seabed()
-    actuators: Actuators = Actuators()
-    controller: Controller = Controller()
-    simulation: Simulation = Simulation()
-    physical: PhysicalSettings = PhysicalSettings()
+    bags: Bags = Field(default_factory=Bags)
+    hydrodynamics: Hydrodynamics = Field(default_factory=Hydrodynamics)
+    seabed: Seabed = Field(default_factory=Seabed)
+    actuators: Actuators = Field(default_factory=Actuators)
+    controller: Controller = Field(default_factory=Controller)
+    simulation: Simulation = Field(default_factory=Simulation)
+    physical: PhysicalSettings = Field(default_factory=PhysicalSettings)
     uncertainty: dict[str, Distribution] = Field(
         default_factory=dict,
         description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
