@@ -31,7 +31,8 @@ from refloat.scenario import load_scenario
 
 STEEL = 7850.0  # [kg/m^3]
 RHO, G = 1025.0, 9.81
-SOILS = ("coarse_sand", "fine_sand", "clay")
+#: The soils drawn from: the [V18] eq. (10) presets of the one soil table, refloat.physics.seabed.SOILS (not mud).
+SURVEYED_SOILS = ("coarse_sand", "fine_sand", "clay")
 
 
 def random_lift(rng, index):
@@ -46,7 +47,7 @@ def random_lift(rng, index):
     displacement = mass / STEEL
     inertia = mass * (length**2 + height**2) / 12.0 * rng.uniform(0.7, 1.0)  # solid box .. hull shell
     depth = float(np.exp(rng.uniform(math.log(30.0), math.log(600.0))))
-    soil = str(rng.choice(SOILS))
+    soil = str(rng.choice(SURVEYED_SOILS))
     n_bags = int(rng.integers(2, 25))
     return {
         "name": f"survey-{index:03d}",
