@@ -1,8 +1,8 @@
 """Scenarios: the parameter layer, validated by pydantic.
 
 A scenario (read by :func:`refloat.scenario.load_scenario` from a TOML file or a packaged
-name such as ``velayudhan2018-250m``) holds everything a run needs: site, vessel, bags, hydrodynamics, seabed, actuators,
-controller and simulation settings. Keys carry their unit as a suffix (``mass_kg``,
+name such as ``velayudhan2018-250m``) holds everything a run needs: site, vessel, bags,
+hydrodynamics, seabed, actuators, controller and simulation settings. Keys carry their unit as a suffix (``mass_kg``,
 ``water_depth_m``); inside the library everything is SI without suffixes.
 
 Unknown keys are rejected with the closest valid key suggested, numbers are
