@@ -185,6 +185,17 @@ def test_conditional_entries_follow_the_scenario():
     assert modes.used_in("actuators.max_purge_rate_m3_s", paper) == ["paper"]
 
 
+def test_never_read_reason_is_the_part_of_the_table_no_scenario_decides():
+    for mode in modes.MODES:
+        sc = _scenario(mode)
+        for entry, why in modes.NEVER_READ[mode].items():
+            path = entry + "hull.drag_heave" if entry.endswith(".") else entry
+            assert modes.never_read_reason(path, mode) == modes.ignored_reason(path, sc) == why, (mode, path)
+        assert modes.never_read_reason("vessel.mass_kg", mode) is None
+    # a conditional entry needs the scenario: the explicit-bags switch is not 'never'
+    assert modes.never_read_reason("bags.count", "physical") is None
+
+
 # --- where the table is used -----------------------------------------------------------------------
 
 
