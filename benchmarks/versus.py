@@ -135,6 +135,8 @@ def run_worker(version, workload, args, numba_cache=None):
     """One subprocess of ``version`` doing ``workload``; returns its JSON document (or an error)."""
     size = WORKLOADS[workload][2 if args.quick else 1] if workload in WORKLOADS else 0
     inner = WORKLOADS[workload][4 if args.quick else 3] if workload in WORKLOADS else 1
+    if args.inner and workload in WORKLOADS:
+        inner = args.inner
     cmd = [str(version.python), str(WORKER), workload, "--inner", str(inner)]
     if workload == "fuzzy":
         cmd += ["--inputs", str(size)]
@@ -165,22 +167,32 @@ def _rel(a, b):
 
 
 def compare_answers(old, new):
-    """Largest relative difference between the two versions' answer digests, and a note."""
-    worst, notes = 0.0, []
-    if "sum" in old:  # fuzzy
-        for key in ("sum", "first", "last"):
-            worst = max(worst, _rel(old[key], new[key]))
-        return worst, ""
+    """The relative difference of each answer between the versions: ``({field: diff}, notes)``."""
+    diffs, notes = {}, []
+    if "sum" in old:  # fuzzy: the sum and two outputs
+        return {key: _rel(old[key], new[key]) for key in ("sum", "first", "last")}, notes
     for part in ("run0", "mean"):
         for key in sorted(set(old[part]) | set(new[part])):
             d = _rel(old[part].get(key), new[part].get(key))
             if d is None:
-                notes.append(f"{key} only in one")
+                notes.append(f"{key} only in one version")
             else:
-                worst = max(worst, d)
+                diffs[key] = max(diffs.get(key, 0.0), d)
     if old["reasons"] != new["reasons"]:
         notes.append(f"ends {old['reasons']} vs {new['reasons']}")
-    return worst, "; ".join(notes)
+    return diffs, notes
+
+
+def describe_agreement(diffs, notes):
+    """'identical', or the largest relative difference with its field and the bound on the others."""
+    if not diffs or max(diffs.values()) == 0:
+        text = "identical" if diffs else "not compared"
+    else:
+        ranked = sorted(diffs.items(), key=lambda kv: -kv[1])
+        text = f"{ranked[0][0]} {ranked[0][1]:.1e}"
+        if len(ranked) > 1:
+            text += f", others <= {ranked[1][1]:.1e}"
+    return "; ".join([text, *notes])
 
 
 def measure(versions, args):
@@ -236,7 +248,9 @@ def table(versions, results, args):
         size = WORKLOADS[workload][2 if args.quick else 1]
         name = WORKLOADS[workload][0].format(n=f"{size:,}".replace(",", " "))
         best = {label: min(t for d in docs for t in d["times_s"]) for label, docs in good.items()}
-        fp_old, fp_new = good["old"][0]["fingerprint"], good["new"][0]["fingerprint"]
+        # the engine's name is allowed to differ (08ca3f4 selects "numba", the refactor has one engine)
+        fp_old, fp_new = ({k: v for k, v in good[label][0]["fingerprint"].items() if k != "engine"}
+                          for label in ("old", "new"))
         if fp_old != fp_new:
             diff = {k: (fp_old.get(k), fp_new.get(k)) for k in set(fp_old) | set(fp_new)
                     if fp_old.get(k) != fp_new.get(k)}
@@ -244,8 +258,7 @@ def table(versions, results, args):
             ratio = "differs"
         else:
             ratio = f"{best['new'] / best['old']:.2f}"
-        worst, note = compare_answers(good["old"][0]["answers"], good["new"][0]["answers"])
-        agree = ("identical" if worst == 0 else f"{worst:.1e}") + (f"; {note}" if note else "")
+        agree = describe_agreement(*compare_answers(good["old"][0]["answers"], good["new"][0]["answers"]))
         lines.append(f"| {name} | {_fmt(best['old'])} | {_fmt(best['new'])} | {ratio} | {agree} |")
     return lines, warnings
 
@@ -256,13 +269,18 @@ def header(versions, results, args, started):
     lines = [f"versus: {started} -> {time.strftime('%H:%M UTC', time.gmtime())}, {os.cpu_count()} CPUs, "
              f"load average {args.load_start:.2f} at the start, {os.getloadavg()[0]:.2f} at the end"
              + (" (loaded: not a result)" if max(args.load_start, os.getloadavg()[0]) > 1.5 else ""),
-             f"best of {args.repeat} alternating rounds (x inner calls: paper_single, fuzzy "
-             f"{WORKLOADS['fuzzy'][4 if args.quick else 3]}; batches 1); cold: best of {args.cold_repeat}"
+             f"best of {args.repeat} alternating rounds x "
+             + (f"{args.inner} timed calls each" if args.inner else
+                f"timed calls per process: paper_single, fuzzy {WORKLOADS['fuzzy'][4 if args.quick else 3]}; "
+                "batches 1")
+             + f"; cold: best of {args.cold_repeat}"
              + ("; QUICK sizes" if args.quick else "")]
     for v in versions:
         d = first[v.label]
-        lines.append(f"{v.label}: {v.name}, API {d.get('api', '?')}, numba {d.get('numba', '?')} on "
-                     f"{d.get('threads', '?')} threads, {v.python}")
+        engine = next((d["fingerprint"]["engine"] for docs in results.values() for d in docs[v.label]
+                       if "fingerprint" in d), "?")
+        lines.append(f"{v.label}: {v.name}, API {d.get('api', '?')}, engine {engine}, numba {d.get('numba', '?')} "
+                     f"on {d.get('threads', '?')} threads, {v.python}")
     return lines
 
 
@@ -278,8 +296,11 @@ def ci_time(versions, args):
             wall = time.perf_counter() - t0
         last = (proc.stdout.strip().splitlines() or [""])[-1]
         rows.append((v, wall, proc.returncode, last))
+    load_end = os.getloadavg()[0]
     print(f"test suite, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
-          f"{args.load_start:.2f} at the start, {os.getloadavg()[0]:.2f} at the end; each with an empty numba cache")
+          f"{args.load_start:.2f} at the start, {load_end:.2f} at the end"
+          + (" (loaded: not a result)" if max(args.load_start, load_end) > 1.5 else "")
+          + "; each with an empty numba cache")
     print("| version | wall [s] | exit | pytest |")
     print("|---|---:|---:|---|")
     for v, wall, rc, last in rows:
@@ -295,6 +316,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=None, help="alternating rounds (default 3; --quick 1)")
     ap.add_argument("--cold-repeat", type=int, default=1, help="cold-compile processes per version (default 1)")
     ap.add_argument("--only", default=",".join([*WORKLOADS, "cold"]), help="comma-separated workloads")
+    ap.add_argument("--inner", type=int, default=None,
+                    help="timed calls per process for every workload (default: 5 for paper_single and fuzzy, 1 else)")
     ap.add_argument("--quick", action="store_true", help="tiny sizes: checks the wiring only")
     ap.add_argument("--threads", type=int, default=None, help="NUMBA_NUM_THREADS for both (default numba's)")
     ap.add_argument("--ci-time", action="store_true", help="time each version's test suite instead")

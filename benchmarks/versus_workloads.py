@@ -219,7 +219,8 @@ def run_workload(name, runs, inner, inputs):
     rows = summary_rows(result)
     if len(rows) != runs:
         raise RuntimeError(f"{name}: asked for {runs} runs, the result has {len(rows)} summaries")
-    return api, fingerprint(scenario, runs), times, answers(rows)
+    engine = getattr(scenario.simulation, "backend", "the one engine (no simulation.backend field)")
+    return api, fingerprint(scenario, runs) | {"engine": engine}, times, answers(rows)
 
 
 def cold(inputs):
