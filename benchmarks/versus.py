@@ -278,8 +278,9 @@ def header(versions, results, args, started):
     for v in versions:
         d = first[v.label]
         engine = next((d["fingerprint"]["engine"] for docs in results.values() for d in docs[v.label]
-                       if "fingerprint" in d), "?")
-        lines.append(f"{v.label}: {v.name}, API {d.get('api', '?')}, engine {engine}, numba {d.get('numba', '?')} "
+                       if "engine" in d.get("fingerprint", {})), "?")
+        lines.append(f"{v.label}: {v.name}, API {d.get('api', '?')}, engine {engine}, numpy {d.get('numpy', '?')}, "
+                     f"numba {d.get('numba', '?')} "
                      f"on {d.get('threads', '?')} threads, {v.python}")
     return lines
 

@@ -259,6 +259,9 @@ def main(argv=None):
     doc = {"workload": args.workload, "refloat_file": refloat.__file__, "python": sys.executable,
            "numba_cache_dir": os.environ.get("NUMBA_CACHE_DIR"),
            "numba_num_threads": os.environ.get("NUMBA_NUM_THREADS")}
+    import numpy
+
+    doc["numpy"] = numpy.__version__
     try:
         import numba
 
