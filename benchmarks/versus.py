@@ -123,8 +123,13 @@ def new_version(python):
     return Version("new", f"checkout ({head}{dirty})", ROOT, Path(python), ROOT / "src")
 
 
-def _env(numba_cache, threads):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "REFLOAT_NUMBA", "NUMBA_CACHE_DIR")}
+def _env(version, numba_cache, threads):
+    """The environment of a version's process: its venv first on PATH, as ``activate`` does."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "REFLOAT_NUMBA", "NUMBA_CACHE_DIR", "VIRTUAL_ENV")}
+    # the tests look the command up with shutil.which("refloat"): it must be this version's
+    env["PATH"] = os.pathsep.join([str(version.python.parent), env.get("PATH", "")])
+    env["VIRTUAL_ENV"] = str(version.python.parent.parent)
     env["NUMBA_CACHE_DIR"] = str(numba_cache)
     if threads:
         env["NUMBA_NUM_THREADS"] = str(threads)
@@ -147,7 +152,7 @@ def run_worker(version, workload, args, numba_cache=None):
     cache = numba_cache or CACHE / "numba" / version.label
     cache.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as cwd:  # nothing of either tree on sys.path but the worker's folder
-        proc = subprocess.run(cmd, cwd=cwd, env=_env(cache, args.threads), capture_output=True, text=True)
+        proc = subprocess.run(cmd, cwd=cwd, env=_env(version, cache, args.threads), capture_output=True, text=True)
     if proc.returncode != 0:
         tail = "\n".join(proc.stderr.strip().splitlines()[-6:])
         return {"error": f"{version.label} {workload}: exit {proc.returncode}\n{tail}"}
@@ -292,10 +297,12 @@ def ci_time(versions, args):
             cmd = [str(v.python), "-m", "pytest", "-q", "-p", "no:cacheprovider", *args.pytest_args]
             _say(f"versus: {v.label}: {' '.join(cmd)} in {v.root}")
             t0 = time.perf_counter()
-            proc = subprocess.run(cmd, cwd=str(v.root), env=_env(cache, args.threads), capture_output=True,
+            proc = subprocess.run(cmd, cwd=str(v.root), env=_env(v, cache, args.threads), capture_output=True,
                                   text=True)
             wall = time.perf_counter() - t0
-        last = (proc.stdout.strip().splitlines() or [""])[-1]
+        words = ("passed", "failed", "error", "skipped", "no tests")
+        summary = [line for line in proc.stdout.splitlines() if any(w in line for w in words)]
+        last = (summary or proc.stderr.strip().splitlines() or [""])[-1].strip()
         rows.append((v, wall, proc.returncode, last))
     load_end = os.getloadavg()[0]
     print(f"test suite, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
@@ -306,7 +313,9 @@ def ci_time(versions, args):
     print("|---|---:|---:|---|")
     for v, wall, rc, last in rows:
         print(f"| {v.label}: {v.name} | {wall:.0f} | {rc} | {last} |")
-    print(f"new/old: {rows[1][1] / rows[0][1]:.2f}")
+    failed = [v.label for v, _, rc, _ in rows if rc != 0]
+    print(f"new/old: {rows[1][1] / rows[0][1]:.2f}" if not failed else
+          f"new/old: no ratio, the suite of {' and '.join(failed)} did not pass (exit code above)")
     return {v.label: {"wall_s": wall, "exit": rc, "pytest": last} for v, wall, rc, last in rows}
 
 
