@@ -16,7 +16,13 @@ What a workload computes is pinned here, not taken on trust from each version's 
 the packaged ``velayudhan2018-250m``, the mode, the controller (``supervisor``) and its
 variant (``prod-probor``), exact inference or a 257 x 257 lookup table, and, where the
 version has the field, ``simulation.backend = "numba"`` (08ca3f4's compiled engine; without
-the field the compiled engine is the only one). The run count, the seeds (0..n-1) and the
+the field the compiled engine is the only one). A batch is n copies of that one plant with
+seeds 0..n-1: the physical runs differ by their sensor noise, the paper runs are identical
+(paper mode draws nothing). Copies, not sampled plants, because how a plant is sampled and
+set moved in the refactor (``uncertainty.apply_values`` at 08ca3f4, ``Scenario.with_values``
+after it), and copies are the same plants in either version whatever the sampler does. (A
+Monte Carlo batch of sampled plants can cost a little more or less per run: runs that end
+early are frozen.) The run count, the seeds and the
 settings that size the work (duration, time step, sample time, output interval) are printed
 back as the workload's *fingerprint*, with a digest of the answers; ``versus.py`` refuses to
 put a ratio on two versions whose fingerprints differ and prints how far the answers agree.
