@@ -7,7 +7,9 @@ Usage (repository root; any Python 3.11+, the checkout's ``.venv`` is used for t
     python benchmarks/versus.py --ci-time          # the test suite of each version instead
     python benchmarks/versus.py --rev main --only paper_single,fuzzy --repeat 5 --json out.json
 
-The old version is exported (``git archive``) to ``benchmarks/.cache/<sha>/src`` and installed
+The old version is exported (``git archive``; not a ``git worktree``, which would register a
+tree in the repository every helper shares and could be committed to) to
+``benchmarks/.cache/<sha>/src`` and installed
 there as CI installs it (``pip install '.[test]'``, plus numba) in ``benchmarks/.cache/<sha>/venv``;
 both are made once and reused (delete the directory to redo them). Each workload runs in a
 subprocess of each version's Python, ``benchmarks/versus_workloads.py`` (the same file for
@@ -335,12 +337,22 @@ def main(argv=None):
                     help="with --ci-time: extra pytest arguments (the rest of the line)")
     ap.add_argument("--json", default=None, help="also write every measurement to this file")
     args = ap.parse_args(argv)
+    if args.repeat is not None and args.repeat < 1 or args.cold_repeat < 0 or (args.inner or 1) < 1:
+        ap.error("--repeat and --inner must be at least 1, --cold-repeat at least 0")
+    if args.new_python and not Path(args.new_python).is_file():
+        ap.error(f"--new-python: no file {args.new_python}; give the python of the checkout's venv")
+    try:
+        _git("rev-parse", "--verify", f"{args.rev}^{{commit}}")
+    except subprocess.CalledProcessError:
+        ap.error(f"--rev: '{args.rev}' is not a commit of {ROOT}; give a commit, tag or branch (git log)")
     args.only = [w.strip() for w in args.only.split(",") if w.strip()]
     unknown = [w for w in args.only if w not in WORKLOADS and w != "cold"]
     if unknown:
         ap.error(f"--only: unknown workload(s) {', '.join(unknown)}; choose from {', '.join([*WORKLOADS, 'cold'])}")
     if args.repeat is None:
         args.repeat = 1 if args.quick else 3
+    if args.cold_repeat == 0:
+        args.only = [w for w in args.only if w != "cold"]
     args.load_start = os.getloadavg()[0]
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     CACHE.mkdir(parents=True, exist_ok=True)

@@ -80,7 +80,7 @@ def detect_api():
     return "run", run
 
 
-def _load_function(api):
+def _load_function():
     """``load_scenario(name, overrides=None)`` of this version."""
     import refloat
 
@@ -118,7 +118,7 @@ def _has_field(scenario, dotted):
 
 def scenario_for(mode, lookup_points):
     """The packaged case with this workload's settings applied, as this version spells them."""
-    load = _load_function(None)
+    load = _load_function()
     base = load(CASE)
     values = {"mode": mode, "controller.type": "supervisor", "controller.supervisor.variant": VARIANT}
     if _has_field(base, "controller.supervisor.lookup_table_points"):
