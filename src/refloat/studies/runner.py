@@ -1,6 +1,6 @@
 """Running a study: chunks on local processes or a Dask cluster, resume, progress.
 
-Runs are simulated in **chunks** (``batch_size`` runs, one vectorised
+Runs are simulated in **chunks** (``batch_size`` runs, one compiled
 :func:`refloat.simulation.run_batch` call each) by :func:`run_chunk`, which an executor
 can pickle. Finished chunks go to a store (:mod:`refloat.studies.store`): a folder, from
 which a rerun of the same study resumes, or memory. At the end the chunks are collected
