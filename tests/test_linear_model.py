@@ -56,20 +56,22 @@ def test_linear_model_is_the_linearisation_of_the_nonlinear_plant(plant):
     p = replace(plant, k_p=0.0, lift_x=0.0)  # no trim, and eq. (19) without the 1.3 factor
     a, b, *_ = paper.linear_model(p)
     depth = p.water_depth - 50.0
-    x = paper.initial_state(p, 1)
-    x[:, paper.ATTACHED] = 0.0
-    x[:, paper.DEPTH] = depth
-    x[:, paper.VOLUME] = paper.neutral_volume(depth, p)
-    u = np.zeros((1, 2))
+    x = paper.initial_state(p, 1)[0]
+    x[paper.ATTACHED] = 0.0
+    x[paper.DEPTH] = depth
+    x[paper.VOLUME] = paper.neutral_volume(depth, p)
+    u = np.zeros(2)
+    rec = paper.records([p])[0]
 
     def f(xs):  # design state [q, theta, w, z] -> derivative in the same frame
         xx = x.copy()
-        xx[:, paper.Q], xx[:, paper.THETA], xx[:, paper.W] = -xs[0], -xs[1], -xs[2]
-        xx[:, paper.DEPTH] = p.water_depth - xs[3]
-        dx = paper.rhs(0.0, xx, u, p)
-        return np.array([-dx[0, paper.Q], -dx[0, paper.THETA], -dx[0, paper.W], -dx[0, paper.DEPTH]])
+        xx[paper.Q], xx[paper.THETA], xx[paper.W] = -xs[0], -xs[1], -xs[2]
+        xx[paper.DEPTH] = p.water_depth - xs[3]
+        dx = np.zeros_like(xx)
+        paper.rhs(0.0, xx, u, rec, None, None, dx)  # the plant's own function, called from Python
+        return np.array([-dx[paper.Q], -dx[paper.THETA], -dx[paper.W], -dx[paper.DEPTH]])
 
-    x_s = paper.to_paper_frame(x, p)[0]
+    x_s = np.array([-x[paper.Q], -x[paper.THETA], -x[paper.W], p.water_depth - x[paper.DEPTH]])
     eps = 1e-6
     jac = np.column_stack([(f(x_s + eps * e) - f(x_s - eps * e)) / (2 * eps) for e in np.eye(4)])
     # The design model takes rho_g at its design depth, the plant at the current one,

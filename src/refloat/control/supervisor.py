@@ -28,18 +28,18 @@ from refloat import fuzzy
 from refloat._jit import compiled, jitable
 from refloat.control.design import AUTHORITY_GAIN
 from refloat.control.mamdani import pack_supervisor, supervisor_eval, supervisor_workspace
-from refloat.control.pid import N_PID_STATE, PREVIOUS, PurgePID, pid_step
+from refloat.control.pid import N_PID_STATE, PurgePID, pid_step
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.smc import SlidingModeController, default_poles, saturation, smc_volume
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, COMMAND_NAMES, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
     MEASUREMENT_NAMES, N_COMMANDS,
 )
 from refloat.models.paper import linear_model, neutral_gas_volume, trim_angle
 from refloat.physics.hydrostatics import wet_weight
 
 __all__ = ["FuzzySupervisor", "LiftController", "build_controller", "CONTROLLER_TYPES", "LIFT_RECORD", "lift_step",
-           "lift_workspace", "LIFT", "SIGNAL_NAMES", "load_supervisor_system"]
+           "lift_workspace", "LIFT", "SIGNAL_NAMES", "load_supervisor_system", "supervisor_inputs"]
 
 CONTROLLER_TYPES = ("supervisor", "smc", "pid", "uncontrolled")
 #: The lift controller's logged signals: supervisor output [-], SMC volume demand [m^3], PID
@@ -71,6 +71,29 @@ def _clip(v, lo, hi):
     if v > hi:
         return hi
     return v
+
+
+@jitable
+def supervisor_inputs(depth_error, depth_error_rate, depth_error_scale, rate_scale, rate_sign):
+    """The supervisor's normalised inputs, each saturated to [-1, 1] [-].
+
+    Parameters
+    ----------
+    depth_error : float
+        z_e, target height minus height (= depth minus target depth) [m].
+    depth_error_rate : float
+        d(z_e)/dt = -ascent rate [m/s].
+    depth_error_scale, rate_scale : float
+        The error and the rate mapped to 1 [m, m/s].
+    rate_sign : float
+        +1 feeds d(z_e)/dt (correct); -1 its negative (the demonstration of instability).
+
+    Returns
+    -------
+    tuple of float
+        (z_in, r_in) [-].
+    """
+    return saturation(depth_error / depth_error_scale), saturation(rate_sign * depth_error_rate / rate_scale)
 
 
 @jitable
@@ -126,8 +149,8 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
     opening = 0.0
     fuzzy_u = 0.0
     if kind == 0:  # supervisor
-        z_in = saturation((depth - cp["target_depth"]) / cp["z_scale"])
-        r_in = saturation(cp["r_sign"] * (-y[M_ASCENT_RATE]) / cp["r_scale"])
+        z_in, r_in = supervisor_inputs(depth - cp["target_depth"], -y[M_ASCENT_RATE], cp["z_scale"], cp["r_scale"],
+                                       cp["r_sign"])
         if cs[_Z_LAST] == z_in and cs[_R_LAST] == r_in:  # same inputs as last sample: same output
             fuzzy_u = cs[_U_LAST]
         else:
@@ -212,10 +235,9 @@ class FuzzySupervisor:
         numpy.ndarray
             Normalised control action u [-].
         """
-        x = np.empty((np.shape(depth_error)[0], 2))
-        x[:, 0] = np.clip(depth_error / self.depth_error_scale, -1.0, 1.0)
-        x[:, 1] = np.clip(self.rate_sign * depth_error_rate / self.rate_scale, -1.0, 1.0)
-        return self.system.evaluate(x)[:, 0]
+        pairs = [supervisor_inputs(e, r, self.depth_error_scale, self.rate_scale, self.rate_sign)
+                 for e, r in zip(np.ravel(depth_error), np.ravel(depth_error_rate))]
+        return self.system.evaluate(np.array(pairs, dtype=float).reshape(-1, 2))[:, 0]
 
 
 class LiftController:
