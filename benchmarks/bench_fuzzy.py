@@ -6,8 +6,8 @@ Run (from the repository root, refloat's venv)::
         --fl-python /work/venv-fl/bin/python --skfuzzy-n 400
 
 * refloat exact engine: ``FuzzySystem.evaluate`` (MATLAB's 101-point discrete
-  centroid), best of 7 after a warm-up call (which also compiles the optional
-  numba kernel).
+  centroid), best of 7 after a warm-up call (which loads or compiles the
+  compiled inference, :mod:`refloat.fuzzy.compiled`).
 * pyfuzzylite 8 (GPL, numpy < 2) cannot share refloat's process; it runs in its
   own venv through ``scripts/make_fuzzy_golden.py bench`` on the same inputs
   (``.npy``) and the ``.fll`` refloat exports at fuzzylite's midpoint rule with
@@ -102,10 +102,10 @@ def main(argv=None):
     p.add_argument("--json", default=None, help="also write the results to this JSON file")
     args = p.parse_args(argv)
 
-    from refloat.fuzzy import _kernels, compile_lookup, paper_supervisor
+    from refloat.fuzzy import compile_lookup, paper_supervisor
 
     x = np.random.default_rng(args.seed).uniform(-1, 1, size=(args.n, 2))
-    results = {"n": args.n, "numba": _kernels.available(), "cpus": os.cpu_count(),
+    results = {"n": args.n, "cpus": os.cpu_count(),
                "load_avg": os.getloadavg()[0], "variants": {}}
     with tempfile.TemporaryDirectory() as work:
         for variant in ("prod-probor", "min-max"):
@@ -148,7 +148,7 @@ def main(argv=None):
 
 
 def _markdown(res):
-    lines = [f"n = {res['n']} inputs, numba kernel: {res['numba']}, {res['cpus']} CPUs "
+    lines = [f"n = {res['n']} inputs, {res['cpus']} CPUs "
              f"(load average {res['load_avg']:.2f} at start)", "",
              "| variant | engine | time [s] | vs refloat exact | max abs diff of answers |",
              "| --- | --- | ---: | ---: | --- |"]

@@ -21,9 +21,20 @@ __all__ = ["jitable", "compiled", "prange"]
 prange = numba.prange
 
 
-def jitable(func):
-    """Mark ``func`` as callable from compiled code; Python callers get ``func`` itself."""
-    return register_jitable(func)
+def jitable(func=None, *, refcounted=True):
+    """Mark ``func`` as callable from compiled code; Python callers get ``func`` itself.
+
+    Use as ``@jitable`` or ``@jitable(refcounted=False)``.  ``refcounted=False`` compiles it
+    without reference counting (numba's ``_nrt=False``): for a function that allocates nothing
+    and keeps no array beyond its return (views inside it are fine), called per sample or step
+    with a record of many arrays.  Each array read from a record is otherwise counted up and
+    down with atomic operations; in the fuzzy inference that made a sample three times slower.
+    """
+    if func is None:
+        return lambda f: jitable(f, refcounted=refcounted)
+    if refcounted:
+        return register_jitable(func)
+    return register_jitable(_nrt=False)(func)
 
 
 def compiled(func=None, *, parallel=False, **options):

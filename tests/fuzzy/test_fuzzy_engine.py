@@ -130,15 +130,13 @@ def test_inputs_outside_range_are_not_clipped(caplog):
     assert "unclipped" in caplog.text
 
 
-def test_evaluate_shapes_and_chunking(monkeypatch):
-    import refloat.fuzzy.system as system_module
-
+def test_evaluate_shapes_and_chunking():
     sys = _two_rules("probor")
     x = np.linspace(0, 1, 5001)[:, None]
     whole = sys.evaluate(x)
-    monkeypatch.setattr(system_module, "_CHUNK_BYTES", 10_000)
-    # tiny chunks take the broadcast probor path instead of the polynomial one: rounding only
-    np.testing.assert_allclose(sys.evaluate(x), whole, rtol=0, atol=1e-14)
+    # the batch is split into parallel chunks; pieces of any size give the same numbers
+    pieces = np.vstack([sys.evaluate(x[i:i + 37]) for i in range(0, len(x), 37)])
+    np.testing.assert_allclose(pieces, whole, rtol=0, atol=1e-14)
     assert sys.evaluate(np.zeros((0, 1))).shape == (0, 1)
     assert sys.evaluate([0.5]).shape == (1, 1)
     with pytest.raises(ValueError, match="shape"):

@@ -1,7 +1,8 @@
 """Compiled lookup tables for 1- and 2-input systems (opt-in, for large batches).
 
 The exact engine is sampled once on a regular grid over the input ranges and
-evaluated afterwards by linear (1 input) or bilinear (2 inputs) interpolation.
+evaluated afterwards by linear (1 input) or bilinear (2 inputs) interpolation
+(:func:`refloat.fuzzy.compiled.lookup_sample`, the same function a compiled caller uses).
 Inputs outside the ranges are clamped to the table's edge, unlike the exact
 engine, which evaluates them unclipped (MATLAB's behaviour).
 
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import compiled
 from .system import FuzzySystem
 
 __all__ = ["LookupTable", "compile_lookup"]
@@ -46,11 +48,18 @@ class LookupTable:
     table: np.ndarray = field(repr=False)
     max_error: float = 0.0
     max_abs_error: np.ndarray = field(default=None, repr=False)
+    _packed: compiled.Packed = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_inputs(self) -> int:
         """Number of inputs (1 or 2)."""
         return self.lo.size
+
+    def pack(self) -> compiled.Packed:
+        """The table as the flat arrays of :mod:`refloat.fuzzy.compiled` (for a compiled caller)."""
+        if self._packed is None:
+            object.__setattr__(self, "_packed", compiled.lookup_pack(self.table, self.lo, self.hi))
+        return self._packed
 
     def evaluate(self, x) -> np.ndarray:
         """Interpolate the table at ``x`` (shape ``(n, n_inputs)``), returning ``(n, n_outputs)``."""
@@ -59,31 +68,11 @@ class LookupTable:
             x = x[None, :]
         if x.ndim != 2 or x.shape[1] != self.n_inputs:
             raise ValueError(f"{self.name}: lookup table expects shape (n, {self.n_inputs}), got {x.shape}")
-        t = self.table
-        sizes = t.shape[:-1]
-        n_out = t.shape[-1]
-        flat = t.reshape(-1, n_out)
-        cols = []
-        for j, size in enumerate(sizes):  # per input: cell index and fraction (1-D, contiguous)
-            u = (x[:, j] - self.lo[j]) * ((size - 1) / (self.hi[j] - self.lo[j]))
-            np.clip(u, 0.0, size - 1, out=u)
-            i = np.minimum(u.astype(np.intp), size - 2)
-            cols.append((i, u - i))
-        out = np.empty((x.shape[0], n_out))
-        if self.n_inputs == 1:
-            (i, f), = cols
-            for k in range(n_out):
-                a = flat[:, k].take(i)
-                out[:, k] = a + f * (flat[:, k].take(i + 1) - a)
-            return out
-        (i0, f0), (i1, f1) = cols
-        base = i0 * sizes[1] + i1
-        for k in range(n_out):
-            col = np.ascontiguousarray(flat[:, k])
-            c00, c01 = col.take(base), col.take(base + 1)
-            c10, c11 = col.take(base + sizes[1]), col.take(base + sizes[1] + 1)
-            top = c00 + f1 * (c01 - c00)
-            out[:, k] = top + f0 * (c10 + f1 * (c11 - c10) - top)
+        if not (x.flags.c_contiguous and x.flags.writeable):
+            x = np.array(x, order="C")
+        out = np.empty((x.shape[0], self.table.shape[-1]))
+        if x.shape[0]:
+            compiled.evaluate_batch(self.pack(), x, out)
         return out
 
 

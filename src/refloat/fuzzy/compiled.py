@@ -1,0 +1,825 @@
+"""The one compiled fuzzy inference: Mamdani (and Sugeno) with MATLAB ``evalfis`` semantics, and
+the (bi)linear lookup table, on arrays packed from a system once.
+
+:meth:`FuzzySystem.evaluate <refloat.fuzzy.FuzzySystem.evaluate>` and
+:meth:`LookupTable.evaluate <refloat.fuzzy.LookupTable.evaluate>` map :func:`evaluate_sample`
+over a batch with :func:`evaluate_batch`; the closed-loop engine calls :func:`evaluate_sample`
+itself, once per run and control step.  Every function but :func:`evaluate_batch` and
+:func:`strengths_batch` is marked :func:`refloat._jit.jitable`: plain Python for Python callers,
+compiled into the compiled caller that uses it (so the engine's disk cache keeps working).
+
+Use from a compiled caller
+--------------------------
+::
+
+    pk = pack(system)            # FuzzySystem or LookupTable (system.pack()), or None -> Packed
+                                 # (once, in Python; None gives kind NONE: outputs NaN)
+    # inside the compiled loop, once per run (allocates):
+    ws = workspace(pk)
+    # per control step (allocates nothing):
+    evaluate_sample(pk, x, out, ws)        # x: float64 (n_inputs,), out: float64 (n_outputs,)
+    u = evaluate_pair(pk, ze, w, ws)       # two inputs, first output, through ws.x / ws.out
+
+``pk`` is a :class:`Packed` namedtuple whose field types never depend on the system (every
+array is C-contiguous, writeable, float64 or int64, with a fixed number of dimensions; every
+scalar an int), so one compiled engine serves every system, exact or lookup, without a
+recompile.  ``ws`` is a :class:`Workspace` of scratch arrays sized for ``pk``: one per thread.
+
+What is computed (``kind == MAMDANI``), per sample, as MATLAB's ``fis.c``
+-------------------------------------------------------------------------
+1. input degrees ``mu[j, m] = MF_m(x_j)`` (:mod:`refloat.fuzzy.mf`, any of its 13 types);
+2. rule strengths: AND (``min``/``prod``) or OR (``max``/``probor``) of the antecedent
+   degrees (a negative index is NOT, ``1 - mu``; 0 is don't care), times the rule weight;
+3. if no rule fires (total strength not > 0) every output is the midpoint of its range;
+4. per output, implication (``min``/``prod``) of each driving rule's consequent set (sampled
+   on the output grid beforehand; a negated consequent is the complement ``1 - mu``) and
+   aggregation (``max``/``sum``/``probor``);
+5. defuzzification (``centroid``/``bisector``/``mom``/``som``/``lom``) by the integration
+   convention (``discrete`` = MATLAB, ``midpoint`` = fuzzylite, ``trapezoid`` =
+   scikit-fuzzy, with scikit-fuzzy's exact max-min centroid); an output whose aggregated
+   set has zero area is the midpoint of its range.
+
+A NaN input gives NaN outputs (MATLAB's ``evalfis`` refuses NaN; ``FuzzySystem.evaluate``
+does too, and a compiled caller sees the NaN).
+
+Exact shortcuts (no bit of the result changes; they are why the closed loop is fast)
+-----------------------------------------------------------------------------------
+* ``max`` aggregation: ``max_r imp(w_r, mu_s) = imp(max_r w_r, mu_s)`` over the rules of one
+  consequent set ``s`` (``min`` and rounded ``prod`` are monotone in ``w``): one pass over
+  the grid per set instead of per rule.
+* ``probor`` is accumulated as ``1 - prod_r (1 - v_r)``; a factor with ``v <= 2**-54`` is
+  exactly 1.  A rule of strength ``w < 2**-j`` under ``prod`` implication therefore only
+  touches the grid points inside window ``j`` of its set (outside it the set is
+  ``<= 2**(j - 54)``); windows are precomputed per set and level and aligned to blocks of 8
+  points (sets are padded with zeros to whole blocks), so the loops vectorise without a
+  remainder.
+* a rule of strength 0 changes no aggregate and is skipped.
+
+Sums over the grid use eight interleaved partial sums (:func:`lane_sum`), which vectorise
+without ``fastmath``; results agree with a sequential sum to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+
+from refloat._jit import compiled, jitable, prange
+
+from .mf import (dsigmf, gauss2mf, gaussmf, gbellmf, linsmf, linzmf, pimf, psigmf, sigmf, smf, trapmf,
+                 trimf, zmf, MF_CODES)
+
+__all__ = [
+    "NONE", "MAMDANI", "SUGENO", "LOOKUP",
+    "AND_CODES", "OR_CODES", "IMP_CODES", "AGG_CODES", "DEFUZZ_CODES", "INTEGRATION_CODES",
+    "BLOCK", "WINDOW_LEVELS",
+    "Packed", "Workspace", "pack", "empty_pack", "mamdani_pack", "sugeno_pack", "lookup_pack", "windows",
+    "workspace", "mf_value", "input_degrees", "rule_strengths", "aggregate", "defuzzify",
+    "exact_pl_centroid", "lane_sum", "lane_dot", "mamdani_sample", "sugeno_sample", "lookup_sample",
+    "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch",
+]
+
+# kinds of packed system
+NONE, MAMDANI, SUGENO, LOOKUP = 0, 1, 2, 3
+
+AND_CODES = {"min": 0, "prod": 1}
+OR_CODES = {"max": 0, "probor": 1}
+IMP_CODES = {"min": 0, "prod": 1}
+AGG_CODES = {"max": 0, "sum": 1, "probor": 2}
+DEFUZZ_CODES = {"centroid": 0, "bisector": 1, "mom": 2, "som": 3, "lom": 4, "wtaver": 5, "wtsum": 6}
+INTEGRATION_CODES = {"discrete": 0, "midpoint": 1, "trapezoid": 2}
+
+_MIN, _PROD = 0, 1
+_MAX, _SUM, _PROBOR = 0, 1, 2  # aggregation
+_OR_PROBOR = 1
+_CENTROID, _BISECTOR, _MOM, _SOM, _LOM, _WTAVER, _WTSUM = 0, 1, 2, 3, 4, 5, 6
+_DISCRETE, _MIDPOINT, _TRAPEZOID = 0, 1, 2
+
+BLOCK = 8
+"""Grid points per vector block: sets are padded with zeros to a multiple of it."""
+WINDOW_LEVELS = 56
+"""Window levels j = 0 .. 55 (a strength below 2**-55 is handled by level 55)."""
+
+_TINY = 2.0 ** -54  # fl(1 - v) == 1 for 0 <= v <= 2**-54 (1 - 2**-54 ties to the even 1.0)
+
+Packed = namedtuple("Packed", [
+    "kind",            # NONE, MAMDANI, SUGENO or LOOKUP
+    "n_inputs",        # number of inputs
+    "n_outputs",       # number of outputs
+    "and_method",      # AND_CODES
+    "or_method",       # OR_CODES
+    "imp_method",      # IMP_CODES
+    "agg_method",      # AGG_CODES
+    "defuzz_method",   # DEFUZZ_CODES
+    "integration",     # INTEGRATION_CODES
+    "exact_pl",        # 1: scikit-fuzzy's exact max-min centroid (trapezoid, min, max, centroid)
+    "sets_le_one",     # 1: every sampled set is <= 1 (so w <= 2**-54 gives factors of exactly 1)
+    "max_sets",        # largest number of consequent sets of one output
+    "mf_kind",         # (n_inputs, M) int64: MF_CODES of input MF m of input j
+    "mf_par",          # (n_inputs, M, 4) float64: its parameters in MATLAB's order
+    "mf_count",        # (n_inputs,) int64: number of MFs of each input
+    "ant",             # (R, n_inputs) int64: MATLAB antecedent indices (0 don't care, < 0 NOT)
+    "conn",            # (R,) int64: 1 AND, 2 OR
+    "weight",          # (R,) float64: rule weights
+    "y",               # (n_outputs, P) float64: output grid (P = n_points)
+    "mid",             # (n_outputs,) float64: range midpoint (the no-fire value)
+    "sets",            # (S, P_pad) float64: consequent sets (or complements) on the grid, zero-padded
+    "win_lo",          # (S, WINDOW_LEVELS) int64: first point of window j of set s
+    "win_hi",          # (S, WINDOW_LEVELS) int64: last point (lo > hi: empty window)
+    "out_sets",        # (n_outputs + 1,) int64: sets of output k are rows out_sets[k]:out_sets[k + 1]
+    "live_rule",       # (L,) int64: rules driving each output, grouped by set, file order in a set
+    "live_set",        # (L,) int64: row of sets (Sugeno: of coef) of each
+    "out_live",        # (n_outputs + 1,) int64: live entries of output k
+    "coef",            # (S, n_inputs + 1) float64: Sugeno output levels sum_j c_j x_j + c_n
+    "lut",             # (n_1, n_2, n_outputs) float64: lookup table samples (n_2 = 1 for one input)
+    "lut_lo",          # (2,) float64: lower end of each table axis
+    "lut_hi",          # (2,) float64: upper end
+])
+Packed.__doc__ = """A fuzzy system (or lookup table) as flat arrays for :func:`evaluate_sample`."""
+
+Workspace = namedtuple("Workspace", ["x", "out", "mu", "w", "acc", "bw", "cum", "pts"])
+Workspace.__doc__ = """Scratch arrays of one thread: ``x`` (inputs), ``out`` (outputs), ``mu`` (input
+degrees), ``w`` (rule strengths), ``acc`` (aggregated set), ``bw`` (per-set strengths), ``cum``
+(running sums), ``pts`` (breakpoints of one grid segment)."""
+
+
+def _i(a):
+    return np.array(a, dtype=np.int64, copy=True, order="C").reshape(-1)
+
+
+def _f(a):
+    return np.array(a, dtype=np.float64, copy=True, order="C")
+
+
+def _base(kind, n_inputs, n_outputs):
+    """Every field with a neutral value of its fixed type."""
+    return dict(
+        kind=int(kind), n_inputs=int(n_inputs), n_outputs=int(n_outputs), and_method=0, or_method=0,
+        imp_method=0, agg_method=0, defuzz_method=0, integration=0, exact_pl=0, sets_le_one=1, max_sets=0,
+        mf_kind=np.zeros((1, 1), np.int64), mf_par=np.zeros((1, 1, 4)), mf_count=np.zeros(1, np.int64),
+        ant=np.zeros((0, 1), np.int64), conn=np.zeros(0, np.int64), weight=np.zeros(0),
+        y=np.zeros((1, 1)), mid=np.full(max(n_outputs, 1), np.nan), sets=np.zeros((0, BLOCK)),
+        win_lo=np.zeros((0, WINDOW_LEVELS), np.int64), win_hi=np.zeros((0, WINDOW_LEVELS), np.int64),
+        out_sets=np.zeros(max(n_outputs, 1) + 1, np.int64), live_rule=np.zeros(0, np.int64),
+        live_set=np.zeros(0, np.int64), out_live=np.zeros(max(n_outputs, 1) + 1, np.int64),
+        coef=np.zeros((0, max(n_inputs, 1) + 1)), lut=np.zeros((2, 1, 1)), lut_lo=np.zeros(2),
+        lut_hi=np.ones(2))
+
+
+def pack(system) -> Packed:
+    """``system.pack()`` for a :class:`~refloat.fuzzy.FuzzySystem` or
+    :class:`~refloat.fuzzy.LookupTable`, :func:`empty_pack` for None."""
+    return empty_pack() if system is None else system.pack()
+
+
+def empty_pack() -> Packed:
+    """The packed form of "no fuzzy system": :func:`evaluate_sample` writes nothing but NaN."""
+    return Packed(**_base(NONE, 1, 1))
+
+
+def _inputs(inputs):
+    """MF tables of the input variables: ``(mf_kind, mf_par, mf_count)``.
+
+    ``inputs`` is a sequence of ``[(kind name, params), ...]``, one list per input.
+    """
+    n_in = len(inputs)
+    m_max = max([len(v) for v in inputs] + [1])
+    kinds = np.zeros((n_in, m_max), np.int64)
+    pars = np.zeros((n_in, m_max, 4))
+    counts = np.zeros(n_in, np.int64)
+    for j, mfs in enumerate(inputs):
+        counts[j] = len(mfs)
+        for m, (name, params) in enumerate(mfs):
+            kinds[j, m] = MF_CODES[name]
+            pars[j, m, :len(params)] = params
+    return kinds, pars, counts
+
+
+def _rules(antecedents, connectives, weights, n_inputs):
+    r = len(weights)
+    ant = np.array(antecedents, dtype=np.int64).reshape(r, n_inputs)
+    return ant, _i(connectives).reshape(r), _f(weights).reshape(r)
+
+
+def windows(sets, levels=WINDOW_LEVELS, align=BLOCK):
+    """Per set ``s`` and level ``j``, the point range outside which the set is ``<= 2**(j - 54)``.
+
+    Parameters
+    ----------
+    sets : numpy.ndarray, shape (S, P_pad)
+        Sampled sets [-], padded with zeros to a multiple of ``align`` points.
+    levels : int
+        Number of levels.
+    align : int
+        The ranges are widened to whole blocks of ``align`` points (the extra factors are
+        exactly 1 too), so the loops over a window have no scalar remainder.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``lo``, ``hi`` of shape (S, levels), int64; an empty range has ``lo > hi``.
+    """
+    n_sets, n_pad = sets.shape
+    lo = np.zeros((n_sets, levels), dtype=np.int64)
+    hi = np.full((n_sets, levels), n_pad - 1, dtype=np.int64)
+    for s in range(n_sets):
+        for j in range(levels):
+            above = np.flatnonzero(sets[s] > 2.0 ** (j - 54))
+            if above.size:
+                lo[s, j] = above[0] // align * align
+                hi[s, j] = min(above[-1] // align * align + align - 1, n_pad - 1)
+            else:
+                lo[s, j], hi[s, j] = 1, 0
+    return lo, hi
+
+
+def mamdani_pack(inputs, antecedents, connectives, weights, outputs, *, and_method, or_method, imp_method,
+                 agg_method, defuzz_method, integration) -> Packed:
+    """Pack a Mamdani system.
+
+    Parameters
+    ----------
+    inputs : sequence of sequence of (str, sequence of float)
+        Per input, its MFs as (MATLAB type name, parameters).
+    antecedents : sequence of sequence of int
+        Per rule, one MATLAB index per input.
+    connectives : sequence of int
+        Per rule, 1 (AND) or 2 (OR).
+    weights : sequence of float
+        Per rule, its weight [-].
+    outputs : sequence of dict
+        Per output: ``y`` (grid, shape (P,), the same P for every output), ``mid`` (no-fire
+        value), ``sets`` (shape (G, P): the sampled sets used, complements included),
+        ``rules`` (per set row, the rules that drive it, in file order).
+    and_method, or_method, imp_method, agg_method, defuzz_method, integration : str
+        The system's methods (names as in :class:`~refloat.fuzzy.FuzzySystem`).
+    """
+    n_in, n_out = len(inputs), len(outputs)
+    c = _base(MAMDANI, n_in, n_out)
+    c["mf_kind"], c["mf_par"], c["mf_count"] = _inputs(inputs)
+    c["ant"], c["conn"], c["weight"] = _rules(antecedents, connectives, weights, n_in)
+    p = int(outputs[0]["y"].size)
+    p_pad = -(-p // BLOCK) * BLOCK
+    c["y"] = np.array([o["y"] for o in outputs], dtype=np.float64).reshape(n_out, p)
+    c["mid"] = _f([o["mid"] for o in outputs])
+    n_sets = sum(len(o["rules"]) for o in outputs)
+    sets = np.zeros((n_sets, p_pad))
+    out_sets = np.zeros(n_out + 1, np.int64)
+    out_live = np.zeros(n_out + 1, np.int64)
+    live_rule, live_set = [], []
+    row = 0
+    for k, o in enumerate(outputs):
+        for g, rules in enumerate(o["rules"]):
+            sets[row, :p] = o["sets"][g]
+            live_rule.extend(int(r) for r in rules)
+            live_set.extend([row] * len(rules))
+            row += 1
+        out_sets[k + 1] = row
+        out_live[k + 1] = len(live_rule)
+    c["sets"] = sets
+    c["win_lo"], c["win_hi"] = windows(sets)
+    c["out_sets"], c["out_live"] = out_sets, out_live
+    c["live_rule"], c["live_set"] = _i(live_rule), _i(live_set)
+    c["max_sets"] = int(max([len(o["rules"]) for o in outputs] + [0]))
+    c["sets_le_one"] = int(bool(np.all(sets <= 1.0)))
+    c.update(and_method=AND_CODES[and_method], or_method=OR_CODES[or_method], imp_method=IMP_CODES[imp_method],
+             agg_method=AGG_CODES[agg_method], defuzz_method=DEFUZZ_CODES[defuzz_method],
+             integration=INTEGRATION_CODES[integration])
+    # scikit-fuzzy inserts the points where each set crosses its clip level, so its max-min
+    # centroid is exact for the piecewise-linear sets: the trapezoid convention does the same
+    c["exact_pl"] = int(integration == "trapezoid" and imp_method == "min" and agg_method == "max"
+                        and defuzz_method == "centroid")
+    return Packed(**c)
+
+
+def sugeno_pack(inputs, antecedents, connectives, weights, outputs, *, and_method, or_method,
+                defuzz_method) -> Packed:
+    """Pack a Sugeno system: as :func:`mamdani_pack`, each output with ``mid``, ``coef`` (shape
+    (G, n_inputs + 1): the levels ``sum_j c_j x_j + c_n`` of its sets) and ``rules``."""
+    n_in, n_out = len(inputs), len(outputs)
+    c = _base(SUGENO, n_in, n_out)
+    c["mf_kind"], c["mf_par"], c["mf_count"] = _inputs(inputs)
+    c["ant"], c["conn"], c["weight"] = _rules(antecedents, connectives, weights, n_in)
+    c["mid"] = _f([o["mid"] for o in outputs])
+    coef, out_sets, out_live, live_rule, live_set = [], [0], [0], [], []
+    for o in outputs:
+        for g, rules in enumerate(o["rules"]):
+            live_rule.extend(int(r) for r in rules)
+            live_set.extend([len(coef)] * len(rules))
+            coef.append(np.asarray(o["coef"][g], dtype=float))
+        out_sets.append(len(coef))
+        out_live.append(len(live_rule))
+    c["coef"] = np.array(coef, dtype=np.float64).reshape(len(coef), n_in + 1)
+    c["out_sets"], c["out_live"] = _i(out_sets), _i(out_live)
+    c["live_rule"], c["live_set"] = _i(live_rule), _i(live_set)
+    c["max_sets"] = int(max([len(o["rules"]) for o in outputs] + [0]))
+    c.update(and_method=AND_CODES[and_method], or_method=OR_CODES[or_method],
+             defuzz_method=DEFUZZ_CODES[defuzz_method])
+    return Packed(**c)
+
+
+def lookup_pack(table, lo, hi) -> Packed:
+    """Pack a lookup table: ``table`` of shape (n_1, n_outputs) or (n_1, n_2, n_outputs) sampled on
+    a regular grid from ``lo`` to ``hi`` (both ends included) on each axis."""
+    table = np.asarray(table, dtype=float)
+    n_in = table.ndim - 1
+    c = _base(LOOKUP, n_in, table.shape[-1])
+    c["lut"] = _f(table.reshape(table.shape[0], table.shape[1] if n_in == 2 else 1, table.shape[-1]))
+    c["lut_lo"] = _f(np.resize(np.asarray(lo, dtype=float), 2))
+    c["lut_hi"] = _f(np.resize(np.asarray(hi, dtype=float), 2))
+    return Packed(**c)
+
+
+# ---------------------------------------------------------------------------- per sample
+
+@jitable
+def workspace(pk):
+    """Scratch arrays for one thread evaluating ``pk`` (allocates; call once per run)."""
+    n_p = pk.y.shape[1]
+    return Workspace(np.zeros(max(pk.n_inputs, 1)), np.zeros(max(pk.n_outputs, 1)),
+                     np.zeros((pk.mf_kind.shape[0], pk.mf_kind.shape[1])), np.zeros(max(pk.ant.shape[0], 1)),
+                     np.zeros(max(pk.sets.shape[1], BLOCK)), np.zeros(max(pk.max_sets, 1)),
+                     np.zeros(max(n_p, 1)), np.zeros(pk.max_sets + 2))
+
+
+@jitable(refcounted=False)
+def mf_value(kind, p, v):
+    """Degree [-] of the membership function of code ``kind`` (:data:`~refloat.fuzzy.mf.MF_CODES`)
+    with parameters ``p`` at the scalar ``v``."""
+    if kind == 0:
+        return trimf(v, p)
+    if kind == 1:
+        return trapmf(v, p)
+    if kind == 2:
+        return gaussmf(v, p)
+    if kind == 3:
+        return gauss2mf(v, p)
+    if kind == 4:
+        return gbellmf(v, p)
+    if kind == 5:
+        return sigmf(v, p)
+    if kind == 6:
+        return dsigmf(v, p)
+    if kind == 7:
+        return psigmf(v, p)
+    if kind == 8:
+        return zmf(v, p)
+    if kind == 9:
+        return smf(v, p)
+    if kind == 10:
+        return pimf(v, p)
+    if kind == 11:
+        return linsmf(v, p)
+    return linzmf(v, p)
+
+
+@jitable(refcounted=False)
+def input_degrees(mf_kind, mf_par, mf_count, x, mu):
+    """``mu[j, m]``: degree of input ``x[j]`` in its MF ``m`` [-] (tables of :class:`Packed`)."""
+    for j in range(mf_count.shape[0]):
+        v = x[j]
+        for m in range(mf_count[j]):
+            # a tuple, not a view of the table: a view passed down the 13 branches of
+            # mf_value costs reference counting in the loop
+            p = (mf_par[j, m, 0], mf_par[j, m, 1], mf_par[j, m, 2], mf_par[j, m, 3])
+            mu[j, m] = mf_value(mf_kind[j, m], p, v)
+
+
+@jitable(refcounted=False)
+def rule_strengths(ant, conn, weight, and_prod, or_probor, mu, w):
+    """Weighted firing strength ``w[r]`` of every rule [-]; returns their sum.
+
+    ``ant``, ``conn``, ``weight`` are the rule tables of :class:`Packed`; ``and_prod``
+    (``or_probor``) selects ``prod`` (``probor``) over ``min`` (``max``).
+    """
+    n_in = ant.shape[1]
+    total = 0.0
+    for r in range(ant.shape[0]):
+        is_and = conn[r] == 1
+        s = 1.0 if is_and else 0.0  # the connective's identity: exact for the first degree
+        for j in range(n_in):
+            a = ant[r, j]
+            if a == 0:  # don't care
+                continue
+            g = mu[j, a - 1] if a > 0 else 1.0 - mu[j, -a - 1]
+            if is_and:
+                s = s * g if and_prod else min(s, g)
+            else:
+                s = s + g - s * g if or_probor else max(s, g)
+        s *= weight[r]
+        w[r] = s
+        total += s
+    return total
+
+
+@jitable(refcounted=False)
+def aggregate(imp_min, agg, sets_le_one, sets, win_lo, win_hi, live_rule, live_set, s0, s1, l0, l1, w, acc, bw):
+    """Aggregated set of one output on its (padded) grid into ``acc`` [-].
+
+    The output's sets are rows ``s0:s1`` of ``sets``, its live entries ``l0:l1`` of
+    ``live_rule`` / ``live_set`` (tables of :class:`Packed`).  For ``max`` aggregation
+    ``bw[s - s0]`` is left holding the strength of each set (the per-set maximum), which the
+    exact max-min centroid reads.
+    """
+    n_pad = acc.shape[0]
+    if agg == _PROBOR:
+        for p in range(n_pad):
+            acc[p] = 1.0
+        tiny = _TINY if sets_le_one == 1 else -1.0
+        top = win_lo.shape[1] - 1
+        for k_l in range(l0, l1):
+            wr = w[live_rule[k_l]]
+            if wr <= tiny:  # every factor 1 - v is exactly 1
+                continue
+            s = live_set[k_l]
+            lo = 0
+            hi = n_pad - 1
+            if imp_min:
+                lo = win_lo[s, 0]
+                hi = win_hi[s, 0]
+            elif wr < 1.0:
+                j = min(-math.frexp(wr)[1], top)  # wr < 2**-j
+                lo = win_lo[s, j]
+                hi = win_hi[s, j]
+            # views from 0: the index is known non-negative and the loop vectorises
+            a_win = acc[lo:hi + 1]
+            r_win = sets[s, lo:hi + 1]
+            if imp_min:
+                for q in range(a_win.shape[0]):
+                    a_win[q] = a_win[q] * (1.0 - min(wr, r_win[q]))
+            else:
+                for q in range(a_win.shape[0]):
+                    a_win[q] = a_win[q] * (1.0 - wr * r_win[q])
+        for p in range(n_pad):
+            acc[p] = 1.0 - acc[p]
+        return
+    for p in range(n_pad):
+        acc[p] = 0.0
+    if agg == _SUM:
+        for k_l in range(l0, l1):
+            wr = w[live_rule[k_l]]
+            if wr == 0.0:
+                continue
+            row = sets[live_set[k_l]]
+            if imp_min:
+                for p in range(n_pad):
+                    acc[p] += min(wr, row[p])
+            else:
+                for p in range(n_pad):
+                    acc[p] += wr * row[p]
+        return
+    for s in range(s1 - s0):
+        bw[s] = 0.0
+    for k_l in range(l0, l1):
+        wr = w[live_rule[k_l]]
+        s = live_set[k_l] - s0
+        if wr > bw[s]:
+            bw[s] = wr
+    for s in range(s1 - s0):
+        ws = bw[s]
+        if ws == 0.0:
+            continue
+        row = sets[s0 + s]
+        if imp_min:
+            for p in range(n_pad):
+                acc[p] = max(acc[p], min(ws, row[p]))
+        else:
+            for p in range(n_pad):
+                acc[p] = max(acc[p], ws * row[p])
+
+
+@jitable(refcounted=False)
+def lane_sum(a, n):
+    """``sum(a[:n])`` with eight interleaved partial sums (vectorises without fastmath)."""
+    r0 = r1 = r2 = r3 = r4 = r5 = r6 = r7 = 0.0
+    stop = n - n % 8
+    for i in range(0, stop, 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(stop, n):
+        res += a[i]
+    return res
+
+
+@jitable(refcounted=False)
+def lane_dot(a, b, n):
+    """``sum(a[:n] * b[:n])`` with eight interleaved partial sums."""
+    r0 = r1 = r2 = r3 = r4 = r5 = r6 = r7 = 0.0
+    stop = n - n % 8
+    for i in range(0, stop, 8):
+        r0 += a[i] * b[i]
+        r1 += a[i + 1] * b[i + 1]
+        r2 += a[i + 2] * b[i + 2]
+        r3 += a[i + 3] * b[i + 3]
+        r4 += a[i + 4] * b[i + 4]
+        r5 += a[i + 5] * b[i + 5]
+        r6 += a[i + 6] * b[i + 6]
+        r7 += a[i + 7] * b[i + 7]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(stop, n):
+        res += a[i] * b[i]
+    return res
+
+
+@jitable(refcounted=False)
+def defuzzify(method, integration, mu, y, mid, cum):
+    """Crisp value of the aggregated set ``mu[:P]`` on the grid ``y`` (shape (P,)) [output units].
+
+    ``method`` is a :data:`DEFUZZ_CODES` value, ``integration`` an :data:`INTEGRATION_CODES`
+    value; ``cum`` is scratch of P points.  Returns ``mid`` if the set has zero area.
+
+    * ``discrete`` (fis.c): centroid ``sum y mu / sum mu``; bisector: the first sample at which
+      the running sum reaches half the total; mom: the mean index of the maxima mapped to the
+      grid; som / lom: the maximum of smallest / largest *magnitude* ``|y|``.
+    * ``midpoint`` (fuzzylite): the same sums on cell midpoints; bisector: the mean of the
+      midpoints whose normalised running area is closest to 0.5; som / lom: the first / last
+      maximum.
+    * ``trapezoid`` (scikit-fuzzy): exact integrals of the piecewise-linear interpolant; the
+      bisector solves for the point within its segment; som / lom as ``midpoint``.
+    """
+    n_p = y.shape[0]
+    if integration == _TRAPEZOID:
+        total = 0.0
+        for i in range(n_p - 1):
+            total += (y[i + 1] - y[i]) * (mu[i] + mu[i + 1]) / 2.0
+    else:
+        total = lane_sum(mu, n_p)
+    if not total > 0.0:
+        return mid
+    if method == _CENTROID:
+        if integration != _TRAPEZOID:
+            return lane_dot(mu, y, n_p) / total
+        moment = 0.0
+        for i in range(n_p - 1):
+            x1, x2, v1, v2 = y[i], y[i + 1], mu[i], mu[i + 1]
+            moment += (x2 - x1) / 6.0 * (x1 * (2.0 * v1 + v2) + x2 * (v1 + 2.0 * v2))
+        return moment / total
+    if method == _BISECTOR:
+        if integration == _TRAPEZOID:
+            run = 0.0
+            for i in range(n_p - 1):
+                run += (y[i + 1] - y[i]) * (mu[i] + mu[i + 1]) / 2.0
+                cum[i] = run
+            half = run / 2.0
+            k = 0
+            while k < n_p - 2 and not cum[k] >= half:
+                k += 1
+            before = cum[k - 1] if k > 0 else 0.0
+            need = half - before
+            a, b, h = mu[k], mu[k + 1], y[k + 1] - y[k]
+            slope = (b - a) / h
+            if abs(slope) > 1e-300:  # a t + slope t**2 / 2 = need, t in [0, h]
+                t = (math.sqrt(max(a * a + 2.0 * slope * need, 0.0)) - a) / slope
+            else:
+                t = need / a if a > 0.0 else 0.0
+            return y[k] + min(max(t, 0.0), h)
+        run = 0.0
+        for i in range(n_p):
+            run += mu[i]
+            cum[i] = run
+        if integration == _DISCRETE:
+            half = run / 2.0
+            for i in range(n_p):
+                if cum[i] >= half:
+                    return y[i]
+            return y[n_p - 1]
+        best = np.inf
+        for i in range(n_p):
+            best = min(best, abs(cum[i] / run - 0.5))
+        num = 0.0
+        cnt = 0
+        for i in range(n_p):
+            if abs(cum[i] / run - 0.5) == best:
+                num += y[i]
+                cnt += 1
+        return num / max(cnt, 1)
+    top = mu[0]
+    for i in range(1, n_p):
+        top = max(top, mu[i])
+    if method == _MOM:
+        num = 0.0
+        cnt = 0
+        for i in range(n_p):
+            if mu[i] == top:
+                num += i if integration == _DISCRETE else y[i]
+                cnt += 1
+        if integration == _DISCRETE:  # fis.c: the mean index of the maxima, on the grid
+            return y[0] + (y[n_p - 1] - y[0]) / (n_p - 1) * num / cnt
+        return num / cnt
+    if integration == _DISCRETE:  # MATLAB: smallest / largest magnitude among the maxima
+        pick = -1
+        for i in range(n_p):
+            if mu[i] == top and (pick < 0 or (abs(y[i]) < abs(y[pick]) if method == _SOM
+                                              else abs(y[i]) > abs(y[pick]))):
+                pick = i
+        return y[pick]
+    if method == _SOM:
+        for i in range(n_p):
+            if mu[i] == top:
+                return y[i]
+    for i in range(n_p - 1, -1, -1):
+        if mu[i] == top:
+            return y[i]
+    return mid
+
+
+@jitable(refcounted=False)
+def exact_pl_centroid(sets, y, bw, mid, pts):
+    """scikit-fuzzy's max-min centroid of one output: exact for the piecewise-linear sets.
+
+    ``sets`` (shape (S, >= P)) are the output's sampled sets, ``bw[s]`` their clip levels, ``y``
+    the grid (P,), ``pts`` scratch of S + 2 points.  Within each grid segment the breakpoints
+    are the segment ends plus every point where a set crosses its clip level (as
+    scikit-fuzzy's ``interp_universe``); the aggregate ``max_s min(bw[s], L_s(y))`` is
+    integrated as piecewise linear through them (crossings of two different sets are not
+    added, as in scikit-fuzzy).  Returns ``mid`` for zero area.
+    """
+    n_sets = sets.shape[0]
+    area = 0.0
+    moment = 0.0
+    for i in range(y.shape[0] - 1):
+        x0, x1 = y[i], y[i + 1]
+        h = x1 - x0
+        n = 0
+        for s in range(n_sets):
+            ws = bw[s]
+            a, b = sets[s, i], sets[s, i + 1]
+            if ws > 0.0 and (a - ws) * (b - ws) < 0.0:
+                t = x0 + h * (ws - a) / (b - a)
+                j = n  # insertion into the sorted crossings
+                while j > 0 and pts[j - 1] > t:
+                    pts[j] = pts[j - 1]
+                    j -= 1
+                pts[j] = t
+                n += 1
+        p_prev = x0
+        v_prev = 0.0
+        for s in range(n_sets):
+            if bw[s] > 0.0:
+                v_prev = max(v_prev, min(bw[s], sets[s, i]))
+        for q in range(n + 1):
+            p_now = pts[q] if q < n else x1
+            frac = (p_now - x0) / h
+            v_now = 0.0
+            for s in range(n_sets):
+                if bw[s] > 0.0:
+                    a, b = sets[s, i], sets[s, i + 1]
+                    v_now = max(v_now, min(bw[s], a + (b - a) * frac))
+            dx = p_now - p_prev
+            area += dx * (v_prev + v_now) / 2.0
+            moment += dx / 6.0 * (p_prev * (2.0 * v_prev + v_now) + p_now * (v_prev + 2.0 * v_now))
+            p_prev = p_now
+            v_prev = v_now
+    if area > 0.0:
+        return moment / area
+    return mid
+
+
+@jitable(refcounted=False)
+def mamdani_sample(pk, x, out, ws):
+    """Outputs ``out[:n_outputs]`` of the Mamdani system ``pk`` at the inputs ``x``."""
+    # fields bound once: helpers take arrays, not the record (passing the record down costs
+    # reference counting per call)
+    mu, w, acc, bw = ws.mu, ws.w, ws.acc, ws.bw
+    input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x, mu)
+    total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.and_method == _PROD, pk.or_method == _OR_PROBOR, mu, w)
+    n_p = pk.y.shape[1]
+    imp_min = pk.imp_method == _MIN
+    sets, out_sets, out_live = pk.sets, pk.out_sets, pk.out_live
+    for k in range(pk.n_outputs):
+        if not total > 0.0:  # no rule fired
+            out[k] = pk.mid[k]
+            continue
+        s0, s1 = out_sets[k], out_sets[k + 1]
+        aggregate(imp_min, pk.agg_method, pk.sets_le_one, sets, pk.win_lo, pk.win_hi, pk.live_rule,
+                  pk.live_set, s0, s1, out_live[k], out_live[k + 1], w, acc, bw)
+        if pk.exact_pl == 1:
+            out[k] = exact_pl_centroid(sets[s0:s1], pk.y[k], bw, pk.mid[k], ws.pts)
+        else:
+            out[k] = defuzzify(pk.defuzz_method, pk.integration, acc[:n_p], pk.y[k], pk.mid[k], ws.cum)
+
+
+@jitable(refcounted=False)
+def sugeno_sample(pk, x, out, ws):
+    """Outputs of the Sugeno system ``pk``: ``wtaver`` ``sum(w z) / sum(w)`` or ``wtsum``
+    ``sum(w z)``, where the denominator sums the strengths of *all* rules (as fis.c)."""
+    mu, w = ws.mu, ws.w
+    input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x, mu)
+    total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.and_method == _PROD, pk.or_method == _OR_PROBOR, mu, w)
+    n_in = pk.n_inputs
+    coef, live_rule, live_set, out_live = pk.coef, pk.live_rule, pk.live_set, pk.out_live
+    for k in range(pk.n_outputs):
+        if not total > 0.0:
+            out[k] = pk.mid[k]
+            continue
+        num = 0.0
+        k_l = out_live[k]
+        while k_l < out_live[k + 1]:  # live entries are grouped by set
+            s = live_set[k_l]
+            strength = 0.0
+            while k_l < out_live[k + 1] and live_set[k_l] == s:
+                strength += w[live_rule[k_l]]
+                k_l += 1
+            level = 0.0
+            for j in range(n_in):
+                level += x[j] * coef[s, j]
+            num += strength * (level + coef[s, n_in])
+        out[k] = num if pk.defuzz_method == _WTSUM else num / total
+
+
+@jitable(refcounted=False)
+def lookup_sample(pk, x, out):
+    """Outputs of the lookup table ``pk`` at ``x``: (bi)linear interpolation, inputs clamped to the
+    table's edges."""
+    n0 = pk.lut.shape[0]
+    u0 = (x[0] - pk.lut_lo[0]) / (pk.lut_hi[0] - pk.lut_lo[0]) * (n0 - 1)
+    u0 = min(max(u0, 0.0), n0 - 1.0)
+    i0 = min(int(u0), n0 - 2)
+    f0 = u0 - i0
+    if pk.n_inputs == 1:
+        for k in range(pk.n_outputs):
+            a = pk.lut[i0, 0, k]
+            out[k] = a + f0 * (pk.lut[i0 + 1, 0, k] - a)
+        return
+    n1 = pk.lut.shape[1]
+    # (bottom - top) as the closed loop has always interpolated: bit for bit its former numbers
+    u1 = (x[1] - pk.lut_lo[1]) / (pk.lut_hi[1] - pk.lut_lo[1]) * (n1 - 1)
+    u1 = min(max(u1, 0.0), n1 - 1.0)
+    i1 = min(int(u1), n1 - 2)
+    f1 = u1 - i1
+    for k in range(pk.n_outputs):
+        c00, c01 = pk.lut[i0, i1, k], pk.lut[i0, i1 + 1, k]
+        c10, c11 = pk.lut[i0 + 1, i1, k], pk.lut[i0 + 1, i1 + 1, k]
+        top = c00 + f1 * (c01 - c00)
+        bottom = c10 + f1 * (c11 - c10)
+        out[k] = top + f0 * (bottom - top)
+
+
+@jitable(refcounted=False)
+def evaluate_sample(pk, x, out, ws):
+    """Outputs ``out[:pk.n_outputs]`` of the packed system at the inputs ``x[:pk.n_inputs]``.
+
+    The one entry for a compiled caller: dispatches on ``pk.kind`` (MAMDANI, SUGENO, LOOKUP;
+    NONE writes NaN), allocates nothing, and writes NaN for every output if an input is NaN.
+    ``ws`` is a :func:`workspace` for ``pk`` (unused by a lookup table).
+    """
+    bad = pk.kind == NONE
+    for j in range(pk.n_inputs):
+        bad = bad or math.isnan(x[j])
+    if bad:
+        for k in range(pk.n_outputs):
+            out[k] = np.nan
+        return
+    if pk.kind == MAMDANI:
+        mamdani_sample(pk, x, out, ws)
+    elif pk.kind == LOOKUP:
+        lookup_sample(pk, x, out)
+    else:
+        sugeno_sample(pk, x, out, ws)
+
+
+@jitable(refcounted=False)
+def evaluate_pair(pk, x0, x1, ws):
+    """First output of a two-input system at ``(x0, x1)``: :func:`evaluate_sample` through the
+    workspace's ``x`` and ``out`` (the supervisor's form: normalised error and rate in, one
+    command out)."""
+    ws.x[0] = x0
+    ws.x[1] = x1
+    evaluate_sample(pk, ws.x, ws.out, ws)
+    return ws.out[0]
+
+
+# ---------------------------------------------------------------------------- batches
+
+_CHUNK = 256  # samples per task of the parallel batch: one workspace per task
+
+
+@compiled(parallel=True)
+def evaluate_batch(pk, x, out):
+    """``out[i] = evaluate_sample(pk, x[i])`` for every row of ``x`` (shape (n, n_inputs)), in
+    parallel over chunks of samples; ``out`` has shape (n, n_outputs)."""
+    n = x.shape[0]
+    n_chunks = (n + _CHUNK - 1) // _CHUNK
+    for c in prange(n_chunks):
+        ws = workspace(pk)
+        for i in range(c * _CHUNK, min(n, (c + 1) * _CHUNK)):
+            evaluate_sample(pk, x[i], out[i], ws)
+
+
+@compiled
+def strengths_batch(pk, x, w):
+    """Weighted rule strengths ``w[i, r]`` of every row of ``x`` (Mamdani or Sugeno ``pk``)."""
+    ws = workspace(pk)
+    and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
+    for i in range(x.shape[0]):
+        input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], ws.mu)
+        rule_strengths(pk.ant, pk.conn, pk.weight, and_prod, or_probor, ws.mu, w[i])
