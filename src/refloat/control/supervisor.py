@@ -25,9 +25,9 @@ import os
 import numpy as np
 
 from refloat import fuzzy
+from refloat.fuzzy.compiled import empty_pack, evaluate_pair, workspace
 from refloat._jit import compiled, jitable
 from refloat.control.design import AUTHORITY_GAIN
-from refloat.control.mamdani import pack_supervisor, supervisor_eval, supervisor_workspace
 from refloat.control.pid import N_PID_STATE, PurgePID, pid_step
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.smc import SlidingModeController, default_poles, saturation, smc_volume
@@ -116,9 +116,10 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         Parameters (:data:`LIFT_RECORD`).
     cs : numpy.ndarray
         State (PID memory, the supervisor's last sample), changed in place.
-    cd : tuple
-        The supervisor's packed fuzzy system (:func:`refloat.control.mamdani.pack_supervisor`).
-    cw : tuple
+    cd : refloat.fuzzy.compiled.Packed
+        The supervisor's packed fuzzy system or lookup table (``system.pack()``; an empty pack
+        for the other kinds).
+    cw : refloat.fuzzy.compiled.Workspace
         Its scratch (:func:`lift_workspace`).
     u : numpy.ndarray
         Output: ``[fill_rate, purge_opening]`` [m^3/s, -].
@@ -154,7 +155,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         if cs[_Z_LAST] == z_in and cs[_R_LAST] == r_in:  # same inputs as last sample: same output
             fuzzy_u = cs[_U_LAST]
         else:
-            fuzzy_u = supervisor_eval(cd, z_in, r_in, cw)
+            fuzzy_u = evaluate_pair(cd, z_in, r_in, cw)
             cs[_Z_LAST] = z_in
             cs[_R_LAST] = r_in
             cs[_U_LAST] = fuzzy_u
@@ -182,7 +183,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
 @jitable
 def lift_workspace(cd):
     """The lift controller's scratch for one run: the supervisor's."""
-    return supervisor_workspace(cd)
+    return workspace(cd)
 
 
 #: The lift controller's functions for the compiled loop.
@@ -336,7 +337,7 @@ class LiftController:
     def packed_supervisor(self):
         """The supervisor's fuzzy system packed for the compiled loop (an empty pack without one)."""
         if getattr(self, "_packed", None) is None:
-            self._packed = pack_supervisor(self.supervisor.system if self.kind == "supervisor" else None)
+            self._packed = self.supervisor.system.pack() if self.kind == "supervisor" else empty_pack()
         return self._packed
 
     def compiled(self):
