@@ -1,6 +1,6 @@
 """The table of fields each mode reads (refloat.models.modes), checked against runs.
 
-Each check perturbs a field of the packaged 250 m scenario and runs it (numba backend,
+Each check perturbs a field of the packaged 250 m scenario and runs it (the compiled loop,
 full 2000 s: ~0.05 s a paper run, ~0.1 s a physical one). A field the table calls
 ignored must leave the run's states, signals and summary bit for bit unchanged; a field
 it calls read must change them for at least one of a few perturbations (up, down, by
@@ -46,15 +46,15 @@ NOT_BINDING = {
         "simulation.ascent_rate_limit_m_s", "simulation.pitch_limit_deg",
     },
 }
-#: Not perturbed: identity, engine choice (numba vs numpy agree by design), lists, grids
-#: that must divide each other, and the file of an external supervisor.
-_SKIP = {"name", "description", "mode", "uncertainty", "simulation.backend", "physical.bags", "physical.supply.charges",
+#: Not perturbed: identity, lists, grids that must divide each other, and the file of an
+#: external supervisor.
+_SKIP = {"name", "description", "mode", "uncertainty", "physical.bags", "physical.supply.charges",
          "controller.sample_time_s", "simulation.time_step_s", "controller.supervisor.fis_file",
          "physical.sensors.sample_time_s", "physical.current.update_interval_s", "site.gravity_m_s2"}
 
 
 def _scenario(mode, extra=None):
-    overrides = {"mode": mode, "simulation": {"backend": "numba"}}
+    overrides = {"mode": mode}
     return load_scenario("velayudhan2018-250m", _merge(overrides, extra or {}))
 
 
@@ -219,7 +219,7 @@ def test_montecarlo_leaves_out_ignored_inputs_with_one_warning(tmp_path):
     import json
 
     out = tmp_path / "mc"
-    res = CliRunner().invoke(main, ["montecarlo", "velayudhan2018-250m", "--runs", "3", "--backend", "numba", "--no-figures",
+    res = CliRunner().invoke(main, ["montecarlo", "velayudhan2018-250m", "--runs", "3", "--no-figures",
                                     "--out", str(out)])
     assert res.exit_code == 0, res.output
     warning = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
@@ -239,7 +239,7 @@ def test_montecarlo_leaves_out_ignored_inputs_with_one_warning(tmp_path):
 def test_nominal_sweep_report_lists_no_uncertain_inputs(tmp_path):
     pytest.importorskip("pandas")
     out = tmp_path / "sweep"
-    res = CliRunner().invoke(main, ["sweep", "velayudhan2018-250m", "--set", "bags.count=6,7", "--backend", "numba",
+    res = CliRunner().invoke(main, ["sweep", "velayudhan2018-250m", "--set", "bags.count=6,7",
                                     "--no-figures", "--out", str(out)])
     assert res.exit_code == 0, res.output
     report = (out / "report.md").read_text()

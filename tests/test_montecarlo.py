@@ -418,10 +418,9 @@ def test_default_table_runs_in_both_modes(tmp_path):
         assert (ignored == []) == (mode == "paper")
 
 
-def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path, monkeypatch):
-    """With backend numba the default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and a
-    physical-mode study gives the numpy engine's table (to the kernel's 1e-9 agreement)."""
-    pytest.importorskip("numba")
+def test_chunks_default_to_the_compiled_loops_size(tmp_path, monkeypatch):
+    """The default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and the chunking does
+    not change the runs: a study in chunks of 2 gives the table of one chunk of 5."""
     import refloat.studies.montecarlo as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
@@ -431,21 +430,16 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
                            if k in ("seabed.breakout_factor", "physical.hull.drag_heave",
                                     "physical.valves.discharge_coefficient")}
     tables = {}
-    for backend in ("numpy", "numba"):
-        data["simulation"]["backend"] = backend
+    for name, size in (("small", 2), ("large", 5)):
         plan = montecarlo_plan(_parse(data, "velayudhan2018-250m"), 5, 11)
-        monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", 2)
-        out = tmp_path / backend
+        monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", size)
+        out = tmp_path / name
         run_study(plan, out, figures=False)
         chunks = sorted(p.name for p in (out / "chunks").iterdir())
-        expected = ["chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"] if backend == "numba" else ["chunk-0-5.parquet"]
+        expected = ["chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"] if size == 2 else ["chunk-0-5.parquet"]
         assert chunks == expected
-        tables[backend] = _runs(out)
-    a, b = tables["numpy"], tables["numba"]
+        tables[name] = _runs(out)
+    a, b = tables["large"], tables["small"]
     assert list(a.columns) == list(b.columns)
     for col in a.columns:
-        if pd.api.types.is_numeric_dtype(a[col]) and not pd.api.types.is_bool_dtype(a[col]):
-            np.testing.assert_allclose(b[col].to_numpy(float), a[col].to_numpy(float), rtol=1e-9, atol=1e-9,
-                                       err_msg=col)
-        else:
-            assert list(b[col]) == list(a[col]), col
+        np.testing.assert_array_equal(b[col].to_numpy(), a[col].to_numpy(), err_msg=col)

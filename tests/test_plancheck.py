@@ -22,7 +22,6 @@ MUD = {"section": LIFTS / "section-200t-300m-mud.toml", "fuselage": LIFTS / "fus
 FIXED = {(lift, fix): LIFTS / f"{name}-{fix}.toml" for lift, name in (("section", "section-200t-300m-mud"),
                                                                        ("fuselage", "fuselage-5t-90m-mud"))
          for fix in ("jetted", "staged")}
-NUMBA = {"simulation": {"backend": "numba"}}
 
 
 def _numba_available():
@@ -116,7 +115,7 @@ def load_text_with(name, old, new):
 def test_force_runs_and_the_manifest_records_it(tmp_path):
     out = tmp_path / "forced"
     r = _cli("run", "velayudhan2018-250m", "--set", "bags.count=4", "--set", "simulation.duration_s=20",
-             "--set", "simulation.backend=numba", "--no-figures", "--out", str(out), "--force")
+             "--no-figures", "--out", str(out), "--force")
     assert r.returncode == 0, r.stderr
     manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
     assert manifest["forced"] is True
@@ -124,7 +123,7 @@ def test_force_runs_and_the_manifest_records_it(tmp_path):
     assert "UNSAFE plan" in r.stdout
     # an unforced run of a passing plan records forced = false
     out2 = tmp_path / "plain"
-    r = _cli("run", "velayudhan2018-250m", "--set", "simulation.duration_s=20", "--set", "simulation.backend=numba",
+    r = _cli("run", "velayudhan2018-250m", "--set", "simulation.duration_s=20",
              "--no-figures", "--out", str(out2))
     assert r.returncode == 0, r.stderr
     assert json.loads((out2 / "manifest.json").read_text(encoding="utf-8"))["forced"] is False
@@ -243,7 +242,7 @@ def test_fixed_plans_pass(fixed, mode):
 def test_fixed_plans_stay_under_the_ascent_limit(fixed, mode):
     from refloat.simulation import run_scenario
 
-    sc = load_scenario(FIXED[fixed], {"mode": mode, **NUMBA})
+    sc = load_scenario(FIXED[fixed], {"mode": mode})
     s = run_scenario(sc).summary
     assert s["breakout_time_s"] is not None
     assert s["max_ascent_rate_m_s"] < sc.simulation.ascent_rate_limit_m_s
@@ -265,7 +264,7 @@ def test_staged_controller_fills_to_its_fraction_paper():
     """The staged demand in the simulation: lift at breakout = (1 + 0.1) G within the fill in one sample."""
     from refloat.simulation import run_scenario
 
-    sc = load_scenario(FIXED[("section", "staged")], {**NUMBA, "simulation": {"backend": "numba", "duration_s": 700.0}})
+    sc = load_scenario(FIXED[("section", "staged")], {"simulation": {"duration_s": 700.0}})
     res = run_scenario(sc)
     sim = res.simulation
     k = int(np.searchsorted(sim.time, res.summary["breakout_time_s"]))
@@ -292,7 +291,7 @@ def test_predicted_jolt_matches_the_simulated_peak(case):
     from refloat.simulation import run_scenario
 
     path, mode, over = case
-    sc = load_scenario(path, {"mode": mode, **NUMBA, **over, "controller": {"type": "pid"}})
+    sc = load_scenario(path, {"mode": mode, **over, "controller": {"type": "pid"}})
     pred = check_plan(sc).quantities["predicted_peak_ascent_m_s"]  # the pid baseline fills on to S_imm
     sim = run_scenario(sc, force=True).summary["max_ascent_rate_m_s"]
     assert pred > 0.1  # a real jolt, not noise

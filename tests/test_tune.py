@@ -40,7 +40,7 @@ from refloat.studies.tuning import (  # noqa: E402
 )
 
 MISTUNED = Path(__file__).resolve().parents[1] / "examples" / "tune" / "mistuned.toml"
-SHORT = {"site": {"water_depth_m": 150.0}, "simulation": {"duration_s": 600.0, "backend": "numba"}}
+SHORT = {"site": {"water_depth_m": 150.0}, "simulation": {"duration_s": 600.0}}
 
 
 def _short():
