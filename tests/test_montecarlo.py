@@ -420,7 +420,9 @@ def test_default_table_runs_in_both_modes(tmp_path):
 
 def test_chunks_default_to_the_compiled_loops_size(tmp_path, monkeypatch):
     """The default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and the chunking does
-    not change the runs: a study in chunks of 2 gives the table of one chunk of 5."""
+    not change the runs: a study in chunks of 2 gives the table of one chunk of 5 (each run's
+    trajectory is its own in any batch; numpy's reductions over a batch's summaries may round
+    the last bit differently with the batch's shape)."""
     import refloat.studies.montecarlo as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
@@ -442,4 +444,7 @@ def test_chunks_default_to_the_compiled_loops_size(tmp_path, monkeypatch):
     a, b = tables["large"], tables["small"]
     assert list(a.columns) == list(b.columns)
     for col in a.columns:
-        np.testing.assert_array_equal(b[col].to_numpy(), a[col].to_numpy(), err_msg=col)
+        if pd.api.types.is_float_dtype(a[col]):
+            np.testing.assert_allclose(b[col].to_numpy(), a[col].to_numpy(), rtol=1e-14, atol=0, err_msg=col)
+        else:
+            assert list(b[col]) == list(a[col]), col
