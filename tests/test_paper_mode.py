@@ -200,7 +200,6 @@ def test_batch_equals_single_runs(short_scenario):
             assert s[key] == pytest.approx(single[key], rel=1e-12)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("depth", [250, 300, 350])
 def test_reproduces_the_paper(depth):
     """Issue #2 acceptance: no overshoot, ascent < 0.6 m/s, pitch < 15 deg, 1200-2000 s."""
@@ -214,7 +213,6 @@ def test_reproduces_the_paper(depth):
     assert s["steady_state_error_m"] < 1.0
 
 
-@pytest.mark.slow
 def test_min_max_variant_also_meets_the_limits():
     sc = load_scenario("velayudhan2018-350m", {"controller": {"supervisor": {"variant": "min-max"}}})
     s = run_scenario(sc).summary
