@@ -89,8 +89,9 @@ from refloat.solvers.rk4 import make_rk4
 from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
 
 __all__ = [
-    "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop", "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED",
-    "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV", "TERMINATION_REASONS", "announce_compile",
+    "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop", "announce_compile",
+    "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED", "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV",
+    "TERMINATION_REASONS",
 ]
 
 logger = logging.getLogger(__name__)
@@ -101,7 +102,7 @@ CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED = range(5)
 EV_BREAKOUT, EV_PART = 0, 1
 N_EV = 2
 
-#: What the first compile of a loop is announced with (measured: ~40-70 s on 2 busy cores).
+#: What the first compile of a loop is announced with (measured: 35 s for paper mode on 2 busy cores).
 COMPILE_NOTICE = "refloat: compiling the closed loop for %s (first use only; about a minute, then cached on disk)"
 
 
