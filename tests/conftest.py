@@ -16,8 +16,8 @@ def short_scenario():
 
 # --- gas mass balance, asserted at the end of every physical-mode run of the suite ----------
 #
-# Every physical run goes through refloat.models.physical.run_physical_batch, which calls
-# physical_metrics once per batch; the autouse fixture wraps it so that each run's
+# Every physical run goes through refloat.simulation.run_batch, which calls
+# refloat.models.physical.summary.physical_metrics once per batch; the autouse fixture wraps it so that each run's
 # balance (injected - in bags - purged - spilled - relieved - lost) is checked there,
 # whichever test started the run and whichever engine integrated it. Tests that drive
 # refloat.solvers.numpy_loop.integrate themselves call assert_gas_balance on their result.
@@ -32,7 +32,7 @@ def assert_gas_balance(result, n_bags, rtol=GAS_BALANCE_RTOL):
     """Assert that no gas was created or destroyed in any run of a physical-mode result."""
     import numpy as np
 
-    from refloat.models.physical import gas_balance
+    from refloat.models.physical.summary import gas_balance
 
     error, scale = gas_balance(result.states[:, 0, :], result.states[:, -1, :], n_bags, result.state_names)
     bad = np.abs(error) > rtol * np.maximum(scale, 1e-300)
@@ -43,16 +43,16 @@ def assert_gas_balance(result, n_bags, rtol=GAS_BALANCE_RTOL):
 
 @pytest.fixture(autouse=True)
 def _gas_balance_hook(monkeypatch):
-    from refloat.models import physical
+    from refloat.models.physical import summary
 
-    original = physical.physical_metrics
+    original = summary.physical_metrics
 
-    def checked(result, scenario, params):
-        assert_gas_balance(result, params.n_bags)
-        out = original(result, scenario, params)
-        for summary in out:
-            assert "gas_balance_error_kg" in summary
+    def checked(result, P, n_bags):
+        assert_gas_balance(result, n_bags)
+        out = original(result, P, n_bags)
+        for line in out:
+            assert "gas_balance_error_kg" in line
         return out
 
-    monkeypatch.setattr(physical, "physical_metrics", checked)
+    monkeypatch.setattr(summary, "physical_metrics", checked)
     yield

@@ -1,7 +1,8 @@
 """Physical-mode plant: invariants with written-down tolerances, events, bad input, acceptance.
 
-The invariants drive :mod:`refloat.models.physical` directly through the solver with
-hand controllers (constant commands), so they test the plant and not the controllers.
+The invariants drive the plant of :mod:`refloat.models.physical` through the closed loop with
+hand controllers written in Python (constant commands, run by the Python-controller loop over
+the same compiled plant), so they test the plant and not the lift controller.
 """
 
 import math
@@ -11,15 +12,19 @@ import pytest
 
 from refloat.errors import RefloatError
 from refloat.models import physical as ph
-from refloat.physics.gas import ambient_pressure
+from refloat.models.measurement import MEASUREMENT_NAMES, N_COMMANDS
+from refloat.models.physical import state as st
+from refloat.models.physical.plant import bag_states
+from refloat.physics.gas import ambient_pressure, gas_mass
 from refloat.physics.valves import orifice_mass_flow
 from refloat.scenario.schema import load_scenario
 from refloat.control.plancheck import PlanError, check_plan
-from refloat.solvers.numpy_loop import integrate
+from refloat.solvers.closed_loop import Batch, make_closed_loop
 
 from conftest import assert_gas_balance
 
 DEFINED = {"end_time", "surfaced", "resettled", "supply_exhausted"}
+RHO, G = 1025.0, 9.81
 
 
 def _scenario(depth=250, **over):
@@ -29,169 +34,185 @@ def _scenario(depth=250, **over):
     return load_scenario(f"velayudhan2018-{depth}m", _merge(base, over))
 
 
+def _params(sc):
+    run, bags = ph.params_from_scenario(sc)
+    return run[()], bags
+
+
 class _Hold:
-    """Constant commands [fill_rate, purge_opening]."""
+    """Constant commands [fill_rate, purge_opening], written in Python."""
 
     sample_time = 0.1
 
     def __init__(self, fill=0.0, purge=0.0):
         self.fill, self.purge = fill, purge
 
-    def __call__(self, t, x):
-        u = np.column_stack([np.full(x.shape[0], self.fill), np.full(x.shape[0], self.purge)])
-        return u, {}
+    def reset(self, n_runs):
+        pass
+
+    def step(self, t, measurement):
+        n = measurement["depth"].shape[0]
+        return np.column_stack([np.full(n, self.fill), np.full(n, self.purge)])
 
 
-def _free_state(p, depth, volume, theta=0.0):
-    """A vessel released at ``depth`` with ``volume`` of gas split over the bags."""
-    x = ph.initial_state(p, 1, 0.0)
-    x[:, ph.DEPTH] = depth
-    x[:, ph.ATTACHED] = 0.0
-    x[:, ph.THETA] = theta
-    x[:, -1] = -1e9  # broken out long ago: no residual suction
-    d_top, _, _ = ph._bag_geometry(x, p)
-    v_j = np.minimum(volume * p.bag_vmax / p.bag_vmax.sum(), p.bag_vmax)
-    pres = ambient_pressure(d_top + v_j / p.bag_area, p.rho, p.gravity, p.p_atm)
-    from refloat.physics.gas import gas_mass
+def _bags(x, p, b):
+    """Volume, pressure, bag-top depth, density and column height of every bag of state x."""
+    ws = ph.initial_workspace(b.shape[0])
+    bag_states(x, p, b, ws)
+    n = b.shape[0]
 
-    x[:, ph.N_FIXED:ph.N_FIXED + p.n_bags] = gas_mass(v_j, pres, p.temperature, p.molar_mass)
-    return ph.update_discrete(0.0, x, p)[0]
+    def row(k):
+        start = st.WS_BAGS + k * n
+        return ws[start:start + n].copy()
+
+    return {"vol": row(st.R_VOL), "pres": row(st.R_PRES), "d_top": row(st.R_DTOP), "rho_g": row(st.R_RHOG),
+            "h": row(st.R_HEIGHT)}
 
 
-def _run(p, x0, duration, controller=None, dt=0.1):
-    model = ph.PhysicalModel(p)
-    res = integrate(model, p, x0, controller or _Hold(), duration, dt, dt, ())
-    assert_gas_balance(res, p.n_bags)
+def _lift(x, p, b):
+    ws = ph.initial_workspace(b.shape[0])
+    bag_states(x, p, b, ws)
+    from refloat.models.physical.plant import net_lift
+
+    return net_lift(x, p, b, ws)[0]
+
+
+def _free_state(p, b, depth, volume, theta=0.0, attached=False):
+    """A vessel at ``depth`` with ``volume`` of gas split over the bags, off the seabed long ago."""
+    x = ph.initial_state(p, b)
+    x[st.DEPTH] = depth
+    x[st.ATTACHED] = 1.0 if attached else 0.0
+    x[st.THETA] = theta
+    x[st.breakout_index(b.shape[0])] = -1e9  # broken out long ago: no residual suction
+    d_top = _bags(x, p, b)["d_top"]
+    vmax = b["volume_max"]
+    v_j = np.minimum(volume * vmax / vmax.sum(), vmax)
+    pres = ambient_pressure(d_top + v_j / b["plan_area"], p["rho"], p["gravity"], p["p_atm"])
+    x[st.N_FIXED:st.N_FIXED + b.shape[0]] = gas_mass(v_j, pres, p["temperature"], p["molar_mass"])
+    ph.update(0.0, x, p, b, ph.initial_workspace(b.shape[0]), np.uint64(0), np.zeros(2, dtype=np.int64))
+    return x
+
+
+def _run(p, b, x0, duration, controller=None, dt=0.1, check=True):
+    """Run one plant from x0 under a Python controller through the compiled plant; outputs every step."""
+    n_b = b.shape[0]
+    batch = Batch(P=np.array([p]), B=b[None].copy(), WS=ph.initial_workspace(n_b)[None].copy(),
+                  keys=np.zeros(1, dtype=np.uint64), X=np.array(x0, dtype=float)[None].copy(),
+                  state_names=ph.state_names(n_b), signal_names=ph.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES,
+                  n_finite=ph.n_finite(n_b), n_commands=N_COMMANDS, n_watch=len(ph.WATCH_NAMES),
+                  extrema=ph.extrema_from_watch, surfaced_part_name=ph.surfaced_part_name)
+    res = make_closed_loop(ph.PLANT).run_python(batch, controller or _Hold(), duration, dt, dt)
+    if check:
+        assert_gas_balance(res, n_b)
     return res
 
 
-def _bag_volumes(states, p):
-    out = []
-    for x in states:
-        x = x[None, :]
-        d_top, _, _ = ph._bag_geometry(x, p)
-        _, _, vol, pres, _, _ = ph._bag_state(x, p, d_top)
-        out.append((vol[0], pres[0], d_top[0]))
-    return out
+def _masses(res, b):
+    return res.states[0, :, st.N_FIXED:st.N_FIXED + b.shape[0]]
 
 
 def test_gas_mass_conserved_with_valves_shut():
     """Every valve shut, partial bags: sum of bag gas masses constant to 1e-9 relative."""
-    sc = _scenario()
-    p = ph.params_from_scenario(sc)
-    x0 = _free_state(p, 150.0, 8.3)  # a little above neutral (8.06 m³): rises, bags stay partial
-    res = _run(p, x0, 40.0)
-    masses = res.states[0, :, ph.N_FIXED:ph.N_FIXED + p.n_bags].sum(axis=1)
-    assert res.states[0, -1, ph.DEPTH] < 149.0  # it moved
-    assert res.states[0, :, ph.MAX_FILL].max() < 0.99  # and no bag filled up
+    p, b = _params(_scenario())
+    x0 = _free_state(p, b, 150.0, 8.3)  # a little above neutral (8.06 m³): rises, bags stay partial
+    res = _run(p, b, x0, 40.0)
+    masses = _masses(res, b).sum(axis=1)
+    assert res.states[0, -1, st.DEPTH] < 149.0  # it moved
+    assert res.states[0, :, st.MAX_FILL].max() < 0.99  # and no bag filled up
     np.testing.assert_allclose(masses, masses[0], rtol=1e-9)
-    assert res.states[0, -1, ph.SPILLED] == 0.0
-    assert res.states[0, -1, ph.SUPPLY] == pytest.approx(p.initial_supply, rel=1e-12)
+    assert res.states[0, -1, st.SPILLED] == 0.0
+    assert res.states[0, -1, st.SUPPLY] == pytest.approx(p["initial_supply"], rel=1e-12)
 
 
 def test_partial_open_bag_follows_boyle():
     """A partial open bag: p_interface V constant (isothermal Boyle) to 1e-9 along the ascent."""
-    sc = _scenario()
-    p = ph.params_from_scenario(sc)
-    x0 = _free_state(p, 150.0, 8.3)
-    res = _run(p, x0, 40.0)
-    vols = _bag_volumes(res.states[0, ::100], p)
-    pv = np.array([v * pr for v, pr, _ in vols])  # (n_samples, n_bags)
+    p, b = _params(_scenario())
+    res = _run(p, b, _free_state(p, b, 150.0, 8.3), 40.0)
+    states = [_bags(x, p, b) for x in res.states[0, ::100]]
+    pv = np.array([s["vol"] * s["pres"] for s in states])  # (n_samples, n_bags)
     np.testing.assert_allclose(pv, np.broadcast_to(pv[0], pv.shape), rtol=1e-9)
-    v0, v1 = vols[0][0], vols[-1][0]
-    assert np.all(v1 > v0 * 1.01)  # it did expand
+    assert np.all(states[-1]["vol"] > states[0]["vol"] * 1.01)  # it did expand
 
 
 def test_full_open_bag_keeps_volume_and_spills():
     """Full open bags rising: V = V_max to 1e-9; the spilled mass equals the mass lost to 1e-6."""
-    sc = _scenario()
-    p = ph.params_from_scenario(sc)
-    x0 = _free_state(p, 150.0, float(p.capacity))
-    res = _run(p, x0, 40.0)
-    vols = _bag_volumes(res.states[0, ::50], p)
-    for v, _, _ in vols:
-        np.testing.assert_allclose(v, p.bag_vmax, rtol=1e-9)
-    m = res.states[0, :, ph.N_FIXED:ph.N_FIXED + p.n_bags].sum(axis=1)
-    spilled = res.states[0, -1, ph.SPILLED]
+    p, b = _params(_scenario())
+    res = _run(p, b, _free_state(p, b, 150.0, float(b["volume_max"].sum())), 40.0)
+    for x in res.states[0, ::50]:
+        np.testing.assert_allclose(_bags(x, p, b)["vol"], b["volume_max"], rtol=1e-9)
+    m = _masses(res, b).sum(axis=1)
+    spilled = res.states[0, -1, st.SPILLED]
     assert spilled > 1.0
     assert m[0] - m[-1] == pytest.approx(spilled, rel=1e-6)
 
 
 def test_free_ascent_terminal_speed_is_drag_balance():
     """Symmetric full bags: ascent rate = root of 1/2 rho C_D A w^2 + c_w w = B - W to 0.5 %."""
-    sc = _scenario(bags={"lift_x_m": 0.0}, physical={"bag_centre_x_m": 0.0})
-    p = ph.params_from_scenario(sc)
-    x0 = _free_state(p, 200.0, float(p.capacity))
-    res = _run(p, x0, 40.0)
-    x = res.states[0, -1][None, :]
-    d_top, _, _ = ph._bag_geometry(x, p)
-    m, _, vol, _, _, _ = ph._bag_state(x, p, d_top)
-    lift = float(ph._lift(x, p, vol, m)[0, 0])
-    area = p.cd_z * p.breadth * p.length + p.cd_bag * p.bag_area.sum()
-    a, b = 0.5 * p.rho * area, p.c_w
-    w_term = (-b + math.sqrt(b * b + 4 * a * lift)) / (2 * a)
-    ascent = -x[0, ph.W]
-    assert abs(x[0, ph.THETA]) < 1e-9
-    assert ascent == pytest.approx(w_term, rel=5e-3)
+    p, b = _params(_scenario(bags={"lift_x_m": 0.0}, physical={"bag_centre_x_m": 0.0}))
+    res = _run(p, b, _free_state(p, b, 200.0, float(b["volume_max"].sum())), 40.0)
+    x = res.states[0, -1]
+    lift = _lift(x, p, b)
+    area = p["cd_z"] * p["breadth"] * p["length"] + p["cd_bag"] * b["plan_area"].sum()
+    qa, qb = 0.5 * p["rho"] * area, p["c_w"]
+    w_term = (-qb + math.sqrt(qb * qb + 4 * qa * lift)) / (2 * qa)
+    assert abs(x[st.THETA]) < 1e-9
+    assert -x[st.W] == pytest.approx(w_term, rel=5e-3)
 
 
 def test_small_angle_pitch_period():
     """No drag or damping, neutral gas: pitch period = 2 pi sqrt(I_total / K) to 0.5 %."""
-    sc = _scenario(bags={"lift_x_m": 0.0},
-                   physical={"bag_centre_x_m": 0.0, "hull": {"drag_heave": 0.0, "drag_bag": 0.0, "linear_damping_fraction": 0.0}})
-    p = ph.params_from_scenario(sc)
-    # neutral gas at 150 m, then a 1 degree pitch
+    sc = _scenario(bags={"lift_x_m": 0.0}, physical={"bag_centre_x_m": 0.0, "hull": {
+        "drag_heave": 0.0, "drag_bag": 0.0, "linear_damping_fraction": 0.0}})
+    p, b = _params(sc)
     from refloat.models.paper import neutral_volume, params_from_scenario
 
     v_n = float(neutral_volume(150.0, params_from_scenario(sc)))
-    x0 = _free_state(p, 150.0, v_n, theta=math.radians(1.0))
-    res = _run(p, x0, 60.0, dt=0.05)
-    theta = res.states[0, :, ph.THETA]
+    x0 = _free_state(p, b, 150.0, v_n, theta=math.radians(1.0))
+    res = _run(p, b, x0, 60.0, dt=0.05)
+    theta = res.states[0, :, st.THETA]
     t = res.time
     up = np.nonzero((theta[:-1] < 0) & (theta[1:] >= 0))[0]
     crossings = t[up] - theta[up] * (t[up + 1] - t[up]) / (theta[up + 1] - theta[up])
     period = np.mean(np.diff(crossings))
-    x = x0
-    d_top, _, _ = ph._bag_geometry(x, p)
-    m, _, vol, pres, _, _ = ph._bag_state(x, p, d_top)
-    f_bag = p.gravity * (p.rho * vol - m)
-    rg = p.rho * p.gravity
+    bs = _bags(x0, p, b)
+    m = x0[st.N_FIXED:st.N_FIXED + b.shape[0]]
+    vol, pres = bs["vol"], bs["pres"]
+    f_bag = p["gravity"] * (p["rho"] * vol - m)
+    rg = p["rho"] * p["gravity"]
     # metacentric restoring of the bags above CO, less the Boyle moment: a bag at x_j rises by
     # x_j theta and grows by rho g V_j / (p_j + rho g V_j / A) per metre (exact d/dz of G4)
-    k = -float((p.bag_z * f_bag).sum()) - float((rg * rg * vol * p.bag_x**2 / (pres + rg * vol / p.bag_area)).sum())
-    inertia = p.inertia + p.i_ay + float((m * (p.bag_x**2 + p.bag_z**2)).sum())
+    k = -float((b["z"] * f_bag).sum()) - float((rg * rg * vol * b["x"] ** 2 / (pres + rg * vol / b["plan_area"])).sum())
+    inertia = p["inertia"] + p["i_ay"] + float((m * (b["x"] ** 2 + b["z"] ** 2)).sum())
     assert period == pytest.approx(2 * math.pi * math.sqrt(inertia / k), rel=5e-3)
 
 
 @pytest.mark.parametrize("ratio, n", [(0.6, 1.0), (1.5, 2.0)])
 def test_constant_uplift_breakout_time(ratio, n):
     """Held gas, constant uplift S: breakout after t_ref (S_ref/S)^n, to one step (0.1 s)."""
-    sc = _scenario(physical={"seabed": {"breakout_exponent": n, "release_time_constant_s": 0.0}})
-    p = ph.params_from_scenario(sc)
     from refloat.models.paper import neutral_volume, params_from_scenario
 
-    pp = params_from_scenario(sc)
-    volume = float(neutral_volume(p.water_depth, pp, ratio * p.s_ref))
-    x0 = ph.initial_state(p, 1, volume)
-    x0 = ph.update_discrete(0.0, x0, p)[0]
-    x = x0[None, 0]
-    d_top, _, _ = ph._bag_geometry(x, p)
-    m, _, vol, _, _, _ = ph._bag_state(x, p, d_top)
-    s = float(ph._lift(x, p, vol, m)[0, 0])
-    expected = p.t_ref * (p.s_ref / s) ** n
-    res = _run(p, x0, expected + 5.0)
+    base = _scenario(physical={"seabed": {"breakout_exponent": n, "release_time_constant_s": 0.0}})
+    p0, _ = _params(base)
+    volume = float(neutral_volume(p0["water_depth"], params_from_scenario(base), ratio * p0["s_ref"]))
+    p, b = _params(_scenario(physical={"seabed": {"breakout_exponent": n, "release_time_constant_s": 0.0}},
+                             bags={"initial_gas_volume_m3": volume}))
+    x0 = ph.initial_state(p, b)
+    s = _lift(x0, p, b)
+    expected = p["t_ref"] * (p["s_ref"] / s) ** n
+    res = _run(p, b, x0, expected + 5.0)
     assert res.breakout_time[0] == pytest.approx(expected, abs=0.11)
 
 
 def test_immediate_breakout_above_threshold():
     """Uplift above 2 k_p G (k_p = 0.1 so that the bags can hold it): breakout at the first step."""
-    sc = _scenario(seabed={"breakout_factor": 0.1})
-    p = ph.params_from_scenario(sc)
     from refloat.models.paper import neutral_volume, params_from_scenario
 
-    volume = float(neutral_volume(p.water_depth, params_from_scenario(sc), 2.05 * p.s_ref))
-    x0 = ph.initial_state(p, 1, min(volume, float(p.capacity)))
-    res = _run(p, x0, 1.0)
+    base = _scenario(seabed={"breakout_factor": 0.1})
+    p0, b0 = _params(base)
+    volume = float(neutral_volume(p0["water_depth"], params_from_scenario(base), 2.05 * p0["s_ref"]))
+    p, b = _params(_scenario(seabed={"breakout_factor": 0.1},
+                             bags={"initial_gas_volume_m3": min(volume, float(b0["volume_max"].sum()))}))
+    res = _run(p, b, ph.initial_state(p, b), 1.0)
     assert res.breakout_time[0] == pytest.approx(0.1)
 
 
@@ -211,16 +232,16 @@ def test_orifice_flow_both_regimes_closed_form():
 
 def test_purge_flow_in_the_plant_is_the_small_dp_orifice():
     """A full open bag, valve open: purge = C_d A sqrt(2 rho_g dp), dp = (rho - rho_g) g h, to 1 %."""
-    sc = _scenario()
-    p = ph.params_from_scenario(sc)
-    x = _free_state(p, 100.0, float(p.capacity))
-    x[:, ph.N_FIXED + p.n_bags:ph.N_FIXED + 2 * p.n_bags] = 1.0
-    f = ph.flows(x, np.array([[0.0, 1.0]]), p)
-    d_top, _, _ = ph._bag_geometry(x, p)
-    _, _, vol, _, rho_g, _ = ph._bag_state(x, p, d_top)
-    dp = (p.rho - rho_g) * p.gravity * vol / p.bag_area
-    expected = (p.valve_cd * p.valve_area * np.sqrt(2 * rho_g * dp)).sum()
-    assert float(f["purge_kg_s"][0]) == pytest.approx(float(expected), rel=1e-2)
+    p, b = _params(_scenario())
+    n = b.shape[0]
+    x = _free_state(p, b, 100.0, float(b["volume_max"].sum()))
+    x[st.N_FIXED + n:st.N_FIXED + 2 * n] = 1.0
+    sig = np.zeros(2)
+    ph.signals(0.0, x, np.array([0.0, 1.0]), p, b, ph.initial_workspace(n), sig)
+    bs = _bags(x, p, b)
+    dp = (p["rho"] - bs["rho_g"]) * p["gravity"] * bs["h"]
+    expected = (p["valve_cd"] * p["valve_area"] * np.sqrt(2 * bs["rho_g"] * dp) / bs["rho_g"]).sum()
+    assert sig[1] == pytest.approx(float(expected), rel=1e-2)
 
 
 def test_supply_exhausted_is_a_defined_end():
@@ -246,20 +267,18 @@ def test_bags_too_small_reported_and_run_defined():
     res = run_scenario(sc, force=True)
     assert res.summary["termination_reason"] in DEFINED
     assert res.summary["breakout_time_s"] is None
-    assert np.isfinite(res.simulation.states[..., ph.CONTINUOUS]).all()
+    assert np.isfinite(res.simulation.states[..., :-1]).all()
 
 
 def test_valves_that_cannot_purge_warned():
     """1 cm purge valves: the plan check names physical.valves.diameter_m."""
-    sc = _scenario(physical={"valves": {"diameter_m": 0.01}})
-    fields = [e.field for e in check_plan(sc).errors]
+    fields = [e.field for e in check_plan(_scenario(physical={"valves": {"diameter_m": 0.01}})).errors]
     assert "physical.valves.diameter_m" in fields
 
 
 def test_packaged_scenarios_pass_the_plan_check():
     for d in (250, 300, 350):
-        report = check_plan(_scenario(d))
-        assert report.errors == []
+        assert check_plan(_scenario(d)).errors == []
 
 
 def test_run_independent_of_batch():
@@ -267,17 +286,61 @@ def test_run_independent_of_batch():
     from refloat.simulation import run_batch
 
     sc = _scenario(simulation={"duration_s": 30.0},
-                   physical={"current": {"speed_m_s": 0.1, "speed_sigma_m_s": 0.05}})
+                   physical={"current": {"speed_m_s": 0.1, "speed_sigma_m_s": 0.05},
+                             "sensors": {"pressure_noise_pa": 300.0}})
     both = run_batch(sc, [sc, sc], "supervisor", seeds=[3, 7])
     alone = run_batch(sc, [sc], "supervisor", seeds=[7])
     np.testing.assert_array_equal(both.simulation.states[1], alone.simulation.states[0])
     assert not np.array_equal(both.simulation.states[0], both.simulation.states[1])
+    again = run_batch(sc, [sc], "supervisor", seeds=[7])  # reproducible per seed
+    np.testing.assert_array_equal(again.simulation.states, alone.simulation.states)
+
+
+def test_sensor_noise_has_its_stated_spread_and_is_reproducible_per_seed():
+    """The pressure-derived depth of a held hull scatters by sigma_p / (rho g) about the true depth
+    (E3): sample standard deviation within 10 % over 400 samples (chi-square: 3.5 sigma), mean within
+    4 standard errors; the same key gives the same samples, another key others."""
+    p, b = _params(_scenario(physical={"sensors": {"pressure_noise_pa": 2000.0, "pressure_resolution_pa": 0.0}}))
+    x = ph.initial_state(p, b)
+
+    def samples(key):
+        ws = ph.initial_workspace(b.shape[0])
+        y = np.zeros(len(MEASUREMENT_NAMES))
+        out = []
+        for k in range(400):
+            ph.measure(k * p["sensor_dt"], x, p, b, ws, np.uint64(key), y)
+            out.append(y[0])
+        return np.array(out)
+
+    d = samples(11)
+    sd = 2000.0 / (p["rho"] * p["gravity"])
+    assert np.std(d, ddof=1) == pytest.approx(sd, rel=0.1)
+    assert abs(d.mean() - p["water_depth"]) < 4 * sd / math.sqrt(d.size)
+    np.testing.assert_array_equal(samples(11), d)
+    assert not np.array_equal(samples(12), d)
 
 
 def test_counter_normals_are_standard():
-    keys = ph.seed_keys(range(2000))
-    z = np.concatenate([ph.counter_normals(keys, 1, k, 3).ravel() for k in range(20)])
+    from refloat.physics.random import counter_normals, seed_keys
+
+    keys = seed_keys(range(2000))
+    z = np.concatenate([counter_normals(keys, 1, k, 3).ravel() for k in range(20)])
     assert abs(z.mean()) < 0.02 and abs(z.std() - 1.0) < 0.02
+
+
+def test_neutral_buoyancy_is_an_equilibrium():
+    """Bags holding the neutral gas volume at 150 m on a level hull: the net lift is 0 to 1e-9 of the
+    wet weight, and after 30 s without commands the hull has moved less than 1 mm."""
+    from scipy.optimize import brentq
+
+    p, b = _params(_scenario(bags={"lift_x_m": 0.0}, physical={"bag_centre_x_m": 0.0}))
+    g_wet = p["m_hull"] * p["gravity"] - p["rho"] * p["gravity"] * p["displacement"]
+    volume = brentq(lambda v: _lift(_free_state(p, b, 150.0, v), p, b), 1.0, float(b["volume_max"].sum()) - 0.1,
+                    xtol=1e-13)
+    x0 = _free_state(p, b, 150.0, volume)
+    assert abs(_lift(x0, p, b)) < 1e-9 * g_wet
+    res = _run(p, b, x0, 30.0)
+    assert np.abs(res.states[0, :, st.DEPTH] - 150.0).max() < 1e-3
 
 
 def test_uncontrolled_baseline_is_unsafe():
@@ -307,34 +370,6 @@ def test_physical_acceptance(depth):
         assert s[key] is not None and math.isfinite(s[key])
 
 
-def test_fused_open_bag_state_matches_the_physics_functions():
-    """The right-hand side's fused open-bag formulas equal the library functions to 1e-12."""
-    from refloat.physics import bags as bp
-    from refloat.physics.valves import open_bag_valve_pressures
-
-    sc = _scenario()
-    p = ph.params_from_scenario(sc)
-    rng = np.random.default_rng(1)
-    x = np.repeat(ph.initial_state(p, 1, 0.0), 50, axis=0)
-    x[:, ph.DEPTH] = rng.uniform(5, 300, 50)
-    x[:, ph.THETA] = rng.uniform(-0.2, 0.2, 50)
-    x[:, ph.N_FIXED:ph.N_FIXED + p.n_bags] = rng.uniform(0, 120, (50, p.n_bags))
-    d_top, _, _ = ph._bag_geometry(x, p)
-    m, _, vol, pres, rho_g, p_top, zrt, (p_up, p_dn) = ph._open_bags_fast(x, p, d_top)
-    m_ref = x[:, ph.N_FIXED:ph.N_FIXED + p.n_bags]
-    v_ref, m_ret, _ = bp.open_bag_spill(m_ref, d_top, p.bag_area, p.bag_vmax, p.temperature, p.molar_mass)
-    assert np.all(vol <= p.bag_vmax) and (vol == p.bag_vmax).any() and (vol < p.bag_vmax).any()
-    np.testing.assert_allclose(vol, v_ref, rtol=1e-12)
-    pr_ref = bp.open_bag_pressure(v_ref, d_top, p.bag_area)
-    np.testing.assert_allclose(pres, pr_ref, rtol=1e-12)
-    up_ref, dn_ref = open_bag_valve_pressures(pr_ref, rho_g, v_ref / p.bag_area, d_top)
-    np.testing.assert_allclose(p_up, up_ref, rtol=1e-12)
-    np.testing.assert_allclose(p_dn, dn_ref, rtol=1e-12)
-    full = bp.open_bag_full_mass(d_top, p.bag_area, p.bag_vmax, p.temperature, p.molar_mass)
-    np.testing.assert_allclose((p_top + p.rho * p.gravity * p.bag_vmax / p.bag_area) * p.bag_vmax / zrt, full,
-                               rtol=1e-12)
-
-
 def test_batch_of_different_plants():
     """Plants differing in k_p and water temperature run in one batch, each as it would alone."""
     from refloat.simulation import run_batch
@@ -343,116 +378,75 @@ def test_batch_of_different_plants():
     b = _scenario(simulation={"duration_s": 20.0}, seabed={"breakout_factor": 0.2}, site={"water_temperature_k": 278.0})
     both = run_batch(a, [a, b], "supervisor", seeds=[0, 0])
     alone = run_batch(a, [b], "supervisor", seeds=[0])
-    np.testing.assert_allclose(both.simulation.states[1], alone.simulation.states[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(both.simulation.states[1], alone.simulation.states[0])
     assert not np.allclose(both.simulation.states[0], both.simulation.states[1])
 
 
-def _valve_overpressure(x, p):
+def _valve_overpressure(x, p, b):
     """Gas pressure at the top-mounted valves less the water pressure there (V1), per bag [Pa]."""
-    x = x[None, :]
-    d_top, _, _ = ph._bag_geometry(x, p)
-    _, _, vol, pres, rho_g, h = ph._bag_state(x, p, d_top)
-    return (pres - rho_g * p.gravity * h - ambient_pressure(d_top, p.rho, p.gravity, p.p_atm))[0], vol[0]
+    bs = _bags(x, p, b)
+    over = bs["pres"] - bs["rho_g"] * p["gravity"] * bs["h"] - ambient_pressure(bs["d_top"], p["rho"], p["gravity"],
+                                                                                 p["p_atm"])
+    return over, bs["vol"]
 
 
 def test_closed_bags_relieve_at_the_set_overpressure():
     """Full closed bags rising, valves shut, relief set above rho g H: the bags stay full, the relief
     vents the expansion, and the overpressure at the valve stays within set + band (+ 1 Pa)."""
-    sc = _scenario(bags={"kind": "closed"}, physical={"valves": {"relief_set_pa": 25_000.0}})
-    p = ph.params_from_scenario(sc)
-    assert p.any_closed and not p.all_open
-    x0 = _free_state(p, 150.0, float(p.capacity))
-    res = _run(p, x0, 40.0)
-    assert res.states[0, -1, ph.DEPTH] < 140.0  # it rose
-    assert res.states[0, -1, ph.RELIEVED] > 1.0  # relieved gas, counted apart from spill
-    assert res.states[0, -1, ph.SPILLED] == 0.0
-    m = res.states[0, :, ph.N_FIXED:ph.N_FIXED + p.n_bags].sum(axis=1)
-    assert m[0] - m[-1] == pytest.approx(res.states[0, -1, ph.RELIEVED], rel=1e-12)
+    p, b = _params(_scenario(bags={"kind": "closed"}, physical={"valves": {"relief_set_pa": 25_000.0}}))
+    assert not b["open"].any()
+    res = _run(p, b, _free_state(p, b, 150.0, float(b["volume_max"].sum())), 40.0)
+    assert res.states[0, -1, st.DEPTH] < 140.0  # it rose
+    assert res.states[0, -1, st.RELIEVED] > 1.0  # relieved gas, counted apart from spill
+    assert res.states[0, -1, st.SPILLED] == 0.0
+    m = _masses(res, b).sum(axis=1)
+    assert m[0] - m[-1] == pytest.approx(res.states[0, -1, st.RELIEVED], rel=1e-12)
     for x in res.states[0, 50::50]:
-        over, vol = _valve_overpressure(x, p)
-        np.testing.assert_allclose(vol, p.bag_vmax, rtol=1e-12)
-        assert np.all(over <= p.relief_set + p.relief_band + 1.0)
+        over, vol = _valve_overpressure(x, p, b)
+        np.testing.assert_allclose(vol, b["volume_max"], rtol=1e-12)
+        assert np.all(over <= p["relief_set"] + p["relief_band"] + 1.0)
 
 
 def test_slack_closed_bag_never_relieves_and_a_low_set_point_vents_to_its_column():
-    """An empty or slack closed bag has no overpressure at its top valve, so nothing is relieved
-    (the centroid pressure of the old model relieved gas that never existed). With the set point
-    below rho g H a tall bag vents until its gas column gives (rho - rho_g) g h <= set + band."""
-    sc = _scenario(bags={"kind": "closed"})  # 1.8 m bags: rho g H = 18.1 kPa > 10 kPa + 2 kPa band
-    p = ph.params_from_scenario(sc)
-    x0 = _free_state(p, 200.0, 0.3 * float(p.capacity))  # slack: h = 0.54 m, 5.3 kPa
-    x0[:, ph.ATTACHED] = 1.0  # held: depth fixed
-    res = _run(p, x0, 20.0)
-    assert res.states[0, -1, ph.RELIEVED] == 0.0
-    x1 = _free_state(p, 200.0, float(p.capacity))
-    x1[:, ph.ATTACHED] = 1.0
-    res = _run(p, x1, 200.0)
-    over, vol = _valve_overpressure(res.states[0, -1], p)
-    assert res.states[0, -1, ph.RELIEVED] > 1.0
-    assert np.all(over <= p.relief_set + p.relief_band + 1.0) and np.all(over >= p.relief_set - 1.0)
-    assert np.all(vol < p.bag_vmax)
+    """An empty or slack closed bag has no overpressure at its top valve, so nothing is relieved.
+    With the set point below rho g H a tall bag vents until its gas column gives
+    (rho - rho_g) g h <= set + band."""
+    p, b = _params(_scenario(bags={"kind": "closed"}))  # 1.8 m bags: rho g H = 18.1 kPa > 10 kPa + 2 kPa band
+    x0 = _free_state(p, b, 200.0, 0.3 * float(b["volume_max"].sum()), attached=True)  # slack: 5.3 kPa
+    res = _run(p, b, x0, 20.0)
+    assert res.states[0, -1, st.RELIEVED] == 0.0
+    x1 = _free_state(p, b, 200.0, float(b["volume_max"].sum()), attached=True)
+    res = _run(p, b, x1, 200.0)
+    over, vol = _valve_overpressure(res.states[0, -1], p, b)
+    assert res.states[0, -1, st.RELIEVED] > 1.0
+    assert np.all(over <= p["relief_set"] + p["relief_band"] + 1.0) and np.all(over >= p["relief_set"] - 1.0)
+    assert np.all(vol < b["volume_max"])
 
 
 def test_generator_charge_feeds_the_supply():
     """A 300 kg charge burning 15 s into the plenum: reservoir + injected + unburnt = 100 + 300 kg."""
-    sc = _scenario(physical={"supply": {"mass_kg": 100.0, "charges": [{"mass_kg": 300.0, "burn_time_s": 15.0,
-                                                                         "fire_time_s": 5.0}]}})
-    p = ph.params_from_scenario(sc)
-    x0 = ph.update_discrete(0.0, ph.initial_state(p, 1, 0.0), p)[0]
-    res = _run(p, x0, 60.0, _Hold(fill=0.1))
-    st = res.states[0]
+    p, b = _params(_scenario(physical={"supply": {"mass_kg": 100.0, "charges": [
+        {"mass_kg": 300.0, "burn_time_s": 15.0, "fire_time_s": 5.0}]}}))
+    res = _run(p, b, ph.initial_state(p, b), 60.0, _Hold(fill=0.1))
+    s = res.states[0]
     from refloat.physics.supply import generator_mass_released
 
     unburnt = 300.0 - generator_mass_released(res.time, 5.0, 15.0, 300.0)
-    total = st[:, ph.SUPPLY] + st[:, ph.INJECTED] + unburnt
+    total = s[:, st.SUPPLY] + s[:, st.INJECTED] + unburnt
     # exact after the burn; during it RK4 sees the switch at t_fire one stage early
     # (k4 of the step ending at t_fire): at most m_c / t_burn * dt / 6 = 0.33 kg
     assert total[-1] == pytest.approx(400.0, rel=1e-9)
     assert np.all(np.abs(total - 400.0) <= 300.0 / 15.0 * 0.1 / 6.0 + 1e-9)
-    assert st[-1, ph.INJECTED] > 150.0
+    assert s[-1, st.INJECTED] > 150.0
 
 
 def test_surge_and_current_drift():
     """Surge on with a 0.3 m/s current: the hull drifts with the current while it rises, finite states."""
-    sc = _scenario(physical={"hull": {"surge": True}, "current": {"speed_m_s": 0.3}})
-    p = ph.params_from_scenario(sc)
-    x0 = _free_state(p, 150.0, 8.6)
-    res = _run(p, x0, 60.0)
-    st = res.states[0]
-    assert np.isfinite(st[:, ph.CONTINUOUS]).all()
-    assert st[-1, ph.DRIFT] > 5.0 and st[-1, ph.DEPTH] < 149.0
-
-
-def test_fast_paths_match_the_physics_functions():
-    """Fused purge flow and the no-root cross-flow drag equal the library functions to 1e-12."""
-    from refloat.physics.drag import crossflow_drag
-
-    sc = _scenario()
-    p = ph.params_from_scenario(sc)
-    rng = np.random.default_rng(2)
-    p_dn = rng.uniform(1e5, 4e6, (40, 6))
-    p_up = p_dn * rng.uniform(1.0, 2.5, (40, 6))  # both regimes and zero overpressure
-    p_up[0] = p_dn[0]
-    a = rng.uniform(0, 1, (40, 6))
-    ref = orifice_mass_flow(p_up, p_dn, a * p.valve_area, p.valve_cd, p.temperature, p.molar_mass, p.gamma)
-    np.testing.assert_allclose(ph._purge_flow_fast(p_up, p_dn, a, p.temperature, p), ref, rtol=1e-12, atol=1e-300)
-    w = rng.uniform(-1, 1, (40, 1))
-    q = rng.uniform(-0.05, 0.05, (40, 1))
-    x = np.zeros((40, len(ph.state_names(6))))
-    x[:, ph.W], x[:, ph.Q], x[:, ph.ATTACHED] = w[:, 0], q[:, 0], 0.0
-    x[:, ph.DEPTH] = 100.0
-    x[:, ph.N_FIXED:ph.N_FIXED + 6] = 30.0
-    x[:, -1] = -1e9
-    u = np.zeros((40, 2))
-    zd, md = crossflow_drag(w, q, p.breadth, p.length, p.cd_z, p.rho)
-    # the rhs uses the direct branch when no run has a zero-velocity point on the hull
-    keep = np.abs(w[:, 0]) >= np.abs(q[:, 0]) * 3.0
-    k_d = 0.5 * p.rho * p.cd_z * p.breadth
-    zf = -k_d * np.sign(w) * (w * w * p.length + q * q * p.length**3 / 12.0)
-    mf = k_d * (-np.abs(w) * q * p.length**3 / 6.0)
-    np.testing.assert_allclose(zf[keep], zd[keep], rtol=1e-12)
-    np.testing.assert_allclose(mf[keep], md[keep], rtol=1e-12)
-    assert np.isfinite(ph.rhs(0.0, x, u, p)).all()
+    p, b = _params(_scenario(physical={"hull": {"surge": True}, "current": {"speed_m_s": 0.3}}))
+    res = _run(p, b, _free_state(p, b, 150.0, 8.6), 60.0)
+    s = res.states[0]
+    assert np.isfinite(s[:, :-1]).all()
+    assert s[-1, st.DRIFT] > 5.0 and s[-1, st.DEPTH] < 149.0
 
 
 def test_batch_with_varied_sensor_noise():
@@ -462,21 +456,19 @@ def test_batch_with_varied_sensor_noise():
     a = _scenario(simulation={"duration_s": 5.0})
     b = _scenario(simulation={"duration_s": 5.0}, physical={"sensors": {"pressure_noise_pa": 500.0}})
     res = run_batch(a, [a, b], "supervisor", seeds=[0, 0])
-    assert res.simulation.states.shape[0] == 2 and np.isfinite(res.simulation.states[..., ph.CONTINUOUS]).all()
+    assert res.simulation.states.shape[0] == 2 and np.isfinite(res.simulation.states[..., :-1]).all()
 
 
 RUNAWAY = __import__("pathlib").Path(__file__).parent / "data" / "pitch-runaway.toml"
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
-def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary(backend):
+def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary():
     """Bags spread over a long hull near the surface, uncontrolled: the bow bag pierces the surface.
     The run ends 'surfaced' (not 'diverged'), names bag 1 and the time, and every summary value is
-    defined; the bow bag's top is at z <= 0 and was below it one step before."""
-    pytest.importorskip("numba") if backend == "numba" else None
+    defined; the bow bag's top is at z <= 0."""
     from refloat.simulation import run_scenario
 
-    sc = load_scenario(RUNAWAY, {"simulation": {"backend": backend, "duration_s": 40.0}})
+    sc = load_scenario(RUNAWAY, {"simulation": {"duration_s": 40.0}})
     res = run_scenario(sc, force=True)  # the plan check refuses this layout: it is the runaway
     assert "pitch" in [e.check for e in res.plan.errors]
     s = res.summaries[0]
@@ -484,22 +476,19 @@ def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary(backend):
     assert s["surfaced_part"] == "bag 1"
     assert s["surfaced_time_s"] == pytest.approx(s["end_time_s"]) and 5.0 < s["end_time_s"] < 40.0
     assert s["max_abs_pitch_deg"] > 15.0  # it was a pitch runaway
-    p = res.params
-    x_end = res.simulation.states[0, -1][None, :]
-    d_top, _, _ = ph._bag_geometry(x_end, p)
-    assert d_top[0, 0] <= 0.0 and d_top[0, 0] == d_top[0].min()
+    P, B = res.params
+    d_top = _bags(res.simulation.states[0, -1], P[0], B[0])["d_top"]
+    assert d_top[0] <= 0.0 and d_top[0] == d_top.min()
     for key in ("gas_injected_kg", "gas_in_bags_kg", "gas_balance_error_kg", "max_ascent_rate_m_s", "final_depth_m"):
         assert s[key] is not None and math.isfinite(s[key])
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
-def test_paper_mode_pitch_runaway_ends_surfaced_at_the_bags(backend):
+def test_paper_mode_pitch_runaway_ends_surfaced_at_the_bags():
     """Paper mode, centre of lift 2 m forward on the same hull: the lumped bags reach z = 0 first."""
-    pytest.importorskip("numba") if backend == "numba" else None
     from refloat.simulation import run_scenario
 
     sc = load_scenario(RUNAWAY, {"mode": "paper", "bags": {"lift_x_m": 2.0, "count": 8, "diameter_m": 2.0,
-                                                           "length_m": 3.0}, "simulation": {"backend": backend}})
+                                                           "length_m": 3.0}})
     s = run_scenario(sc, force=True).summaries[0]  # refused by the plan check (jolt, pitch): run anyway
     assert s["termination_reason"] == "surfaced" and s["surfaced_part"] == "bags"
     assert s["max_abs_pitch_deg"] > 15.0 and s["surfaced_time_s"] == pytest.approx(s["end_time_s"])
@@ -514,18 +503,47 @@ def test_shaped_bags_lift_and_conserve_gas(bags):
     it breaks out and rises; the hook asserts the gas balance at the end."""
     from refloat.simulation import run_scenario
 
-    sc = _scenario(bags=bags, simulation={"duration_s": 260.0},
-                   physical={"valves": {"relief_set_pa": 15_000.0}})
-    res = run_scenario(sc)
+    res = run_scenario(_scenario(bags=bags, simulation={"duration_s": 260.0},
+                                 physical={"valves": {"relief_set_pa": 15_000.0}}))
     s = res.summaries[0]
     assert s["breakout_time_s"] is not None
-    assert res.simulation.states[0, :, ph.DEPTH].min() < 245.0
+    assert res.simulation.states[0, :, st.DEPTH].min() < 245.0
     assert abs(s["gas_balance_error_kg"]) <= 1e-9 * s["gas_injected_kg"]
 
 
+def test_shaped_bag_state_in_the_plant_is_the_interface_law():
+    """Horizontal closed cylinders and parachutes on a pitched hull, compiled plant and Python agree
+    on the bag state, and it satisfies (p_w(d_top) + rho g h) V(h) = Z m R_s T to 1e-10."""
+    import numba
+
+    from refloat.physics.bags import shape_volume_at_height
+    from refloat.physics.gas import specific_gas_constant
+
+    @numba.njit
+    def compiled_states(x, p, b, ws):
+        bag_states(x, p, b, ws)
+
+    for bags in ({"kind": "closed", "shape": "horizontal_cylinder", "diameter_m": 1.2, "length_m": 2.0},
+                 {"shape": "parachute", "diameter_m": 1.6, "length_m": 1.9}):
+        p, b = _params(_scenario(bags=bags))
+        x = ph.initial_state(p, b)
+        x[st.DEPTH], x[st.THETA] = 120.0, 0.05
+        x[st.N_FIXED:st.N_FIXED + b.shape[0]] = np.linspace(0.05, 0.9, b.shape[0]) * 20.0
+        bs = _bags(x, p, b)
+        ws = ph.initial_workspace(b.shape[0])
+        compiled_states(x, p, b, ws)
+        n = b.shape[0]
+        np.testing.assert_allclose(ws[st.WS_BAGS + st.R_VOL * n:st.WS_BAGS + st.R_VOL * n + n], bs["vol"], rtol=1e-12)
+        slack = bs["vol"] < b["volume_max"] * (1 - 1e-9)
+        assert slack.any()
+        m = x[st.N_FIXED:st.N_FIXED + n]
+        pv = (ambient_pressure(bs["d_top"], p["rho"], p["gravity"], p["p_atm"]) + p["rho"] * p["gravity"] * bs["h"]) \
+            * shape_volume_at_height(bs["h"], b["shape"], b["diameter"], b["length"])
+        np.testing.assert_allclose(pv[slack], (m * specific_gas_constant(p["molar_mass"]) * p["temperature"])[slack],
+                                   rtol=1e-10)
+
+
 EXAMPLE = __import__("pathlib").Path(__file__).parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
-
-
 def test_mud_preset_is_the_one_soil_table():
     """seabed.soil = "mud" resolves k_p to the midpoint of the single table (1.0-1.5 -> 1.25)."""
     from refloat.physics.seabed import SOILS, soil_kp
@@ -568,27 +586,25 @@ def test_bag_shape_validation_names_the_field():
 
 
 from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import strategies as hs  # noqa: E402
 
 
-class _Schedule:
-    """Fill for the first half of the run, then the purge valve opens (commands held per sample)."""
-
-    sample_time = 0.1
+class _Schedule(_Hold):
+    """Fill for the first part of the run, then the purge valve opens (commands held per sample)."""
 
     def __init__(self, fill, purge, t_switch):
-        self.fill, self.purge, self.t_switch = fill, purge, t_switch
+        super().__init__(fill, purge)
+        self.t_switch = t_switch
 
-    def __call__(self, t, x):
+    def step(self, t, measurement):
+        n = measurement["depth"].shape[0]
         on = t < self.t_switch
-        u = np.column_stack([np.full(x.shape[0], self.fill if on else 0.0),
-                             np.full(x.shape[0], 0.0 if on else self.purge)])
-        return u, {}
+        return np.column_stack([np.full(n, self.fill if on else 0.0), np.full(n, 0.0 if on else self.purge)])
 
 
 @settings(max_examples=6, deadline=None)
-@given(depth=st.floats(15.0, 400.0), fill=st.floats(0.02, 0.3), purge=st.floats(0.0, 1.0),
-       relief_set=st.floats(3_000.0, 30_000.0), length=st.floats(0.8, 3.0))
+@given(depth=hs.floats(15.0, 400.0), fill=hs.floats(0.02, 0.3), purge=hs.floats(0.0, 1.0),
+       relief_set=hs.floats(3_000.0, 30_000.0), length=hs.floats(0.8, 3.0))
 def test_single_closed_bag_plant_conserves_gas(depth, fill, purge, relief_set, length):
     """One closed bag on a hull held at a random depth, filled past full (slack -> full -> relieving
     when its column overpressure reaches the set point), then purged: through the plant's right-hand
@@ -598,29 +614,51 @@ def test_single_closed_bag_plant_conserves_gas(depth, fill, purge, relief_set, l
                              "valves": {"relief_set_pa": relief_set},
                              "supply": {"mass_kg": 5_000.0, "distribution": "equal"}},  # keeps feeding a full bag
                    seabed={"breakout_factor": 2.0, "breakout_time_s": 1e6})
-    p = ph.params_from_scenario(sc)
-    x0 = ph.update_discrete(0.0, ph.initial_state(p, 1, 0.0), p)[0]
-    res = _run(p, x0, 35.0, _Schedule(fill, purge, 25.0))  # _run asserts the balance
-    st_ = res.states[0]
-    assert st_[:, ph.ATTACHED].min() == 1.0  # held: the depth is the drawn one
-    if fill * 25.0 > 1.2 * float(p.capacity):  # enough gas at local pressure to fill it
-        column = p.rho * p.gravity * float(p.bag_len[0])  # overpressure of a full bag at its top valve
+    p, b = _params(sc)
+    res = _run(p, b, ph.initial_state(p, b), 35.0, _Schedule(fill, purge, 25.0))  # _run asserts the balance
+    s = res.states[0]
+    assert s[:, st.ATTACHED].min() == 1.0  # held: the depth is the drawn one
+    if fill * 25.0 > 1.2 * float(b["volume_max"].sum()):  # enough gas at local pressure to fill it
+        column = p["rho"] * p["gravity"] * float(b["height"][0])  # overpressure of a full bag at its top valve
         if relief_set > column:
-            assert st_[:, ph.MAX_FILL].max() == pytest.approx(1.0, rel=1e-12)  # it went full
-        assert st_[-1, ph.RELIEVED] > 0.0  # and relieved (full, or slack with a set point below rho g H)
+            assert s[:, st.MAX_FILL].max() == pytest.approx(1.0, rel=1e-12)  # it went full
+        assert s[-1, st.RELIEVED] > 0.0  # and relieved (full, or slack with a set point below rho g H)
 
 
 def test_the_gas_balance_hook_is_active_and_catches_created_gas():
     """The conftest hook wraps physical_metrics for every run: a run counts, and a result whose
     bags hold 1 g more than was injected is refused."""
     import conftest
+
+    from refloat.models.physical import summary
     from refloat.simulation import run_scenario
 
     before = conftest.GAS_BALANCE_CHECKS["runs"]
     res = run_scenario(_scenario(simulation={"duration_s": 2.0}))
     assert conftest.GAS_BALANCE_CHECKS["runs"] == before + 1
-    assert ph.physical_metrics.__name__ == "checked"  # the fixture's wrapper is in place
+    assert summary.physical_metrics.__name__ == "checked"  # the fixture's wrapper is in place
     sim = res.simulation
-    sim.states[:, -1, ph.N_FIXED] += 1e-3  # 1 g of gas from nowhere
+    sim.states[:, -1, st.N_FIXED] += 1e-3  # 1 g of gas from nowhere
+    P, B = res.params
     with pytest.raises(AssertionError, match="gas mass balance broken"):
-        ph.physical_metrics(sim, res.scenario, res.params)
+        summary.physical_metrics(sim, P, B.shape[1])
+
+
+def test_the_plant_called_from_python_gives_the_compiled_answer():
+    """One plant, two callers: RK4 steps of the plant functions run as plain Python on numpy records
+    agree with the compiled plant under a constant command to 1e-12 (the same source, compiled or not)."""
+    p, b = _params(_scenario())
+    x0 = _free_state(p, b, 150.0, 8.3)
+    res = _run(p, b, x0, 5.0, _Hold(fill=0.01, purge=0.2))
+    x = x0.copy()
+    ws = ph.initial_workspace(b.shape[0])
+    from refloat.solvers.rk4 import make_rk4
+
+    rk4 = make_rk4(ph.rhs)
+    scratch = np.empty((5, x.shape[0]))
+    u = np.array([0.01, 0.2])
+    ev = np.zeros(2, dtype=np.int64)
+    for k in range(50):
+        rk4(k * 0.1, x, u, p, b, ws, 0.1, scratch)
+        ph.update((k + 1) * 0.1, x, p, b, ws, np.uint64(0), ev)
+    np.testing.assert_allclose(res.states[0, -1], x, rtol=1e-12, atol=1e-12)

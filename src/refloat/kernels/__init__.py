@@ -1,7 +1,6 @@
 """Compiled solver backends (the ``fast`` extra: numba).
 
-:func:`simulate_paper_numba` and :func:`simulate_physical_numba` run the paper-mode and
-the physical-mode closed loops of :func:`refloat.simulation.run_batch` in one numba kernel each, in parallel over the runs of a
+:func:`simulate_paper_numba` runs the paper-mode closed loop of :func:`refloat.simulation.run_batch` in one numba kernel each, in parallel over the runs of a
 batch, with the same order of operations as :func:`refloat.solvers.numpy_loop.integrate`, so
 its results agree with the numpy engine to round-off. numba is imported only when
 the kernel is first used.
@@ -9,7 +8,7 @@ the kernel is first used.
 
 from __future__ import annotations
 
-__all__ = ["simulate_paper_numba", "simulate_physical_numba"]
+__all__ = ["simulate_paper_numba"]
 
 
 def simulate_paper_numba(*args, **kwargs):
@@ -18,9 +17,3 @@ def simulate_paper_numba(*args, **kwargs):
 
     return impl(*args, **kwargs)
 
-
-def simulate_physical_numba(*args, **kwargs):
-    """See :func:`refloat.kernels.physical_numba.simulate_physical_numba`."""
-    from refloat.kernels.physical_numba import simulate_physical_numba as impl
-
-    return impl(*args, **kwargs)
