@@ -77,19 +77,21 @@ def _lift(x, p, b):
     return net_lift(x, p, b, ws)[0]
 
 
-def _free_state(p, b, depth, volume, theta=0.0, attached=False):
-    """A vessel at ``depth`` with ``volume`` of gas split over the bags, off the seabed long ago."""
+def _free_state(p, b, depth, volume, theta=0.0, attached=False, settle=True):
+    """A vessel at ``depth`` with ``volume`` of gas split over the bags, off the seabed long ago
+    (or held, ``attached``); ``settle`` applies the discrete update at t = 0."""
     x = ph.initial_state(p, b)
     x[st.DEPTH] = depth
     x[st.ATTACHED] = 1.0 if attached else 0.0
     x[st.THETA] = theta
-    x[st.breakout_index(b.shape[0])] = -1e9  # broken out long ago: no residual suction
+    x[st.breakout_index(b.shape[0])] = np.inf if attached else -1e9  # off long ago: no residual suction
     d_top = _bags(x, p, b)["d_top"]
     vmax = b["volume_max"]
     v_j = np.minimum(volume * vmax / vmax.sum(), vmax)
     pres = ambient_pressure(d_top + v_j / b["plan_area"], p["rho"], p["gravity"], p["p_atm"])
     x[st.N_FIXED:st.N_FIXED + b.shape[0]] = gas_mass(v_j, pres, p["temperature"], p["molar_mass"])
-    ph.update(0.0, x, p, b, ph.initial_workspace(b.shape[0]), np.uint64(0), np.zeros(2, dtype=np.int64))
+    if settle:
+        ph.update(0.0, x, p, b, ph.initial_workspace(b.shape[0]), np.uint64(0), np.zeros(2, dtype=np.int64))
     return x
 
 
@@ -207,12 +209,11 @@ def test_immediate_breakout_above_threshold():
     """Uplift above 2 k_p G (k_p = 0.1 so that the bags can hold it): breakout at the first step."""
     from refloat.models.paper import neutral_volume, params_from_scenario
 
-    base = _scenario(seabed={"breakout_factor": 0.1})
-    p0, b0 = _params(base)
-    volume = float(neutral_volume(p0["water_depth"], params_from_scenario(base), 2.05 * p0["s_ref"]))
-    p, b = _params(_scenario(seabed={"breakout_factor": 0.1},
-                             bags={"initial_gas_volume_m3": min(volume, float(b0["volume_max"].sum()))}))
-    res = _run(p, b, ph.initial_state(p, b), 1.0)
+    sc = _scenario(seabed={"breakout_factor": 0.1})
+    p, b = _params(sc)
+    volume = float(neutral_volume(p["water_depth"], params_from_scenario(sc), 2.05 * p["s_ref"]))
+    x0 = _free_state(p, b, p["water_depth"], min(volume, float(b["volume_max"].sum())), attached=True, settle=False)
+    res = _run(p, b, x0, 1.0)
     assert res.breakout_time[0] == pytest.approx(0.1)
 
 
