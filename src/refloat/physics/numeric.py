@@ -13,9 +13,10 @@ import numpy as np
 from numba.core import types
 from numba.extending import overload
 
-from refloat._jit import jitable
 
-__all__ = ["where", "uniform"]
+__all__ = ["where", "uniform", "anywhere"]
+
+_SCALAR = (types.Number, types.Boolean)
 
 
 def where(condition, x, y):
@@ -25,8 +26,7 @@ def where(condition, x, y):
 
 @overload(where)
 def _where_compiled(condition, x, y):
-    scalar = (types.Number, types.Boolean)
-    if isinstance(condition, scalar) and isinstance(x, scalar) and isinstance(y, scalar):
+    if isinstance(condition, _SCALAR) and isinstance(x, _SCALAR) and isinstance(y, _SCALAR):
         def select(condition, x, y):
             return x if condition else y
         return select
@@ -36,7 +36,26 @@ def _where_compiled(condition, x, y):
     return broadcast
 
 
-@jitable
 def uniform(flag):
     """True when ``flag`` holds everywhere: for one bag's numbers, the flag itself [-]."""
-    return np.all(np.asarray(flag))
+    return bool(np.all(flag))
+
+
+def anywhere(flag):
+    """True when ``flag`` holds somewhere: for numbers, the flag itself [-]."""
+    return bool(np.any(flag))
+
+
+# compiled, a number's flag is itself: no 0-d array is allocated in the inner loop
+@overload(uniform)
+def _uniform_compiled(flag):
+    if isinstance(flag, _SCALAR):
+        return lambda flag: flag
+    return lambda flag: np.all(flag)
+
+
+@overload(anywhere)
+def _anywhere_compiled(flag):
+    if isinstance(flag, _SCALAR):
+        return lambda flag: flag
+    return lambda flag: np.any(flag)

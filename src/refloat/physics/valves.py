@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
-from refloat.physics.numeric import where
+from refloat.physics.numeric import anywhere, where
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import ambient_pressure, specific_gas_constant
 
@@ -239,7 +239,7 @@ def valve_opening_rate(a, a_cmd, tau, max_rate=np.inf):
     ValueError
         If any ``tau`` is not positive.
     """
-    if np.any(np.asarray(tau <= 0.0)):
+    if anywhere(tau <= 0.0):
         raise ValueError("tau must be positive; use a small tau for a near-instant valve")
     target = np.minimum(np.maximum(a_cmd, 0.0), 1.0)
     rate = np.minimum(np.maximum((target - a) / tau, -max_rate), max_rate)

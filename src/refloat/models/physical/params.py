@@ -35,6 +35,7 @@ __all__ = ["RUN", "BAG", "MAX_CHARGES", "params_from_scenario", "batch_params", 
 MAX_CHARGES = 8
 
 _F = "f8"
+# both records are aligned (C layout): unaligned loads of every field would slow the inner loop
 #: One run's numbers. Units: masses [kg], lengths [m], areas [m^2], forces [N], pressures [Pa],
 #: times [s], rates [1/s]; flags are booleans.
 RUN = np.dtype([
@@ -52,14 +53,14 @@ RUN = np.dtype([
     ("current_speed", _F), ("current_dir", _F), ("current_speed_sigma", _F), ("current_dir_sigma", _F),
     ("current_mu", _F), ("current_interval", _F), ("sigma_p", _F), ("resolution_p", _F), ("sensor_dt", _F),
     ("rate_tau", _F), ("initial_supply", _F), ("initial_volume", _F),
-])
+], align=True)
 
 #: One bag: attachment (x, z) and sling [m], shape code and its two lengths [m], and what follows
 #: from them: vertical extent top to mouth ``height`` [m], plan area [m^2], full volume [m^3].
 BAG = np.dtype([
     ("x", _F), ("z", _F), ("sling", _F), ("open", "?"), ("shape", "i8"), ("diameter", _F), ("length", _F),
     ("height", _F), ("plan_area", _F), ("volume_max", _F),
-])
+], align=True)
 
 
 def params_from_scenario(scenario):
