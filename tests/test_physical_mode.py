@@ -74,7 +74,7 @@ def _lift(x, p, b):
     bag_states(x, p, b, ws)
     from refloat.models.physical.plant import net_lift
 
-    return net_lift(x, p, b, ws)[0]
+    return net_lift(x, p, b, ws)
 
 
 def _free_state(p, b, depth, volume, theta=0.0, attached=False, settle=True):

@@ -1,4 +1,4 @@
-"""Supervisory fuzzy controller of [V18] section 3.3 and the lift controllers built on it.
+"""Supervisory fuzzy controller of [V18] section 3.3 (docs/PHYSICS.md C5) and the lift controllers built on it.
 
 The supervisor reads the depth error z_e (commanded minus measured, in [V18]'s upward
 height coordinate, so z_e > 0 while the vessel is below its target) and the rate of that

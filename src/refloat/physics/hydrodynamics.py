@@ -57,7 +57,7 @@ class Derivatives:
 
 
 def dimensional_derivatives(nondimensional, length, rho_water, reference_speed):
-    """Dimensional derivatives from the non-dimensional ones, eq. (8) corrected.
+    """Dimensional derivatives from the non-dimensional ones, eq. (8) corrected (H2).
 
     Parameters
     ----------

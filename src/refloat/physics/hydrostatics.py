@@ -14,6 +14,7 @@ __all__ = [
     "hull_buoyancy",
     "wet_weight",
     "bag_lift",
+    "restoring_surge",
     "restoring_heave",
     "restoring_pitch",
 ]
@@ -92,8 +93,30 @@ def bag_lift(volume, rho_water, rho_gas, gravity):
     return (rho_water - rho_gas) * gravity * volume
 
 
+@jitable
+def restoring_surge(weight, buoyancy, theta):
+    """Surge component of weight and buoyancy in body axes (x forward), (B - W) sin(theta) (B2).
+
+    Parameters
+    ----------
+    weight : array-like
+        Total weight W [N].
+    buoyancy : array-like
+        Total buoyancy B (including bag lift) [N].
+    theta : array-like
+        Pitch angle, bow-up positive [rad].
+
+    Returns
+    -------
+    numpy.ndarray
+        Body-frame surge force, positive forward [N].
+    """
+    return (buoyancy - weight) * np.sin(theta)
+
+
+@jitable
 def restoring_heave(weight, buoyancy, theta):
-    """Heave component of weight and buoyancy in body axes (z down), (W - B) cos(theta).
+    """Heave component of weight and buoyancy in body axes (z down), (W - B) cos(theta) (B2).
 
     Same as [V18] eq. (4) with the sign of its upward z reversed (B3).
 
@@ -111,9 +134,10 @@ def restoring_heave(weight, buoyancy, theta):
     numpy.ndarray
         Body-frame heave force, positive down [N].
     """
-    return (np.asarray(weight) - np.asarray(buoyancy)) * np.cos(theta)
+    return (weight - buoyancy) * np.cos(theta)
 
 
+@jitable
 def restoring_pitch(moment_z, moment_x, theta):
     """Pitch moment of weights and buoyancies (B2, Fossen g(eta) moved to the right-hand side).
 
@@ -135,4 +159,4 @@ def restoring_pitch(moment_z, moment_x, theta):
     numpy.ndarray
         Pitch moment, bow-up positive [N m].
     """
-    return np.asarray(moment_z) * np.sin(theta) + np.asarray(moment_x) * np.cos(theta)
+    return moment_z * np.sin(theta) + moment_x * np.cos(theta)

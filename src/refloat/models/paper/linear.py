@@ -15,7 +15,7 @@ __all__ = ["linear_model"]
 
 
 def linear_model(p, design_depth=None):
-    """Linear design model of [V18] eq. (19)-(27) in [V18]'s frame.
+    """Linear design model of [V18] eq. (19)-(27) in [V18]'s frame (docs/PHYSICS.md C1).
 
     States ``x_s = [q, theta, w, z]`` (pitch rate and pitch bow-down positive, heave
     velocity up, height above the seabed), input ``u_c = V`` (gas volume in excess of

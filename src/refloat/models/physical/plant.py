@@ -93,14 +93,14 @@ from refloat.physics.bags import (
 from refloat.physics.drag import bag_drag, crossflow_drag, surge_drag
 from refloat.physics.environment import current_components, gauss_markov_step, relative_velocity
 from refloat.physics.gas import ambient_pressure, gas_density, gas_mass, polytropic_temperature
-from refloat.physics.hydrostatics import hull_buoyancy
+from refloat.physics.hydrostatics import hull_buoyancy, restoring_heave, restoring_pitch, restoring_surge
 from refloat.physics.random import STREAM_CURRENT, STREAM_SENSOR, counter_normal
 from refloat.physics.seabed import breakout_progress_rate, immediate_breakout, keel_contact_force, residual_suction
 from refloat.physics.sensors import ascent_rate_estimate, pressure_depth
 from refloat.physics.supply import generator_mass_flow, generator_mass_released, injector_mass_flow, reservoir_pressure
 from refloat.physics.valves import open_bag_valve_pressures, orifice_mass_flow, valve_opening_rate
 
-__all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift",
+__all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift", "hydrostatic_loads",
            "initial_state", "initial_workspace", "batch_state", "extrema_from_watch", "surfaced_part_name", "HULL",
            "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED"]
 
@@ -137,6 +137,8 @@ def _clip01(v):
 @jitable
 def bag_states(x, p, b, ws):
     """Bag-top depth, temperature, volume, pressure, gas density and column height of every bag (G2-G4c, G6).
+
+    The gas is at the water temperature (G3) unless the polytropic option (G6) is set.
 
     Written into the scratch rows of ``ws`` (:mod:`refloat.models.physical.state`).
 
@@ -178,7 +180,10 @@ def bag_states(x, p, b, ws):
 
 @jitable
 def gas_flows(t, x, u, p, b, ws):
-    """Injected, purged and relieved mass flow of every bag (A1-A4, V1-V7), after :func:`bag_states`.
+    """Injected, purged and relieved mass flow of every bag (C3, A1-A4, V1-V7), after :func:`bag_states`.
+
+    The controller's fill demand at local pressure becomes a mass-flow demand split over the bags
+    and limited by the injector, the aggregate limit (A4) and the gas left (module docstring).
 
     The flows go into the scratch rows of ``ws`` [kg/s].
 
@@ -247,17 +252,20 @@ def gas_flows(t, x, u, p, b, ws):
 
 
 @jitable
-def net_lift(x, p, b, ws):
-    """Net upward force on hull and bags B - W [N] (B1, eq. 3), and its moments about the body axes [N m].
+def hydrostatic_loads(x, p, b, ws):
+    """Buoyancy, weight and their moment sums of hull and bags (B1, eq. 3), after :func:`bag_states`.
 
-    After :func:`bag_states`. The bags' net forces act vertically at their attachments (B2).
+    The bags' net forces rho g V - m g (gas weight lumped at the bag, B1) act vertically at
+    their attachments (B2).
 
     Returns
     -------
-    lift : float
-        Hull buoyancy plus the bags' rho g V - m g, less the hull's weight [N].
+    buoyancy : float
+        Hull buoyancy plus the bags' rho g V - m g [N].
+    weight : float
+        The hull's weight m g [N].
     moment_x, moment_z : float
-        Sums of x F and z F over hull buoyancy, bags and weight [N m].
+        sum x_k B_k - sum x_i W_i and sum z_k B_k - sum z_i W_i [N m].
     """
     n_b = b.shape[0]
     g = p["gravity"]
@@ -272,12 +280,23 @@ def net_lift(x, p, b, ws):
         f += fj
         fx += fj * b[j]["x"]
         fz += fj * b[j]["z"]
-    return hull_b + f - weight, p["x_b"] * hull_b + fx - p["x_g"] * weight, p["z_b"] * hull_b + fz - p["z_g"] * weight
+    return hull_b + f, weight, p["x_b"] * hull_b + fx - p["x_g"] * weight, p["z_b"] * hull_b + fz - p["z_g"] * weight
+
+
+@jitable
+def net_lift(x, p, b, ws):
+    """Net upward force B - W on hull and bags [N] (B1, S1), after :func:`bag_states`."""
+    buoyancy, weight, _, _ = hydrostatic_loads(x, p, b, ws)
+    return buoyancy - weight
 
 
 @jitable
 def rhs(t, x, u, p, b, ws, dx):
-    """Time derivative of one run's state, dx/dt = f(t, x, u, params), written into ``dx``.
+    """Time derivative of one run's state, dx/dt = f(t, x, u, params), written into ``dx`` (R1, R2, S1).
+
+    The equations of motion (R1: rigid body, added mass, Coriolis and Munk terms, drag and
+    damping on the velocity relative to the current) and the kinematics (R2) of the free hull;
+    while the seabed holds it (S1) the hull does not move and the breakout progress builds.
 
     Parameters
     ----------
@@ -329,10 +348,11 @@ def rhs(t, x, u, p, b, ws, dx):
         spilled += spill
         relieved += relief
     # hydrostatics (B1, B2)
-    lift, mom_x, mom_z = net_lift(x, p, b, ws)
-    fx = lift * s
-    fz = -lift * c
-    mq = mom_z * s + mom_x * c
+    buoyancy, weight, mom_x, mom_z = hydrostatic_loads(x, p, b, ws)
+    lift = buoyancy - weight
+    fx = restoring_surge(weight, buoyancy, theta)
+    fz = restoring_heave(weight, buoyancy, theta)
+    mq = restoring_pitch(mom_z, mom_x, theta)
     for k in range(mass_index(0)):
         dx[k] = 0.0
     dx[breakout_index(n_b)] = 0.0
@@ -466,7 +486,7 @@ def update(t, x, p, b, ws, key, ev):
         p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
     x[VOLUME] = total
     x[MAX_FILL] = max(x[MAX_FILL], fill) if fill == fill else fill  # NaN propagates, as numpy.maximum
-    lift = net_lift(x, p, b, ws)[0]
+    lift = net_lift(x, p, b, ws)
     attached = x[ATTACHED] > 0.5
     uplift = max(lift, 0.0)
     breakout = attached and uplift > 0.0 and (x[XI] >= 1.0 or immediate_breakout(uplift, p["s_ref"], p["imm_factor"]))
