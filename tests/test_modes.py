@@ -1,6 +1,6 @@
 """The table of fields each mode reads (refloat.models.modes), checked against runs.
 
-Each check perturbs a field of the packaged 250 m scenario and runs it (numba backend,
+Each check perturbs a field of the packaged 250 m scenario and runs it (the compiled loop,
 full 2000 s: ~0.05 s a paper run, ~0.1 s a physical one). A field the table calls
 ignored must leave the run's states, signals and summary bit for bit unchanged; a field
 it calls read must change them for at least one of a few perturbations (up, down, by
@@ -48,15 +48,15 @@ NOT_BINDING = {
         "simulation.ascent_rate_limit_m_s", "simulation.pitch_limit_deg",
     },
 }
-#: Not perturbed: identity, engine choice (numba vs numpy agree by design), lists, grids
-#: that must divide each other, and the file of an external supervisor.
-_SKIP = {"name", "description", "mode", "uncertainty", "simulation.backend", "physical.bags", "physical.supply.charges",
+#: Not perturbed: identity, lists, grids that must divide each other, and the file of an
+#: external supervisor.
+_SKIP = {"name", "description", "mode", "uncertainty", "physical.bags", "physical.supply.charges",
          "controller.sample_time_s", "simulation.time_step_s", "controller.supervisor.fis_file",
          "physical.sensors.sample_time_s", "physical.current.update_interval_s", "site.gravity_m_s2"}
 
 
 def _scenario(mode, extra=None):
-    return load_scenario("velayudhan2018-250m", {"mode": mode, "simulation.backend": "numba", **(extra or {})})
+    return load_scenario("velayudhan2018-250m", {"mode": mode, **(extra or {})})
 
 
 def _fields():
