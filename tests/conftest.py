@@ -19,8 +19,8 @@ def short_scenario():
 # Every physical run goes through refloat.simulation.run_batch, which calls
 # refloat.models.physical.summary.physical_metrics once per batch; the autouse fixture wraps it so that each run's
 # balance (injected - in bags - purged - spilled - relieved - lost) is checked there,
-# whichever test started the run and whichever engine integrated it. Tests that drive
-# refloat.solvers.numpy_loop.integrate themselves call assert_gas_balance on their result.
+# whichever test started the run. Tests that drive refloat.solvers.closed_loop themselves
+# call assert_gas_balance on their result.
 # (Runs in worker processes of a Monte Carlo pool are checked by the worker-side tests
 # in-process only; a pool's children do not inherit the fixture.)
 
