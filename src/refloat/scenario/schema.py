@@ -42,6 +42,8 @@ __all__ = [
 
 #: Breakout factor k_p ranges by soil [-]: the table of refloat.physics.seabed (sources there).
 SOIL_BREAKOUT_FACTORS = SOILS
+#: The names a scenario may give ``seabed.soil``: the table's soils, or "custom" (breakout_factor as given).
+SoilName = Literal[tuple(SOILS) + ("custom",)]
 
 
 class _Section(BaseModel):
@@ -115,7 +117,7 @@ class Hydrodynamics(_Section):
 class Seabed(_Section):
     """Suction breakout (paper mode: eq. 9-12 with S5)."""
 
-    soil: Literal["coarse_sand", "fine_sand", "clay", "mud", "custom"] = Field("custom", description="Soil preset of k_p: eq. (10) sands and clay, or mud (very soft clay, k_p 1.0-1.5, NCEL R-591/R-755); 'custom' uses breakout_factor.")
+    soil: SoilName = Field("custom", description="Soil preset of k_p: eq. (10) sands and clay, or mud (very soft clay, k_p 1.0-1.5, NCEL R-591/R-755); 'custom' uses breakout_factor.")
     breakout_factor: float | None = Field(None, ge=0, le=2.0, description="k_p of eq. (9) [-]; omitted: mid-range of the soil preset, or [V18]'s 0.3 for 'custom'.")
     breakout_time_s: float = Field(100.0, ge=0, description="Time at which the suction lets go if the lift exceeds the wet weight [s].")
     breakout_time_origin: Literal["start", "load"] = Field("start", description="'start': t_b counted from t = 0 ([V18]); 'load': from when the lift first exceeds the wet weight.")
