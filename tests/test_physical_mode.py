@@ -355,7 +355,6 @@ def test_uncontrolled_baseline_is_unsafe():
     assert verdict(s, sc).startswith("UNSAFE")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("depth", [250, 300, 350])
 def test_physical_acceptance(depth):
     """The supervisor through the hardware: no broaching, < 0.6 m/s, < 15 deg, target reached and held."""
@@ -495,7 +494,6 @@ def test_paper_mode_pitch_runaway_ends_surfaced_at_the_bags():
     assert s["max_abs_pitch_deg"] > 15.0 and s["surfaced_time_s"] == pytest.approx(s["end_time_s"])
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("bags", [{"kind": "closed", "shape": "horizontal_cylinder", "diameter_m": 1.2,
                                    "length_m": 2.0},
                                   {"shape": "parachute", "diameter_m": 1.6, "length_m": 1.9}])
