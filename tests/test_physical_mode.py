@@ -661,3 +661,18 @@ def test_the_plant_called_from_python_gives_the_compiled_answer():
         rk4(k * 0.1, x, u, p, b, ws, 0.1, scratch)
         ph.update((k + 1) * 0.1, x, p, b, ws, np.uint64(0), ev)
     np.testing.assert_allclose(res.states[0, -1], x, rtol=1e-12, atol=1e-12)
+
+
+def test_run_batch_takes_a_python_controller_in_physical_mode():
+    """A controller object written in Python runs the physical plant through run_batch: a fill-only
+    command breaks the hull out, the summary carries the gas budget and the realised fill rate is
+    logged at local pressure (at most the command: the injector or the supply may limit it)."""
+    from refloat.simulation import run_batch
+
+    sc = _scenario(simulation={"duration_s": 60.0}, seabed={"breakout_time_s": 20.0})
+    res = run_batch(sc, [sc], _Hold(fill=0.3), seeds=[0])
+    s = res.summaries[0]
+    assert res.controller == "_Hold"
+    assert s["breakout_time_s"] is not None and s["gas_injected_kg"] > 100.0
+    fill = res.simulation.signals["fill_rate"][0]
+    assert fill.max() <= 0.3 * (1 + 1e-12) and fill.max() > 0.1
