@@ -134,3 +134,36 @@ def test_first_compile_is_announced_and_a_compiled_call_is_not(caplog):
         with closed_loop.announce_compile("a test", [fresh]):
             fresh(2.0)
         assert not caplog.records
+
+
+def test_another_lift_or_supervisor_form_does_not_recompile():
+    """Records have one dtype and the packed fuzzy system one type, so a new plant, a lookup
+    table instead of the exact supervisor, or another controller kind reuse the compiled loop."""
+    from refloat.control.supervisor import LIFT
+
+    loop = make_closed_loop(paper.PLANT, LIFT)
+    scenarios = [
+        load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 20.0}}),
+        load_scenario("velayudhan2018-350m", {"simulation": {"duration_s": 20.0}, "vessel": {"mass_kg": 9200.0}}),
+        load_scenario("velayudhan2018-250m", {"simulation": {"duration_s": 20.0},
+                                              "controller": {"supervisor": {"lookup_table_points": 33}}}),
+    ]
+    for sc in scenarios:
+        run_batch(sc, [sc])
+    run_batch(scenarios[0], [scenarios[0]], "pid")
+    assert len(loop.signatures) == 1
+
+
+@pytest.mark.slow
+def test_a_new_process_loads_the_loop_from_the_disk_cache(tmp_path):
+    """After one process has compiled the loop, another one runs without compiling (no notice)."""
+    import subprocess
+    import sys
+
+    script = ("from refloat.scenario.schema import load_scenario; from refloat.simulation import run_scenario; "
+              "run_scenario(load_scenario('velayudhan2018-250m', {'simulation': {'duration_s': 5.0}}))")
+    first = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    second = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert second.returncode == 0, second.stderr
+    assert "compiling the closed loop" not in second.stderr

@@ -371,6 +371,11 @@ class ClosedLoop:
         self._loop = _make_loop(plant, controller, segment, freeze) if controller is not None else None
         self._sense, self._advance = _make_plant_kernels(plant, segment, freeze)
 
+    @property
+    def signatures(self):
+        """The argument types the compiled loop has been compiled (or loaded from the cache) for."""
+        return list(self._loop.signatures) if self._loop is not None else []
+
     @staticmethod
     def _outputs(n_runs, n_states, n_steps, dt, out_every, n_sig, n_watch):
         n_out = n_steps // out_every + 1
