@@ -13,10 +13,17 @@ rather than an exception from inside a parallel region.
 
 from __future__ import annotations
 
+import logging
+import time
+from contextlib import contextmanager
+
 import numba
+from numba.core import event
 from numba.extending import register_jitable
 
-__all__ = ["jitable", "compiled", "prange"]
+__all__ = ["jitable", "compiled", "prange", "announce_compile"]
+
+logger = logging.getLogger(__name__)
 
 prange = numba.prange
 
@@ -47,3 +54,25 @@ def compiled(func=None, *, parallel=False, **options):
     if func is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(func)
+
+
+@contextmanager
+def announce_compile(dispatchers, notice, *args):
+    """Within the block, log ``notice % args`` as a warning when one of ``dispatchers`` starts
+    compiling (not when it is loaded from the disk cache), and the time it took as info."""
+    targets = {id(d) for d in dispatchers}
+    started = []
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            if id(ev.data["dispatcher"]) in targets and not started:
+                started.append(time.perf_counter())
+                logger.warning(notice, *args)
+
+        def on_end(self, ev):
+            pass
+
+    with event.install_listener("numba:compile", _Listener()):
+        yield
+    if started:
+        logger.info("compiled in %.1f s", time.perf_counter() - started[0])

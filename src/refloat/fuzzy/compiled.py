@@ -4,8 +4,8 @@ the (bi)linear lookup table, on arrays packed from a system once.
 :meth:`FuzzySystem.evaluate <refloat.fuzzy.FuzzySystem.evaluate>` and
 :meth:`LookupTable.evaluate <refloat.fuzzy.LookupTable.evaluate>` map :func:`evaluate_sample`
 over a batch with :func:`evaluate_batch`; the closed-loop engine calls :func:`evaluate_sample`
-itself, once per run and control step.  Every function but :func:`evaluate_batch` and
-:func:`strengths_batch` is marked :func:`refloat._jit.jitable`: plain Python for Python callers,
+itself, once per run and control step.  Every function but the two compiled batch entries
+(:func:`evaluate_batch`, :func:`strengths_batch`) is marked :func:`refloat._jit.jitable`: plain Python for Python callers,
 compiled into the compiled caller that uses it (so the engine's disk cache keeps working).
 
 Use from a compiled caller
@@ -61,12 +61,14 @@ without ``fastmath``; results agree with a sequential sum to rounding.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections import namedtuple
+from pathlib import Path
 
 import numpy as np
 
-from refloat._jit import compiled, jitable, prange
+from refloat._jit import announce_compile, compiled, jitable
 
 from .mf import (dsigmf, gauss2mf, gaussmf, gbellmf, linsmf, linzmf, pimf, psigmf, sigmf, smf, trapmf,
                  trimf, zmf, MF_CODES)
@@ -78,7 +80,7 @@ __all__ = [
     "Packed", "Workspace", "pack", "empty_pack", "mamdani_pack", "sugeno_pack", "lookup_pack", "windows",
     "workspace", "mf_value", "input_degrees", "rule_strengths", "aggregate", "defuzzify",
     "exact_pl_centroid", "lane_sum", "lane_dot", "mamdani_sample", "sugeno_sample", "lookup_sample",
-    "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch",
+    "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch", "run_batch", "COMPILE_NOTICE",
 ]
 
 # kinds of packed system
@@ -338,7 +340,7 @@ def lookup_pack(table, lo, hi) -> Packed:
 def workspace(pk):
     """Scratch arrays for one thread evaluating ``pk`` (allocates; call once per run)."""
     n_p = pk.y.shape[1]
-    return Workspace(np.zeros(max(pk.n_inputs, 1)), np.zeros(max(pk.n_outputs, 1)),
+    return Workspace(np.zeros(max(pk.n_inputs, 2)), np.zeros(max(pk.n_outputs, 1)),  # x: evaluate_pair
                      np.zeros((pk.mf_kind.shape[0], pk.mf_kind.shape[1])), np.zeros(max(pk.ant.shape[0], 1)),
                      np.zeros(max(pk.sets.shape[1], BLOCK)), np.zeros(max(pk.max_sets, 1)),
                      np.zeros(max(n_p, 1)), np.zeros(pk.max_sets + 2))
@@ -800,26 +802,52 @@ def evaluate_pair(pk, x0, x1, ws):
 
 # ---------------------------------------------------------------------------- batches
 
-_CHUNK = 256  # samples per task of the parallel batch: one workspace per task
+def _source_stamp():
+    """A hash of this package's sources and of ``_jit.py``.
+
+    numba's disk cache checks only the file of the compiled entry; the jitable functions it
+    calls (the membership functions in ``mf.py``, ...) would be used stale after an edit.  The
+    stamp is a closure value of the entries, which numba's cache key includes.
+    """
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted([*here.glob("*.py"), here.parent / "_jit.py"]):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return int.from_bytes(digest.digest()[:7], "little")
 
 
-@compiled(parallel=True)
-def evaluate_batch(pk, x, out):
-    """``out[i] = evaluate_sample(pk, x[i])`` for every row of ``x`` (shape (n, n_inputs)), in
-    parallel over chunks of samples; ``out`` has shape (n, n_outputs)."""
-    n = x.shape[0]
-    n_chunks = (n + _CHUNK - 1) // _CHUNK
-    for c in prange(n_chunks):
+def _make_batches(stamp):
+    def evaluate_batch(pk, x, out):
+        """``out[i] = evaluate_sample(pk, x[i])`` for every row of ``x`` (shape (n, n_inputs));
+        ``out`` has shape (n, n_outputs).  Serial: threads measured no faster on the shared
+        2-core machine, and waking them costs ~1 ms, more than a small batch."""
         ws = workspace(pk)
-        for i in range(c * _CHUNK, min(n, (c + 1) * _CHUNK)):
+        for i in range(x.shape[0]):
             evaluate_sample(pk, x[i], out[i], ws)
+        return stamp
+
+    def strengths_batch(pk, x, w):
+        """Weighted rule strengths ``w[i, r]`` of every row of ``x`` (Mamdani or Sugeno ``pk``)."""
+        ws = workspace(pk)
+        and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
+        for i in range(x.shape[0]):
+            input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], ws.mu)
+            rule_strengths(pk.ant, pk.conn, pk.weight, and_prod, or_probor, ws.mu, w[i])
+        return stamp
+
+    return compiled(evaluate_batch), compiled(strengths_batch)
 
 
-@compiled
-def strengths_batch(pk, x, w):
-    """Weighted rule strengths ``w[i, r]`` of every row of ``x`` (Mamdani or Sugeno ``pk``)."""
-    ws = workspace(pk)
-    and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
-    for i in range(x.shape[0]):
-        input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], ws.mu)
-        rule_strengths(pk.ant, pk.conn, pk.weight, and_prod, or_probor, ws.mu, w[i])
+evaluate_batch, strengths_batch = _make_batches(_source_stamp())
+
+COMPILE_NOTICE = "refloat: compiling the fuzzy inference (first use only; about 30 s, then cached on disk)"
+
+
+def run_batch(batch, pk, x, out):
+    """Call ``batch`` (:func:`evaluate_batch` or :func:`strengths_batch`), announcing a compile."""
+    if batch.signatures:  # compiled or loaded in this process already
+        batch(pk, x, out)
+        return
+    with announce_compile((batch,), COMPILE_NOTICE):
+        batch(pk, x, out)

@@ -72,7 +72,7 @@ class LookupTable:
             x = np.array(x, order="C")
         out = np.empty((x.shape[0], self.table.shape[-1]))
         if x.shape[0]:
-            compiled.evaluate_batch(self.pack(), x, out)
+            compiled.run_batch(compiled.evaluate_batch, self.pack(), x, out)
         return out
 
 

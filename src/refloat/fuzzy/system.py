@@ -414,7 +414,7 @@ class FuzzySystem:
         x = self._checked(x)
         out = np.empty((x.shape[0], self.n_outputs))
         if x.shape[0]:
-            compiled.evaluate_batch(self._packed["packed"], x, out)
+            compiled.run_batch(compiled.evaluate_batch, self._packed["packed"], x, out)
         return out
 
     def firing_strengths(self, x) -> np.ndarray:
@@ -428,5 +428,5 @@ class FuzzySystem:
         x = self._checked(x)
         w = np.empty((x.shape[0], len(self.rules)))
         if x.shape[0] and self.rules:
-            compiled.strengths_batch(self._packed["packed"], x, w)
+            compiled.run_batch(compiled.strengths_batch, self._packed["packed"], x, w)
         return w
