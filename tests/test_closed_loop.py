@@ -10,6 +10,7 @@ import numba
 import numpy as np
 import pytest
 
+from refloat._jit import announce_compile
 from refloat.control.supervisor import build_controller
 from refloat.models import paper
 from refloat.scenario.schema import load_scenario
@@ -125,13 +126,13 @@ def test_first_compile_is_announced_and_a_compiled_call_is_not(caplog):
     fresh = numba.njit(lambda x: x + 1.0)  # not cached: every session compiles it
     other = numba.njit(lambda x: x - 1.0)
 
-    with caplog.at_level(logging.WARNING, logger=closed_loop.__name__):
-        with closed_loop.announce_compile("a test", [fresh]):
+    with caplog.at_level(logging.WARNING, logger="refloat"):
+        with announce_compile([fresh], closed_loop.COMPILE_NOTICE, "a test"):
             other(1.0)  # another dispatcher's compile is not announced
             fresh(1.0)
         assert len(caplog.records) == 1 and "compiling the closed loop for a test" in caplog.records[0].message
         caplog.clear()
-        with closed_loop.announce_compile("a test", [fresh]):
+        with announce_compile([fresh], closed_loop.COMPILE_NOTICE, "a test"):
             fresh(2.0)
         assert not caplog.records
 

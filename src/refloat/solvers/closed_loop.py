@@ -72,29 +72,23 @@ whose state leaves that set is ended as ``diverged``, never carried on as garbag
 from __future__ import annotations
 
 import hashlib
-import logging
 import math
-import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba.core import event
 
-from refloat._jit import compiled, jitable, prange
+from refloat._jit import announce_compile, compiled, jitable, prange
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.models.protocol import Plant
 from refloat.solvers.rk4 import make_rk4
 from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
 
 __all__ = [
-    "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop", "announce_compile",
+    "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop",
     "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED", "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV",
     "TERMINATION_REASONS",
 ]
-
-logger = logging.getLogger(__name__)
 
 #: Terminal event codes, the indices of :data:`TERMINATION_REASONS` (0: the run goes on).
 CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED = range(5)
@@ -282,27 +276,6 @@ def _make_plant_kernels(plant, segment, freeze):
     return compiled(sense, parallel=True), compiled(advance, parallel=True)
 
 
-@contextmanager
-def announce_compile(name, dispatchers):
-    """Log a warning when one of ``dispatchers`` is compiled (not when loaded from the cache)."""
-    targets = {id(d) for d in dispatchers}
-    started = []
-
-    class _Listener(event.Listener):
-        def on_start(self, ev):
-            if id(ev.data["dispatcher"]) in targets and not started:
-                started.append(time.perf_counter())
-                logger.warning(COMPILE_NOTICE, name)
-
-        def on_end(self, ev):
-            pass
-
-    with event.install_listener("numba:compile", _Listener()):
-        yield
-    if started:
-        logger.info("compiled the closed loop for %s in %.1f s", name, time.perf_counter() - started[0])
-
-
 @dataclass
 class Batch:
     """A model's arrays for a batch of runs and what the loop needs to know of its layout.
@@ -426,7 +399,7 @@ class ClosedLoop:
                             len(batch.signal_names) + len(controller.signal_names), batch.n_watch)
         if progress is not None:
             progress(0.0)
-        with announce_compile(self.plant.name, [self._loop]):
+        with announce_compile([self._loop], COMPILE_NOTICE, self.plant.name):
             self._loop(batch.P, batch.B, batch.WS, batch.keys, controller.params, controller.state, controller.data,
                        batch.X, np.int64(n_steps), float(dt), np.int64(ctrl_every), np.int64(out_every),
                        np.int64(batch.n_finite), np.int64(controller.n_commands), np.int64(batch.n_measurements),
@@ -475,7 +448,7 @@ class ClosedLoop:
         every = max(1, (n_steps // ctrl_every) // 100)
         if progress is not None:
             progress(0.0)
-        with announce_compile(self.plant.name, [self._sense, self._advance]):
+        with announce_compile([self._sense, self._advance], COMPILE_NOTICE, self.plant.name):
             for j, k0 in enumerate(range(0, n_steps, ctrl_every)):
                 if not (out["end_step"] < 0).any():
                     break
