@@ -25,12 +25,12 @@ import os
 import numpy as np
 
 from refloat import fuzzy
-from refloat.fuzzy.compiled import empty_pack, evaluate_pair, workspace
 from refloat._jit import compiled, jitable
 from refloat.control.design import AUTHORITY_GAIN
 from refloat.control.pid import N_PID_STATE, PurgePID, pid_step
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.smc import SlidingModeController, default_poles, saturation, smc_volume
+from refloat.fuzzy.compiled import empty_pack, evaluate_pair, workspace
 from refloat.models.measurement import (
     C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
     MEASUREMENT_NAMES, N_COMMANDS,
@@ -42,6 +42,8 @@ __all__ = ["FuzzySupervisor", "LiftController", "build_controller", "CONTROLLER_
            "lift_workspace", "LIFT", "SIGNAL_NAMES", "load_supervisor_system", "supervisor_inputs"]
 
 CONTROLLER_TYPES = ("supervisor", "smc", "pid", "uncontrolled")
+#: The kinds as the record's ``kind`` codes (their index in CONTROLLER_TYPES).
+SUPERVISOR, SMC, PID, UNCONTROLLED = range(len(CONTROLLER_TYPES))
 #: The lift controller's logged signals: supervisor output [-], SMC volume demand [m^3], PID
 #: valve opening [-].
 SIGNAL_NAMES = ("fuzzy_u", "volume_demand", "valve_opening")
@@ -149,7 +151,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
     purge = 0.0
     opening = 0.0
     fuzzy_u = 0.0
-    if kind == 0:  # supervisor
+    if kind == SUPERVISOR:
         z_in, r_in = supervisor_inputs(depth - cp["target_depth"], -y[M_ASCENT_RATE], cp["z_scale"], cp["r_scale"],
                                        cp["r_sign"])
         if cs[_Z_LAST] == z_in and cs[_R_LAST] == r_in:  # same inputs as last sample: same output
@@ -165,13 +167,13 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         opening = _pid(cp, excess, purging, cs)
         fill = authority * gap_fill if fuzzy_u > 0 else 0.0
         purge = authority * opening if purging else 0.0
-    elif kind == 1:  # smc
+    elif kind == SMC:
         fill = gap_fill
-    elif kind == 2:  # pid
+    elif kind == PID:
         opening = _pid(cp, excess, not attached, cs)
         fill = cp["max_fill"] if attached else 0.0
         purge = 0.0 if attached else opening
-    else:  # uncontrolled
+    else:  # UNCONTROLLED
         fill = cp["max_fill"] if attached else 0.0
     u[C_FILL] = fill
     u[C_PURGE] = purge
