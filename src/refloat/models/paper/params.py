@@ -230,13 +230,9 @@ def records(params_list):
         Structured array of dtype :data:`RECORD`, shape (n_runs,).
     """
     out = np.zeros(len(params_list), dtype=RECORD)
-    for i, p in enumerate(params_list):
-        row = out[i]
-        for name in RECORD.names:
-            if name in _DERIVATIVE_FIELDS:
-                row[name] = getattr(p.derivatives, name)
-            else:
-                row[name] = getattr(p, name)
+    for name in RECORD.names:
+        source = (lambda p: p.derivatives) if name in _DERIVATIVE_FIELDS else (lambda p: p)
+        out[name] = np.array([getattr(source(p), name) for p in params_list])
     return out
 
 
