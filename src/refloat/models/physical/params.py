@@ -190,7 +190,7 @@ def batch_params(scenarios):
     Raises
     ------
     RefloatError
-        When the bag counts differ.
+        When the bag counts or the time steps differ.
     """
     records = [params_from_scenario(s) for s in scenarios]
     counts = {bags.shape[0] for _, bags in records}
@@ -199,6 +199,9 @@ def batch_params(scenarios):
                            "run them in separate batches")
     P = np.stack([run for run, _ in records])
     B = np.stack([bags for _, bags in records])
+    if np.ptp(P["time_step"]) > 0:  # the loop steps every run of a batch with one step
+        raise RefloatError("physical.time_step_s: the plants of one batch differ in their time step; "
+                           "give them one time step or run them in separate batches")
     return P, B
 
 
