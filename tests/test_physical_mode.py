@@ -676,3 +676,13 @@ def test_run_batch_takes_a_python_controller_in_physical_mode():
     assert s["breakout_time_s"] is not None and s["gas_injected_kg"] > 100.0
     fill = res.simulation.signals["fill_rate"][0]
     assert fill.max() <= 0.3 * (1 + 1e-12) and fill.max() > 0.1
+
+
+def test_more_charges_than_the_record_holds_are_refused_with_one_line():
+    charges = [{"mass_kg": 10.0, "burn_time_s": 5.0, "fire_time_s": 10.0 * k} for k in range(ph.MAX_CHARGES + 1)]
+    sc = _scenario(physical={"supply": {"charges": charges}})
+    with pytest.raises(RefloatError, match=r"^physical\.supply\.charges: 9 charges; at most 8") as exc:
+        ph.params_from_scenario(sc)
+    assert "\n" not in str(exc.value)
+    p, _ = _params(_scenario(physical={"supply": {"charges": charges[:3]}}))
+    assert p["n_charges"] == 3 and np.isinf(p["charge_fire"][3:]).all()
