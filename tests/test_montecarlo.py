@@ -414,7 +414,9 @@ def test_default_table_runs_in_both_modes(tmp_path):
 
 def test_default_chunks_are_small_and_do_not_change_the_results(tmp_path, monkeypatch):
     """The default chunk is DEFAULT_BATCH runs (a compiled chunk cannot be interrupted, so Ctrl-C
-    waits for it), and a physical-mode study in those chunks gives the one-chunk study's table."""
+    waits for it), and the chunking does not change the runs: a study in chunks of 2 gives the
+    table of one chunk of 5 (each run's trajectory is its own in any batch; numpy's reductions
+    over a batch's summaries may round the last bit differently with the batch's shape)."""
     import refloat.studies.runner as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
@@ -432,4 +434,9 @@ def test_default_chunks_are_small_and_do_not_change_the_results(tmp_path, monkey
     assert sorted(p.name for p in (tmp_path / "one" / "chunks").iterdir()) == ["chunk-0-5.parquet"]
     a, b = _runs(tmp_path / "one"), _runs(tmp_path / "small")
     assert a["physical.hull.drag_heave"].nunique() == 5
-    pd.testing.assert_frame_equal(a, b)  # the same runs, bit for bit
+    assert list(a.columns) == list(b.columns)
+    for col in a.columns:
+        if pd.api.types.is_float_dtype(a[col]):
+            np.testing.assert_allclose(b[col].to_numpy(), a[col].to_numpy(), rtol=1e-14, atol=0, err_msg=col)
+        else:
+            assert list(b[col]) == list(a[col]), col
