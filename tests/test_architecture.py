@@ -132,21 +132,44 @@ def import_graph():
     return graph
 
 
-def test_the_import_graph_is_read_correctly():
-    """The graph builder on known imports of the tree, so that an empty cycle list means something."""
+#: A small package that has every kind of import the rules distinguish: name -> (is a package, source).
+_PLANTED = {
+    "refloat": (True, "from refloat.b import B\n"),
+    "refloat.a": (True, "from refloat.a.x import X\n"),
+    "refloat.a.x": (False, "from . import _p\nX = Y = 1\ndef f():\n    from refloat.c import g\n"),
+    "refloat.a._p": (False, ""),
+    "refloat.b": (False, "import importlib\nB = 1\ndef h():\n    return importlib.import_module('refloat.c')\n"),
+    "refloat.c": (False, "from refloat.a.x import Y\ndef g():\n    pass\n"),
+    "refloat.d": (False, "from refloat.a import _p\nimport refloat.a.x as s\nclass K:\n"
+                         "    def __init__(self):\n        self._secret = s.X\n"),
+    "refloat.e": (False, "from refloat.d import K\ndef f(k):\n    a = K._hidden\n    return k._secret\n"),
+}
+
+
+@pytest.fixture
+def planted(monkeypatch):
+    """The rules' functions pointed at :data:`_PLANTED` instead of the source tree."""
+    import sys
+
+    here = sys.modules[__name__]
+    monkeypatch.setattr(here, "MODULES", {name: Path(name) for name in _PLANTED})
+    monkeypatch.setattr(here, "PACKAGES", {name for name, (package, _) in _PLANTED.items() if package})
+    monkeypatch.setattr(here, "TREES", {name: ast.parse(source) for name, (_, source) in _PLANTED.items()})
+
+
+def test_the_import_graph_is_read_correctly(planted):
+    """The graph builder on a planted package, so that an empty cycle list means something."""
     graph = import_graph()
-    # a module-level import, a function-level import and a package's re-export
-    assert graph.has_edge("refloat.result", "refloat.control.metrics")
-    assert graph.has_edge("refloat.apps.cli", "refloat.simulation")  # inside the run command
-    assert graph.has_edge("refloat.fuzzy", "refloat.fuzzy.system")  # fuzzy/__init__ re-exports
-    # importing a module of another package runs that package's __init__ first
-    assert graph.has_edge("refloat.apps.cli", "refloat.fuzzy")
-    # a dynamic import with a constant name is an edge
-    planted = ast.parse("import importlib\ndef f():\n    return importlib.import_module('refloat.simulation')\n")
-    assert sorted(n.names[0].name for n in _import_nodes(planted)) == ["importlib", "refloat.simulation"]
-    # a module's own package is no edge (it is being imported already)
-    assert not graph.has_edge("refloat.fuzzy.system", "refloat.fuzzy")
-    assert graph.has_edge("refloat.fuzzy.system", "refloat.fuzzy._kernels")  # from . import _kernels
+    assert graph.has_edge("refloat", "refloat.b")  # the root package's re-export
+    assert graph.has_edge("refloat.a", "refloat.a.x")  # a subpackage's re-export
+    assert graph.has_edge("refloat.a.x", "refloat.a._p")  # from . import _p: the module, not the package
+    assert graph.has_edge("refloat.a.x", "refloat.c")  # an import inside a function
+    assert graph.has_edge("refloat.b", "refloat.c")  # import_module with a constant name
+    assert graph.has_edge("refloat.c", "refloat.a")  # importing refloat.a.x runs refloat.a's __init__ first
+    assert not graph.has_edge("refloat.a.x", "refloat.a")  # ... but not for a module of refloat.a itself
+    assert not any(graph.has_edge(m, "refloat") for m in _PLANTED)  # nobody takes a name from the root
+    cycles = [set(c) for c in nx.strongly_connected_components(graph) if len(c) > 1]
+    assert cycles == [{"refloat.a", "refloat.a.x", "refloat.c"}]
 
 
 def test_no_import_cycle_counting_function_level_imports():
@@ -248,18 +271,12 @@ def _foreign_private_attributes():
     return found
 
 
-def test_the_private_name_scan_finds_a_planted_crossing(monkeypatch):
-    """The scan on a small planted module, so that an empty list means something."""
-    planted = ast.parse("from refloat.scenario.schema import _merge\nimport refloat.fuzzy.system as s\n"
-                        "def f(system):\n    from refloat.fuzzy import _kernels\n    a = s.FuzzySystem._compiled\n"
-                        "    return system._compiled\n")
-    monkeypatch.setitem(TREES, "refloat.apps.planted", planted)
-    found = [line for line in private_crossings() if line.startswith("refloat.apps.planted ")]
-    assert found == [
-        "refloat.apps.planted line 1: from refloat.scenario.schema import _merge",
-        "refloat.apps.planted line 4: imports the private module refloat.fuzzy._kernels",
-        "refloat.apps.planted line 5: uses refloat.fuzzy.system.FuzzySystem._compiled",
-        "refloat.apps.planted line 6: uses ._compiled of refloat.fuzzy.system",
+def test_the_private_name_scan_finds_a_planted_crossing(planted):
+    """The scan on the planted package, so that an empty list means something."""
+    assert private_crossings() == [
+        "refloat.d line 1: imports the private module refloat.a._p",  # a private module of another package
+        "refloat.e line 3: uses refloat.d.K._hidden",  # an imported class's private attribute
+        "refloat.e line 4: uses ._secret of refloat.d",  # an object's private attribute, set in refloat.d
     ]
 
 
