@@ -79,8 +79,8 @@ __all__ = [
     "BLOCK", "WINDOW_LEVELS",
     "Packed", "Workspace", "pack", "empty_pack", "mamdani_pack", "sugeno_pack", "lookup_pack", "windows",
     "workspace", "mf_value", "input_degrees", "rule_strengths", "aggregate", "defuzzify",
-    "exact_pl_centroid", "lane_sum", "lane_dot", "mamdani_sample", "sugeno_sample", "lookup_sample",
-    "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch", "run_batch", "COMPILE_NOTICE",
+    "exact_pl_centroid", "lane_sum", "lane_dot", "lane_moments", "mamdani_rows", "sugeno_rows", "lookup_rows",
+    "evaluate_rows", "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch", "run_batch", "COMPILE_NOTICE",
 ]
 
 # kinds of packed system
@@ -124,6 +124,7 @@ Packed = namedtuple("Packed", [
     "mf_count",        # (n_inputs,) int64: number of MFs of each input
     "ant",             # (R, n_inputs) int64: MATLAB antecedent indices (0 don't care, < 0 NOT)
     "conn",            # (R,) int64: 1 AND, 2 OR
+    "plain",           # 1: every rule is AND on positive antecedent indices (no NOT, don't care)
     "weight",          # (R,) float64: rule weights
     "y",               # (n_outputs, P) float64: output grid (P = n_points)
     "mid",             # (n_outputs,) float64: range midpoint (the no-fire value)
@@ -158,7 +159,7 @@ def _f(a):
 def _base(kind, n_inputs, n_outputs):
     """Every field with a neutral value of its fixed type."""
     return dict(
-        kind=int(kind), n_inputs=int(n_inputs), n_outputs=int(n_outputs), and_method=0, or_method=0,
+        kind=int(kind), n_inputs=int(n_inputs), n_outputs=int(n_outputs), and_method=0, or_method=0, plain=0,
         imp_method=0, agg_method=0, defuzz_method=0, integration=0, exact_pl=0, sets_le_one=1, max_sets=0,
         mf_kind=np.zeros((1, 1), np.int64), mf_par=np.zeros((1, 1, 4)), mf_count=np.zeros(1, np.int64),
         ant=np.zeros((0, 1), np.int64), conn=np.zeros(0, np.int64), weight=np.zeros(0),
@@ -202,7 +203,9 @@ def _inputs(inputs):
 def _rules(antecedents, connectives, weights, n_inputs):
     r = len(weights)
     ant = np.array(antecedents, dtype=np.int64).reshape(r, n_inputs)
-    return ant, _i(connectives).reshape(r), _f(weights).reshape(r)
+    conn = _i(connectives).reshape(r)
+    plain = int(n_inputs > 0 and bool(np.all(conn == 1)) and bool(np.all(ant > 0)))
+    return ant, conn, _f(weights).reshape(r), plain
 
 
 def windows(sets, levels=WINDOW_LEVELS, align=BLOCK):
@@ -261,7 +264,7 @@ def mamdani_pack(inputs, antecedents, connectives, weights, outputs, *, and_meth
     n_in, n_out = len(inputs), len(outputs)
     c = _base(MAMDANI, n_in, n_out)
     c["mf_kind"], c["mf_par"], c["mf_count"] = _inputs(inputs)
-    c["ant"], c["conn"], c["weight"] = _rules(antecedents, connectives, weights, n_in)
+    c["ant"], c["conn"], c["weight"], c["plain"] = _rules(antecedents, connectives, weights, n_in)
     p = int(outputs[0]["y"].size)
     p_pad = -(-p // BLOCK) * BLOCK
     c["y"] = np.array([o["y"] for o in outputs], dtype=np.float64).reshape(n_out, p)
@@ -303,7 +306,7 @@ def sugeno_pack(inputs, antecedents, connectives, weights, outputs, *, and_metho
     n_in, n_out = len(inputs), len(outputs)
     c = _base(SUGENO, n_in, n_out)
     c["mf_kind"], c["mf_par"], c["mf_count"] = _inputs(inputs)
-    c["ant"], c["conn"], c["weight"] = _rules(antecedents, connectives, weights, n_in)
+    c["ant"], c["conn"], c["weight"], c["plain"] = _rules(antecedents, connectives, weights, n_in)
     c["mid"] = _f([o["mid"] for o in outputs])
     coef, out_sets, out_live, live_rule, live_set = [], [0], [0], [], []
     for o in outputs:
@@ -390,14 +393,24 @@ def input_degrees(mf_kind, mf_par, mf_count, x, mu):
 
 
 @jitable(refcounted=False)
-def rule_strengths(ant, conn, weight, and_prod, or_probor, mu, w):
+def rule_strengths(ant, conn, weight, plain, and_prod, or_probor, mu, w):
     """Weighted firing strength ``w[r]`` of every rule [-]; returns their sum.
 
-    ``ant``, ``conn``, ``weight`` are the rule tables of :class:`Packed`; ``and_prod``
-    (``or_probor``) selects ``prod`` (``probor``) over ``min`` (``max``).
+    ``ant``, ``conn``, ``weight`` and ``plain`` are the rule tables and flag of :class:`Packed`;
+    ``and_prod`` (``or_probor``) selects ``prod`` (``probor``) over ``min`` (``max``).
     """
     n_in = ant.shape[1]
     total = 0.0
+    if plain == 1:  # AND rules on positive indices only: the same numbers without the branches
+        for r in range(ant.shape[0]):
+            s = mu[0, ant[r, 0] - 1]  # = 1 AND mu exactly, as below (degrees are <= 1)
+            for j in range(1, n_in):
+                g = mu[j, ant[r, j] - 1]
+                s = s * g if and_prod else min(s, g)
+            s *= weight[r]
+            w[r] = s
+            total += s
+        return total
     for r in range(ant.shape[0]):
         is_and = conn[r] == 1
         s = 1.0 if is_and else 0.0  # the connective's identity: exact for the first degree
@@ -533,6 +546,38 @@ def lane_dot(a, b, n):
 
 
 @jitable(refcounted=False)
+def lane_moments(a, b, n):
+    """``(sum(a[:n]), sum(a[:n] * b[:n]))`` in one pass, each exactly as :func:`lane_sum` and
+    :func:`lane_dot` compute it."""
+    r0 = r1 = r2 = r3 = r4 = r5 = r6 = r7 = 0.0
+    q0 = q1 = q2 = q3 = q4 = q5 = q6 = q7 = 0.0
+    stop = n - n % 8
+    for i in range(0, stop, 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        q0 += a[i] * b[i]
+        q1 += a[i + 1] * b[i + 1]
+        q2 += a[i + 2] * b[i + 2]
+        q3 += a[i + 3] * b[i + 3]
+        q4 += a[i + 4] * b[i + 4]
+        q5 += a[i + 5] * b[i + 5]
+        q6 += a[i + 6] * b[i + 6]
+        q7 += a[i + 7] * b[i + 7]
+    den = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    num = ((q0 + q1) + (q2 + q3)) + ((q4 + q5) + (q6 + q7))
+    for i in range(stop, n):
+        den += a[i]
+        num += a[i] * b[i]
+    return den, num
+
+
+@jitable(refcounted=False)
 def defuzzify(method, integration, mu, y, mid, cum):
     """Crisp value of the aggregated set ``mu[:P]`` on the grid ``y`` (shape (P,)) [output units].
 
@@ -549,6 +594,11 @@ def defuzzify(method, integration, mu, y, mid, cum):
       bisector solves for the point within its segment; som / lom as ``midpoint``.
     """
     n_p = y.shape[0]
+    if method == _CENTROID and integration != _TRAPEZOID:  # the common case, in one pass
+        total, moment = lane_moments(mu, y, n_p)
+        if not total > 0.0:
+            return mid
+        return moment / total
     if integration == _TRAPEZOID:
         total = 0.0
         for i in range(n_p - 1):
@@ -558,8 +608,6 @@ def defuzzify(method, integration, mu, y, mid, cum):
     if not total > 0.0:
         return mid
     if method == _CENTROID:
-        if integration != _TRAPEZOID:
-            return lane_dot(mu, y, n_p) / total
         moment = 0.0
         for i in range(n_p - 1):
             x1, x2, v1, v2 = y[i], y[i + 1], mu[i], mu[i + 1]
@@ -687,106 +735,145 @@ def exact_pl_centroid(sets, y, bw, mid, pts):
 
 
 @jitable(refcounted=False)
-def mamdani_sample(pk, x, out, ws):
-    """Outputs ``out[:n_outputs]`` of the Mamdani system ``pk`` at the inputs ``x``."""
-    # fields bound once: helpers take arrays, not the record (passing the record down costs
-    # reference counting per call)
-    mu, w, acc, bw = ws.mu, ws.w, ws.acc, ws.bw
-    input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x, mu)
-    total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.and_method == _PROD, pk.or_method == _OR_PROBOR, mu, w)
-    n_p = pk.y.shape[1]
-    imp_min = pk.imp_method == _MIN
-    sets, out_sets, out_live = pk.sets, pk.out_sets, pk.out_live
-    for k in range(pk.n_outputs):
-        if not total > 0.0:  # no rule fired
-            out[k] = pk.mid[k]
-            continue
-        s0, s1 = out_sets[k], out_sets[k + 1]
-        aggregate(imp_min, pk.agg_method, pk.sets_le_one, sets, pk.win_lo, pk.win_hi, pk.live_rule,
-                  pk.live_set, s0, s1, out_live[k], out_live[k + 1], w, acc, bw)
-        if pk.exact_pl == 1:
-            out[k] = exact_pl_centroid(sets[s0:s1], pk.y[k], bw, pk.mid[k], ws.pts)
-        else:
-            out[k] = defuzzify(pk.defuzz_method, pk.integration, acc[:n_p], pk.y[k], pk.mid[k], ws.cum)
+def _finite_row(x, n_in):
+    for j in range(n_in):
+        if math.isnan(x[j]):
+            return False
+    return True
 
 
 @jitable(refcounted=False)
-def sugeno_sample(pk, x, out, ws):
-    """Outputs of the Sugeno system ``pk``: ``wtaver`` ``sum(w z) / sum(w)`` or ``wtsum``
+def _nan_row(out, n_out):
+    for k in range(n_out):
+        out[k] = np.nan
+
+
+@jitable(refcounted=False)
+def mamdani_rows(pk, x, out, ws):
+    """``out[i, :n_outputs]``: the Mamdani system ``pk`` at the inputs ``x[i]``, for every row ``i``
+    (NaN for a row with a NaN input)."""
+    # fields bound once per call, helpers given arrays: the record is not passed down per sample
+    mu, w, acc, bw, cum, pts = ws.mu, ws.w, ws.acc, ws.bw, ws.cum, ws.pts
+    mf_kind, mf_par, mf_count = pk.mf_kind, pk.mf_par, pk.mf_count
+    ant, conn, weight, plain = pk.ant, pk.conn, pk.weight, pk.plain
+    and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
+    imp_min, agg, le_one = pk.imp_method == _MIN, pk.agg_method, pk.sets_le_one
+    sets, win_lo, win_hi, live_rule, live_set = pk.sets, pk.win_lo, pk.win_hi, pk.live_rule, pk.live_set
+    out_sets, out_live, y, mid = pk.out_sets, pk.out_live, pk.y, pk.mid
+    method, integration, exact_pl = pk.defuzz_method, pk.integration, pk.exact_pl
+    n_in, n_out, n_p = pk.n_inputs, pk.n_outputs, y.shape[1]
+    for i in range(x.shape[0]):
+        if not _finite_row(x[i], n_in):
+            _nan_row(out[i], n_out)
+            continue
+        input_degrees(mf_kind, mf_par, mf_count, x[i], mu)
+        total = rule_strengths(ant, conn, weight, plain, and_prod, or_probor, mu, w)
+        for k in range(n_out):
+            if not total > 0.0:  # no rule fired
+                out[i, k] = mid[k]
+                continue
+            s0, s1 = out_sets[k], out_sets[k + 1]
+            aggregate(imp_min, agg, le_one, sets, win_lo, win_hi, live_rule, live_set, s0, s1, out_live[k],
+                      out_live[k + 1], w, acc, bw)
+            if exact_pl == 1:
+                out[i, k] = exact_pl_centroid(sets[s0:s1], y[k], bw, mid[k], pts)
+            else:
+                out[i, k] = defuzzify(method, integration, acc[:n_p], y[k], mid[k], cum)
+
+
+@jitable(refcounted=False)
+def sugeno_rows(pk, x, out, ws):
+    """As :func:`mamdani_rows` for a Sugeno system: ``wtaver`` ``sum(w z) / sum(w)`` or ``wtsum``
     ``sum(w z)``, where the denominator sums the strengths of *all* rules (as fis.c)."""
     mu, w = ws.mu, ws.w
-    input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x, mu)
-    total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.and_method == _PROD, pk.or_method == _OR_PROBOR, mu, w)
-    n_in = pk.n_inputs
-    coef, live_rule, live_set, out_live = pk.coef, pk.live_rule, pk.live_set, pk.out_live
-    for k in range(pk.n_outputs):
-        if not total > 0.0:
-            out[k] = pk.mid[k]
+    and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
+    n_in, n_out = pk.n_inputs, pk.n_outputs
+    coef, live_rule, live_set, out_live, mid = pk.coef, pk.live_rule, pk.live_set, pk.out_live, pk.mid
+    for i in range(x.shape[0]):
+        if not _finite_row(x[i], n_in):
+            _nan_row(out[i], n_out)
             continue
-        num = 0.0
-        k_l = out_live[k]
-        while k_l < out_live[k + 1]:  # live entries are grouped by set
-            s = live_set[k_l]
-            strength = 0.0
-            while k_l < out_live[k + 1] and live_set[k_l] == s:
-                strength += w[live_rule[k_l]]
-                k_l += 1
-            level = 0.0
-            for j in range(n_in):
-                level += x[j] * coef[s, j]
-            num += strength * (level + coef[s, n_in])
-        out[k] = num if pk.defuzz_method == _WTSUM else num / total
+        input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], mu)
+        total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.plain, and_prod, or_probor, mu, w)
+        for k in range(n_out):
+            if not total > 0.0:
+                out[i, k] = mid[k]
+                continue
+            num = 0.0
+            k_l = out_live[k]
+            while k_l < out_live[k + 1]:  # live entries are grouped by set
+                s = live_set[k_l]
+                strength = 0.0
+                while k_l < out_live[k + 1] and live_set[k_l] == s:
+                    strength += w[live_rule[k_l]]
+                    k_l += 1
+                level = 0.0
+                for j in range(n_in):
+                    level += x[i, j] * coef[s, j]
+                num += strength * (level + coef[s, n_in])
+            out[i, k] = num if pk.defuzz_method == _WTSUM else num / total
 
 
 @jitable(refcounted=False)
-def lookup_sample(pk, x, out):
-    """Outputs of the lookup table ``pk`` at ``x``: (bi)linear interpolation, inputs clamped to the
-    table's edges."""
-    n0 = pk.lut.shape[0]
-    u0 = (x[0] - pk.lut_lo[0]) / (pk.lut_hi[0] - pk.lut_lo[0]) * (n0 - 1)
-    u0 = min(max(u0, 0.0), n0 - 1.0)
-    i0 = min(int(u0), n0 - 2)
-    f0 = u0 - i0
-    if pk.n_inputs == 1:
-        for k in range(pk.n_outputs):
-            a = pk.lut[i0, 0, k]
-            out[k] = a + f0 * (pk.lut[i0 + 1, 0, k] - a)
-        return
-    n1 = pk.lut.shape[1]
-    # (bottom - top) as the closed loop has always interpolated: bit for bit its former numbers
-    u1 = (x[1] - pk.lut_lo[1]) / (pk.lut_hi[1] - pk.lut_lo[1]) * (n1 - 1)
-    u1 = min(max(u1, 0.0), n1 - 1.0)
-    i1 = min(int(u1), n1 - 2)
-    f1 = u1 - i1
-    for k in range(pk.n_outputs):
-        c00, c01 = pk.lut[i0, i1, k], pk.lut[i0, i1 + 1, k]
-        c10, c11 = pk.lut[i0 + 1, i1, k], pk.lut[i0 + 1, i1 + 1, k]
-        top = c00 + f1 * (c01 - c00)
-        bottom = c10 + f1 * (c11 - c10)
-        out[k] = top + f0 * (bottom - top)
+def lookup_rows(pk, x, out):
+    """As :func:`mamdani_rows` for a lookup table: (bi)linear interpolation, inputs clamped to
+    the table's edges."""
+    lut, lo, hi, n_out = pk.lut, pk.lut_lo, pk.lut_hi, pk.n_outputs
+    n0, n1 = lut.shape[0], lut.shape[1]
+    for i in range(x.shape[0]):
+        if not _finite_row(x[i], pk.n_inputs):
+            _nan_row(out[i], n_out)
+            continue
+        u0 = (x[i, 0] - lo[0]) / (hi[0] - lo[0]) * (n0 - 1)
+        u0 = min(max(u0, 0.0), n0 - 1.0)
+        i0 = min(int(u0), n0 - 2)
+        f0 = u0 - i0
+        if pk.n_inputs == 1:
+            for k in range(n_out):
+                a = lut[i0, 0, k]
+                out[i, k] = a + f0 * (lut[i0 + 1, 0, k] - a)
+            continue
+        # (bottom - top) as the closed loop has always interpolated: bit for bit its former numbers
+        u1 = (x[i, 1] - lo[1]) / (hi[1] - lo[1]) * (n1 - 1)
+        u1 = min(max(u1, 0.0), n1 - 1.0)
+        i1 = min(int(u1), n1 - 2)
+        f1 = u1 - i1
+        for k in range(n_out):
+            c00, c01 = lut[i0, i1, k], lut[i0, i1 + 1, k]
+            c10, c11 = lut[i0 + 1, i1, k], lut[i0 + 1, i1 + 1, k]
+            top = c00 + f1 * (c01 - c00)
+            bottom = c10 + f1 * (c11 - c10)
+            out[i, k] = top + f0 * (bottom - top)
+
+
+@jitable(refcounted=False)
+def evaluate_rows(pk, x, out, ws):
+    """``out[i, :n_outputs]`` of the packed system at ``x[i, :n_inputs]`` for every row ``i``.
+
+    Dispatches on ``pk.kind`` (MAMDANI, SUGENO, LOOKUP; NONE writes NaN), allocates nothing,
+    and writes NaN for every output of a row with a NaN input.  ``ws`` is a :func:`workspace`
+    for ``pk`` (unused by a lookup table).
+    """
+    if pk.kind == MAMDANI:
+        mamdani_rows(pk, x, out, ws)
+    elif pk.kind == LOOKUP:
+        lookup_rows(pk, x, out)
+    elif pk.kind == SUGENO:
+        sugeno_rows(pk, x, out, ws)
+    else:
+        for i in range(x.shape[0]):
+            _nan_row(out[i], pk.n_outputs)
 
 
 @jitable(refcounted=False)
 def evaluate_sample(pk, x, out, ws):
     """Outputs ``out[:pk.n_outputs]`` of the packed system at the inputs ``x[:pk.n_inputs]``.
 
-    The one entry for a compiled caller: dispatches on ``pk.kind`` (MAMDANI, SUGENO, LOOKUP;
-    NONE writes NaN), allocates nothing, and writes NaN for every output if an input is NaN.
-    ``ws`` is a :func:`workspace` for ``pk`` (unused by a lookup table).
+    The entry for a compiled caller, once per run and step: :func:`evaluate_rows` on one row.
+    ``x`` and ``out`` are C-contiguous float64 1-D arrays (such as ``ws.x``, ``ws.out``, or a row
+    of a C-contiguous 2-D array).
     """
-    bad = pk.kind == NONE
-    for j in range(pk.n_inputs):
-        bad = bad or math.isnan(x[j])
-    if bad:
-        for k in range(pk.n_outputs):
-            out[k] = np.nan
-        return
-    if pk.kind == MAMDANI:
-        mamdani_sample(pk, x, out, ws)
-    elif pk.kind == LOOKUP:
-        lookup_sample(pk, x, out)
-    else:
-        sugeno_sample(pk, x, out, ws)
+    evaluate_rows(pk, x.reshape((1, x.shape[0])), out.reshape((1, out.shape[0])), ws)
 
 
 @jitable(refcounted=False)
@@ -819,12 +906,10 @@ def _source_stamp():
 
 def _make_batches(stamp):
     def evaluate_batch(pk, x, out):
-        """``out[i] = evaluate_sample(pk, x[i])`` for every row of ``x`` (shape (n, n_inputs));
-        ``out`` has shape (n, n_outputs).  Serial: threads measured no faster on the shared
+        """:func:`evaluate_rows` over every row of ``x`` (shape (n, n_inputs)) into ``out`` (shape
+        (n, n_outputs)).  Serial: threads measured no faster on the shared
         2-core machine, and waking them costs ~1 ms, more than a small batch."""
-        ws = workspace(pk)
-        for i in range(x.shape[0]):
-            evaluate_sample(pk, x[i], out[i], ws)
+        evaluate_rows(pk, x, out, workspace(pk))
         return stamp
 
     def strengths_batch(pk, x, w):
@@ -833,7 +918,7 @@ def _make_batches(stamp):
         and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
         for i in range(x.shape[0]):
             input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], ws.mu)
-            rule_strengths(pk.ant, pk.conn, pk.weight, and_prod, or_probor, ws.mu, w[i])
+            rule_strengths(pk.ant, pk.conn, pk.weight, pk.plain, and_prod, or_probor, ws.mu, w[i])
         return stamp
 
     return compiled(evaluate_batch), compiled(strengths_batch)
