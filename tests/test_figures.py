@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from refloat.apps.compare import compare  # noqa: E402
-from refloat.scenario.schema import load_scenario  # noqa: E402
+from refloat.scenario import load_scenario  # noqa: E402
 
 DURATION = 300.0  # the uncontrolled pontoon surfaces at ~120 s, the controlled ones are still rising
 
@@ -23,7 +23,11 @@ def drawn(monkeypatch):
     real = matplotlib.figure.Figure.savefig
 
     def savefig(self, fname, *args, **kwargs):
-        figures[str(getattr(fname, "name", fname)).rsplit("/", 1)[-1]] = self
+        name = str(getattr(fname, "name", fname)).rsplit("/", 1)[-1]
+        if name.startswith("."):  # refloat._io's temporary file ".<stem>.<random><suffix>", renamed to <stem><suffix>
+            parts = name[1:].split(".")
+            name = ".".join(parts[:-2]) + "." + parts[-1]
+        figures[name] = self
         return real(self, fname, *args, **kwargs)
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
@@ -85,13 +89,14 @@ def test_a_single_run_without_spikes_keeps_a_linear_flow_axis(tmp_path, drawn, p
     from refloat.plotting.figures import paper_figures
     from refloat.simulation import run_scenario
 
-    (tmp_path / "f").mkdir()
-    paper_figures([run_scenario(paper_scenario, "supervisor")], tmp_path / "f")
-    assert drawn["fig13_net_flow.png"].axes[0].get_yscale() == "linear"
+    figs = paper_figures([run_scenario(paper_scenario, "supervisor")])
+    assert list(figs) == ["fig09_height", "fig10_ascent_rate", "fig11_pitch", "fig12_pitch_rate", "fig13_net_flow"]
+    assert not drawn and not list(tmp_path.iterdir())  # figures are returned, never saved by the plotting layer
+    assert figs["fig13_net_flow"].axes[0].get_yscale() == "linear"
     # the figures say how their series are sampled against the summary's peaks
-    for name in ("fig09_height.png", "fig11_pitch.png", "fig12_pitch_rate.png"):
-        assert drawn[name].axes[0].get_title().endswith("\ndrawn every 1 s; summary peaks at every 0.1 s step"), name
-    assert not [ln for ln in drawn["fig09_height.png"].axes[0].get_lines() if ln.get_gid() == "end-marker"]
+    for name in ("fig09_height", "fig11_pitch", "fig12_pitch_rate"):
+        assert figs[name].axes[0].get_title().endswith("\ndrawn every 1 s; summary peaks at every 0.1 s step"), name
+    assert not [ln for ln in figs["fig09_height"].axes[0].get_lines() if ln.get_gid() == "end-marker"]
 
 
 def _renderer(fig):
@@ -141,3 +146,19 @@ def test_fig05_and_fig07_labels_stay_inside(tmp_path, drawn, paper_scenario):
         for t in names:
             ext = t.get_window_extent(renderer)
             assert ax.bbox.x0 - 0.5 <= ext.x0 and ext.x1 <= ax.bbox.x1 + 0.5, t.get_text()
+
+
+def test_fis_surface_command_saves_the_figure(tmp_path, drawn):
+    from click.testing import CliRunner
+
+    from refloat.apps.cli import main
+    from refloat.fuzzy import paper_supervisor, write_fis
+
+    src = tmp_path / "sup.fis"
+    write_fis(paper_supervisor(), src)
+    out = tmp_path / "surface.png"
+    res = CliRunner().invoke(main, ["fis", "surface", str(src), "--out", str(out), "--inputs", "1", "0"])
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not list(tmp_path.glob(".*"))  # renamed into place
+    ax = drawn["surface.png"].axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("w", "ze")  # the inputs in the order asked for

@@ -19,7 +19,9 @@ from click.testing import CliRunner
 
 from refloat.models import modes
 from refloat.apps.cli import main
-from refloat.scenario.schema import Scenario, _merge, load_scenario
+from refloat.errors import ScenarioError
+from refloat.scenario import Scenario, load_scenario
+from refloat.scenario.paths import walk_fields
 
 pytest.importorskip("numba")
 
@@ -54,14 +56,11 @@ _SKIP = {"name", "description", "mode", "uncertainty", "physical.bags", "physica
 
 
 def _scenario(mode, extra=None):
-    overrides = {"mode": mode}
-    return load_scenario("velayudhan2018-250m", _merge(overrides, extra or {}))
+    return load_scenario("velayudhan2018-250m", {"mode": mode, **(extra or {})})
 
 
 def _fields():
-    from refloat.scenario.uncertainty import _walk
-
-    return {path: field for path, field in _walk(Scenario) if path not in _SKIP}
+    return {path: field for path, field in walk_fields(Scenario) if path not in _SKIP}
 
 
 def _get(data, path):
@@ -86,15 +85,9 @@ def _variants(base, path, field):
 
 
 def _with(base, path, value):
-    data = base.model_dump()
-    node = data
-    keys = path.split(".")
-    for key in keys[:-1]:
-        node = node[key]
-    node[keys[-1]] = value
     try:
-        return Scenario.model_validate(data)
-    except ValueError:
+        return base.with_values({path: value})
+    except ScenarioError:
         return None  # a perturbation that breaks a rule is not a run
 
 
@@ -192,6 +185,17 @@ def test_conditional_entries_follow_the_scenario():
     assert modes.used_in("actuators.max_purge_rate_m3_s", paper) == ["paper"]
 
 
+def test_never_read_reason_is_the_part_of_the_table_no_scenario_decides():
+    for mode in modes.MODES:
+        sc = _scenario(mode)
+        for entry, why in modes.NEVER_READ[mode].items():
+            path = entry + "hull.drag_heave" if entry.endswith(".") else entry
+            assert modes.never_read_reason(path, mode) == modes.ignored_reason(path, sc) == why, (mode, path)
+        assert modes.never_read_reason("vessel.mass_kg", mode) is None
+    # a conditional entry needs the scenario: the explicit-bags switch is not 'never'
+    assert modes.never_read_reason("bags.count", "physical") is None
+
+
 # --- where the table is used -----------------------------------------------------------------------
 
 
@@ -267,7 +271,7 @@ def test_a_soil_preset_is_not_reported_as_ignored_by_a_run():
     from pathlib import Path
 
     from refloat.models.modes import ignored_settings
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     lift = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
     sc = load_scenario(lift, {"mode": "paper"})

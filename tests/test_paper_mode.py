@@ -7,7 +7,7 @@ import pytest
 
 from refloat.models import paper
 from refloat.physics.gas import ambient_pressure
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 from refloat.simulation import paper_batch, run_scenario
 from refloat.solvers.closed_loop import make_closed_loop
 

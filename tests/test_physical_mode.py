@@ -17,7 +17,7 @@ from refloat.models.physical import state as st
 from refloat.models.physical.plant import bag_states
 from refloat.physics.gas import ambient_pressure, gas_mass
 from refloat.physics.valves import orifice_mass_flow
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 from refloat.control.plancheck import PlanError, check_plan
 from refloat.solvers.closed_loop import Batch, make_closed_loop
 
@@ -28,10 +28,7 @@ RHO, G = 1025.0, 9.81
 
 
 def _scenario(depth=250, **over):
-    base = {"mode": "physical"}
-    from refloat.scenario.schema import _merge
-
-    return load_scenario(f"velayudhan2018-{depth}m", _merge(base, over))
+    return load_scenario(f"velayudhan2018-{depth}m", {"mode": "physical", **over})
 
 
 def _params(sc):
@@ -548,9 +545,7 @@ EXAMPLE = __import__("pathlib").Path(__file__).parents[1] / "examples" / "lifts"
 def test_mud_preset_is_the_one_soil_table():
     """seabed.soil = "mud" resolves k_p to the midpoint of the single table (1.0-1.5 -> 1.25)."""
     from refloat.physics.seabed import SOILS, soil_kp
-    from refloat.scenario.schema import SOIL_BREAKOUT_FACTORS
-
-    assert SOIL_BREAKOUT_FACTORS is SOILS and SOILS["mud"] == (1.0, 1.5)
+    assert SOILS["mud"] == (1.0, 1.5)
     sc = load_scenario(EXAMPLE, {"seabed": {"soil": "mud"}})
     assert sc.seabed.breakout_factor == pytest.approx(1.25, rel=1e-15) == soil_kp("mud")
     assert sc.required_lift_force_n == pytest.approx(2.25 * sc.wet_weight_n, rel=1e-12)
