@@ -13,7 +13,7 @@ import pytest
 from refloat._jit import announce_compile
 from refloat.control.supervisor import build_controller
 from refloat.models import paper
-from refloat.scenario.schema import load_scenario
+from refloat.scenario.io import load_scenario
 from refloat.simulation import paper_batch, run_batch
 from refloat.solvers import closed_loop
 from refloat.solvers.closed_loop import make_closed_loop
@@ -161,7 +161,7 @@ def test_a_new_process_loads_the_loop_from_the_disk_cache(tmp_path):
     import subprocess
     import sys
 
-    script = ("from refloat.scenario.schema import load_scenario; from refloat.simulation import run_scenario; "
+    script = ("from refloat.scenario.io import load_scenario; from refloat.simulation import run_scenario; "
               "run_scenario(load_scenario('velayudhan2018-250m', {'simulation': {'duration_s': 5.0}}))")
     first = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr
