@@ -10,7 +10,7 @@ Usage::
   and the purge-rate limit stand in for them; the script prints the paths it used).
 * ``--mode`` defaults to ``physical`` when the engine supports it, else ``paper``
   (printed).
-* The study runs through :func:`refloat.studies.montecarlo.run_study` exactly as
+* The study runs through :func:`refloat.studies.runner.run_study` exactly as
   ``refloat montecarlo`` does (chunking, chunk files, tables, risk.json; figures off),
   so the time includes all of that.
 * "Looping single runs" is ``run_batch(design, [plant_i], seeds=[seed_i])`` for
@@ -46,7 +46,7 @@ KEEP = {
 def _physical_available():
     from refloat.errors import RefloatError
     from refloat.simulation import run_batch
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     try:
         sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 1.0}})
@@ -59,7 +59,7 @@ def _physical_available():
 def _scenario(mode, duration, backend=None, lut=0):
     import tomllib
 
-    from refloat.scenario.schema import _parse, packaged_text
+    from refloat.scenario import Scenario, packaged_text
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["mode"] = mode
@@ -71,7 +71,7 @@ def _scenario(mode, duration, backend=None, lut=0):
         data["controller"].setdefault("supervisor", {})["lookup_table_points"] = lut
     table = data.get("uncertainty", {})
     data["uncertainty"] = {k: v for k, v in table.items() if k in KEEP[mode]}
-    return _parse(data, "velayudhan2018-250m")
+    return Scenario.from_dict(data, "velayudhan2018-250m")
 
 
 def main(argv=None):
@@ -91,9 +91,10 @@ def main(argv=None):
     parser.add_argument("--lookup-table", type=int, default=0, help="supervisor lookup table points (0 = exact)")
     args = parser.parse_args(argv)
 
-    from refloat.studies.montecarlo import montecarlo_plan, run_seeds, run_study
+    from refloat.studies.plan import montecarlo_plan, run_seeds
+    from refloat.studies.runner import run_study
     from refloat.simulation import run_batch
-    from refloat.scenario.uncertainty import apply_values, sample_values
+    from refloat.studies.sampling import run_plant, sample_values
 
     mode = args.mode or ("physical" if _physical_available() else "paper")
     if args.mode is None and mode == "paper":
@@ -108,7 +109,7 @@ def main(argv=None):
     values = sample_values(sc.uncertainty, seeds)
     single = []
     for j in range(args.single + 1):  # run 0 is a warm-up (imports, numba compilation), not timed
-        plant = apply_values(sc, {p: v[j] for p, v in values.items()}, run=j)
+        plant = run_plant(sc, {p: v[j] for p, v in values.items()}, run=j)
         t0 = time.perf_counter()
         run_batch(sc, [plant], seeds=[seeds[j]])
         if j:
@@ -118,9 +119,9 @@ def main(argv=None):
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        result = run_study(plan, os.path.join(tmp, "study"), batch_size=args.batch_size, workers=args.workers, figures=False)
+        result = run_study(plan, out_dir=os.path.join(tmp, "study"), batch_size=args.batch_size, workers=args.workers, figures=False)
         study_s = time.perf_counter() - t0
-    assert result["n_runs"] == args.runs and result["computed"] == args.runs
+    assert result.n_runs == args.runs and result.computed == args.runs
     rate = args.runs / study_s
     doc = {
         "mode": mode, "backend": sc.simulation.backend, "numba_num_threads": os.environ.get("NUMBA_NUM_THREADS"), "runs": args.runs, "workers": args.workers, "batch_size": args.batch_size,

@@ -11,7 +11,7 @@ at the seabed, and 2 x the breakout gas mass on board. Every outcome is one of
 * ``UNSAFE``   - anything else (the defect this survey looks for).
 
 Usage: ``python scripts/lift_survey.py --lifts 40 --seed 1 [--mode both] [--out survey.md]``.
-The numba backend is used (``pip install '.[fast]'``); a lift costs ~0.1-0.5 s per mode.
+Runs go through the compiled closed loop; a lift costs ~0.1-0.5 s per mode.
 """
 
 from __future__ import annotations
@@ -27,11 +27,12 @@ import numpy as np
 import tomli_w
 
 from refloat.errors import RefloatError
-from refloat.scenario.schema import load_scenario
+from refloat.scenario import load_scenario
 
 STEEL = 7850.0  # [kg/m^3]
 RHO, G = 1025.0, 9.81
-SOILS = ("coarse_sand", "fine_sand", "clay")
+#: The soils drawn from: the [V18] eq. (10) presets of the one soil table, refloat.physics.seabed.SOILS (not mud).
+SURVEYED_SOILS = ("coarse_sand", "fine_sand", "clay")
 
 
 def random_lift(rng, index):
@@ -46,7 +47,7 @@ def random_lift(rng, index):
     displacement = mass / STEEL
     inertia = mass * (length**2 + height**2) / 12.0 * rng.uniform(0.7, 1.0)  # solid box .. hull shell
     depth = float(np.exp(rng.uniform(math.log(30.0), math.log(600.0))))
-    soil = str(rng.choice(SOILS))
+    soil = str(rng.choice(SURVEYED_SOILS))
     n_bags = int(rng.integers(2, 25))
     return {
         "name": f"survey-{index:03d}",
@@ -78,7 +79,7 @@ def size_lift(doc):
     fill_time = 100.0  # the pontoon's rule of thumb: the breakout gas in ~100 s
     doc["actuators"] = {"max_fill_rate_m3_s": round(v_need / fill_time, 4)}
     trip = depth - doc["site"]["target_depth_m"]
-    doc["simulation"] = {"duration_s": float(math.ceil(600.0 + 4.0 * trip / 0.6)), "backend": "numba"}
+    doc["simulation"] = {"duration_s": float(math.ceil(600.0 + 4.0 * trip / 0.6))}
     return doc
 
 

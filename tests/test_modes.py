@@ -1,6 +1,6 @@
 """The table of fields each mode reads (refloat.models.modes), checked against runs.
 
-Each check perturbs a field of the packaged 250 m scenario and runs it (numba backend,
+Each check perturbs a field of the packaged 250 m scenario and runs it (the compiled loop,
 full 2000 s: ~0.05 s a paper run, ~0.1 s a physical one). A field the table calls
 ignored must leave the run's states, signals and summary bit for bit unchanged; a field
 it calls read must change them for at least one of a few perturbations (up, down, by
@@ -19,7 +19,9 @@ from click.testing import CliRunner
 
 from refloat.models import modes
 from refloat.apps.cli import main
-from refloat.scenario.schema import Scenario, _merge, load_scenario
+from refloat.errors import ScenarioError
+from refloat.scenario import Scenario, load_scenario
+from refloat.scenario.paths import walk_fields
 
 pytest.importorskip("numba")
 
@@ -46,22 +48,19 @@ NOT_BINDING = {
         "simulation.ascent_rate_limit_m_s", "simulation.pitch_limit_deg",
     },
 }
-#: Not perturbed: identity, engine choice (numba vs numpy agree by design), lists, grids
-#: that must divide each other, and the file of an external supervisor.
-_SKIP = {"name", "description", "mode", "uncertainty", "simulation.backend", "physical.bags", "physical.supply.charges",
+#: Not perturbed: identity, lists, grids that must divide each other, and the file of an
+#: external supervisor.
+_SKIP = {"name", "description", "mode", "uncertainty", "physical.bags", "physical.supply.charges",
          "controller.sample_time_s", "simulation.time_step_s", "controller.supervisor.fis_file",
          "physical.sensors.sample_time_s", "physical.current.update_interval_s", "site.gravity_m_s2"}
 
 
 def _scenario(mode, extra=None):
-    overrides = {"mode": mode, "simulation": {"backend": "numba"}}
-    return load_scenario("velayudhan2018-250m", _merge(overrides, extra or {}))
+    return load_scenario("velayudhan2018-250m", {"mode": mode, **(extra or {})})
 
 
 def _fields():
-    from refloat.scenario.uncertainty import _walk
-
-    return {path: field for path, field in _walk(Scenario) if path not in _SKIP}
+    return {path: field for path, field in walk_fields(Scenario) if path not in _SKIP}
 
 
 def _get(data, path):
@@ -86,15 +85,9 @@ def _variants(base, path, field):
 
 
 def _with(base, path, value):
-    data = base.model_dump()
-    node = data
-    keys = path.split(".")
-    for key in keys[:-1]:
-        node = node[key]
-    node[keys[-1]] = value
     try:
-        return Scenario.model_validate(data)
-    except ValueError:
+        return base.with_values({path: value})
+    except ScenarioError:
         return None  # a perturbation that breaks a rule is not a run
 
 
@@ -192,6 +185,17 @@ def test_conditional_entries_follow_the_scenario():
     assert modes.used_in("actuators.max_purge_rate_m3_s", paper) == ["paper"]
 
 
+def test_never_read_reason_is_the_part_of_the_table_no_scenario_decides():
+    for mode in modes.MODES:
+        sc = _scenario(mode)
+        for entry, why in modes.NEVER_READ[mode].items():
+            path = entry + "hull.drag_heave" if entry.endswith(".") else entry
+            assert modes.never_read_reason(path, mode) == modes.ignored_reason(path, sc) == why, (mode, path)
+        assert modes.never_read_reason("vessel.mass_kg", mode) is None
+    # a conditional entry needs the scenario: the explicit-bags switch is not 'never'
+    assert modes.never_read_reason("bags.count", "physical") is None
+
+
 # --- where the table is used -----------------------------------------------------------------------
 
 
@@ -219,7 +223,7 @@ def test_montecarlo_leaves_out_ignored_inputs_with_one_warning(tmp_path):
     import json
 
     out = tmp_path / "mc"
-    res = CliRunner().invoke(main, ["montecarlo", "velayudhan2018-250m", "--runs", "3", "--backend", "numba", "--no-figures",
+    res = CliRunner().invoke(main, ["montecarlo", "velayudhan2018-250m", "--runs", "3", "--no-figures",
                                     "--out", str(out)])
     assert res.exit_code == 0, res.output
     warning = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
@@ -239,7 +243,7 @@ def test_montecarlo_leaves_out_ignored_inputs_with_one_warning(tmp_path):
 def test_nominal_sweep_report_lists_no_uncertain_inputs(tmp_path):
     pytest.importorskip("pandas")
     out = tmp_path / "sweep"
-    res = CliRunner().invoke(main, ["sweep", "velayudhan2018-250m", "--set", "bags.count=6,7", "--backend", "numba",
+    res = CliRunner().invoke(main, ["sweep", "velayudhan2018-250m", "--set", "bags.count=6,7",
                                     "--no-figures", "--out", str(out)])
     assert res.exit_code == 0, res.output
     report = (out / "report.md").read_text()
@@ -267,7 +271,7 @@ def test_a_soil_preset_is_not_reported_as_ignored_by_a_run():
     from pathlib import Path
 
     from refloat.models.modes import ignored_settings
-    from refloat.scenario.schema import load_scenario
+    from refloat.scenario import load_scenario
 
     lift = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
     sc = load_scenario(lift, {"mode": "paper"})

@@ -18,16 +18,10 @@ pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
 
 from refloat.errors import RefloatError  # noqa: E402
-from refloat.studies.montecarlo import (  # noqa: E402
-    failure_flags,
-    montecarlo_plan,
-    parse_set,
-    run_seeds,
-    run_study,
-    sweep_plan,
-    wilson_interval,
-)
-from refloat.scenario.schema import _parse, packaged_text  # noqa: E402
+from refloat.studies.plan import montecarlo_plan, parse_set, run_seeds, sweep_plan  # noqa: E402
+from refloat.studies.risk import failure_flags, wilson_interval  # noqa: E402
+from refloat.studies.runner import run_study  # noqa: E402
+from refloat.scenario import Scenario, packaged_text  # noqa: E402
 
 SHORT = 150.0  # s: the hull breaks out at 100 s, so the runs differ in ascent and pitch
 TABLE = {
@@ -41,7 +35,7 @@ def _scenario(table=TABLE, duration=SHORT):
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["simulation"]["duration_s"] = duration
     data["uncertainty"] = table
-    return _parse(data, "velayudhan2018-250m")
+    return Scenario.from_dict(data, "velayudhan2018-250m")
 
 
 def _toml(tmp_path, duration=SHORT):
@@ -60,7 +54,7 @@ def reference(tmp_path_factory):
     """A 12-run study with the default batch size (one chunk), shared by the tests."""
     out = tmp_path_factory.mktemp("mc") / "ref"
     plan = montecarlo_plan(_scenario(), 12, 2024)
-    result = run_study(plan, out, figures=False)
+    result = run_study(plan, out_dir=out, figures=False)
     return plan, out, result
 
 
@@ -131,15 +125,15 @@ def test_failure_flags_definitions():
 @pytest.mark.slow
 def test_batch_size_does_not_change_the_results(reference, tmp_path):
     plan, out, _ = reference
-    result = run_study(plan, tmp_path / "b17", batch_size=5, figures=False)
+    result = run_study(plan, out_dir=tmp_path / "b17", batch_size=5, figures=False)
     assert sorted(p.name for p in (tmp_path / "b17" / "chunks").iterdir()) == ["chunk-0-5.parquet", "chunk-10-12.parquet", "chunk-5-10.parquet"]
-    assert result["computed"] == 12
+    assert result.computed == 12
     pd.testing.assert_frame_equal(_runs(tmp_path / "b17"), _runs(out))
     # batch size 17 (> N) and a rerun that reuses everything
-    run_study(plan, tmp_path / "b17x", batch_size=17, figures=False)
+    run_study(plan, out_dir=tmp_path / "b17x", batch_size=17, figures=False)
     pd.testing.assert_frame_equal(_runs(tmp_path / "b17x"), _runs(out))
-    again = run_study(plan, tmp_path / "b17", batch_size=17, figures=False)
-    assert (again["computed"], again["reused"]) == (0, 12)
+    again = run_study(plan, out_dir=tmp_path / "b17", batch_size=17, figures=False)
+    assert (again.computed, again.reused) == (0, 12)
 
 
 @pytest.mark.slow
@@ -148,13 +142,13 @@ def test_resume_with_another_batch_size_fills_only_the_gaps(reference, tmp_path)
     part = tmp_path / "part"
     (part / "chunks").mkdir(parents=True)
     # keep runs 0-11 from the reference but delete a hole: write a chunk file set with a gap
-    src = run_study(plan, tmp_path / "b4", batch_size=4, figures=False)
-    assert src["computed"] == 12
+    src = run_study(plan, out_dir=tmp_path / "b4", batch_size=4, figures=False)
+    assert src.computed == 12
     for name in ("chunk-0-4.parquet", "chunk-8-12.parquet"):
         shutil.copy(tmp_path / "b4" / "chunks" / name, part / "chunks" / name)
     (part / "chunks" / ".tmp-leftover.parquet").write_bytes(b"half written")  # from a killed process
-    result = run_study(plan, part, batch_size=3, figures=False)
-    assert (result["computed"], result["reused"]) == (4, 8)
+    result = run_study(plan, out_dir=part, batch_size=3, figures=False)
+    assert (result.computed, result.reused) == (4, 8)
     assert not (part / "chunks" / ".tmp-leftover.parquet").exists()
     pd.testing.assert_frame_equal(_runs(part), _runs(out))
 
@@ -165,7 +159,7 @@ def test_corrupt_chunk_is_reported(reference, tmp_path):
     (bad / "chunks").mkdir(parents=True)
     (bad / "chunks" / "chunk-0-4.parquet").write_bytes(b"PAR1 not really a parquet file")
     with pytest.raises(RefloatError, match=r"chunk-0-4\.parquet: corrupt chunk file .*delete .* to recompute runs 0-3"):
-        run_study(plan, bad, figures=False)
+        run_study(plan, out_dir=bad, figures=False)
 
 
 def test_foreign_chunk_is_reported(reference, tmp_path):
@@ -175,10 +169,10 @@ def test_foreign_chunk_is_reported(reference, tmp_path):
     (foreign / "chunks").mkdir(parents=True)
     shutil.copy(next((out / "chunks").iterdir()), foreign / "chunks")
     with pytest.raises(RefloatError, match=r"chunk-0-12\.parquet: chunk of a different study"):
-        run_study(other, foreign, figures=False)
+        run_study(other, out_dir=foreign, figures=False)
     # a folder whose study.json names another study is refused before anything is read
     with pytest.raises(RefloatError, match="holds a different study"):
-        run_study(other, out, figures=False)
+        run_study(other, out_dir=out, figures=False)
 
 
 def test_sweep_is_a_cartesian_product(tmp_path):
@@ -189,9 +183,9 @@ def test_sweep_is_a_cartesian_product(tmp_path):
     with pytest.raises(RefloatError, match="not a number"):
         parse_set("bags.count=five")
     plan = sweep_plan(sc, ["bags.lift_x_m=0.0,0.2", "actuators.max_purge_rate_m3_s=4,8"], seed=3)
-    result = run_study(plan, tmp_path / "sweep", figures=False)
+    result = run_study(plan, out_dir=tmp_path / "sweep", figures=False)
     runs = _runs(tmp_path / "sweep")
-    assert result["n_runs"] == 4 and list(runs["point"]) == [0, 1, 2, 3]
+    assert result.n_runs == 4 and list(runs["point"]) == [0, 1, 2, 3]
     assert list(runs["bags.lift_x_m"]) == [0.0, 0.0, 0.2, 0.2]
     assert list(runs["actuators.max_purge_rate_m3_s"]) == [4.0, 8.0, 4.0, 8.0]
     assert runs.loc[2, "max_abs_pitch_deg"] > runs.loc[0, "max_abs_pitch_deg"]
@@ -205,7 +199,7 @@ def test_sweep_is_a_cartesian_product(tmp_path):
 def test_figures_are_written(tmp_path):
     pytest.importorskip("matplotlib")
     plan = montecarlo_plan(_scenario(duration=110.0), 6, 1)
-    run_study(plan, tmp_path / "fig")
+    run_study(plan, out_dir=tmp_path / "fig")
     for name in ("fan.png", "histograms.png", "sensitivity.png"):
         assert (tmp_path / "fig" / name).stat().st_size > 1000
     assert "![fan](fan.png)" in (tmp_path / "fig" / "report.md").read_text()
@@ -241,8 +235,8 @@ def test_local_cluster_gives_identical_runs(reference, tmp_path):
     plan, out, _ = reference
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        result = run_study(plan, tmp_path / "dask", batch_size=4, executor=client.get_executor(), figures=False)
-    assert result["computed"] == 12
+        result = run_study(plan, out_dir=tmp_path / "dask", batch_size=4, executor=client.get_executor(), figures=False)
+    assert result.computed == 12
     pd.testing.assert_frame_equal(_runs(tmp_path / "dask"), _runs(out))
 
 
@@ -384,16 +378,16 @@ def test_physical_mode_study_is_batch_size_independent(tmp_path):
         pytest.skip(f"physical mode not available: {exc}")
     plan = montecarlo_plan(sc, 6, 11, mode="physical")
     assert plan.scenario.mode == "physical" and set(plan.active_uncertainty) == set(table)
-    a = run_study(plan, tmp_path / "a", figures=False)
-    b = run_study(plan, tmp_path / "b", batch_size=4, figures=False)
-    assert a["n_runs"] == b["n_runs"] == 6
+    a = run_study(plan, out_dir=tmp_path / "a", figures=False)
+    b = run_study(plan, out_dir=tmp_path / "b", batch_size=4, figures=False)
+    assert a.n_runs == b.n_runs == 6
     runs = _runs(tmp_path / "a")
     pd.testing.assert_frame_equal(runs, _runs(tmp_path / "b"))
     assert runs["physical.hull.drag_heave"].nunique() == 6
 
 
 def _with_mode_physical(sc):
-    from refloat.scenario.schema import Scenario
+    from refloat.scenario import Scenario
 
     data = sc.model_dump()
     data["mode"] = "physical"
@@ -403,11 +397,11 @@ def _with_mode_physical(sc):
 def test_default_table_runs_in_both_modes(tmp_path):
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["simulation"]["duration_s"] = 5.0
-    sc = _parse(data, "velayudhan2018-250m")
+    sc = Scenario.from_dict(data, "velayudhan2018-250m")
     for mode in ("paper", "physical"):
         plan = montecarlo_plan(sc, 3, 4, mode=mode)
         try:
-            run_study(plan, tmp_path / mode, figures=False)
+            run_study(plan, out_dir=tmp_path / mode, figures=False)
         except RefloatError as exc:
             if mode == "physical" and "not available" in str(exc):
                 pytest.skip(f"physical mode not available: {exc}")
@@ -418,11 +412,12 @@ def test_default_table_runs_in_both_modes(tmp_path):
         assert (ignored == []) == (mode == "paper")
 
 
-def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path, monkeypatch):
-    """With backend numba the default chunk is NUMBA_DEFAULT_BATCH (Ctrl-C waits for a chunk), and a
-    physical-mode study gives the numpy engine's table (to the kernel's 1e-9 agreement)."""
-    pytest.importorskip("numba")
-    import refloat.studies.montecarlo as mc
+def test_default_chunks_are_small_and_do_not_change_the_results(tmp_path, monkeypatch):
+    """The default chunk is DEFAULT_BATCH runs (a compiled chunk cannot be interrupted, so Ctrl-C
+    waits for it), and the chunking does not change the runs: a study in chunks of 2 gives the
+    table of one chunk of 5 (each run's trajectory is its own in any batch; numpy's reductions
+    over a batch's summaries may round the last bit differently with the batch's shape)."""
+    import refloat.studies.runner as mc
 
     data = tomllib.loads(packaged_text("velayudhan2018-250m"))
     data["mode"] = "physical"
@@ -430,22 +425,18 @@ def test_numba_backend_chunks_default_small_and_match_the_numpy_engine(tmp_path,
     data["uncertainty"] = {k: v for k, v in data["uncertainty"].items()
                            if k in ("seabed.breakout_factor", "physical.hull.drag_heave",
                                     "physical.valves.discharge_coefficient")}
-    tables = {}
-    for backend in ("numpy", "numba"):
-        data["simulation"]["backend"] = backend
-        plan = montecarlo_plan(_parse(data, "velayudhan2018-250m"), 5, 11)
-        monkeypatch.setattr(mc, "NUMBA_DEFAULT_BATCH", 2)
-        out = tmp_path / backend
-        run_study(plan, out, figures=False)
-        chunks = sorted(p.name for p in (out / "chunks").iterdir())
-        expected = ["chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"] if backend == "numba" else ["chunk-0-5.parquet"]
-        assert chunks == expected
-        tables[backend] = _runs(out)
-    a, b = tables["numpy"], tables["numba"]
+    plan = montecarlo_plan(Scenario.from_dict(data, "velayudhan2018-250m"), 5, 11)
+    monkeypatch.setattr(mc, "DEFAULT_BATCH", 2)
+    run_study(plan, out_dir=tmp_path / "small", figures=False)
+    assert sorted(p.name for p in (tmp_path / "small" / "chunks").iterdir()) == [
+        "chunk-0-2.parquet", "chunk-2-4.parquet", "chunk-4-5.parquet"]
+    run_study(plan, out_dir=tmp_path / "one", batch_size=5, figures=False)
+    assert sorted(p.name for p in (tmp_path / "one" / "chunks").iterdir()) == ["chunk-0-5.parquet"]
+    a, b = _runs(tmp_path / "one"), _runs(tmp_path / "small")
+    assert a["physical.hull.drag_heave"].nunique() == 5
     assert list(a.columns) == list(b.columns)
     for col in a.columns:
-        if pd.api.types.is_numeric_dtype(a[col]) and not pd.api.types.is_bool_dtype(a[col]):
-            np.testing.assert_allclose(b[col].to_numpy(float), a[col].to_numpy(float), rtol=1e-9, atol=1e-9,
-                                       err_msg=col)
+        if pd.api.types.is_float_dtype(a[col]):
+            np.testing.assert_allclose(b[col].to_numpy(), a[col].to_numpy(), rtol=1e-14, atol=0, err_msg=col)
         else:
             assert list(b[col]) == list(a[col]), col

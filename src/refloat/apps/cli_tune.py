@@ -75,9 +75,7 @@ def _fail(message, code=2):
 @click.option("--max-evals", type=int, default=None, help="Stop the search after this many evaluations.")
 @click.option("--method", type=click.Choice(["cobyqa", "de"]), default="cobyqa", show_default=True,
               help="Optimiser: COBYQA from the scenario's values (local, few evaluations) or differential evolution (global).")
-@click.option("--backend", type=click.Choice(["numpy", "numba"]), default="numba", show_default=True,
-              help="Engine of the evaluations (numba needs refloat[fast]).")
-def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, validation_runs, validation_seed, max_evals, method, backend):
+def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, validation_runs, validation_seed, max_evals, method):
     """Tune the controller of SCENARIO under its [uncertainty] table.
 
     Minimises the mean time to target subject to P(ascent over limit), P(pitch over
@@ -88,16 +86,16 @@ def tune(scenario, out, mode, n_runs, budget_s, target, confidence, seed, valida
     prints the before/after table. Ctrl-C ends the search and writes the best found so
     far (validated); a second Ctrl-C abandons the run (nothing written, exit 130).
     """
-    from refloat.scenario.schema import load_scenario
-    from refloat.studies.tuning import _check_out, risk_table_markdown, write_outputs
+    from refloat.scenario import load_scenario
     from refloat.studies.tuning import tune as run_tune
+    from refloat.studies.tuning_report import check_out_dir, risk_table_markdown, write_outputs
 
     command = "refloat tune " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     progress = None
     try:
-        _check_out(out)
+        check_out_dir(out)
         # --mode is applied while loading, so a problem only that mode has is reported as one line
-        scen = load_scenario(scenario, {"simulation": {"backend": backend}, **({"mode": mode} if mode else {})})
+        scen = load_scenario(scenario, {"mode": mode} if mode else None)
         progress = _Progress(budget_s if budget_s > 0 else 1.0)
         result = run_tune(scen, n_runs=n_runs, budget_s=budget_s, target=target, confidence=confidence,
                           seed=scen.simulation.seed if seed is None else seed, validation_runs=validation_runs,

@@ -325,22 +325,24 @@ def design_plant(scenario, model="plant", eta=None):
     base = paper.params_from_scenario(scenario)
     if model == "paper":
         return base
-    from refloat.models import physical
+    from refloat.models.physical.params import params_from_scenario
 
-    pp = physical.params_from_scenario(scenario)
+    pp, bags = params_from_scenario(scenario)
     s, ph = scenario, scenario.physical
     rho = s.site.water_density_kg_m3
-    vmax = np.asarray(pp.bag_vmax, dtype=float)
-    lift_x = float(np.sum(vmax * pp.bag_x) / np.sum(vmax))
-    lift_z = float(np.sum(vmax * pp.bag_z) / np.sum(vmax))
-    drag_area = ph.hull.drag_heave * s.vessel.length_m * s.vessel.breadth_m + ph.hull.drag_bag * float(np.sum(pp.bag_area))
+    vmax = bags["volume_max"]
+    lift_x = float(np.sum(vmax * bags["x"]) / np.sum(vmax))
+    lift_z = float(np.sum(vmax * bags["z"]) / np.sum(vmax))
+    drag_area = (ph.hull.drag_heave * s.vessel.length_m * s.vessel.breadth_m
+                 + ph.hull.drag_bag * float(np.sum(bags["plan_area"])))
     w = ETA_FRACTION * s.simulation.ascent_rate_limit_m_s if eta is None else eta
-    damping = float(pp.c_w) + 0.5 * rho * drag_area * w * SECANT_FRACTION
+    damping = float(pp["c_w"]) + 0.5 * rho * drag_area * w * SECANT_FRACTION
     d = base.derivatives
-    deriv = dataclasses.replace(d, z_wdot=-float(pp.m_az), z_w=-damping, m_qdot=-float(pp.i_ay))
+    deriv = dataclasses.replace(d, z_wdot=-float(pp["m_az"]), z_w=-damping, m_qdot=-float(pp["i_ay"]))
     m, xg = base.mass, base.x_g
-    mass_matrix = np.array([[m - deriv.z_wdot, -m * xg - deriv.z_qdot], [-m * xg - deriv.m_wdot, pp.inertia - deriv.m_qdot]])
-    return dataclasses.replace(base, lift_x=lift_x, lift_z=lift_z, inertia=float(pp.inertia), derivatives=deriv,
+    inertia = float(pp["inertia"])
+    mass_matrix = np.array([[m - deriv.z_wdot, -m * xg - deriv.z_qdot], [-m * xg - deriv.m_wdot, inertia - deriv.m_qdot]])
+    return dataclasses.replace(base, lift_x=lift_x, lift_z=lift_z, inertia=inertia, derivatives=deriv,
                                mass_matrix_inv=np.linalg.inv(mass_matrix))
 
 
@@ -393,18 +395,16 @@ def resolve_plant(plant, design):
     -------
     refloat.scenario.schema.Scenario
     """
-    data = plant.model_dump(mode="python")
-    ref = design.model_dump(mode="python")
-    changed = False
-    for path in _DESIGNED_PATHS:
-        node, src = data, ref
-        *head, last = path.split(".")
-        for key in head:
-            node, src = node[key], src[key]
-        if node[last] is None:
-            node[last] = src[last]
-            changed = True
-    return type(plant).model_validate(data) if changed else plant
+    taken = {path: _value_at(design, path) for path in _DESIGNED_PATHS if _value_at(plant, path) is None}
+    return plant.with_values(taken) if taken else plant
+
+
+def _value_at(scenario, path):
+    """The value of the field at dotted ``path``."""
+    value = scenario
+    for key in path.split("."):
+        value = getattr(value, key)
+    return value
 
 
 #: Every field :func:`design_items` may fill in.
@@ -423,16 +423,7 @@ _DESIGNED_PATHS = (
 
 
 def _apply(scenario, items):
-    data = scenario.model_dump(mode="python")
-    for item in items:
-        if not item.derived:
-            continue
-        node = data
-        *head, last = item.path.split(".")
-        for key in head:
-            node = node[key]
-        node[last] = item.value
-    return type(scenario).model_validate(data)
+    return scenario.with_values({item.path: item.value for item in items if item.derived})
 
 
 def design_items(scenario):

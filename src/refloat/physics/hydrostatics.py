@@ -8,15 +8,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from refloat._jit import jitable
+
 __all__ = [
     "hull_buoyancy",
     "wet_weight",
     "bag_lift",
+    "restoring_surge",
     "restoring_heave",
     "restoring_pitch",
 ]
 
 
+@jitable
 def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compressibility=0.0, rho_reference=1025.0):
     """Buoyancy of the hull structure, eq. (3): B = rho g nabla + mu z (rho / rho_0).
 
@@ -40,10 +44,10 @@ def hull_buoyancy(displacement, height_above_seabed, rho_water, gravity, compres
     numpy.ndarray
         Hull buoyancy [N].
     """
-    h = np.asarray(height_above_seabed, dtype=float)
-    return rho_water * gravity * displacement + compressibility * h * (rho_water / rho_reference)
+    return rho_water * gravity * displacement + compressibility * height_above_seabed * (rho_water / rho_reference)
 
 
+@jitable
 def wet_weight(mass, displacement, rho_water, gravity):
     """Submerged weight G = W - B of a hull, eq. (9).
 
@@ -66,6 +70,7 @@ def wet_weight(mass, displacement, rho_water, gravity):
     return mass * gravity - rho_water * gravity * displacement
 
 
+@jitable
 def bag_lift(volume, rho_water, rho_gas, gravity):
     """Net lift of the bag gas, eq. (14): B_a = (rho - rho_g) g V.
 
@@ -85,11 +90,33 @@ def bag_lift(volume, rho_water, rho_gas, gravity):
     numpy.ndarray
         Upward force [N] (buoyancy less the gas weight, B1).
     """
-    return (rho_water - np.asarray(rho_gas)) * gravity * np.asarray(volume, dtype=float)
+    return (rho_water - rho_gas) * gravity * volume
 
 
+@jitable
+def restoring_surge(weight, buoyancy, theta):
+    """Surge component of weight and buoyancy in body axes (x forward), (B - W) sin(theta) (B2).
+
+    Parameters
+    ----------
+    weight : array-like
+        Total weight W [N].
+    buoyancy : array-like
+        Total buoyancy B (including bag lift) [N].
+    theta : array-like
+        Pitch angle, bow-up positive [rad].
+
+    Returns
+    -------
+    numpy.ndarray
+        Body-frame surge force, positive forward [N].
+    """
+    return (buoyancy - weight) * np.sin(theta)
+
+
+@jitable
 def restoring_heave(weight, buoyancy, theta):
-    """Heave component of weight and buoyancy in body axes (z down), (W - B) cos(theta).
+    """Heave component of weight and buoyancy in body axes (z down), (W - B) cos(theta) (B2).
 
     Same as [V18] eq. (4) with the sign of its upward z reversed (B3).
 
@@ -107,9 +134,10 @@ def restoring_heave(weight, buoyancy, theta):
     numpy.ndarray
         Body-frame heave force, positive down [N].
     """
-    return (np.asarray(weight) - np.asarray(buoyancy)) * np.cos(theta)
+    return (weight - buoyancy) * np.cos(theta)
 
 
+@jitable
 def restoring_pitch(moment_z, moment_x, theta):
     """Pitch moment of weights and buoyancies (B2, Fossen g(eta) moved to the right-hand side).
 
@@ -131,4 +159,4 @@ def restoring_pitch(moment_z, moment_x, theta):
     numpy.ndarray
         Pitch moment, bow-up positive [N m].
     """
-    return np.asarray(moment_z) * np.sin(theta) + np.asarray(moment_x) * np.cos(theta)
+    return moment_z * np.sin(theta) + moment_x * np.cos(theta)
