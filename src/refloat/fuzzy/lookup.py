@@ -2,7 +2,7 @@
 
 The exact engine is sampled once on a regular grid over the input ranges and
 evaluated afterwards by linear (1 input) or bilinear (2 inputs) interpolation
-(:func:`refloat.fuzzy.compiled.lookup_sample`, the same function a compiled caller uses).
+(:func:`refloat.fuzzy.compiled.lookup_rows`, the same function a compiled caller uses).
 Inputs outside the ranges are clamped to the table's edge, unlike the exact
 engine, which evaluates them unclipped (MATLAB's behaviour).
 
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import compiled
+from . import compiled, packed
 from .system import FuzzySystem
 
 __all__ = ["LookupTable", "compile_lookup"]
@@ -48,17 +48,17 @@ class LookupTable:
     table: np.ndarray = field(repr=False)
     max_error: float = 0.0
     max_abs_error: np.ndarray = field(default=None, repr=False)
-    _packed: compiled.Packed = field(default=None, init=False, repr=False, compare=False)
+    _packed: packed.Packed = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_inputs(self) -> int:
         """Number of inputs (1 or 2)."""
         return self.lo.size
 
-    def pack(self) -> compiled.Packed:
-        """The table as the flat arrays of :mod:`refloat.fuzzy.compiled` (for a compiled caller)."""
+    def pack(self) -> packed.Packed:
+        """The table as the flat arrays of :mod:`refloat.fuzzy.packed` (for a compiled caller)."""
         if self._packed is None:
-            object.__setattr__(self, "_packed", compiled.lookup_pack(self.table, self.lo, self.hi))
+            object.__setattr__(self, "_packed", packed.lookup_pack(self.table, self.lo, self.hi))
         return self._packed
 
     def evaluate(self, x) -> np.ndarray:

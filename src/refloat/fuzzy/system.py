@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import compiled
+from . import compiled, packed
 from .errors import FisFormatError
 from .mf import MF_FUNCTIONS, SUGENO_TYPES, check_params
 
@@ -318,23 +318,23 @@ class FuzzySystem:
                                    "in MATLAB's evalfis; use a positive output index")
 
     def _pack(self) -> dict:
-        """The packed arrays of :mod:`.compiled`, built once, and the input ranges."""
+        """The packed arrays of :mod:`.packed`, built once, and the input ranges."""
         inputs = [[(m.kind, m.params) for m in v.mfs] for v in self.inputs]
         antecedents = [r.antecedent for r in self.rules]
         connectives = [r.connective for r in self.rules]
         weights = [r.weight for r in self.rules]
         outputs = [self._pack_output(k) for k in range(self.n_outputs)]
         if self.kind == "sugeno":
-            packed = compiled.sugeno_pack(inputs, antecedents, connectives, weights, outputs,
-                                          and_method=self.and_method, or_method=self.or_method,
-                                          defuzz_method=self.defuzz_method)
+            pk = packed.sugeno_pack(inputs, antecedents, connectives, weights, outputs,
+                                    and_method=self.and_method, or_method=self.or_method,
+                                    defuzz_method=self.defuzz_method)
         else:
-            packed = compiled.mamdani_pack(inputs, antecedents, connectives, weights, outputs,
-                                           and_method=self.and_method, or_method=self.or_method,
-                                           imp_method=self.imp_method, agg_method=self.agg_method,
-                                           defuzz_method=self.defuzz_method, integration=self.integration)
+            pk = packed.mamdani_pack(inputs, antecedents, connectives, weights, outputs,
+                                     and_method=self.and_method, or_method=self.or_method,
+                                     imp_method=self.imp_method, agg_method=self.agg_method,
+                                     defuzz_method=self.defuzz_method, integration=self.integration)
         ranges = np.array([v.range for v in self.inputs])
-        return {"packed": packed, "in_lo": ranges[:, 0], "in_hi": ranges[:, 1], "warned": False}
+        return {"packed": pk, "in_lo": ranges[:, 0], "in_hi": ranges[:, 1], "warned": False}
 
     def _grid(self, lo, hi):
         p = int(self.n_points)
@@ -374,7 +374,7 @@ class FuzzySystem:
         out["sets"] = ext[used].reshape(len(used), y.size)
         return out
 
-    def pack(self) -> compiled.Packed:
+    def pack(self) -> packed.Packed:
         """The system as the flat arrays of :mod:`refloat.fuzzy.compiled` (built once; shared, do
         not modify), for :func:`~refloat.fuzzy.compiled.evaluate_sample` in a compiled caller."""
         return self._packed["packed"]
