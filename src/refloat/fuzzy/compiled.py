@@ -149,9 +149,18 @@ def rule_strengths(ant, conn, weight, plain, and_prod, or_probor, mu, w):
     """
     n_in = ant.shape[1]
     total = 0.0
-    if plain == 1:  # AND rules on positive indices only: the same numbers without the branches
+    if plain == 1 and n_in == 2:  # the supervisor's form: the same numbers without the branches
         for r in range(ant.shape[0]):
-            s = mu[0, ant[r, 0] - 1]  # = 1 AND mu exactly, as below (degrees are <= 1)
+            a = mu[0, ant[r, 0] - 1]  # = 1 AND a exactly, as below (degrees are <= 1)
+            b = mu[1, ant[r, 1] - 1]
+            s = a * b if and_prod else (b if b < a else a)  # min(a, b) as Python's min picks it
+            s *= weight[r]
+            w[r] = s
+            total += s
+        return total
+    if plain == 1:  # AND rules on positive indices only
+        for r in range(ant.shape[0]):
+            s = mu[0, ant[r, 0] - 1]
             for j in range(1, n_in):
                 g = mu[j, ant[r, j] - 1]
                 s = s * g if and_prod else min(s, g)
