@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-try:  # the project-wide base class, when present
-    from refloat.errors import RefloatError as _Base
-except ImportError:  # pragma: no cover - keeps the fuzzy package standalone
-    _Base = ValueError
+from refloat.errors import RefloatError
 
 __all__ = ["FisFormatError"]
 
 
-class FisFormatError(_Base):
+class FisFormatError(RefloatError):
     """A ``.fis`` or ``.fll`` file (or a system built in code) is invalid or unsupported.
 
     The message is a single line naming the source, the line number, the problem

@@ -24,6 +24,8 @@ import math
 import re
 from pathlib import Path
 
+from refloat._io import atomic_write as atomic_write_with
+
 from .errors import FisFormatError
 from .mf import MF_FUNCTIONS, MF_N_PARAMS, SUGENO_TYPES, check_params
 from .system import (AGG_METHODS, AND_METHODS, IMP_METHODS, MAMDANI_DEFUZZ, OR_METHODS,
@@ -58,13 +60,12 @@ def decode_text(data: bytes) -> str:
 
 def atomic_write(path, text: str) -> None:
     """Write ``text`` to ``path`` atomically (temporary file in the same folder, then rename)."""
-    from refloat._io import atomic_write as _write
 
     def write(tmp):
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
 
-    _write(path, write)
+    atomic_write_with(path, write)
 
 
 def read_fis(path, lenient=False) -> FuzzySystem:
