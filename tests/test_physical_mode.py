@@ -352,7 +352,6 @@ def test_uncontrolled_baseline_is_unsafe():
     assert verdict(s, sc).startswith("UNSAFE")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("depth", [250, 300, 350])
 def test_physical_acceptance(depth):
     """The supervisor through the hardware: no broaching, < 0.6 m/s, < 15 deg, target reached and held."""
@@ -492,7 +491,6 @@ def test_paper_mode_pitch_runaway_ends_surfaced_at_the_bags():
     assert s["max_abs_pitch_deg"] > 15.0 and s["surfaced_time_s"] == pytest.approx(s["end_time_s"])
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("bags", [{"kind": "closed", "shape": "horizontal_cylinder", "diameter_m": 1.2,
                                    "length_m": 2.0},
                                   {"shape": "parachute", "diameter_m": 1.6, "length_m": 1.9}])
@@ -658,3 +656,28 @@ def test_the_plant_called_from_python_gives_the_compiled_answer():
         rk4(k * 0.1, x, u, p, b, ws, 0.1, scratch)
         ph.update((k + 1) * 0.1, x, p, b, ws, np.uint64(0), ev)
     np.testing.assert_allclose(res.states[0, -1], x, rtol=1e-12, atol=1e-12)
+
+
+def test_run_batch_takes_a_python_controller_in_physical_mode():
+    """A controller object written in Python runs the physical plant through run_batch: a fill-only
+    command breaks the hull out, the summary carries the gas budget and the realised fill rate is
+    logged at local pressure (at most the command: the injector or the supply may limit it)."""
+    from refloat.simulation import run_batch
+
+    sc = _scenario(simulation={"duration_s": 60.0}, seabed={"breakout_time_s": 20.0})
+    res = run_batch(sc, [sc], _Hold(fill=0.3), seeds=[0])
+    s = res.summaries[0]
+    assert res.controller == "_Hold"
+    assert s["breakout_time_s"] is not None and s["gas_injected_kg"] > 100.0
+    fill = res.simulation.signals["fill_rate"][0]
+    assert fill.max() <= 0.3 * (1 + 1e-12) and fill.max() > 0.1
+
+
+def test_more_charges_than_the_record_holds_are_refused_with_one_line():
+    charges = [{"mass_kg": 10.0, "burn_time_s": 5.0, "fire_time_s": 10.0 * k} for k in range(ph.MAX_CHARGES + 1)]
+    sc = _scenario(physical={"supply": {"charges": charges}})
+    with pytest.raises(RefloatError, match=r"^physical\.supply\.charges: 9 charges; at most 8") as exc:
+        ph.params_from_scenario(sc)
+    assert "\n" not in str(exc.value)
+    p, _ = _params(_scenario(physical={"supply": {"charges": charges[:3]}}))
+    assert p["n_charges"] == 3 and np.isinf(p["charge_fire"][3:]).all()
