@@ -63,15 +63,16 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
 
 from refloat._jit import announce_compile, compiled, jitable
 
-from .mf import (dsigmf, gauss2mf, gaussmf, gbellmf, linsmf, linzmf, pimf, psigmf, sigmf, smf, trapmf,
-                 trimf, zmf, MF_CODES)
+from .mf import dsigmf, gauss2mf, gaussmf, gbellmf, linsmf, linzmf, pimf, psigmf, sigmf, smf, trapmf, trimf, zmf
+from .packed import (AGG_CODES, BLOCK, DEFUZZ_CODES, IMP_CODES, INTEGRATION_CODES, LOOKUP, MAMDANI, NONE,
+                     OR_CODES, SUGENO, WINDOW_LEVELS, AND_CODES, Packed, Workspace, empty_pack, lookup_pack,
+                     mamdani_pack, pack, sugeno_pack, windows, workspace)
 
 __all__ = [
     "NONE", "MAMDANI", "SUGENO", "LOOKUP",
@@ -79,272 +80,22 @@ __all__ = [
     "BLOCK", "WINDOW_LEVELS",
     "Packed", "Workspace", "pack", "empty_pack", "mamdani_pack", "sugeno_pack", "lookup_pack", "windows",
     "workspace", "mf_value", "input_degrees", "rule_strengths", "aggregate", "defuzzify",
-    "exact_pl_centroid", "lane_sum", "lane_dot", "mamdani_sample", "sugeno_sample", "lookup_sample",
-    "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch", "run_batch", "COMPILE_NOTICE",
+    "exact_pl_centroid", "lane_sum", "lane_moments", "mamdani_rows", "sugeno_rows", "lookup_rows",
+    "evaluate_rows", "evaluate_sample", "evaluate_pair", "evaluate_batch", "strengths_batch", "run_batch", "COMPILE_NOTICE",
 ]
 
-# kinds of packed system
-NONE, MAMDANI, SUGENO, LOOKUP = 0, 1, 2, 3
-
-AND_CODES = {"min": 0, "prod": 1}
-OR_CODES = {"max": 0, "probor": 1}
-IMP_CODES = {"min": 0, "prod": 1}
-AGG_CODES = {"max": 0, "sum": 1, "probor": 2}
-DEFUZZ_CODES = {"centroid": 0, "bisector": 1, "mom": 2, "som": 3, "lom": 4, "wtaver": 5, "wtsum": 6}
-INTEGRATION_CODES = {"discrete": 0, "midpoint": 1, "trapezoid": 2}
-
-_MIN, _PROD = 0, 1
-_MAX, _SUM, _PROBOR = 0, 1, 2  # aggregation
-_OR_PROBOR = 1
-_CENTROID, _BISECTOR, _MOM, _SOM, _LOM, _WTAVER, _WTSUM = 0, 1, 2, 3, 4, 5, 6
-_DISCRETE, _MIDPOINT, _TRAPEZOID = 0, 1, 2
-
-BLOCK = 8
-"""Grid points per vector block: sets are padded with zeros to a multiple of it."""
-WINDOW_LEVELS = 56
-"""Window levels j = 0 .. 55 (a strength below 2**-55 is handled by level 55)."""
+# the codes as compile-time constants of this module
+_MIN, _PROD = IMP_CODES["min"], IMP_CODES["prod"]
+_AND_PROD = AND_CODES["prod"]
+_OR_PROBOR = OR_CODES["probor"]
+_MAX, _SUM, _PROBOR = AGG_CODES["max"], AGG_CODES["sum"], AGG_CODES["probor"]
+_CENTROID, _BISECTOR, _MOM = DEFUZZ_CODES["centroid"], DEFUZZ_CODES["bisector"], DEFUZZ_CODES["mom"]
+_SOM, _WTSUM = DEFUZZ_CODES["som"], DEFUZZ_CODES["wtsum"]
+_DISCRETE, _TRAPEZOID = INTEGRATION_CODES["discrete"], INTEGRATION_CODES["trapezoid"]
 
 _TINY = 2.0 ** -54  # fl(1 - v) == 1 for 0 <= v <= 2**-54 (1 - 2**-54 ties to the even 1.0)
 
-Packed = namedtuple("Packed", [
-    "kind",            # NONE, MAMDANI, SUGENO or LOOKUP
-    "n_inputs",        # number of inputs
-    "n_outputs",       # number of outputs
-    "and_method",      # AND_CODES
-    "or_method",       # OR_CODES
-    "imp_method",      # IMP_CODES
-    "agg_method",      # AGG_CODES
-    "defuzz_method",   # DEFUZZ_CODES
-    "integration",     # INTEGRATION_CODES
-    "exact_pl",        # 1: scikit-fuzzy's exact max-min centroid (trapezoid, min, max, centroid)
-    "sets_le_one",     # 1: every sampled set is <= 1 (so w <= 2**-54 gives factors of exactly 1)
-    "max_sets",        # largest number of consequent sets of one output
-    "mf_kind",         # (n_inputs, M) int64: MF_CODES of input MF m of input j
-    "mf_par",          # (n_inputs, M, 4) float64: its parameters in MATLAB's order
-    "mf_count",        # (n_inputs,) int64: number of MFs of each input
-    "ant",             # (R, n_inputs) int64: MATLAB antecedent indices (0 don't care, < 0 NOT)
-    "conn",            # (R,) int64: 1 AND, 2 OR
-    "weight",          # (R,) float64: rule weights
-    "y",               # (n_outputs, P) float64: output grid (P = n_points)
-    "mid",             # (n_outputs,) float64: range midpoint (the no-fire value)
-    "sets",            # (S, P_pad) float64: consequent sets (or complements) on the grid, zero-padded
-    "win_lo",          # (S, WINDOW_LEVELS) int64: first point of window j of set s
-    "win_hi",          # (S, WINDOW_LEVELS) int64: last point (lo > hi: empty window)
-    "out_sets",        # (n_outputs + 1,) int64: sets of output k are rows out_sets[k]:out_sets[k + 1]
-    "live_rule",       # (L,) int64: rules driving each output, grouped by set, file order in a set
-    "live_set",        # (L,) int64: row of sets (Sugeno: of coef) of each
-    "out_live",        # (n_outputs + 1,) int64: live entries of output k
-    "coef",            # (S, n_inputs + 1) float64: Sugeno output levels sum_j c_j x_j + c_n
-    "lut",             # (n_1, n_2, n_outputs) float64: lookup table samples (n_2 = 1 for one input)
-    "lut_lo",          # (2,) float64: lower end of each table axis
-    "lut_hi",          # (2,) float64: upper end
-])
-Packed.__doc__ = """A fuzzy system (or lookup table) as flat arrays for :func:`evaluate_sample`."""
-
-Workspace = namedtuple("Workspace", ["x", "out", "mu", "w", "acc", "bw", "cum", "pts"])
-Workspace.__doc__ = """Scratch arrays of one thread: ``x`` (inputs), ``out`` (outputs), ``mu`` (input
-degrees), ``w`` (rule strengths), ``acc`` (aggregated set), ``bw`` (per-set strengths), ``cum``
-(running sums), ``pts`` (breakpoints of one grid segment)."""
-
-
-def _i(a):
-    return np.array(a, dtype=np.int64, copy=True, order="C").reshape(-1)
-
-
-def _f(a):
-    return np.array(a, dtype=np.float64, copy=True, order="C")
-
-
-def _base(kind, n_inputs, n_outputs):
-    """Every field with a neutral value of its fixed type."""
-    return dict(
-        kind=int(kind), n_inputs=int(n_inputs), n_outputs=int(n_outputs), and_method=0, or_method=0,
-        imp_method=0, agg_method=0, defuzz_method=0, integration=0, exact_pl=0, sets_le_one=1, max_sets=0,
-        mf_kind=np.zeros((1, 1), np.int64), mf_par=np.zeros((1, 1, 4)), mf_count=np.zeros(1, np.int64),
-        ant=np.zeros((0, 1), np.int64), conn=np.zeros(0, np.int64), weight=np.zeros(0),
-        y=np.zeros((1, 1)), mid=np.full(max(n_outputs, 1), np.nan), sets=np.zeros((0, BLOCK)),
-        win_lo=np.zeros((0, WINDOW_LEVELS), np.int64), win_hi=np.zeros((0, WINDOW_LEVELS), np.int64),
-        out_sets=np.zeros(max(n_outputs, 1) + 1, np.int64), live_rule=np.zeros(0, np.int64),
-        live_set=np.zeros(0, np.int64), out_live=np.zeros(max(n_outputs, 1) + 1, np.int64),
-        coef=np.zeros((0, max(n_inputs, 1) + 1)), lut=np.zeros((2, 1, 1)), lut_lo=np.zeros(2),
-        lut_hi=np.ones(2))
-
-
-def pack(system) -> Packed:
-    """``system.pack()`` for a :class:`~refloat.fuzzy.FuzzySystem` or
-    :class:`~refloat.fuzzy.LookupTable`, :func:`empty_pack` for None."""
-    return empty_pack() if system is None else system.pack()
-
-
-def empty_pack() -> Packed:
-    """The packed form of "no fuzzy system": :func:`evaluate_sample` writes nothing but NaN."""
-    return Packed(**_base(NONE, 1, 1))
-
-
-def _inputs(inputs):
-    """MF tables of the input variables: ``(mf_kind, mf_par, mf_count)``.
-
-    ``inputs`` is a sequence of ``[(kind name, params), ...]``, one list per input.
-    """
-    n_in = len(inputs)
-    m_max = max([len(v) for v in inputs] + [1])
-    kinds = np.zeros((n_in, m_max), np.int64)
-    pars = np.zeros((n_in, m_max, 4))
-    counts = np.zeros(n_in, np.int64)
-    for j, mfs in enumerate(inputs):
-        counts[j] = len(mfs)
-        for m, (name, params) in enumerate(mfs):
-            kinds[j, m] = MF_CODES[name]
-            pars[j, m, :len(params)] = params
-    return kinds, pars, counts
-
-
-def _rules(antecedents, connectives, weights, n_inputs):
-    r = len(weights)
-    ant = np.array(antecedents, dtype=np.int64).reshape(r, n_inputs)
-    return ant, _i(connectives).reshape(r), _f(weights).reshape(r)
-
-
-def windows(sets, levels=WINDOW_LEVELS, align=BLOCK):
-    """Per set ``s`` and level ``j``, the point range outside which the set is ``<= 2**(j - 54)``.
-
-    Parameters
-    ----------
-    sets : numpy.ndarray, shape (S, P_pad)
-        Sampled sets [-], padded with zeros to a multiple of ``align`` points.
-    levels : int
-        Number of levels.
-    align : int
-        The ranges are widened to whole blocks of ``align`` points (the extra factors are
-        exactly 1 too), so the loops over a window have no scalar remainder.
-
-    Returns
-    -------
-    (numpy.ndarray, numpy.ndarray)
-        ``lo``, ``hi`` of shape (S, levels), int64; an empty range has ``lo > hi``.
-    """
-    n_sets, n_pad = sets.shape
-    lo = np.zeros((n_sets, levels), dtype=np.int64)
-    hi = np.full((n_sets, levels), n_pad - 1, dtype=np.int64)
-    for s in range(n_sets):
-        for j in range(levels):
-            above = np.flatnonzero(sets[s] > 2.0 ** (j - 54))
-            if above.size:
-                lo[s, j] = above[0] // align * align
-                hi[s, j] = min(above[-1] // align * align + align - 1, n_pad - 1)
-            else:
-                lo[s, j], hi[s, j] = 1, 0
-    return lo, hi
-
-
-def mamdani_pack(inputs, antecedents, connectives, weights, outputs, *, and_method, or_method, imp_method,
-                 agg_method, defuzz_method, integration) -> Packed:
-    """Pack a Mamdani system.
-
-    Parameters
-    ----------
-    inputs : sequence of sequence of (str, sequence of float)
-        Per input, its MFs as (MATLAB type name, parameters).
-    antecedents : sequence of sequence of int
-        Per rule, one MATLAB index per input.
-    connectives : sequence of int
-        Per rule, 1 (AND) or 2 (OR).
-    weights : sequence of float
-        Per rule, its weight [-].
-    outputs : sequence of dict
-        Per output: ``y`` (grid, shape (P,), the same P for every output), ``mid`` (no-fire
-        value), ``sets`` (shape (G, P): the sampled sets used, complements included),
-        ``rules`` (per set row, the rules that drive it, in file order).
-    and_method, or_method, imp_method, agg_method, defuzz_method, integration : str
-        The system's methods (names as in :class:`~refloat.fuzzy.FuzzySystem`).
-    """
-    n_in, n_out = len(inputs), len(outputs)
-    c = _base(MAMDANI, n_in, n_out)
-    c["mf_kind"], c["mf_par"], c["mf_count"] = _inputs(inputs)
-    c["ant"], c["conn"], c["weight"] = _rules(antecedents, connectives, weights, n_in)
-    p = int(outputs[0]["y"].size)
-    p_pad = -(-p // BLOCK) * BLOCK
-    c["y"] = np.array([o["y"] for o in outputs], dtype=np.float64).reshape(n_out, p)
-    c["mid"] = _f([o["mid"] for o in outputs])
-    n_sets = sum(len(o["rules"]) for o in outputs)
-    sets = np.zeros((n_sets, p_pad))
-    out_sets = np.zeros(n_out + 1, np.int64)
-    out_live = np.zeros(n_out + 1, np.int64)
-    live_rule, live_set = [], []
-    row = 0
-    for k, o in enumerate(outputs):
-        for g, rules in enumerate(o["rules"]):
-            sets[row, :p] = o["sets"][g]
-            live_rule.extend(int(r) for r in rules)
-            live_set.extend([row] * len(rules))
-            row += 1
-        out_sets[k + 1] = row
-        out_live[k + 1] = len(live_rule)
-    c["sets"] = sets
-    c["win_lo"], c["win_hi"] = windows(sets)
-    c["out_sets"], c["out_live"] = out_sets, out_live
-    c["live_rule"], c["live_set"] = _i(live_rule), _i(live_set)
-    c["max_sets"] = int(max([len(o["rules"]) for o in outputs] + [0]))
-    c["sets_le_one"] = int(bool(np.all(sets <= 1.0)))
-    c.update(and_method=AND_CODES[and_method], or_method=OR_CODES[or_method], imp_method=IMP_CODES[imp_method],
-             agg_method=AGG_CODES[agg_method], defuzz_method=DEFUZZ_CODES[defuzz_method],
-             integration=INTEGRATION_CODES[integration])
-    # scikit-fuzzy inserts the points where each set crosses its clip level, so its max-min
-    # centroid is exact for the piecewise-linear sets: the trapezoid convention does the same
-    c["exact_pl"] = int(integration == "trapezoid" and imp_method == "min" and agg_method == "max"
-                        and defuzz_method == "centroid")
-    return Packed(**c)
-
-
-def sugeno_pack(inputs, antecedents, connectives, weights, outputs, *, and_method, or_method,
-                defuzz_method) -> Packed:
-    """Pack a Sugeno system: as :func:`mamdani_pack`, each output with ``mid``, ``coef`` (shape
-    (G, n_inputs + 1): the levels ``sum_j c_j x_j + c_n`` of its sets) and ``rules``."""
-    n_in, n_out = len(inputs), len(outputs)
-    c = _base(SUGENO, n_in, n_out)
-    c["mf_kind"], c["mf_par"], c["mf_count"] = _inputs(inputs)
-    c["ant"], c["conn"], c["weight"] = _rules(antecedents, connectives, weights, n_in)
-    c["mid"] = _f([o["mid"] for o in outputs])
-    coef, out_sets, out_live, live_rule, live_set = [], [0], [0], [], []
-    for o in outputs:
-        for g, rules in enumerate(o["rules"]):
-            live_rule.extend(int(r) for r in rules)
-            live_set.extend([len(coef)] * len(rules))
-            coef.append(np.asarray(o["coef"][g], dtype=float))
-        out_sets.append(len(coef))
-        out_live.append(len(live_rule))
-    c["coef"] = np.array(coef, dtype=np.float64).reshape(len(coef), n_in + 1)
-    c["out_sets"], c["out_live"] = _i(out_sets), _i(out_live)
-    c["live_rule"], c["live_set"] = _i(live_rule), _i(live_set)
-    c["max_sets"] = int(max([len(o["rules"]) for o in outputs] + [0]))
-    c.update(and_method=AND_CODES[and_method], or_method=OR_CODES[or_method],
-             defuzz_method=DEFUZZ_CODES[defuzz_method])
-    return Packed(**c)
-
-
-def lookup_pack(table, lo, hi) -> Packed:
-    """Pack a lookup table: ``table`` of shape (n_1, n_outputs) or (n_1, n_2, n_outputs) sampled on
-    a regular grid from ``lo`` to ``hi`` (both ends included) on each axis."""
-    table = np.asarray(table, dtype=float)
-    n_in = table.ndim - 1
-    c = _base(LOOKUP, n_in, table.shape[-1])
-    c["lut"] = _f(table.reshape(table.shape[0], table.shape[1] if n_in == 2 else 1, table.shape[-1]))
-    c["lut_lo"] = _f(np.resize(np.asarray(lo, dtype=float), 2))
-    c["lut_hi"] = _f(np.resize(np.asarray(hi, dtype=float), 2))
-    return Packed(**c)
-
-
 # ---------------------------------------------------------------------------- per sample
-
-@jitable
-def workspace(pk):
-    """Scratch arrays for one thread evaluating ``pk`` (allocates; call once per run)."""
-    n_p = pk.y.shape[1]
-    return Workspace(np.zeros(max(pk.n_inputs, 2)), np.zeros(max(pk.n_outputs, 1)),  # x: evaluate_pair
-                     np.zeros((pk.mf_kind.shape[0], pk.mf_kind.shape[1])), np.zeros(max(pk.ant.shape[0], 1)),
-                     np.zeros(max(pk.sets.shape[1], BLOCK)), np.zeros(max(pk.max_sets, 1)),
-                     np.zeros(max(n_p, 1)), np.zeros(pk.max_sets + 2))
-
 
 @jitable(refcounted=False)
 def mf_value(kind, p, v):
@@ -390,14 +141,33 @@ def input_degrees(mf_kind, mf_par, mf_count, x, mu):
 
 
 @jitable(refcounted=False)
-def rule_strengths(ant, conn, weight, and_prod, or_probor, mu, w):
+def rule_strengths(ant, conn, weight, plain, and_prod, or_probor, mu, w):
     """Weighted firing strength ``w[r]`` of every rule [-]; returns their sum.
 
-    ``ant``, ``conn``, ``weight`` are the rule tables of :class:`Packed`; ``and_prod``
-    (``or_probor``) selects ``prod`` (``probor``) over ``min`` (``max``).
+    ``ant``, ``conn``, ``weight`` and ``plain`` are the rule tables and flag of :class:`Packed`;
+    ``and_prod`` (``or_probor``) selects ``prod`` (``probor``) over ``min`` (``max``).
     """
     n_in = ant.shape[1]
     total = 0.0
+    if plain == 1 and n_in == 2:  # the supervisor's form: the same numbers without the branches
+        for r in range(ant.shape[0]):
+            a = mu[0, ant[r, 0] - 1]  # = 1 AND a exactly, as below (degrees are <= 1)
+            b = mu[1, ant[r, 1] - 1]
+            s = a * b if and_prod else (b if b < a else a)  # min(a, b) as Python's min picks it
+            s *= weight[r]
+            w[r] = s
+            total += s
+        return total
+    if plain == 1:  # AND rules on positive indices only
+        for r in range(ant.shape[0]):
+            s = mu[0, ant[r, 0] - 1]
+            for j in range(1, n_in):
+                g = mu[j, ant[r, j] - 1]
+                s = s * g if and_prod else min(s, g)
+            s *= weight[r]
+            w[r] = s
+            total += s
+        return total
     for r in range(ant.shape[0]):
         is_and = conn[r] == 1
         s = 1.0 if is_and else 0.0  # the connective's identity: exact for the first degree
@@ -513,23 +283,35 @@ def lane_sum(a, n):
 
 
 @jitable(refcounted=False)
-def lane_dot(a, b, n):
-    """``sum(a[:n] * b[:n])`` with eight interleaved partial sums."""
+def lane_moments(a, b, n):
+    """``(sum(a[:n]), sum(a[:n] * b[:n]))`` in one pass, each with eight interleaved partial sums
+    (the first exactly as :func:`lane_sum`)."""
     r0 = r1 = r2 = r3 = r4 = r5 = r6 = r7 = 0.0
+    q0 = q1 = q2 = q3 = q4 = q5 = q6 = q7 = 0.0
     stop = n - n % 8
     for i in range(0, stop, 8):
-        r0 += a[i] * b[i]
-        r1 += a[i + 1] * b[i + 1]
-        r2 += a[i + 2] * b[i + 2]
-        r3 += a[i + 3] * b[i + 3]
-        r4 += a[i + 4] * b[i + 4]
-        r5 += a[i + 5] * b[i + 5]
-        r6 += a[i + 6] * b[i + 6]
-        r7 += a[i + 7] * b[i + 7]
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        q0 += a[i] * b[i]
+        q1 += a[i + 1] * b[i + 1]
+        q2 += a[i + 2] * b[i + 2]
+        q3 += a[i + 3] * b[i + 3]
+        q4 += a[i + 4] * b[i + 4]
+        q5 += a[i + 5] * b[i + 5]
+        q6 += a[i + 6] * b[i + 6]
+        q7 += a[i + 7] * b[i + 7]
+    den = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    num = ((q0 + q1) + (q2 + q3)) + ((q4 + q5) + (q6 + q7))
     for i in range(stop, n):
-        res += a[i] * b[i]
-    return res
+        den += a[i]
+        num += a[i] * b[i]
+    return den, num
 
 
 @jitable(refcounted=False)
@@ -549,6 +331,11 @@ def defuzzify(method, integration, mu, y, mid, cum):
       bisector solves for the point within its segment; som / lom as ``midpoint``.
     """
     n_p = y.shape[0]
+    if method == _CENTROID and integration != _TRAPEZOID:  # the common case, in one pass
+        total, moment = lane_moments(mu, y, n_p)
+        if not total > 0.0:
+            return mid
+        return moment / total
     if integration == _TRAPEZOID:
         total = 0.0
         for i in range(n_p - 1):
@@ -558,8 +345,6 @@ def defuzzify(method, integration, mu, y, mid, cum):
     if not total > 0.0:
         return mid
     if method == _CENTROID:
-        if integration != _TRAPEZOID:
-            return lane_dot(mu, y, n_p) / total
         moment = 0.0
         for i in range(n_p - 1):
             x1, x2, v1, v2 = y[i], y[i + 1], mu[i], mu[i + 1]
@@ -687,106 +472,145 @@ def exact_pl_centroid(sets, y, bw, mid, pts):
 
 
 @jitable(refcounted=False)
-def mamdani_sample(pk, x, out, ws):
-    """Outputs ``out[:n_outputs]`` of the Mamdani system ``pk`` at the inputs ``x``."""
-    # fields bound once: helpers take arrays, not the record (passing the record down costs
-    # reference counting per call)
-    mu, w, acc, bw = ws.mu, ws.w, ws.acc, ws.bw
-    input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x, mu)
-    total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.and_method == _PROD, pk.or_method == _OR_PROBOR, mu, w)
-    n_p = pk.y.shape[1]
-    imp_min = pk.imp_method == _MIN
-    sets, out_sets, out_live = pk.sets, pk.out_sets, pk.out_live
-    for k in range(pk.n_outputs):
-        if not total > 0.0:  # no rule fired
-            out[k] = pk.mid[k]
-            continue
-        s0, s1 = out_sets[k], out_sets[k + 1]
-        aggregate(imp_min, pk.agg_method, pk.sets_le_one, sets, pk.win_lo, pk.win_hi, pk.live_rule,
-                  pk.live_set, s0, s1, out_live[k], out_live[k + 1], w, acc, bw)
-        if pk.exact_pl == 1:
-            out[k] = exact_pl_centroid(sets[s0:s1], pk.y[k], bw, pk.mid[k], ws.pts)
-        else:
-            out[k] = defuzzify(pk.defuzz_method, pk.integration, acc[:n_p], pk.y[k], pk.mid[k], ws.cum)
+def _finite_row(x, n_in):
+    for j in range(n_in):
+        if math.isnan(x[j]):
+            return False
+    return True
 
 
 @jitable(refcounted=False)
-def sugeno_sample(pk, x, out, ws):
-    """Outputs of the Sugeno system ``pk``: ``wtaver`` ``sum(w z) / sum(w)`` or ``wtsum``
+def _nan_row(out, n_out):
+    for k in range(n_out):
+        out[k] = np.nan
+
+
+@jitable(refcounted=False)
+def mamdani_rows(pk, x, out, ws):
+    """``out[i, :n_outputs]``: the Mamdani system ``pk`` at the inputs ``x[i]``, for every row ``i``
+    (NaN for a row with a NaN input)."""
+    # fields bound once per call, helpers given arrays: the record is not passed down per sample
+    mu, w, acc, bw, cum, pts = ws.mu, ws.w, ws.acc, ws.bw, ws.cum, ws.pts
+    mf_kind, mf_par, mf_count = pk.mf_kind, pk.mf_par, pk.mf_count
+    ant, conn, weight, plain = pk.ant, pk.conn, pk.weight, pk.plain
+    and_prod, or_probor = pk.and_method == _AND_PROD, pk.or_method == _OR_PROBOR
+    imp_min, agg, le_one = pk.imp_method == _MIN, pk.agg_method, pk.sets_le_one
+    sets, win_lo, win_hi, live_rule, live_set = pk.sets, pk.win_lo, pk.win_hi, pk.live_rule, pk.live_set
+    out_sets, out_live, y, mid = pk.out_sets, pk.out_live, pk.y, pk.mid
+    method, integration, exact_pl = pk.defuzz_method, pk.integration, pk.exact_pl
+    n_in, n_out, n_p = pk.n_inputs, pk.n_outputs, y.shape[1]
+    for i in range(x.shape[0]):
+        if not _finite_row(x[i], n_in):
+            _nan_row(out[i], n_out)
+            continue
+        input_degrees(mf_kind, mf_par, mf_count, x[i], mu)
+        total = rule_strengths(ant, conn, weight, plain, and_prod, or_probor, mu, w)
+        for k in range(n_out):
+            if not total > 0.0:  # no rule fired
+                out[i, k] = mid[k]
+                continue
+            s0, s1 = out_sets[k], out_sets[k + 1]
+            aggregate(imp_min, agg, le_one, sets, win_lo, win_hi, live_rule, live_set, s0, s1, out_live[k],
+                      out_live[k + 1], w, acc, bw)
+            if exact_pl == 1:
+                out[i, k] = exact_pl_centroid(sets[s0:s1], y[k], bw, mid[k], pts)
+            else:
+                out[i, k] = defuzzify(method, integration, acc[:n_p], y[k], mid[k], cum)
+
+
+@jitable(refcounted=False)
+def sugeno_rows(pk, x, out, ws):
+    """As :func:`mamdani_rows` for a Sugeno system: ``wtaver`` ``sum(w z) / sum(w)`` or ``wtsum``
     ``sum(w z)``, where the denominator sums the strengths of *all* rules (as fis.c)."""
     mu, w = ws.mu, ws.w
-    input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x, mu)
-    total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.and_method == _PROD, pk.or_method == _OR_PROBOR, mu, w)
-    n_in = pk.n_inputs
-    coef, live_rule, live_set, out_live = pk.coef, pk.live_rule, pk.live_set, pk.out_live
-    for k in range(pk.n_outputs):
-        if not total > 0.0:
-            out[k] = pk.mid[k]
+    and_prod, or_probor = pk.and_method == _AND_PROD, pk.or_method == _OR_PROBOR
+    n_in, n_out = pk.n_inputs, pk.n_outputs
+    coef, live_rule, live_set, out_live, mid = pk.coef, pk.live_rule, pk.live_set, pk.out_live, pk.mid
+    for i in range(x.shape[0]):
+        if not _finite_row(x[i], n_in):
+            _nan_row(out[i], n_out)
             continue
-        num = 0.0
-        k_l = out_live[k]
-        while k_l < out_live[k + 1]:  # live entries are grouped by set
-            s = live_set[k_l]
-            strength = 0.0
-            while k_l < out_live[k + 1] and live_set[k_l] == s:
-                strength += w[live_rule[k_l]]
-                k_l += 1
-            level = 0.0
-            for j in range(n_in):
-                level += x[j] * coef[s, j]
-            num += strength * (level + coef[s, n_in])
-        out[k] = num if pk.defuzz_method == _WTSUM else num / total
+        input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], mu)
+        total = rule_strengths(pk.ant, pk.conn, pk.weight, pk.plain, and_prod, or_probor, mu, w)
+        for k in range(n_out):
+            if not total > 0.0:
+                out[i, k] = mid[k]
+                continue
+            num = 0.0
+            k_l = out_live[k]
+            while k_l < out_live[k + 1]:  # live entries are grouped by set
+                s = live_set[k_l]
+                strength = 0.0
+                while k_l < out_live[k + 1] and live_set[k_l] == s:
+                    strength += w[live_rule[k_l]]
+                    k_l += 1
+                level = 0.0
+                for j in range(n_in):
+                    level += x[i, j] * coef[s, j]
+                num += strength * (level + coef[s, n_in])
+            out[i, k] = num if pk.defuzz_method == _WTSUM else num / total
 
 
 @jitable(refcounted=False)
-def lookup_sample(pk, x, out):
-    """Outputs of the lookup table ``pk`` at ``x``: (bi)linear interpolation, inputs clamped to the
-    table's edges."""
-    n0 = pk.lut.shape[0]
-    u0 = (x[0] - pk.lut_lo[0]) / (pk.lut_hi[0] - pk.lut_lo[0]) * (n0 - 1)
-    u0 = min(max(u0, 0.0), n0 - 1.0)
-    i0 = min(int(u0), n0 - 2)
-    f0 = u0 - i0
-    if pk.n_inputs == 1:
-        for k in range(pk.n_outputs):
-            a = pk.lut[i0, 0, k]
-            out[k] = a + f0 * (pk.lut[i0 + 1, 0, k] - a)
-        return
-    n1 = pk.lut.shape[1]
-    # (bottom - top) as the closed loop has always interpolated: bit for bit its former numbers
-    u1 = (x[1] - pk.lut_lo[1]) / (pk.lut_hi[1] - pk.lut_lo[1]) * (n1 - 1)
-    u1 = min(max(u1, 0.0), n1 - 1.0)
-    i1 = min(int(u1), n1 - 2)
-    f1 = u1 - i1
-    for k in range(pk.n_outputs):
-        c00, c01 = pk.lut[i0, i1, k], pk.lut[i0, i1 + 1, k]
-        c10, c11 = pk.lut[i0 + 1, i1, k], pk.lut[i0 + 1, i1 + 1, k]
-        top = c00 + f1 * (c01 - c00)
-        bottom = c10 + f1 * (c11 - c10)
-        out[k] = top + f0 * (bottom - top)
+def lookup_rows(pk, x, out):
+    """As :func:`mamdani_rows` for a lookup table: (bi)linear interpolation, inputs clamped to
+    the table's edges."""
+    lut, lo, hi, n_out = pk.lut, pk.lut_lo, pk.lut_hi, pk.n_outputs
+    n0, n1 = lut.shape[0], lut.shape[1]
+    for i in range(x.shape[0]):
+        if not _finite_row(x[i], pk.n_inputs):
+            _nan_row(out[i], n_out)
+            continue
+        u0 = (x[i, 0] - lo[0]) / (hi[0] - lo[0]) * (n0 - 1)
+        u0 = min(max(u0, 0.0), n0 - 1.0)
+        i0 = min(int(u0), n0 - 2)
+        f0 = u0 - i0
+        if pk.n_inputs == 1:
+            for k in range(n_out):
+                a = lut[i0, 0, k]
+                out[i, k] = a + f0 * (lut[i0 + 1, 0, k] - a)
+            continue
+        # (bottom - top) as the closed loop has always interpolated: bit for bit its former numbers
+        u1 = (x[i, 1] - lo[1]) / (hi[1] - lo[1]) * (n1 - 1)
+        u1 = min(max(u1, 0.0), n1 - 1.0)
+        i1 = min(int(u1), n1 - 2)
+        f1 = u1 - i1
+        for k in range(n_out):
+            c00, c01 = lut[i0, i1, k], lut[i0, i1 + 1, k]
+            c10, c11 = lut[i0 + 1, i1, k], lut[i0 + 1, i1 + 1, k]
+            top = c00 + f1 * (c01 - c00)
+            bottom = c10 + f1 * (c11 - c10)
+            out[i, k] = top + f0 * (bottom - top)
+
+
+@jitable(refcounted=False)
+def evaluate_rows(pk, x, out, ws):
+    """``out[i, :n_outputs]`` of the packed system at ``x[i, :n_inputs]`` for every row ``i``.
+
+    Dispatches on ``pk.kind`` (MAMDANI, SUGENO, LOOKUP; NONE writes NaN), allocates nothing,
+    and writes NaN for every output of a row with a NaN input.  ``ws`` is a :func:`workspace`
+    for ``pk`` (unused by a lookup table).
+    """
+    if pk.kind == MAMDANI:
+        mamdani_rows(pk, x, out, ws)
+    elif pk.kind == LOOKUP:
+        lookup_rows(pk, x, out)
+    elif pk.kind == SUGENO:
+        sugeno_rows(pk, x, out, ws)
+    else:
+        for i in range(x.shape[0]):
+            _nan_row(out[i], pk.n_outputs)
 
 
 @jitable(refcounted=False)
 def evaluate_sample(pk, x, out, ws):
     """Outputs ``out[:pk.n_outputs]`` of the packed system at the inputs ``x[:pk.n_inputs]``.
 
-    The one entry for a compiled caller: dispatches on ``pk.kind`` (MAMDANI, SUGENO, LOOKUP;
-    NONE writes NaN), allocates nothing, and writes NaN for every output if an input is NaN.
-    ``ws`` is a :func:`workspace` for ``pk`` (unused by a lookup table).
+    The entry for a compiled caller, once per run and step: :func:`evaluate_rows` on one row.
+    ``x`` and ``out`` are C-contiguous float64 1-D arrays (such as ``ws.x``, ``ws.out``, or a row
+    of a C-contiguous 2-D array).
     """
-    bad = pk.kind == NONE
-    for j in range(pk.n_inputs):
-        bad = bad or math.isnan(x[j])
-    if bad:
-        for k in range(pk.n_outputs):
-            out[k] = np.nan
-        return
-    if pk.kind == MAMDANI:
-        mamdani_sample(pk, x, out, ws)
-    elif pk.kind == LOOKUP:
-        lookup_sample(pk, x, out)
-    else:
-        sugeno_sample(pk, x, out, ws)
+    evaluate_rows(pk, x.reshape((1, x.shape[0])), out.reshape((1, out.shape[0])), ws)
 
 
 @jitable(refcounted=False)
@@ -819,21 +643,19 @@ def _source_stamp():
 
 def _make_batches(stamp):
     def evaluate_batch(pk, x, out):
-        """``out[i] = evaluate_sample(pk, x[i])`` for every row of ``x`` (shape (n, n_inputs));
-        ``out`` has shape (n, n_outputs).  Serial: threads measured no faster on the shared
+        """:func:`evaluate_rows` over every row of ``x`` (shape (n, n_inputs)) into ``out`` (shape
+        (n, n_outputs)).  Serial: threads measured no faster on the shared
         2-core machine, and waking them costs ~1 ms, more than a small batch."""
-        ws = workspace(pk)
-        for i in range(x.shape[0]):
-            evaluate_sample(pk, x[i], out[i], ws)
+        evaluate_rows(pk, x, out, workspace(pk))
         return stamp
 
     def strengths_batch(pk, x, w):
         """Weighted rule strengths ``w[i, r]`` of every row of ``x`` (Mamdani or Sugeno ``pk``)."""
         ws = workspace(pk)
-        and_prod, or_probor = pk.and_method == _PROD, pk.or_method == _OR_PROBOR
+        and_prod, or_probor = pk.and_method == _AND_PROD, pk.or_method == _OR_PROBOR
         for i in range(x.shape[0]):
             input_degrees(pk.mf_kind, pk.mf_par, pk.mf_count, x[i], ws.mu)
-            rule_strengths(pk.ant, pk.conn, pk.weight, and_prod, or_probor, ws.mu, w[i])
+            rule_strengths(pk.ant, pk.conn, pk.weight, pk.plain, and_prod, or_probor, ws.mu, w[i])
         return stamp
 
     return compiled(evaluate_batch), compiled(strengths_batch)
