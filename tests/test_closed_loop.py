@@ -168,3 +168,32 @@ def test_a_new_process_loads_the_loop_from_the_disk_cache(tmp_path):
     second = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
     assert second.returncode == 0, second.stderr
     assert "compiling the closed loop" not in second.stderr
+
+
+class _Incomplete:
+    sample_time = 0.1
+
+    def step(self, t, m):
+        return np.zeros((1, 2))
+
+
+class _OffGrid(_Uncontrolled):
+    sample_time = 0.15  # not a multiple of the 0.1 s step
+
+
+class _WrongShape(_Uncontrolled):
+    def step(self, t, m):
+        return np.zeros(3)
+
+
+@pytest.mark.parametrize(("controller", "message"), [
+    (_Incomplete(), "controller: a _Incomplete has no reset; a controller needs sample_time"),
+    (_OffGrid(0.1), "controller sample_time: 0.15 s is not a whole number of integration steps of 0.1 s"),
+    (_WrongShape(0.1), r"controller: step returned shape \(3,\); it must return \(1, 2\)"),
+])
+def test_a_python_controller_that_does_not_fit_is_refused_in_one_line(short_scenario, controller, message):
+    from refloat.errors import SimulationError
+
+    with pytest.raises(SimulationError, match=message) as err:
+        run_batch(short_scenario, [short_scenario], controller)
+    assert "\n" not in str(err.value)

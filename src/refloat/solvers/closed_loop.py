@@ -79,6 +79,7 @@ from pathlib import Path
 import numpy as np
 
 from refloat._jit import announce_compile, compiled, jitable, prange
+from refloat.errors import SimulationError
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.models.protocol import Plant
 from refloat.solvers.rk4 import make_rk4
@@ -366,6 +367,11 @@ class ClosedLoop:
 
     @staticmethod
     def _steps(duration, dt, sample_time, output_interval):
+        """Step counts of the run, of a control interval and of an output interval."""
+        ratio = sample_time / dt if dt > 0 else math.nan
+        if not (math.isfinite(ratio) and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-9):
+            raise SimulationError(f"controller sample_time: {sample_time:g} s is not a whole number of integration "
+                                  f"steps of {dt:g} s; use a multiple of the step")
         n_steps = int(round(duration / dt))
         ctrl_every = max(1, int(round(sample_time / dt)))
         out_every = max(1, int(round(output_interval / dt)))
@@ -436,7 +442,11 @@ class ClosedLoop:
         refloat.solvers.trajectory.SimulationResult
             As :meth:`run`.
         """
-        n_steps, ctrl_every, out_every = self._steps(duration, dt, controller.sample_time, output_interval)
+        missing = [name for name in ("sample_time", "reset", "step") if not hasattr(controller, name)]
+        if missing:
+            raise SimulationError(f"controller: a {type(controller).__name__} has no {', '.join(missing)}; a controller "
+                                  "needs sample_time [s], reset(n_runs) and step(t, measurement) -> command")
+        n_steps, ctrl_every, out_every = self._steps(duration, dt, float(controller.sample_time), output_interval)
         n_runs, n_states = batch.X.shape
         csig = tuple(getattr(controller, "signal_names", ()))
         out = self._outputs(n_runs, n_states, n_steps, dt, out_every, len(batch.signal_names) + len(csig),
@@ -455,7 +465,11 @@ class ClosedLoop:
                 t = k0 * dt
                 self._sense(t, batch.P, batch.B, batch.WS, batch.keys, batch.X, out["end_step"], Y)
                 meas = {name: Y[:, c].copy() for c, name in enumerate(batch.measurement_names)}
-                U[:] = np.asarray(controller.step(t, meas), dtype=float).reshape(n_runs, batch.n_commands)
+                command = np.asarray(controller.step(t, meas), dtype=float)
+                if command.size != n_runs * batch.n_commands:
+                    raise SimulationError(f"controller: step returned shape {command.shape}; it must return "
+                                          f"({n_runs}, {batch.n_commands}), one command row per run")
+                U[:] = command.reshape(n_runs, batch.n_commands)
                 logged = getattr(controller, "signals", None) or {}
                 for c, name in enumerate(csig):
                     SIGC[:, c] = logged.get(name, 0.0)
