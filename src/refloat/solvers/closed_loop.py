@@ -97,7 +97,7 @@ CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED = range(5)
 EV_BREAKOUT, EV_PART = 0, 1
 N_EV = 2
 
-#: What the first compile of a loop is announced with (measured: 35 s for paper mode on 2 busy cores).
+#: What the first compile of a loop is announced with (measured: 20-35 s for paper mode on 2 busy cores).
 COMPILE_NOTICE = "refloat: compiling the closed loop for %s (first use only; about a minute, then cached on disk)"
 
 
