@@ -302,9 +302,10 @@ def test_scheduler_and_worker_started_by_hand(reference, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_interrupted_study_resumes_to_exactly_n_runs(tmp_path, sig):
-    toml = _toml(tmp_path, duration=120.0)
+    # full-length runs: on the compiled loop a chunk of three 120 s runs ends between two polls
+    toml = _toml(tmp_path, duration=2000.0)
     out = tmp_path / "study"
-    n, batch = 24, 3
+    n, batch = 48, 3
     cmd = _cli(str(toml), "--runs", str(n), "--seed", "5", "--batch-size", str(batch), "--no-figures", "--out", str(out))
     # SIGINT back to its default in the child: a test run started in the background (nohup, `&`)
     # inherits SIG_IGN, and Python then never raises KeyboardInterrupt
