@@ -147,7 +147,21 @@ def _int(value: str, source: str, line: int, key: str) -> int:
 
 
 def parse_fis(text: str, source: str = "<fis>", lenient: bool = False) -> FuzzySystem:
-    """Parse the text of a ``.fis`` file (see :func:`read_fis`)."""
+    """Parse the text of a ``.fis`` file (see :func:`read_fis`).
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    source : str
+        Where the text came from, for the messages.
+    lenient : bool
+        Accept a ``NumRules`` that disagrees with the rule lines beyond a hand edit (warns).
+
+    Returns
+    -------
+    FuzzySystem
+    """
     sections: list[dict] = []  # {"kind", "index", "line", "entries": [(line, text)]}
     options: dict = {}  # refloat's own settings, from a '% refloat:' comment
     current = None
@@ -373,6 +387,15 @@ def format_fis(system: FuzzySystem) -> str:
 
     Parameters are written with full double precision (``repr``) so that a
     write/read round trip reproduces the system exactly.
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The fuzzy system.
+
+    Returns
+    -------
+    str
     """
     head = []
     if system.integration != "discrete" or int(system.n_points) != 101:
@@ -400,7 +423,15 @@ def format_fis(system: FuzzySystem) -> str:
 
 
 def write_fis(system: FuzzySystem, path) -> None:
-    """Write ``system`` to ``path`` as a MATLAB ``.fis`` file (atomically, UTF-8)."""
+    """Write ``system`` to ``path`` as a MATLAB ``.fis`` file (atomically, UTF-8).
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The fuzzy system.
+    path : str or pathlib.Path
+        The file to write.
+    """
     for var in system.inputs + system.outputs:
         for text in [var.name] + [m.name for m in var.mfs]:
             if "'" in text:

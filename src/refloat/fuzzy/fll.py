@@ -112,6 +112,15 @@ def format_fll(system: FuzzySystem) -> str:
     Names are turned into fuzzylite identifiers (ASCII letters, digits, ``_``; made
     unique); the original names are kept in ``# name:`` comments.
 
+    Parameters
+    ----------
+    system : FuzzySystem
+        The fuzzy system.
+
+    Returns
+    -------
+    str
+
     Raises
     ------
     FisFormatError
@@ -182,7 +191,15 @@ def format_fll(system: FuzzySystem) -> str:
 
 
 def write_fll(system: FuzzySystem, path) -> None:
-    """Write ``system`` to ``path`` in fuzzylite's ``.fll`` format (atomically)."""
+    """Write ``system`` to ``path`` in fuzzylite's ``.fll`` format (atomically).
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The fuzzy system.
+    path : str or pathlib.Path
+        The file to write.
+    """
     try:
         text = format_fll(system)
     except FisFormatError as exc:
@@ -192,6 +209,15 @@ def write_fll(system: FuzzySystem, path) -> None:
 
 def read_fll(path) -> FuzzySystem:
     """Read a fuzzylite ``.fll`` file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    FuzzySystem
 
     Raises
     ------
@@ -252,7 +278,19 @@ def _mf_from_term(kind, vals, src, ln):
 
 
 def parse_fll(text: str, source: str = "<fll>") -> FuzzySystem:
-    """Parse the text of a ``.fll`` file (see :func:`read_fll`)."""
+    """Parse the text of a ``.fll`` file (see :func:`read_fll`).
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    source : str
+        Where the text came from (its stem names the engine), for the messages.
+
+    Returns
+    -------
+    FuzzySystem
+    """
     engine_name = Path(source).stem
     integration, n_points = None, None
     variables: list[dict] = []

@@ -24,12 +24,30 @@ def _suffix(path, table):
 
 
 def read_any(path) -> FuzzySystem:
-    """Read a ``.fis`` (MATLAB) or ``.fll`` (fuzzylite) file, chosen by extension."""
+    """Read a ``.fis`` (MATLAB) or ``.fll`` (fuzzylite) file, chosen by extension.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (``.fis`` or ``.fll``).
+
+    Returns
+    -------
+    FuzzySystem
+    """
     return _suffix(path, _READERS)(path)
 
 
 def write_any(system: FuzzySystem, path) -> None:
-    """Write ``system`` as ``.fis`` or ``.fll``, chosen by the extension of ``path``."""
+    """Write ``system`` as ``.fis`` or ``.fll``, chosen by the extension of ``path``.
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The fuzzy system.
+    path : str or pathlib.Path
+        The file to write (``.fis`` or ``.fll``).
+    """
     _suffix(path, _WRITERS)(system, path)
 
 
@@ -42,6 +60,11 @@ def _index_text(i: int, var) -> str:
 
 def describe(system: FuzzySystem) -> str:
     """Human-readable summary of a system: settings, variables, terms and rules.
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The fuzzy system.
 
     Returns
     -------

@@ -28,10 +28,12 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True, eq=False)
 class LookupTable:
-    """A sampled fuzzy surface with (bi)linear interpolation.
+    """A sampled fuzzy surface with (bi)linear interpolation (built by :func:`compile_lookup`).
 
-    Attributes
+    Parameters
     ----------
+    name : str
+        Name of the sampled system.
     lo, hi : numpy.ndarray
         Input ranges covered by the table.
     table : numpy.ndarray
@@ -62,7 +64,18 @@ class LookupTable:
         return self._packed
 
     def evaluate(self, x) -> np.ndarray:
-        """Interpolate the table at ``x`` (shape ``(n, n_inputs)``), returning ``(n, n_outputs)``."""
+        """Interpolate the table at ``x``.
+
+        Parameters
+        ----------
+        x : array_like
+            Inputs, shape ``(n, n_inputs)`` (or one input vector).
+
+        Returns
+        -------
+        numpy.ndarray
+            Outputs, shape ``(n, n_outputs)``.
+        """
         x = np.asarray(x, dtype=float)
         if x.ndim == 1 and x.size == self.n_inputs:
             x = x[None, :]

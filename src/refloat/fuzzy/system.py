@@ -220,7 +220,17 @@ class FuzzySystem:
         return len(self.outputs)
 
     def replace(self, **changes) -> "FuzzySystem":
-        """Return a copy with some fields changed (e.g. ``and_method="prod"``)."""
+        """Return a copy with some fields changed (e.g. ``and_method="prod"``).
+
+        Parameters
+        ----------
+        **changes
+            New values of :class:`FuzzySystem` fields by name; an unknown name is a TypeError.
+
+        Returns
+        -------
+        FuzzySystem
+        """
         return dataclasses.replace(self, **changes)
 
     def __repr__(self):
@@ -231,6 +241,11 @@ class FuzzySystem:
 
     def output_arrays(self, k: int = 0) -> dict:
         """Precomputed arrays of Mamdani output ``k``, for external compiled kernels.
+
+        Parameters
+        ----------
+        k : int
+            Index of the output.
 
         Returns
         -------
