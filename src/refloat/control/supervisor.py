@@ -104,7 +104,7 @@ def _pid(cp, error, active, cs):
                     cp["pid_low"], cp["pid_high"], cs)
 
 
-@jitable
+@jitable(refcounted=False)  # allocates nothing; called every sample with the packed system's many arrays
 def lift_step(t, y, cp, cs, cd, cw, u, sig):
     """One sample of the lift controller (the class :class:`LiftController` describes the kinds).
 
