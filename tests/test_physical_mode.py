@@ -579,7 +579,7 @@ def test_bag_shape_validation_names_the_field():
         assert exc.value.problems[0].startswith("bags:") and word in exc.value.problems[0]
 
 
-from hypothesis import given, settings  # noqa: E402
+from hypothesis import example, given, settings  # noqa: E402
 from hypothesis import strategies as hs  # noqa: E402
 
 
@@ -599,6 +599,8 @@ class _Schedule(_Hold):
 @settings(max_examples=6, deadline=None)
 @given(depth=hs.floats(15.0, 400.0), fill=hs.floats(0.02, 0.3), purge=hs.floats(0.0, 1.0),
        relief_set=hs.floats(3_000.0, 30_000.0), length=hs.floats(0.8, 3.0))
+# relief set 0.75 Pa above rho g H: every step end of the relieving bag fell on the slack side
+@example(depth=71.0, fill=0.0625, purge=0.0, relief_set=10056.0, length=1.0)
 def test_single_closed_bag_plant_conserves_gas(depth, fill, purge, relief_set, length):
     """One closed bag on a hull held at a random depth, filled past full (slack -> full -> relieving
     when its column overpressure reaches the set point), then purged: through the plant's right-hand
@@ -615,7 +617,13 @@ def test_single_closed_bag_plant_conserves_gas(depth, fill, purge, relief_set, l
     if fill * 25.0 > 1.2 * float(b["volume_max"].sum()):  # enough gas at local pressure to fill it
         column = p["rho"] * p["gravity"] * float(b["height"][0])  # overpressure of a full bag at its top valve
         if relief_set > column:
-            assert s[:, st.MAX_FILL].max() == pytest.approx(1.0, rel=1e-12)  # it went full
+            # it went full. The fill is sampled at step ends: a full closed bag is stiff (its overpressure
+            # rises by p/m per kg, some 80 kPa/kg at 70 m) against a relief band of 2 kPa, so with
+            # dt = 0.1 s RK4 lets the relieving bag's mass chatter by about one step of inflow about the
+            # full mass; with a set point just above the full bag's (rho - rho_g) g H every step end can
+            # land on the slack side (depth 71 m, set 10 056 Pa: 0.99996). The bag is then full to within
+            # one step's inflow at local pressure, fill dt of V_max.
+            assert s[:, st.MAX_FILL].max() >= 1.0 - fill * 0.1 / float(b["volume_max"].sum())
         assert s[-1, st.RELIEVED] > 0.0  # and relieved (full, or slack with a set point below rho g H)
 
 
