@@ -89,9 +89,11 @@ def test_batched_blowdown_conserves_mass_and_never_goes_negative():
     for _ in range(400):
         p_s = reservoir_pressure(m_s, 0.2, T, M)[:, None]
         mdot = injector_mass_flow(p_s, p_bag, 1.0, 5e-5, 0.8, T, M, GAMMA, m_s[:, None])
-        mdot = limit_total_flow(mdot, 8.0)
+        total, scale = limit_total_flow(mdot.sum(axis=1), 8.0)
+        mdot = mdot * scale[:, None]
         assert np.all(mdot.sum(axis=1) <= 8.0 * (1 + 1e-12))
-        m_s = m_s + dt * supply_mass_rate(mdot)
+        assert_allclose(mdot.sum(axis=1), total, rtol=1e-12)
+        m_s = m_s + dt * supply_mass_rate(mdot.sum(axis=1))
         m_bags = m_bags + dt * mdot
         assert np.all(m_s >= 0.0)
     # bookkeeping is exact up to round-off of the sums (1e-12 relative)
@@ -119,10 +121,34 @@ def test_regulated_supply_stops_when_budget_is_spent():
 
 
 def test_limit_total_flow_proportional():
+    # demands 6, 1 and 0 kg/s against limits 3, 8 and 1: halved, untouched, nothing to scale
     flows = np.array([[1.0, 2.0, 3.0], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]])
-    got = limit_total_flow(flows, np.array([3.0, 8.0, 1.0]))
-    assert_allclose(got, [[0.5, 1.0, 1.5], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]], rtol=1e-15)
-    assert_allclose(limit_total_flow(flows, np.inf), flows, rtol=0)
+    total, scale = limit_total_flow(flows.sum(axis=1), np.array([3.0, 8.0, 1.0]))
+    assert_allclose(total, [3.0, 1.0, 0.0], rtol=1e-15)
+    assert_allclose(flows * scale[:, None], [[0.5, 1.0, 1.5], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]], rtol=1e-15)
+    total, scale = limit_total_flow(flows.sum(axis=1), np.inf)
+    assert_allclose(flows * scale[:, None], flows, rtol=0)
+    # the budget taper multiplies the limited total: 6 kg/s demand, 3 kg/s limit, a quarter left -> 0.75
+    total, scale = limit_total_flow(6.0, 3.0, 0.25)
+    assert total == 0.75 and scale == 0.125
+
+
+def test_supply_functions_give_the_same_numbers_compiled():
+    # the plant calls them compiled on one run's numbers: same answers as the numpy forms, numbers out
+    from numba import njit
+
+    @njit
+    def both(demand, limit, available, charges):
+        total, scale = limit_total_flow(demand, limit, available)
+        return total, scale, supply_mass_rate(total, charges)
+
+    for demand, limit, available, charges in ((6.0, 3.0, 0.5, 0.0), (1.0, 8.0, 1.0, 2.5), (0.0, 8.0, 1.0, 0.0)):
+        got = both(demand, limit, available, charges)
+        total, scale = limit_total_flow(np.array(demand), np.array(limit), available)
+        assert all(isinstance(v, float) for v in got)
+        assert got == (float(total), float(scale), float(supply_mass_rate(total, charges)))
+    # A1 with A3: 2.5 kg/s of charges into the reservoir, 1 kg/s out to the bags
+    assert both(1.0, 8.0, 1.0, 2.5)[2] == 1.5
 
 
 def test_generator_charges_fixed_burn():

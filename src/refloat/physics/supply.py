@@ -141,47 +141,55 @@ def injector_mass_flow(
     return where(supply_mass > 0.0, mdot, 0.0)
 
 
-def limit_total_flow(flows, max_total, axis=-1):
-    """Scale per-bag inflows down proportionally so their sum respects an aggregate limit (A4).
+@jitable
+def limit_total_flow(demand_total, max_total, available=1.0):
+    """Aggregate inflow under the limit, and the factor that scales every bag's demand to it (A4).
+
+    total = min(sum_j mdot_j, mdot_in,max) a and scale = total / sum_j mdot_j (1 with no demand):
+    each bag's realised inflow is its demand times ``scale``, so the limit is shared in
+    proportion to the demands.
 
     Parameters
     ----------
-    flows : array-like
-        Per-bag mass flows, >= 0, bags along ``axis`` [kg/s].
+    demand_total : array-like
+        Sum of the per-bag mass-flow demands, >= 0 [kg/s]; sum over the bag axis for arrays.
     max_total : array-like
-        Aggregate limit mdot_in,max [kg/s] (8 kg/s ASSUMED default in A4); must broadcast
-        against ``flows`` with ``axis`` removed.
-    axis : int
-        Axis of ``flows`` that enumerates the bags [-].
+        Aggregate limit mdot_in,max [kg/s] (8 kg/s ASSUMED default in A4); the plant passes the
+        smaller of it and the injector capacity (A2).
+    available : array-like
+        Fraction of the flow the remaining budget still allows, in [0, 1] [-] (the plant tapers
+        it to 0 over the last of the reservoir's gas, A1).
 
     Returns
     -------
-    numpy.ndarray
-        Limited per-bag flows [kg/s], same shape as ``flows``.
+    total : numpy.ndarray or float
+        Realised aggregate inflow [kg/s].
+    scale : numpy.ndarray or float
+        Factor on each bag's demand [-].
     """
-    flows = np.asarray(flows, dtype=float)
-    total = np.sum(flows, axis=axis, keepdims=True)
-    limit = np.expand_dims(np.asarray(max_total, dtype=float), axis) if np.ndim(max_total) else max_total
-    scale = where(total > limit, limit / where(total > 0.0, total, 1.0), 1.0)
-    return flows * scale
+    total = np.minimum(demand_total, max_total) * available
+    scale = where(demand_total > 0.0, total / where(demand_total > 0.0, demand_total, 1.0), 1.0)
+    return total, scale
 
 
-def supply_mass_rate(inflows, axis=-1):
-    """Rate of change of the reservoir mass, dm_s/dt = -sum_j mdot_in,j (A1).
+@jitable
+def supply_mass_rate(inflow_total, charge_flow=0.0):
+    """Rate of change of the reservoir mass, dm_s/dt = sum_c mdot_c - sum_j mdot_in,j (A1, A3).
 
     Parameters
     ----------
-    inflows : array-like
-        Per-bag injected mass flows, bags along ``axis`` [kg/s].
-    axis : int
-        Axis that enumerates the bags [-].
+    inflow_total : array-like
+        Injected mass flow summed over the bags [kg/s].
+    charge_flow : array-like
+        Gas-generator output summed over the charges (:func:`generator_mass_flow`), which
+        feeds the reservoir [kg/s].
 
     Returns
     -------
-    numpy.ndarray
-        Reservoir mass rate [kg/s] (<= 0 for non-negative inflows).
+    numpy.ndarray or float
+        Reservoir mass rate [kg/s] (<= 0 without charges).
     """
-    return -np.sum(np.asarray(inflows, dtype=float), axis=axis)
+    return charge_flow - inflow_total
 
 
 @jitable

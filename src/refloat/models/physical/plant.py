@@ -97,7 +97,10 @@ from refloat.physics.hydrostatics import hull_buoyancy, restoring_heave, restori
 from refloat.physics.random import STREAM_CURRENT, STREAM_SENSOR, counter_normal
 from refloat.physics.seabed import breakout_progress_rate, immediate_breakout, keel_contact_force, residual_suction
 from refloat.physics.sensors import ascent_rate_estimate, pressure_depth
-from refloat.physics.supply import generator_mass_flow, generator_mass_released, injector_mass_flow, reservoir_pressure
+from refloat.physics.supply import (
+    generator_mass_flow, generator_mass_released, injector_mass_flow, limit_total_flow, reservoir_pressure,
+    supply_mass_rate,
+)
 from refloat.physics.valves import open_bag_valve_pressures, orifice_mass_flow, valve_opening_rate
 
 __all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift", "hydrostatic_loads",
@@ -241,14 +244,13 @@ def gas_flows(t, x, u, p, b, ws):
         p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], molar, p["z_factor"])
         capacity = injector_mass_flow(p_s, p_max, 1.0, p["injector_area"], p["injector_cd"], p["supply_temperature"],
                                       molar, gamma, ms)
-        total = min(min(demand_total, capacity), p["max_inflow"]) * _clip01(ms / SUPPLY_TAPER_KG)
-        scale = total / max(demand_total, 1e-12)
+        total, scale = limit_total_flow(demand_total, min(capacity, p["max_inflow"]), _clip01(ms / SUPPLY_TAPER_KG))
         for j in range(n_b):
             ws[_row(R_INFLOW, j, n_b)] *= scale
-    rate = -total
+    charges = 0.0
     for k in range(p["n_charges"]):
-        rate += generator_mass_flow(t, p["charge_fire"][k], p["charge_burn"][k], p["charge_mass"][k])
-    return rate
+        charges += generator_mass_flow(t, p["charge_fire"][k], p["charge_burn"][k], p["charge_mass"][k])
+    return supply_mass_rate(total, charges)
 
 
 @jitable
