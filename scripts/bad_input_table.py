@@ -1,6 +1,6 @@
 """Write docs/bad-input.md: what refloat answers to each case of the bad-input battery.
 
-The cases are tests/bad_input_cases.py, the list tests/test_bad_input.py checks; every
+The cases are tests/integration/bad_input_cases.py, the list tests/integration/test_bad_input.py checks; every
 command is run here as the test runs it (in a scratch folder, through the click entry
 point) and its real output and exit code go into the table.
 
@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "integration"))
 
 from bad_input_cases import CASES, command_text, prepare
 
@@ -25,8 +25,8 @@ HEAD = """# Bad input: what refloat answers
 
 Every mistake below is answered with one line naming the field, option or file at
 fault and how to fix it, exit code 2, and nothing written (no output folder, no
-half-written or staging files). Each row is a case of `tests/bad_input_cases.py`,
-checked by `tests/test_bad_input.py`; this table is generated from the same list by
+half-written or staging files). Each row is a case of `tests/integration/bad_input_cases.py`,
+checked by `tests/integration/test_bad_input.py`; this table is generated from the same list by
 `python scripts/bad_input_table.py` and shows refloat's actual answers. Files named
 in the commands live in a scratch folder: `case.toml` is the `velayudhan2018-250m`
 scenario cut to 5 s with the one edit of the "input" column, `sup.fis` the packaged

@@ -1,10 +1,10 @@
-"""Regenerate the pyfuzzylite golden outputs used by ``tests/fuzzy``.
+"""Regenerate the pyfuzzylite golden outputs used by ``tests/unit/fuzzy``.
 
 pyfuzzylite (GPL, pins numpy < 2) is an *oracle only*: it is never imported by
 refloat or its tests.  The script therefore runs in two steps, in two venvs:
 
 1. ``export`` (refloat's venv): every corpus file that refloat supports and that
-   fuzzylite can express is exported to ``tests/fuzzy/golden/fll/<name>.fll``
+   fuzzylite can express is exported to ``tests/unit/fuzzy/golden/fll/<name>.fll``
    with fuzzylite's midpoint integration at ``RESOLUTION`` cells; the paper
    supervisor is exported at 101 cells.  Input grids are written alongside::
 
@@ -18,7 +18,7 @@ refloat or its tests.  The script therefore runs in two steps, in two venvs:
 
    It loads each ``.fll`` with fuzzylite's ``FllImporter``, evaluates the stored
    inputs in one vectorised ``engine.process()`` and writes
-   ``tests/fuzzy/golden/fuzzylite.json`` (inputs, outputs, fuzzylite version).
+   ``tests/unit/fuzzy/golden/fuzzylite.json`` (inputs, outputs, fuzzylite version).
 
 A third mode, ``bench`` (also in the fuzzylite venv), times fuzzylite on the
 paper supervisor for ``benchmarks/bench_fuzzy.py``:

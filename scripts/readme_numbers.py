@@ -13,7 +13,7 @@ block from the command's own output files (``reproduction.json``, ``compare.json
 The printed commands are run as printed (with ``--out`` pointed at a temporary folder,
 which changes no number) through the installed ``refloat``. ``--fast`` is the test's
 shortcut: the same runs through the library in this process (the same engine, so the same
-numbers; tests/test_readme_numbers.py checks the two agree). The Monte Carlo command runs as
+numbers; tests/integration/test_readme_numbers.py checks the two agree). The Monte Carlo command runs as
 printed either way.
 """
 

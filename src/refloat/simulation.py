@@ -363,7 +363,7 @@ class Simulation:
 
     Examples
     --------
-    The README's "Python API" section and ``docs/api.md`` (both run by ``tests/test_examples.py``).
+    The README's "Python API" section and ``docs/api.md`` (both run by ``tests/integration/test_examples.py``).
     """
 
     def __init__(self, scenario, controller=None, mode=None, *, force=False):

@@ -10,7 +10,7 @@ u = Z leaves both off.
 PD-type table (the output index is the sum of the two input indices), which is stable
 only if the rate input is d(z_e)/dt = -(ascent rate): a vessel rising fast then reads NB
 and the table purges. Feeding +ascent rate turns the table into positive feedback on
-velocity and the ascent runs away; ``tests/test_paper_mode.py`` shows it.
+velocity and the ascent runs away; ``tests/validation/test_paper_mode.py`` shows it.
 
 **Authority.** |u| scales the selected sub-controller's authority as
 ``min(1, authority_gain * |u|)``: with the default gain 4, the sub-controller has its full

@@ -273,7 +273,7 @@ def test_a_soil_preset_is_not_reported_as_ignored_by_a_run():
     from refloat.models.modes import ignored_settings
     from refloat.scenario import load_scenario
 
-    lift = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
+    lift = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
     sc = load_scenario(lift, {"mode": "paper"})
     assert sc.seabed.soil == "fine_sand"
     found = ignored_settings(sc)

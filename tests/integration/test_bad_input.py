@@ -1,4 +1,4 @@
-"""The bad-input battery (tests/bad_input_cases.py): exit 2, one line naming the field, no traceback, nothing written.
+"""The bad-input battery (tests/integration/bad_input_cases.py): exit 2, one line naming the field, no traceback, nothing written.
 
 The same cases make the table of docs/bad-input.md (scripts/bad_input_table.py).
 """
@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 from refloat.apps.cli import main
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "bad-input.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "bad-input.md"
 
 
 def _check(case, code, output, before, folder):

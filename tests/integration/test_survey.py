@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("numba")
 
-_SPEC = importlib.util.spec_from_file_location("lift_survey", Path(__file__).resolve().parents[1] / "scripts" / "lift_survey.py")
+_SPEC = importlib.util.spec_from_file_location("lift_survey", Path(__file__).resolve().parents[2] / "scripts" / "lift_survey.py")
 survey = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(survey)
 

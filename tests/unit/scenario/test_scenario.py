@@ -16,9 +16,9 @@ from refloat.physics.seabed import SOILS, soil_kp
 from refloat.scenario import list_packaged, load_scenario, packaged_text, scenario_hash, validate_file, with_mode
 from refloat.scenario.schema import CUSTOM_BREAKOUT_FACTOR, Seabed
 
-SCENARIO_PACKAGE = Path(__file__).resolve().parents[1] / "src" / "refloat" / "scenario"
+SCENARIO_PACKAGE = Path(__file__).resolve().parents[3] / "src" / "refloat" / "scenario"
 #: A lift whose file names a soil and leaves breakout_factor out (fine sand: k_p 0.15-0.20).
-SAND_LIFT = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
+SAND_LIFT = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
 
 
 def test_packaged_library_names():

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: Documents whose python blocks are examples.
 DOCUMENTS = ("README.md", "docs/api.md")
 _BLOCK = re.compile(r"^```python\n(.*?)^```", re.M | re.S)

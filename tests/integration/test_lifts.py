@@ -12,7 +12,7 @@ from refloat.control.design import breakout_gas, resolve
 from refloat.simulation import run_scenario
 from refloat.scenario import load_scenario
 
-LIFTS = sorted((Path(__file__).resolve().parents[1] / "examples" / "lifts").glob("*.toml"))
+LIFTS = sorted((Path(__file__).resolve().parents[2] / "examples" / "lifts").glob("*.toml"))
 #: Rise above the target allowed [m] (the acceptance bound).
 OVERSHOOT_M = 0.5
 def _run(path, mode):

@@ -137,7 +137,7 @@ def test_run_study_takes_a_scenario_file_or_a_plan(tmp_path):
 def test_the_python_example_of_docs_montecarlo_runs_as_written(tmp_path, monkeypatch, capsys):
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "montecarlo.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[3] / "docs" / "montecarlo.md").read_text(encoding="utf-8")
     section = text.split("## From Python: `run_study` -> `StudyResult`", 1)[1]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
     monkeypatch.chdir(tmp_path)

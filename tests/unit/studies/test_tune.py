@@ -41,7 +41,7 @@ from refloat.studies.tuning import (  # noqa: E402
 )
 from refloat.studies.tuning_report import write_outputs  # noqa: E402
 
-MISTUNED = Path(__file__).resolve().parents[1] / "examples" / "tune" / "mistuned.toml"
+MISTUNED = Path(__file__).resolve().parents[3] / "examples" / "tune" / "mistuned.toml"
 SHORT = {"site": {"water_depth_m": 150.0}, "simulation": {"duration_s": 600.0}}
 
 

@@ -1,4 +1,4 @@
-"""The bad-input battery: one list of cases for ``tests/test_bad_input.py`` and ``scripts/bad_input_table.py``.
+"""The bad-input battery: one list of cases for ``tests/integration/test_bad_input.py`` and ``scripts/bad_input_table.py``.
 
 Each case is a command a user might type with one thing wrong. Every one must end with
 exit code 2, exactly one line of output that names the field (or option, or file) at

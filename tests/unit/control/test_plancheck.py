@@ -16,7 +16,7 @@ from refloat.errors import RefloatError
 from refloat.control.plancheck import PlanError, breakout_excess_lift, check_plan, predict_breakout_jolt
 from refloat.scenario import load_scenario
 
-LIFTS = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "mud"
+LIFTS = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "mud"
 MUD = {"section": LIFTS / "section-200t-300m-mud.toml", "fuselage": LIFTS / "fuselage-5t-90m-mud.toml"}
 #: the same lifts made to pass: the seabed jetted (k_p 0.15), or a staged breakout (fill to 1.1 G, wait)
 FIXED = {(lift, fix): LIFTS / f"{name}-{fix}.toml" for lift, name in (("section", "section-200t-300m-mud"),
@@ -380,7 +380,7 @@ def test_run_study_refuses_a_failing_plan_before_writing(tmp_path):
     assert not out.exists()
 
 
-CLOSED = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
+CLOSED = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
 
 
 @pytest.mark.parametrize("set_pa, refused", [(10_000.0, True), (20_000.0, False), (30_000.0, None)])

@@ -456,7 +456,7 @@ def test_batch_with_varied_sensor_noise():
     assert res.simulation.states.shape[0] == 2 and np.isfinite(res.simulation.states[..., :-1]).all()
 
 
-RUNAWAY = __import__("pathlib").Path(__file__).parent / "data" / "pitch-runaway.toml"
+RUNAWAY = __import__("pathlib").Path(__file__).parents[1] / "data" / "pitch-runaway.toml"
 
 
 def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary():
@@ -539,7 +539,7 @@ def test_shaped_bag_state_in_the_plant_is_the_interface_law():
                                    rtol=1e-10)
 
 
-EXAMPLE = __import__("pathlib").Path(__file__).parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
+EXAMPLE = __import__("pathlib").Path(__file__).parents[2] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
 def test_mud_preset_is_the_one_soil_table():
     """seabed.soil = "mud" resolves k_p to the midpoint of the single table (1.0-1.5 -> 1.25)."""
     from refloat.physics.seabed import SOILS, soil_kp

@@ -23,7 +23,7 @@ from refloat.control.design import (
 from refloat.physics.valves import orifice_mass_flow
 from refloat.scenario import load_scenario
 
-BOX = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "box-2t5-40m-sand.toml"
+BOX = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "box-2t5-40m-sand.toml"
 
 
 def test_plate_coefficient_is_the_dnv_table_and_symmetric():
