@@ -13,9 +13,11 @@ rather than an exception from inside a parallel region.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import numba
 from numba.core import event
@@ -76,3 +78,23 @@ def announce_compile(dispatchers, notice, *args):
         yield
     if started:
         logger.info("compiled in %.1f s", time.perf_counter() - started[0])
+
+
+def source_stamp(*folders):
+    """A hash of the ``.py`` sources under ``folders`` (recursively) and of this file [-].
+
+    numba's disk cache checks only the file of a compiled entry, so the jitable functions it
+    calls from other files would be used stale after an edit. An entry that takes this stamp as
+    a closure value (which numba's cache key includes) gets a new cache entry whenever any of
+    those sources changes.
+    """
+    here = Path(__file__).resolve()
+    root = here.parent
+    paths = {here}
+    for folder in folders:
+        paths.update(Path(folder).resolve().rglob("*.py"))
+    digest = hashlib.sha256()
+    for path in sorted(paths):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return int.from_bytes(digest.digest()[:7], "little")

@@ -61,13 +61,12 @@ without ``fastmath``; results agree with a sequential sum to rounding.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
 import numpy as np
 
-from refloat._jit import announce_compile, compiled, jitable
+from refloat._jit import announce_compile, compiled, jitable, source_stamp
 
 from .mf import dsigmf, gauss2mf, gaussmf, gbellmf, linsmf, linzmf, pimf, psigmf, sigmf, smf, trapmf, trimf, zmf
 from .packed import (AGG_CODES, BLOCK, DEFUZZ_CODES, IMP_CODES, INTEGRATION_CODES, LOOKUP, MAMDANI, NONE,
@@ -626,21 +625,6 @@ def evaluate_pair(pk, x0, x1, ws):
 
 # ---------------------------------------------------------------------------- batches
 
-def _source_stamp():
-    """A hash of this package's sources and of ``_jit.py``.
-
-    numba's disk cache checks only the file of the compiled entry; the jitable functions it
-    calls (the membership functions in ``mf.py``, ...) would be used stale after an edit.  The
-    stamp is a closure value of the entries, which numba's cache key includes.
-    """
-    here = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for path in sorted([*here.glob("*.py"), here.parent / "_jit.py"]):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
-    return int.from_bytes(digest.digest()[:7], "little")
-
-
 def _make_batches(stamp):
     def evaluate_batch(pk, x, out):
         """:func:`evaluate_rows` over every row of ``x`` (shape (n, n_inputs)) into ``out`` (shape
@@ -661,7 +645,7 @@ def _make_batches(stamp):
     return compiled(evaluate_batch), compiled(strengths_batch)
 
 
-evaluate_batch, strengths_batch = _make_batches(_source_stamp())
+evaluate_batch, strengths_batch = _make_batches(source_stamp(Path(__file__).resolve().parent))
 
 COMPILE_NOTICE = "refloat: compiling the fuzzy inference (first use only; about 30 s, then cached on disk)"
 

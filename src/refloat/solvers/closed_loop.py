@@ -71,14 +71,13 @@ whose state leaves that set is ended as ``diverged``, never carried on as garbag
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from refloat._jit import announce_compile, compiled, jitable, prange
+from refloat._jit import announce_compile, compiled, jitable, prange, source_stamp
 from refloat.errors import SimulationError
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.models.protocol import Plant
@@ -101,17 +100,8 @@ N_EV = 2
 COMPILE_NOTICE = "refloat: compiling the closed loop for %s (first use only; about a minute, then cached on disk)"
 
 
-def _package_stamp():
-    """A hash of the package's source files: a changed equation gives a new cache entry."""
-    root = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(path.read_bytes())
-    return int.from_bytes(digest.digest()[:7], "little")
-
-
-_STAMP = _package_stamp()
+#: every source of the package: the loop compiles the plants, controllers and fuzzy inference
+_STAMP = source_stamp(Path(__file__).resolve().parents[1])
 
 
 @jitable

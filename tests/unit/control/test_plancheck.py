@@ -24,17 +24,6 @@ FIXED = {(lift, fix): LIFTS / f"{name}-{fix}.toml" for lift, name in (("section"
          for fix in ("jetted", "staged")}
 
 
-def _numba_available():
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-needs_numba = pytest.mark.skipif(not _numba_available(), reason="needs refloat[fast] (numba)")
-
-
 def _cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "refloat.apps.cli", *args], capture_output=True, text=True, cwd=cwd)
 
@@ -111,7 +100,6 @@ def load_text_with(name, old, new):
     return text.replace(old, new, 1)
 
 
-@needs_numba
 def test_force_runs_and_the_manifest_records_it(tmp_path):
     out = tmp_path / "forced"
     r = _cli("run", "velayudhan2018-250m", "--set", "bags.count=4", "--set", "simulation.duration_s=20",
@@ -236,7 +224,6 @@ def test_fixed_plans_pass(fixed, mode):
     assert report.quantities["predicted_peak_ascent_m_s"] < 0.6
 
 
-@needs_numba
 @pytest.mark.parametrize("fixed", sorted(FIXED))
 @pytest.mark.parametrize("mode", ["paper", "physical"])
 def test_fixed_plans_stay_under_the_ascent_limit(fixed, mode):
@@ -259,7 +246,6 @@ def test_staged_breakout_releases_only_its_fraction(mode):
     assert check_plan(base).quantities["breakout_excess_n"] == pytest.approx(1.25 * base.wet_weight_n, rel=1e-9)
 
 
-@needs_numba
 def test_staged_controller_fills_to_its_fraction_paper():
     """The staged demand in the simulation: lift at breakout = (1 + 0.1) G within the fill in one sample."""
     from refloat.simulation import run_scenario
@@ -281,7 +267,6 @@ def test_staged_controller_fills_to_its_fraction_paper():
 JOLT_FACTOR = 1.15
 
 
-@needs_numba
 @pytest.mark.parametrize("case", [
     (MUD["section"], "paper", {}), (MUD["fuselage"], "paper", {}), (MUD["section"], "physical", SMALL_VALVES),
     (MUD["section"], "paper", {"seabed": {"breakout_factor": 0.3}}),
