@@ -16,23 +16,12 @@ from refloat.errors import RefloatError
 from refloat.control.plancheck import PlanError, breakout_excess_lift, check_plan, predict_breakout_jolt
 from refloat.scenario import load_scenario
 
-LIFTS = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "mud"
+LIFTS = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "mud"
 MUD = {"section": LIFTS / "section-200t-300m-mud.toml", "fuselage": LIFTS / "fuselage-5t-90m-mud.toml"}
 #: the same lifts made to pass: the seabed jetted (k_p 0.15), or a staged breakout (fill to 1.1 G, wait)
 FIXED = {(lift, fix): LIFTS / f"{name}-{fix}.toml" for lift, name in (("section", "section-200t-300m-mud"),
                                                                        ("fuselage", "fuselage-5t-90m-mud"))
          for fix in ("jetted", "staged")}
-
-
-def _numba_available():
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-needs_numba = pytest.mark.skipif(not _numba_available(), reason="needs refloat[fast] (numba)")
 
 
 def _cli(*args, cwd=None):
@@ -111,7 +100,6 @@ def load_text_with(name, old, new):
     return text.replace(old, new, 1)
 
 
-@needs_numba
 def test_force_runs_and_the_manifest_records_it(tmp_path):
     out = tmp_path / "forced"
     r = _cli("run", "velayudhan2018-250m", "--set", "bags.count=4", "--set", "simulation.duration_s=20",
@@ -236,7 +224,6 @@ def test_fixed_plans_pass(fixed, mode):
     assert report.quantities["predicted_peak_ascent_m_s"] < 0.6
 
 
-@needs_numba
 @pytest.mark.parametrize("fixed", sorted(FIXED))
 @pytest.mark.parametrize("mode", ["paper", "physical"])
 def test_fixed_plans_stay_under_the_ascent_limit(fixed, mode):
@@ -259,7 +246,6 @@ def test_staged_breakout_releases_only_its_fraction(mode):
     assert check_plan(base).quantities["breakout_excess_n"] == pytest.approx(1.25 * base.wet_weight_n, rel=1e-9)
 
 
-@needs_numba
 def test_staged_controller_fills_to_its_fraction_paper():
     """The staged demand in the simulation: lift at breakout = (1 + 0.1) G within the fill in one sample."""
     from refloat.simulation import run_scenario
@@ -281,7 +267,6 @@ def test_staged_controller_fills_to_its_fraction_paper():
 JOLT_FACTOR = 1.15
 
 
-@needs_numba
 @pytest.mark.parametrize("case", [
     (MUD["section"], "paper", {}), (MUD["fuselage"], "paper", {}), (MUD["section"], "physical", SMALL_VALVES),
     (MUD["section"], "paper", {"seabed": {"breakout_factor": 0.3}}),
@@ -380,7 +365,7 @@ def test_run_study_refuses_a_failing_plan_before_writing(tmp_path):
     assert not out.exists()
 
 
-CLOSED = Path(__file__).resolve().parents[1] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
+CLOSED = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "closed-bags-10t-60m-sand.toml"
 
 
 @pytest.mark.parametrize("set_pa, refused", [(10_000.0, True), (20_000.0, False), (30_000.0, None)])
