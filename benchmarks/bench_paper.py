@@ -1,4 +1,4 @@
-"""Benchmark: paper-mode closed loop, numpy vs numba backend vs a scipy + scikit-fuzzy peer.
+"""Benchmark: paper-mode closed loop, compiled vs the Python-controller loop vs a scipy + scikit-fuzzy peer.
 
 Usage (repository root, refloat's venv)::
 
@@ -9,28 +9,36 @@ Usage (repository root, refloat's venv)::
 Parts:
 
 * ``single`` - one 2000 s run of ``velayudhan2018-250m`` (supervisor prod-probor, dt 0.1 s,
-  20 000 steps) with the numpy engine (once) and the numba backend: a cold compile in a
-  subprocess with an empty ``NUMBA_CACHE_DIR`` (time of the first ``run_scenario`` call,
-  imports excluded), the first call of this process (kernel loaded from the disk cache)
-  and warm calls (best of 5). Summaries numpy vs numba are compared.
-* ``batch`` - 1000 runs of 2000 s with the numba backend (``numba.get_num_threads()``
-  threads), plants sampled from the scenario's default ``[uncertainty]`` table (setup
-  excluded from the time); and the numpy engine on the same batch size, exact inference
-  and a 257 x 257 lookup table, over a **shorter** duration (``--numpy-batch-duration``,
-  default 200 s), extrapolated linearly to 2000 s (its cost per step does not depend on
-  the phase of the lift: every step evaluates all runs).
-* ``peer`` - a straightforward implementation: ``scipy.integrate.solve_ivp`` (RK45,
-  rtol 1e-6, atol 1e-6) of the same plant :func:`refloat.models.paper.rhs` (n_runs = 1,
-  the six continuous states) from one controller sample to the next (0.1 s), the
-  discrete events after each sample, and the same controller logic
-  (:class:`~refloat.control.supervisor.LiftController`) with the supervisor evaluated
-  by scikit-fuzzy's ``ControlSystemSimulation`` (min-max: scikit-fuzzy has no
+  20 000 steps) through ``refloat.Simulation(scenario).run()`` (the compiled closed loop,
+  :mod:`refloat.solvers.closed_loop`): a cold compile in a subprocess with an empty
+  ``NUMBA_CACHE_DIR`` (time of the first ``run()``, imports excluded), the first call of
+  this process (loop loaded from the disk cache) and warm calls (best of 5); and the same
+  run with the built-in lift controller as a Python object
+  (``Simulation(scenario, controller=LiftController)``: the documented Python-controller
+  loop, ``ClosedLoop.run_python``, one Python call per 0.1 s sample; best of 3 after one
+  untimed warm-up of that loop: its compiled plant kernels run in parallel threads once per
+  sample, and on a loaded machine waiting for the threads varies a lot). Both loops must
+  give the same summary.
+* ``batch`` - 1000 runs of 2000 s, plants sampled from the scenario's default
+  ``[uncertainty]`` table (setup excluded from the time), one ``run_batch`` call each:
+  the compiled loop (``numba.get_num_threads()`` threads) and the Python-controller loop
+  with the same controller object (the compiled plant advances all runs of the batch
+  between two samples; the controller steps them all in one call).
+* ``peer`` - a straightforward, independent implementation: ``scipy.integrate.solve_ivp``
+  (RK45, rtol 1e-6, atol 1e-6) of the six continuous states of the paper plant from one
+  controller sample to the next (0.1 s), the plant's right-hand side, discrete update and
+  measurement being refloat's plant functions (:mod:`refloat.models.paper.plant`) called
+  from Python on one run's parameter record, as Python callers do (no compiled code
+  involved); the lift controller's supervisor logic written out in Python
+  (:class:`PeerLiftController`, reusing only the SMC gains, PID gains and input scalings
+  :func:`refloat.control.supervisor.build_controller` designs), with the supervisor
+  evaluated by scikit-fuzzy's ``ControlSystemSimulation`` (min-max: scikit-fuzzy has no
   prod/probor; 7 gaussmf sets per variable on [-1, 1], sigma 0.1416, 101-point
-  universes, the 49 rules of Table 1, output index clip(i_ze + i_w, -3, 3)). Its
-  answers are compared with refloat's min-max run. scikit-fuzzy caches the output of
-  repeated inputs (the default ``cache=True`` is kept, as a user would): the script
-  counts how many of the supervisor's inputs repeat. With ``--peer-duration`` shorter
-  than the scenario, the peer's time is extrapolated linearly (and said so).
+  universes, the 49 rules of Table 1, output index clip(i_ze + i_w, -3, 3)). Its answers
+  are compared with refloat's min-max run. scikit-fuzzy caches the output of repeated
+  inputs (the default ``cache=True`` is kept, as a user would): the script counts how
+  many of the supervisor's inputs repeat. With ``--peer-duration`` shorter than the
+  scenario, the peer's time is extrapolated linearly (and said so).
 
 Times are wall-clock (``time.perf_counter``) and CPU (``time.process_time``) on a shared
 machine; the 1-minute load average is recorded with each part.
@@ -40,6 +48,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -53,20 +62,28 @@ CASE = "velayudhan2018-250m"
 ANSWERS = ("max_ascent_rate_m_s", "max_abs_pitch_deg", "time_to_target_s")
 
 
-def _scenario(backend="numpy", duration=None, variant=None, lut=0):
+def _scenario(duration=None, variant=None, lut=0):
     from refloat.scenario import load_scenario
 
-    over = {"simulation": {"backend": backend}}
+    values = {}
     if duration:
-        over["simulation"]["duration_s"] = duration
-    sup = {}
+        values["simulation.duration_s"] = float(duration)
     if variant:
-        sup["variant"] = variant
+        values["controller.supervisor.variant"] = variant
     if lut:
-        sup["lookup_table_points"] = lut
-    if sup:
-        over["controller"] = {"supervisor": sup}
-    return load_scenario(CASE, over)
+        values["controller.supervisor.lookup_table_points"] = int(lut)
+    scenario = load_scenario(CASE)
+    return scenario.with_values(values) if values else scenario
+
+
+def _lift_object(scenario, kind="supervisor"):
+    """The built-in lift controller as a Python object, designed as ``run_batch`` designs it."""
+    from refloat.control.design import resolve
+    from refloat.control.supervisor import build_controller
+    from refloat.models import paper
+
+    design = resolve(scenario)
+    return build_controller(design, paper.params_from_scenario(design), kind)
 
 
 def _timed(fn):
@@ -76,6 +93,7 @@ def _timed(fn):
 
 
 def _max_rel(a, b):
+    """Largest relative difference between two summaries (inf if a non-float entry differs)."""
     worst = 0.0
     for key, va in a.items():
         vb = b[key]
@@ -86,54 +104,69 @@ def _max_rel(a, b):
     return worst
 
 
+def _max_rel_batch(sa, sb):
+    return max(_max_rel(a, b) for a, b in zip(sa, sb))
+
+
 def _answers(summary):
     return {k: summary[k] for k in ANSWERS}
 
 
+def _reasons(summaries):
+    out = {}
+    for s in summaries:
+        out[s["termination_reason"]] = out.get(s["termination_reason"], 0) + 1
+    return out
+
+
 # --------------------------------------------------------------------------- single
 _COLD = r"""
-import json, time
-from refloat.simulation import run_scenario
-from refloat.scenario import load_scenario
-s = load_scenario("velayudhan2018-250m", {"simulation": {"backend": "numba"}})
+import json, sys, time
+import refloat
+import refloat.simulation  # imports excluded from the time
+s = refloat.load_scenario(sys.argv[1])
+if len(sys.argv) > 2:
+    s = s.with_values({"simulation.duration_s": float(sys.argv[2])})
 t0 = time.perf_counter()
-run_scenario(s)
+refloat.Simulation(s).run()
 t1 = time.perf_counter()
-run_scenario(s)
+refloat.Simulation(s).run()
 print(json.dumps({"first_call_s": t1 - t0, "second_call_s": time.perf_counter() - t1}))
 """
 
 
 def part_single(args):
-    from refloat.simulation import run_scenario
+    import refloat
 
     doc = {}
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        res = subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True, check=True)
-        doc["numba_cold"] = json.loads(res.stdout.strip().splitlines()[-1])
-    print(f"numba, cold compile (empty cache, subprocess): first call {doc['numba_cold']['first_call_s']:.1f} s, "
-          f"then {doc['numba_cold']['second_call_s'] * 1e3:.1f} ms")
-    nb = _scenario("numba")
-    wall, cpu, r_nb = _timed(lambda: run_scenario(nb))
-    doc["numba_first_call_cached"] = {"wall_s": wall, "cpu_s": cpu}
-    print(f"numba, first call of this process (disk cache): {wall:.2f} s")
-    warm = [_timed(lambda: run_scenario(nb))[:2] for _ in range(5)]
-    doc["numba_warm"] = {"wall_s": min(w for w, _ in warm), "cpu_s": min(c for _, c in warm),
-                         "all_wall_s": [w for w, _ in warm]}
-    print(f"numba, warm: {doc['numba_warm']['wall_s'] * 1e3:.1f} ms (best of 5)")
-    wall, cpu, r_np = _timed(lambda: run_scenario(_scenario("numpy")))
-    doc["numpy"] = {"wall_s": wall, "cpu_s": cpu}
-    print(f"numpy engine: {wall:.2f} s wall, {cpu:.2f} s CPU")
-    doc["speedup_numba_vs_numpy"] = wall / doc["numba_warm"]["wall_s"]
-    doc["summary_max_rel_diff"] = _max_rel(r_np.summary, r_nb.summary)
-    sa, sb = r_np.simulation, r_nb.simulation
-    doc["states_max_rel_diff"] = float(np.nanmax(np.abs(sa.states[..., :6] - sb.states[..., :6])
-                                                 / np.maximum(np.abs(sa.states[..., :6]), 1.0)))
-    doc["answers_numpy"] = _answers(r_np.summary)
-    doc["answers_numba"] = _answers(r_nb.summary)
-    print(f"speed-up numba/numpy {doc['speedup_numba_vs_numpy']:.0f}x; summaries agree to "
-          f"{doc['summary_max_rel_diff']:.1e} (relative), states to {doc['states_max_rel_diff']:.1e}")
+        cmd = [sys.executable, "-c", _COLD, CASE] + ([str(args.duration)] if args.duration else [])
+        res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+        doc["compiled_cold"] = json.loads(res.stdout.strip().splitlines()[-1])
+    print(f"compiled loop, cold compile (empty cache, subprocess): first call {doc['compiled_cold']['first_call_s']:.1f} s, "
+          f"then {doc['compiled_cold']['second_call_s'] * 1e3:.1f} ms")
+    sc = _scenario(duration=args.duration)
+    doc["duration_s"] = sc.simulation.duration_s
+    wall, cpu, r_c = _timed(lambda: refloat.Simulation(sc).run())
+    doc["compiled_first_call_cached"] = {"wall_s": wall, "cpu_s": cpu}
+    print(f"compiled loop, first call of this process (disk cache): {wall:.2f} s")
+    warm = [_timed(lambda: refloat.Simulation(sc).run())[:2] for _ in range(5)]
+    doc["compiled_warm"] = {"wall_s": min(w for w, _ in warm), "cpu_s": min(c for _, c in warm),
+                            "all_wall_s": [w for w, _ in warm]}
+    print(f"compiled loop, warm: {doc['compiled_warm']['wall_s'] * 1e3:.1f} ms (best of 5)")
+    # the Python-controller loop: its two compiled plant kernels loaded before the timed run
+    refloat.Simulation(sc.with_values({"simulation.duration_s": 1.0}), controller=_lift_object(sc)).run()
+    runs = [_timed(lambda: refloat.Simulation(sc, controller=_lift_object(sc)).run()) for _ in range(3)]
+    wall, cpu, r_py = min(runs, key=lambda r: r[0])
+    doc["python_loop"] = {"wall_s": wall, "cpu_s": cpu, "load_avg": os.getloadavg()[0],
+                          "all_wall_s": [r[0] for r in runs]}
+    doc["python_loop_vs_compiled"] = wall / doc["compiled_warm"]["wall_s"]
+    doc["summary_max_rel_diff_python_vs_compiled"] = _max_rel(r_c.summary[0], r_py.summary[0])
+    doc["answers_compiled"] = _answers(r_c.summary[0])
+    print(f"Python-controller loop (built-in LiftController object): {wall:.2f} s wall (best of 3), {cpu:.2f} s CPU, "
+          f"{doc['python_loop_vs_compiled']:.0f}x the compiled loop; summaries agree to "
+          f"{doc['summary_max_rel_diff_python_vs_compiled']:.1e} (relative)")
     return doc
 
 
@@ -154,35 +187,31 @@ def part_batch(args):
 
     n = args.runs
     doc = {"runs": n, "numba_threads": numba.get_num_threads()}
-    design = _scenario("numba")
+    design = _scenario(duration=args.duration)
     w0 = time.perf_counter()
     plants = _plants(design, n, args.seed)
     doc["setup_s"] = time.perf_counter() - w0
-    run_batch(design, plants[:2])  # load the kernel
+    dur = design.simulation.duration_s
+    run_batch(design, plants[:2])  # load the compiled loop
     wall, cpu, res = _timed(lambda: run_batch(design, plants))
-    reasons = {}
-    for s in res.summaries:
-        reasons[s["termination_reason"]] = reasons.get(s["termination_reason"], 0) + 1
-    doc["numba"] = {"wall_s": wall, "cpu_s": cpu, "duration_s": design.simulation.duration_s, "reasons": reasons,
-                    "load_avg": os.getloadavg()[0]}
-    print(f"numba, {n} sampled plants x {design.simulation.duration_s:g} s on {doc['numba_threads']} threads: "
-          f"{wall:.1f} s wall, {cpu:.1f} s CPU ({reasons}); plant setup {doc['setup_s']:.1f} s excluded")
-    short = args.numpy_batch_duration
-    scale = design.simulation.duration_s / short
-    for label, lut in (("numpy_exact", 0), ("numpy_lut257", 257)):
-        d = _scenario("numpy", duration=short, lut=lut)
-        pl = [p.model_copy(update={"simulation": d.simulation, "controller": d.controller}) for p in plants]
-        wall, cpu, _ = _timed(lambda: run_batch(d, pl))
-        doc[label] = {"wall_s_measured": wall, "cpu_s_measured": cpu, "duration_s_measured": short,
-                      "wall_s_extrapolated": wall * scale, "load_avg": os.getloadavg()[0]}
-        print(f"{label}: {n} runs x {short:g} s: {wall:.1f} s -> {wall * scale:.0f} s extrapolated to "
-              f"{design.simulation.duration_s:g} s")
+    doc["compiled"] = {"wall_s": wall, "cpu_s": cpu, "duration_s": dur, "reasons": _reasons(res.summaries),
+                       "load_avg": os.getloadavg()[0]}
+    print(f"compiled loop, {n} sampled plants x {dur:g} s on {doc['numba_threads']} threads: "
+          f"{wall:.1f} s wall, {cpu:.1f} s CPU ({doc['compiled']['reasons']}); plant setup {doc['setup_s']:.1f} s excluded")
+    if not args.no_python_batch:
+        run_batch(design, plants[:2], _lift_object(design))  # load the Python loop's plant kernels
+        wall, cpu, res_py = _timed(lambda: run_batch(design, plants, _lift_object(design)))
+        doc["python_loop"] = {"wall_s": wall, "cpu_s": cpu, "duration_s": dur, "load_avg": os.getloadavg()[0],
+                              "summary_max_rel_diff_vs_compiled": _max_rel_batch(res.summaries, res_py.summaries)}
+        print(f"Python-controller loop (LiftController object), same batch: {wall:.1f} s wall, {cpu:.1f} s CPU, "
+              f"{wall / doc['compiled']['wall_s']:.1f}x the compiled loop; summaries agree to "
+              f"{doc['python_loop']['summary_max_rel_diff_vs_compiled']:.1e} (relative)")
     return doc
 
 
 # --------------------------------------------------------------------------- peer
 class SkfuzzySupervisor:
-    """scikit-fuzzy ControlSystemSimulation behind the ``evaluate`` interface, counting inputs."""
+    """The paper's 49-rule supervisor in scikit-fuzzy's ControlSystemSimulation, counting its inputs."""
 
     NAMES = ("NB", "NM", "NS", "ZE", "PS", "PM", "PB")
 
@@ -202,32 +231,87 @@ class SkfuzzySupervisor:
         self.calls = 0
         self.seen = set()
 
-    def evaluate(self, x):
-        a, b = float(x[0, 0]), float(x[0, 1])
+    def __call__(self, a, b):
+        a, b = float(a), float(b)
         self.calls += 1
         self.seen.add((a, b))
         self.sim.input["ze"] = a
         self.sim.input["w"] = b
         self.sim.compute()
-        return np.array([[self.sim.output["u"]]])
+        return float(self.sim.output["u"])
+
+
+class PeerLiftController:
+    """The supervisor kind of the lift controller written out in plain Python, one run.
+
+    The same control law as :func:`refloat.control.supervisor.lift_step` (SMC volume demand over
+    the neutral volume, gap-closing fill, purge PID on the excess gas, the supervisor gating
+    both with authority min(1, gain |u|)), evaluated step by step in Python with the design's
+    numbers (``ctrl``: a :class:`~refloat.control.supervisor.LiftController` used only for its
+    gains, scalings and limits) and the supervisor's inference done by ``fuzzy(z_in, r_in)``.
+    """
+
+    def __init__(self, ctrl, fuzzy):
+        from refloat.control.pid import N_PID_STATE, PREVIOUS
+
+        self.ctrl = ctrl
+        self.fuzzy = fuzzy
+        self.pid_state = np.zeros(N_PID_STATE)
+        self.pid_state[PREVIOUS] = np.nan
+
+    def step(self, y):
+        """``[fill_rate, purge_opening]`` from the measurement vector ``y`` (refloat.models.measurement)."""
+        from refloat.control.pid import pid_step
+        from refloat.control.smc import smc_volume
+        from refloat.control.supervisor import supervisor_inputs
+        from refloat.models import measurement as m
+        from refloat.models.paper import neutral_volume
+
+        c, p, smc, pid, sup = self.ctrl, self.ctrl.plant, self.ctrl.smc, self.ctrl.pid, self.ctrl.supervisor
+        depth, volume, attached = y[m.M_DEPTH], y[m.M_VOLUME], y[m.M_ATTACHED] > 0.5
+        # design-state error [q, theta, w, z] in [V18]'s frame (bow-down, height up)
+        e = (-y[m.M_Q], -y[m.M_THETA] - c.trim, -y[m.M_W], p.target_depth - depth)
+        suction = c.suction_factor * p.wet_weight if attached else 0.0
+        demand = float(neutral_volume(depth, p, suction)) + smc_volume(*e, smc.k, smc.s, smc.s_b, smc.eta,
+                                                                       smc.boundary_layer)
+        gap_fill = min(max((demand - volume) / c.sample_time, 0.0), p.max_fill)
+        z_in, r_in = supervisor_inputs(depth - p.target_depth, -y[m.M_ASCENT_RATE], sup.depth_error_scale,
+                                       sup.rate_scale, sup.rate_sign)
+        u = self.fuzzy(z_in, r_in)
+        authority = min(1.0, c.authority_gain * abs(u))
+        purging = u < 0
+        opening = pid_step(volume - demand, 0.0, purging, pid.kp, pid.ki, pid.kd, pid.sample_time,
+                           pid.derivative_filter, pid.limits[0], pid.limits[1], self.pid_state)
+        return np.array([authority * gap_fill if u > 0 else 0.0, authority * opening if purging else 0.0])
 
 
 def run_peer(duration):
     """The scipy + scikit-fuzzy closed loop; returns (answers, counters)."""
     from scipy.integrate import solve_ivp
 
-    from refloat.control.supervisor import build_controller
+    from refloat.control.design import resolve
     from refloat.control.metrics import time_to_band
     from refloat.models import paper
+    from refloat.models.measurement import N_MEASUREMENTS
 
-    sc = _scenario("numpy", duration=duration, variant="min-max")
+    sc = resolve(_scenario(duration=duration, variant="min-max"))
     params = paper.params_from_scenario(sc)
-    ctrl = build_controller(sc, params, "supervisor")
-    ctrl.reset(1)
+    rec = paper.records([params])[0]  # one run's parameter record, as the plant functions read it
+    no_bags, no_ws, key = np.zeros(0), np.zeros(0), np.uint64(0)
     sup = SkfuzzySupervisor()
-    ctrl.supervisor.system = sup
-    ts = ctrl.sample_time
-    x = paper.initial_state(params, 1)
+    ctrl = PeerLiftController(_lift_object(sc), sup)
+    ts = ctrl.ctrl.sample_time
+    n_cont = paper.N_FINITE  # the continuous states; attached and t_load change only in update()
+    x = paper.initial_state(params, 1, sc.bags.initial_gas_volume_m3)[0]
+    dx = np.empty(paper.N_STATES)
+    y = np.empty(N_MEASUREMENTS)
+    ev = np.zeros(2, dtype=np.int64)
+    e = np.empty(len(paper.WATCH_NAMES))
+
+    def f(tt, cont, u, held):
+        paper.rhs(tt, np.concatenate([cont, held]), u, rec, no_bags, no_ws, dx)
+        return dx[:n_cont].copy()
+
     n_samples = int(round(duration / ts))
     out_every = int(round(sc.simulation.output_interval_s / ts))
     depth_log, time_log = [], []
@@ -236,29 +320,29 @@ def run_peer(duration):
     for k in range(n_samples):
         t = k * ts
         if k % out_every == 0:
-            depth_log.append(x[0, paper.DEPTH])
+            depth_log.append(x[paper.DEPTH])
             time_log.append(t)
-        meas = paper.measure(x, params)
-        u, _ = ctrl.step(t, meas, paper.to_paper_frame(x, params))
-        held = x[0, 6:].copy()
-
-        def f(tt, y, u=u, held=held):
-            return paper.rhs(tt, np.concatenate([y, held])[None, :], u, params)[0, :6]
-
-        sol = solve_ivp(f, (t, t + ts), x[0, :6], method="RK45", rtol=1e-6, atol=1e-6)
-        x = np.concatenate([sol.y[:, -1], held])[None, :]
-        x, ev = paper.update_discrete(t + ts, x, params)
-        obs = paper.measure(x, params)
-        max_ascent = max(max_ascent, float(obs["ascent_rate"][0]))
-        max_theta = max(max_theta, abs(float(obs["theta"][0])))
-        if ev["breakout"][0] and breakout is None:
+        paper.measure(t, x, rec, no_bags, no_ws, key, y)
+        u = ctrl.step(y)
+        held = x[n_cont:].copy()
+        sol = solve_ivp(f, (t, t + ts), x[:n_cont], method="RK45", rtol=1e-6, atol=1e-6, args=(u, held))
+        x = np.concatenate([sol.y[:, -1], held])
+        ev[0], ev[1] = 0, -1
+        code = paper.update(t + ts, x, rec, no_bags, no_ws, key, ev)
+        paper.watch(t + ts, x, rec, no_bags, no_ws, e)
+        max_ascent = max(max_ascent, float(e[0]))
+        max_theta = max(max_theta, float(e[1]))
+        if ev[0] and breakout is None:
             breakout = t + ts
             t_free = time.perf_counter()
-        if ev["surfaced"][0] or ev["resettled"][0]:
-            reason = "surfaced" if ev["surfaced"][0] else "resettled"
+        if not all(math.isfinite(v) for v in x[:n_cont]):
+            reason = "diverged"
+            break
+        if code:
+            reason = "surfaced" if code == 1 else "resettled"
             break
     while len(time_log) < n_samples // out_every + 1:
-        depth_log.append(x[0, paper.DEPTH])
+        depth_log.append(x[paper.DEPTH])
         time_log.append(len(time_log) * out_every * ts)
     ttt = time_to_band(np.array(time_log), np.array(depth_log)[None, :], sc.site.target_depth_m,
                        sc.simulation.target_band_m)[0]
@@ -270,16 +354,16 @@ def run_peer(duration):
 
 
 def part_peer(args):
-    from refloat.simulation import run_scenario
+    import refloat
 
-    full = _scenario("numpy").simulation.duration_s
+    full = _scenario().simulation.duration_s
     dur = args.peer_duration or full
     w0, c0 = time.perf_counter(), time.process_time()
     answers, counters = run_peer(dur)
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     free_wall = time.perf_counter() - counters.pop("t_free_start") if counters.get("t_free_start") else None
-    doc = {"duration_s": dur, "wall_s": wall, "cpu_s": cpu, "load_avg": os.getloadavg()[0], **counters,
-           "answers": answers, "extrapolated": dur < full}
+    doc = {"duration_s": dur, "full_duration_s": full, "wall_s": wall, "cpu_s": cpu, "load_avg": os.getloadavg()[0],
+           **counters, "answers": answers, "extrapolated": dur < full}
     if dur < full:
         # the attached phase (inputs repeat: scikit-fuzzy's cache) is cheap; extrapolate the
         # free phase's cost per simulated second
@@ -294,8 +378,8 @@ def part_peer(args):
           f"{counters['supervisor_calls']} supervisor calls, {counters['distinct_inputs']} distinct inputs"
           + (f"; extrapolated to {full:g} s: {doc['wall_s_full']:.0f} s" if dur < full else ""))
     for variant in ("min-max", "prod-probor"):
-        r = run_scenario(_scenario("numba", duration=dur, variant=variant))
-        doc[f"refloat_{variant}"] = _answers(r.summary)
+        r = refloat.Simulation(_scenario(duration=dur, variant=variant)).run()
+        doc[f"refloat_{variant}"] = _answers(r.summary[0])
     print("answers (peer | refloat min-max | refloat prod-probor):")
     for k in ANSWERS:
         print(f"  {k}: {answers[k]} | {doc['refloat_min-max'][k]} | {doc['refloat_prod-probor'][k]}")
@@ -324,7 +408,7 @@ def report(paths):
         doc.update(part)
     m = doc["machine"]
     m["date"] = "; ".join(dates)
-    lines = ["# Paper-mode benchmark: numpy engine, numba backend, scipy + scikit-fuzzy peer", "",
+    lines = ["# Paper-mode benchmark: compiled loop, Python-controller loop, scipy + scikit-fuzzy peer", "",
              f"Machine: `nproc` = {m['nproc']}; {m['date']}; Python {m['python']}, numpy {m['numpy']}, "
              f"numba {m['numba']}, scipy {m['scipy']}, scikit-fuzzy {m['skfuzzy']}. The 2 cores were shared "
              "with other jobs (load average noted per part); times are wall-clock unless said.", "",
@@ -334,33 +418,35 @@ def report(paths):
              "`python benchmarks/bench_paper.py --report A.json B.json`.", ""]
     s = doc.get("single")
     if s:
-        lines += ["## One 2000 s run (velayudhan2018-250m, supervisor prod-probor, dt 0.1 s, 20 000 steps)", "",
-                  "| engine | time |", "|---|---|",
-                  f"| numpy engine | {s['numpy']['wall_s']:.2f} s ({s['numpy']['cpu_s']:.2f} s CPU) |",
-                  f"| numba, cold: compile + run (empty cache, fresh process) | {s['numba_cold']['first_call_s']:.1f} s |",
-                  f"| numba, first call of a process (kernel from the disk cache) | {s['numba_first_call_cached']['wall_s']:.2f} s |",
-                  f"| numba, warm (best of 5) | {s['numba_warm']['wall_s'] * 1e3:.1f} ms "
-                  f"({s['numba_warm']['cpu_s'] * 1e3:.1f} ms CPU) |", "",
-                  f"numba / numpy speed-up (warm): **{s['speedup_numba_vs_numpy']:.0f}x**. Agreement: summaries "
-                  f"to {s['summary_max_rel_diff']:.1e} relative, states to {s['states_max_rel_diff']:.1e} "
-                  "(relative, floor 1).", ""]
+        py = s["python_loop"]
+        lines += [f"## One {s['duration_s']:g} s run (velayudhan2018-250m, supervisor prod-probor, dt 0.1 s)", "",
+                  "| loop | time |", "|---|---|",
+                  f"| compiled, cold: compile + run (empty cache, fresh process) | {s['compiled_cold']['first_call_s']:.1f} s |",
+                  f"| compiled, first call of a process (loop from the disk cache) | "
+                  f"{s['compiled_first_call_cached']['wall_s']:.2f} s |",
+                  f"| compiled, warm (best of 5) | {s['compiled_warm']['wall_s'] * 1e3:.1f} ms "
+                  f"({s['compiled_warm']['cpu_s'] * 1e3:.1f} ms CPU) |",
+                  f"| Python-controller loop, built-in LiftController object (best of 3) | {py['wall_s']:.2f} s "
+                  f"({py['cpu_s']:.2f} s CPU; load {py['load_avg']:.1f}) |", "",
+                  f"Python-controller loop / compiled (warm): **{s['python_loop_vs_compiled']:.0f}x**; their summaries "
+                  f"agree to {s['summary_max_rel_diff_python_vs_compiled']:.1e} (relative).", ""]
     b = doc.get("batch")
     if b:
-        nb = b["numba"]
-        lines += [f"## Batch of {b['runs']} runs of 2000 s", "",
+        c = b["compiled"]
+        lines += [f"## Batch of {b['runs']} runs of {c['duration_s']:g} s", "",
                   f"Plants sampled from the scenario's default `[uncertainty]` table (setup {b['setup_s']:.1f} s, "
                   "excluded); each time is one `run_batch` call (parameters, controller, solver, summaries). "
-                  f"On the shared machine the numba batch got {nb['cpu_s'] / nb['wall_s']:.1f} cores on average; "
-                  "its CPU time over the thread count is what 2 free cores would take.",
-                  "", "| engine | time for the batch |", "|---|---|",
-                  f"| numba, {b['numba_threads']} threads | **{nb['wall_s']:.1f} s** ({nb['cpu_s']:.1f} s CPU, i.e. "
-                  f"{nb['cpu_s'] / b['numba_threads']:.1f} s on {b['numba_threads']} free cores; load "
-                  f"{nb['load_avg']:.1f}; ends: {nb['reasons']}) |"]
-        for label, name in (("numpy_exact", "numpy engine, exact inference"),
-                            ("numpy_lut257", "numpy engine, 257 x 257 lookup table")):
-            r = b[label]
-            lines.append(f"| {name} | {r['wall_s_extrapolated']:.0f} s, **extrapolated** linearly from "
-                         f"{r['wall_s_measured']:.1f} s measured over {r['duration_s_measured']:g} s |")
+                  f"On the shared machine the compiled batch got {c['cpu_s'] / c['wall_s']:.1f} cores on average; "
+                  "its CPU time over the thread count is what free cores would take.",
+                  "", "| loop | time for the batch |", "|---|---|",
+                  f"| compiled, {b['numba_threads']} threads | **{c['wall_s']:.1f} s** ({c['cpu_s']:.1f} s CPU, i.e. "
+                  f"{c['cpu_s'] / b['numba_threads']:.1f} s on {b['numba_threads']} free cores; load "
+                  f"{c['load_avg']:.1f}; ends: {c['reasons']}) |"]
+        if "python_loop" in b:
+            py = b["python_loop"]
+            lines.append(f"| Python-controller loop, LiftController object | {py['wall_s']:.1f} s ({py['cpu_s']:.1f} s "
+                         f"CPU; load {py['load_avg']:.1f}; summaries agree with the compiled loop to "
+                         f"{py['summary_max_rel_diff_vs_compiled']:.1e}) |")
         lines.append("")
     p = doc.get("peer")
     if p:
@@ -373,14 +459,18 @@ def report(paths):
                   f"Supervisor calls {p['supervisor_calls']}, distinct inputs {p['distinct_inputs']}: inputs repeat "
                   "while the hull sits on the seabed (scikit-fuzzy's cache serves them); during the ascent they "
                   "do not.", ""]
-        if s:
+        if s and s["duration_s"] != p.get("full_duration_s", 2000.0):
+            lines += [f"(No ratio: the single run covered {s['duration_s']:g} s, the peer's figure "
+                      f"{p.get('full_duration_s', 2000.0):g} s.)", ""]
+        elif s:
             lines += ["| ratio | value |", "|---|---|",
-                      f"| peer / refloat numba (warm) | **{p['wall_s_full'] / s['numba_warm']['wall_s']:.0f}x** |",
-                      f"| peer / refloat numba (first call, disk cache) | "
-                      f"{p['wall_s_full'] / s['numba_first_call_cached']['wall_s']:.0f}x |",
-                      f"| peer / refloat numba (warm), CPU time | {p['cpu_s_full'] / s['numba_warm']['cpu_s']:.0f}x |",
-                      f"| peer / refloat numpy | {p['wall_s_full'] / s['numpy']['wall_s']:.0f}x |", "",
-                      "(The peer and refloat were timed in separate invocations, at the loads noted; the CPU-time "
+                      f"| peer / refloat compiled (warm) | **{p['wall_s_full'] / s['compiled_warm']['wall_s']:.0f}x** |",
+                      f"| peer / refloat compiled (first call, disk cache) | "
+                      f"{p['wall_s_full'] / s['compiled_first_call_cached']['wall_s']:.0f}x |",
+                      f"| peer / refloat compiled (warm), CPU time | "
+                      f"{p['cpu_s_full'] / s['compiled_warm']['cpu_s']:.0f}x |",
+                      f"| peer / refloat Python-controller loop | {p['wall_s_full'] / s['python_loop']['wall_s']:.0f}x |",
+                      "", "(The peer and refloat were timed in separate invocations, at the loads noted; the CPU-time "
                       "ratio is the less load-sensitive one.)", ""]
         lines += ["| answer | peer (min-max) | refloat min-max | refloat prod-probor |", "|---|---|---|---|"]
         for k in ANSWERS:
@@ -397,7 +487,9 @@ def main(argv=None):
     ap.add_argument("--parts", default="single,batch,peer")
     ap.add_argument("--runs", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--numpy-batch-duration", type=float, default=200.0)
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated seconds of the single and batch runs (default: the scenario's, 2000 s)")
+    ap.add_argument("--no-python-batch", action="store_true", help="skip the Python-controller loop in the batch part")
     ap.add_argument("--peer-duration", type=float, default=None, help="simulated seconds of the peer (default: all)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--report", nargs="+", default=None, help="render JSON files as markdown and exit")
