@@ -2,8 +2,9 @@
 
 Run (from the repository root, refloat's venv)::
 
-    /work/venv/bin/python benchmarks/bench_fuzzy.py --n 100000 \\
-        --fl-python /work/venv-fl/bin/python --skfuzzy-n 400
+    python benchmarks/bench_fuzzy.py --n 100000 --fl-python /work/venv-fl/bin/python --skfuzzy-n 400
+
+  (the pyfuzzylite venv: ``python3 -m venv /work/venv-fl && /work/venv-fl/bin/pip install pyfuzzylite``)
 
 * refloat exact engine: ``FuzzySystem.evaluate`` (MATLAB's 101-point discrete
   centroid), best of 7 after a warm-up call (which loads or compiles the
@@ -39,7 +40,14 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "fuzzy"))  # the scikit-fuzzy bridge used by the tests
+
+
+def _bridge_dir():
+    """The folder of the scikit-fuzzy bridge the tests use (wherever the test tree keeps it)."""
+    found = sorted((ROOT / "tests").rglob("skfuzzy_bridge.py"))
+    if not found:
+        sys.exit("bench_fuzzy: tests/**/skfuzzy_bridge.py not found; run from a full checkout, or pass --skfuzzy-n 0")
+    return str(found[0].parent)
 
 
 def _best(fn, repeat=3):
@@ -65,6 +73,7 @@ def _fuzzylite(fl_python, system, x, workdir):
 
 
 def _skfuzzy(system, m, seed):
+    sys.path.insert(0, _bridge_dir())
     import skfuzzy_bridge as bridge
     from skfuzzy import control as ctrl
 
@@ -101,6 +110,9 @@ def main(argv=None):
     p.add_argument("--skfuzzy-n", type=int, default=400, help="distinct inputs timed in scikit-fuzzy (0 to skip)")
     p.add_argument("--json", default=None, help="also write the results to this JSON file")
     args = p.parse_args(argv)
+    if args.fl_python and not Path(args.fl_python).is_file():
+        p.error(f"--fl-python {args.fl_python}: no such interpreter; make the pyfuzzylite venv "
+                "(python3 -m venv /work/venv-fl && /work/venv-fl/bin/pip install pyfuzzylite) or pass --fl-python ''")
 
     from refloat.fuzzy import compile_lookup, paper_supervisor
 
