@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import math
+import multiprocessing
 import signal
 import time
 from pathlib import Path
@@ -175,7 +176,13 @@ def _make_executor(executor=None, scheduler=None, workers=1):
         # the threads of the cluster now
         return _Pool(client.get_executor(), owned=False, closer=client.close, n_workers=max(1, sum(client.nthreads().values())))
     if workers and workers > 1:
-        return _Pool(cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint), owned=True, n_workers=workers)
+        # not fork: once this process has run the compiled loop, its OpenMP threads make a forked
+        # child abort ("fork() called from a process already using GNU OpenMP"); a forkserver
+        # child starts clean and loads the loop from the disk cache
+        context = multiprocessing.get_context("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                                              else "spawn")
+        return _Pool(cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=context),
+                     owned=True, n_workers=workers)
     return _InProcess()
 
 

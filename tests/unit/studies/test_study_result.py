@@ -145,3 +145,15 @@ def test_the_python_example_of_docs_montecarlo_runs_as_written(tmp_path, monkeyp
     printed = capsys.readouterr().out.splitlines()
     assert printed[0].startswith("{'count': ") and "'wilson95': [" in printed[0]
     assert (tmp_path / "study-250m" / "risk.json").is_file() and not (tmp_path / "study-250m" / "chunks").exists()
+
+
+def test_worker_processes_start_after_the_loop_ran_in_this_process():
+    """A forked child of a process whose compiled loop has started its OpenMP threads aborts;
+    the workers are started by a forkserver, so a study after a run in the same process works."""
+    import refloat
+
+    sc = refloat.load_scenario("velayudhan2018-250m").with_values({"simulation.duration_s": 30.0})
+    refloat.Simulation(sc).run()
+    study = refloat.run_study(sc, n_runs=4, seed=1, workers=2, figures=False)
+    assert len(study.summary) == 4
+    assert set(study.termination_reason) == {"end_time"}
