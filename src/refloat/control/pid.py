@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from refloat._jit import compiled, jitable
+from refloat.physics.numeric import clip
 
 __all__ = ["PurgePID", "pid_step", "INTEGRAL", "PREVIOUS", "DERIVATIVE", "N_PID_STATE"]
 
@@ -14,16 +15,6 @@ __all__ = ["PurgePID", "pid_step", "INTEGRAL", "PREVIOUS", "DERIVATIVE", "N_PID_
 #: (NaN before the first sample), filtered derivative [m^3/s].
 INTEGRAL, PREVIOUS, DERIVATIVE = range(3)
 N_PID_STATE = 3
-
-
-@jitable
-def _clip(v, lo, hi):
-    """numpy.clip of a float (NaN passes through)."""
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
 
 
 @jitable
@@ -67,7 +58,7 @@ def pid_step(measurement, reference, active, kp, ki, kd, dt, derivative_filter, 
     if active and not pushing_high and not pushing_low:
         state[INTEGRAL] = state[INTEGRAL] + error * dt
     out = kp * error + ki * state[INTEGRAL] + kd * state[DERIVATIVE]
-    return _clip(out, low, high)
+    return clip(out, low, high)
 
 
 @compiled

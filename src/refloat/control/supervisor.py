@@ -37,6 +37,7 @@ from refloat.models.measurement import (
 )
 from refloat.models.paper import linear_model, neutral_gas_volume, trim_angle
 from refloat.physics.hydrostatics import wet_weight
+from refloat.physics.numeric import clip
 
 __all__ = ["FuzzySupervisor", "LiftController", "build_controller", "CONTROLLER_TYPES", "LIFT_RECORD", "lift_step",
            "lift_workspace", "LIFT", "SIGNAL_NAMES", "load_supervisor_system", "supervisor_inputs"]
@@ -63,16 +64,6 @@ LIFT_RECORD = np.dtype([
 # per-run controller state: the PID's memory, then the supervisor's last inputs and output
 _Z_LAST, _R_LAST, _U_LAST = N_PID_STATE, N_PID_STATE + 1, N_PID_STATE + 2
 N_LIFT_STATE = N_PID_STATE + 3
-
-
-@jitable
-def _clip(v, lo, hi):
-    """numpy.clip of a float (NaN passes through)."""
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
 
 
 @jitable
@@ -144,7 +135,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
                                  cp["rho_reference"], rho, g, cp["p_atm"], cp["temperature"], cp["molar_mass"],
                                  suction)
     demand = neutral + smc_volume(e0, e1, e2, e3, cp["k"], cp["s"], cp["s_b"], cp["eta"], cp["boundary_layer"])
-    gap_fill = _clip((demand - volume) / cp["sample_time"], 0.0, cp["max_fill"])
+    gap_fill = clip((demand - volume) / cp["sample_time"], 0.0, cp["max_fill"])
     excess = volume - demand  # gas beyond the SMC's demand [m^3]
     kind = cp["kind"]
     fill = 0.0

@@ -13,8 +13,10 @@ import numpy as np
 from numba.core import types
 from numba.extending import overload
 
+from refloat._jit import jitable
 
-__all__ = ["where", "uniform", "anywhere"]
+
+__all__ = ["where", "uniform", "anywhere", "clip"]
 
 _SCALAR = (types.Number, types.Boolean)
 
@@ -59,3 +61,13 @@ def _anywhere_compiled(flag):
     if isinstance(flag, _SCALAR):
         return lambda flag: flag
     return lambda flag: np.any(flag)
+
+
+@jitable
+def clip(v, lo, hi):
+    """``numpy.clip`` of a number [same unit as ``v``]; NaN passes through (caught as divergence)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v

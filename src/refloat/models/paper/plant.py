@@ -53,6 +53,7 @@ from refloat.models.measurement import (
 from refloat.models.protocol import Plant
 from refloat.physics.gas import ambient_pressure, boyle_expansion_rate, gas_density
 from refloat.physics.hydrostatics import bag_lift, hull_buoyancy, wet_weight
+from refloat.physics.numeric import clip
 
 __all__ = [
     "DEPTH", "DRIFT", "THETA", "W", "Q", "VOLUME", "ATTACHED", "T_LOAD", "N_STATES", "N_FINITE", "STATE_NAMES",
@@ -110,16 +111,6 @@ def neutral_gas_volume(depth, water_depth, mass, displacement, compressibility, 
     load = mass * gravity - hull_b + extra_load
     rho_g = gas_density(ambient_pressure(depth, rho, gravity, p_atm), temperature, molar_mass)
     return load / ((rho - rho_g) * gravity)
-
-
-@jitable
-def _clip(v, lo, hi):
-    """numpy.clip of a float (NaN passes through, to be caught as divergence)."""
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
 
 
 @jitable
@@ -220,7 +211,7 @@ def update(t, x, p, b, ws, key, ev):
     int
         0 (go on), 1 (surfaced) or 2 (resettled).
     """
-    x[VOLUME] = _clip(x[VOLUME], 0.0, p["bag_capacity"])
+    x[VOLUME] = clip(x[VOLUME], 0.0, p["bag_capacity"])
     attached = x[ATTACHED] > 0.5
     depth = x[DEPTH]
     lift, load = _lift_and_load(depth, x[VOLUME], p)
