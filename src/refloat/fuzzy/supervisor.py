@@ -49,4 +49,13 @@ def paper_supervisor(variant: str = "prod-probor", **options) -> FuzzySystem:
     if variant not in PAPER_VARIANTS:
         raise ValueError(f"unknown supervisor variant {variant!r} (choose one of: "
                          f"{', '.join(PAPER_VARIANTS)})")
+    if not options:
+        return _variant(variant)
     return _base().replace(name=f"velayudhan2018-{variant}", **PAPER_VARIANTS[variant], **options)
+
+
+@lru_cache(maxsize=None)
+def _variant(variant):
+    # a FuzzySystem is frozen, so one packed system per variant serves every run (packing the
+    # 49 rules and their output windows is a few ms, a tenth of a paper run)
+    return _base().replace(name=f"velayudhan2018-{variant}", **PAPER_VARIANTS[variant])
