@@ -158,16 +158,23 @@ def run_batch(design, plants, controller=None, seeds=None, progress=None, force=
     x0 = paper.initial_state(nominal, n_runs, np.array([plant.bags.initial_gas_volume_m3 for plant in plants]))
     batch = paper_batch(records, x0)
     args = (sim.duration_s, sim.time_step_s, sim.output_interval_s, progress)
-    if controller is None or isinstance(controller, str):
-        ctrl = build_controller(design, nominal, controller)
-        ctrl.reset(n_runs)
-        result = make_closed_loop(paper.PLANT, LIFT).run(batch, ctrl.compiled(), *args)
-        kind = ctrl.kind
-    else:  # a controller object written in Python: the slower loop over the same compiled plant
-        result = make_closed_loop(paper.PLANT).run_python(batch, controller, *args)
-        kind = type(controller).__name__
+    result, kind = _close_loop(paper.PLANT, batch, design, nominal, controller, args)
     summaries = summarize(result, design, params, plants)
     return RunResult(design, kind, result, summaries, params, plan)
+
+
+def _close_loop(plant, batch, cdesign, design_model, controller, args):
+    """Run ``batch`` of ``plant`` under its controller, in either mode.
+
+    A built-in kind (None or a name) is designed on ``cdesign`` and ``design_model`` and runs
+    in the compiled loop; a controller object written in Python runs through the slower loop
+    over the same compiled plant. Returns the trajectory and the controller's name.
+    """
+    if controller is None or isinstance(controller, str):
+        ctrl = build_controller(cdesign, design_model, controller)
+        ctrl.reset(batch.X.shape[0])
+        return make_closed_loop(plant, LIFT).run(batch, ctrl.compiled(), *args), ctrl.kind
+    return make_closed_loop(plant).run_python(batch, controller, *args), type(controller).__name__
 
 
 def paper_batch(records, x0):
@@ -223,14 +230,7 @@ def _run_physical(design, plants, controller, seeds, progress, plan):
     plant_model = design_plant(cdesign, cdesign.physical.controller.design_model or "plant",
                                cdesign.controller.smc.eta_m_s)
     args = (sim.duration_s, float(P["time_step"][0]), sim.output_interval_s, progress)
-    if controller is None or isinstance(controller, str):
-        ctrl = build_controller(cdesign, plant_model, controller)
-        ctrl.reset(n_runs)
-        result = make_closed_loop(physical.PLANT, LIFT).run(batch, ctrl.compiled(), *args)
-        kind = ctrl.kind
-    else:  # a controller object written in Python: the slower loop over the same compiled plant
-        result = make_closed_loop(physical.PLANT).run_python(batch, controller, *args)
-        kind = type(controller).__name__
+    result, kind = _close_loop(physical.PLANT, batch, cdesign, plant_model, controller, args)
     summaries = summarize(result, design, P, plants)
     for summary, extra in zip(summaries, physical_summary.physical_metrics(result, P, n_b)):
         summary.update(extra)

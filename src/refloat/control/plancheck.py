@@ -437,7 +437,7 @@ def check_plan(scenario, mode=None):
     _purge_authority(plan, report)
     _breakout_jolt(plan, report)
     _pitch_stability(plan, report)
-    _controller_scales(plan, report, given)
+    _controller_scales(plan, report)
     _underivable_defaults(given, report)
     q.setdefault("capacity_m3", plan.capacity)
     return report
@@ -674,7 +674,7 @@ def _pitch_stability(plan, report):
                "target (site.target_depth_m), or use fewer, larger bags")
 
 
-def _controller_scales(plan, report, given=None):
+def _controller_scales(plan, report):
     """The resolved controller scales against the trip (the derived ones fit by their rules; a written one may not)."""
     s = plan.s
     c = s.controller
