@@ -220,10 +220,10 @@ def _run_physical(design, plants, controller, seeds, progress, plan):
         raise RefloatError(f"seeds: {len(seeds)} seeds for {n_runs} plants; give one seed per plant")
     keys = seed_keys(seeds)
     X, WS = physical.batch_state(P, B, keys)
-    n_b = B.shape[1]
-    batch = Batch(P=P, B=B, WS=WS, keys=keys, X=X, state_names=physical.state_names(n_b),
+    n_b, n_f = B.shape[1], int(P["n_faults"][0])
+    batch = Batch(P=P, B=B, WS=WS, keys=keys, X=X, state_names=physical.state_names(n_b, n_f),
                   signal_names=physical.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES,
-                  n_finite=physical.n_finite(n_b), n_commands=N_COMMANDS, n_watch=len(physical.WATCH_NAMES),
+                  n_finite=physical.n_finite(n_b, n_f), n_commands=N_COMMANDS, n_watch=len(physical.WATCH_NAMES),
                   extrema=physical.extrema_from_watch, surfaced_part_name=physical.surfaced_part_name)
     # the SMC is designed on the physical plant unless [physical.controller] design_model = "paper"
     cdesign = physical.controller_scenario(design)

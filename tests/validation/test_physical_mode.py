@@ -81,7 +81,7 @@ def _free_state(p, b, depth, volume, theta=0.0, attached=False, settle=True):
     x[st.DEPTH] = depth
     x[st.ATTACHED] = 1.0 if attached else 0.0
     x[st.THETA] = theta
-    x[st.breakout_index(b.shape[0])] = np.inf if attached else -1e9  # off long ago: no residual suction
+    x[st.breakout_index(b.shape[0], p["n_faults"])] = np.inf if attached else -1e9  # off long ago: no residual suction
     d_top = _bags(x, p, b)["d_top"]
     vmax = b["volume_max"]
     v_j = np.minimum(volume * vmax / vmax.sum(), vmax)

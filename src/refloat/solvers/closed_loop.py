@@ -86,12 +86,12 @@ from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
 
 __all__ = [
     "Plant", "Batch", "ClosedLoop", "CompiledController", "ControllerFunctions", "make_closed_loop",
-    "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED", "DIVERGED", "EV_BREAKOUT", "EV_PART", "N_EV",
+    "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED", "DIVERGED", "RESANK", "SUPPLY_LOST", "EV_BREAKOUT", "EV_PART", "N_EV",
     "TERMINATION_REASONS",
 ]
 
 #: Terminal event codes, the indices of :data:`TERMINATION_REASONS` (0: the run goes on).
-CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED = range(5)
+CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED, RESANK, SUPPLY_LOST = range(7)
 #: Entries of the ``ev`` array an update writes.
 EV_BREAKOUT, EV_PART = 0, 1
 N_EV = 2

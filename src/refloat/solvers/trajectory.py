@@ -9,7 +9,7 @@ import numpy as np
 __all__ = ["SimulationResult", "TERMINATION_REASONS"]
 
 #: Why a run ended: end time reached (truncated), or a terminal event.
-TERMINATION_REASONS = ("end_time", "surfaced", "resettled", "supply_exhausted", "diverged")
+TERMINATION_REASONS = ("end_time", "surfaced", "resettled", "supply_exhausted", "diverged", "resank", "supply_lost")
 
 
 @dataclass

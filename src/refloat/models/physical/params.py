@@ -29,10 +29,12 @@ from refloat.physics.drag import (
 from refloat.physics.gas import ambient_pressure, gas_density, specific_gas_constant
 from refloat.scenario.physical import shape_problem
 
-__all__ = ["RUN", "BAG", "MAX_CHARGES", "params_from_scenario", "batch_params", "controller_scenario"]
+__all__ = ["RUN", "BAG", "MAX_CHARGES", "MAX_FAULTS", "params_from_scenario", "batch_params", "controller_scenario"]
 
 #: Gas-generator charges a run record holds [-].
 MAX_CHARGES = 8
+#: Faults a run record holds [-].
+MAX_FAULTS = 8
 
 _F = "f8"
 # both records are aligned (C layout): unaligned loads of every field would slow the inner loop
@@ -53,6 +55,12 @@ RUN = np.dtype([
     ("current_speed", _F), ("current_dir", _F), ("current_speed_sigma", _F), ("current_dir_sigma", _F),
     ("current_mu", _F), ("current_interval", _F), ("sigma_p", _F), ("resolution_p", _F), ("sensor_dt", _F),
     ("rate_tau", _F), ("initial_supply", _F), ("initial_volume", _F),
+    # surface phase (W2): capsize thresholds of open bags and their venting time constant
+    ("capsize_speed", _F), ("capsize_tilt", _F), ("tau_vent", _F),
+    # faults (F1-F8): n_faults slots, the same number for every run of a batch (empty slots: kind 0)
+    ("n_faults", "i8"), ("fault_kind", "i8", (MAX_FAULTS,)), ("fault_target", "i8", (MAX_FAULTS,)),
+    ("fault_trigger", "i8", (MAX_FAULTS,)), ("fault_at", _F, (MAX_FAULTS,)), ("fault_duration", _F, (MAX_FAULTS,)),
+    ("fault_size", _F, (MAX_FAULTS,)), ("fault_size2", _F, (MAX_FAULTS,)),
 ], align=True)
 
 #: One bag: attachment (x, z) and sling [m], shape code and its two lengths [m], and what follows

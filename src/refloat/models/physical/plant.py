@@ -79,7 +79,8 @@ from refloat.models.measurement import (
 from refloat.models.physical.state import (
     ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
     R_INFLOW, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_VOL, RELIEVED, S_BREAK, SPILLED, SUPPLY, THETA,
-    U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_RATE, XI, breakout_index, mass_index, n_states, valve_index,
+    U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_RATE, XI, breakout_index, capsized_index, fault_start_index,
+    mass_index, n_states, valve_index,
     workspace_size,
 )
 from refloat.physics.bags import (
@@ -110,7 +111,7 @@ __all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states"
 #: Surfaced-part code of the hull; bag j (0-based) surfacing is code j + 1.
 HULL = 0
 # the closed loop's terminal codes (refloat.solvers.closed_loop)
-CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED = 0, 1, 2, 3
+CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, RESANK, SUPPLY_LOST = 0, 1, 2, 3, 5, 6
 
 #: The inflow tapers to 0 over the last of the reservoir's gas [kg].
 SUPPLY_TAPER_KG = 0.5
@@ -357,7 +358,9 @@ def rhs(t, x, u, p, b, ws, dx):
     mq = restoring_pitch(mom_z, mom_x, theta)
     for k in range(mass_index(0)):
         dx[k] = 0.0
-    dx[breakout_index(n_b)] = 0.0
+    # flags, fault losses and times: no dynamics unless a fault or the surface phase gives them one
+    for k in range(capsized_index(0, n_b), dx.shape[0]):
+        dx[k] = 0.0
     if free != 0.0:
         # current and relative velocity (E1, R1)
         uc, wc = current_components(x[CUR_SPEED], x[CUR_DIR], 0.0, 0.0)
@@ -371,7 +374,7 @@ def rhs(t, x, u, p, b, ws, dx):
         fz = fz + zd - p["c_w"] * w_r
         mq = mq + md - p["c_q"] * q
         # residual suction after breakout (S4), vertical down at the origin
-        t_b = x[breakout_index(n_b)]
+        t_b = x[breakout_index(n_b, p["n_faults"])]
         tau_s = p["tau_s"]
         if tau_s > 0.0 and t >= t_b and t - t_b < SUCTION_SPAN * tau_s:
             resid = free * residual_suction(t, t_b, x[S_BREAK], tau_s)
@@ -494,7 +497,7 @@ def update(t, x, p, b, ws, key, ev):
     breakout = attached and uplift > 0.0 and (x[XI] >= 1.0 or immediate_breakout(uplift, p["s_ref"], p["imm_factor"]))
     if breakout:
         x[ATTACHED] = 0.0
-        x[breakout_index(n_b)] = t
+        x[breakout_index(n_b, p["n_faults"])] = t
         x[S_BREAK] = uplift
         ev[0] = 1
     theta = x[THETA]
@@ -648,11 +651,14 @@ def initial_state(p, b, key=np.uint64(0)):
         State, shape (n_states,).
     """
     n_b = b.shape[0]
-    x = np.zeros(n_states(n_b))
+    n_f = int(p["n_faults"])
+    x = np.zeros(n_states(n_b, n_f))
     x[DEPTH] = p["water_depth"]
     x[ATTACHED] = 1.0
     x[SUPPLY] = p["initial_supply"]
-    x[breakout_index(n_b)] = np.inf
+    x[breakout_index(n_b, n_f)] = np.inf
+    for k in range(n_f):
+        x[fault_start_index(k, n_b, n_f)] = np.inf
     x[CUR_SPEED], x[CUR_DIR] = p["current_speed"], p["current_dir"]
     ws = initial_workspace(n_b)
     v0 = float(p["initial_volume"])
@@ -688,7 +694,7 @@ def batch_state(P, B, keys):
         Random keys, shape (n_runs,).
     """
     n_runs, n_b = B.shape
-    X = np.empty((n_runs, n_states(n_b)))
+    X = np.empty((n_runs, n_states(n_b, int(P["n_faults"][0]) if n_runs else 0)))
     done = {}
     for i in range(n_runs):
         tag = (P[i].tobytes(), B[i].tobytes())  # the t = 0 state does not depend on the key

@@ -23,10 +23,22 @@ index      name              meaning                                            
 15         current_speed     current speed V_c (E1)                               m/s
 16         current_dir       current direction beta (E1)                          rad
 17         gas_relieved      cumulative mass vented by closed-bag relief valves   kg
-18..       mass_j            gas mass in bag j, j = 1..N                          kg
-18+N..     valve_j           purge-valve opening of bag j                         -
-last       t_breakout        breakout time, +inf while attached                   s
+18         broached          1 once a bag top or the hull reached the surface     -
+19         time_at_surface   time with a part at or above the surface (W4)       s
+20         impact_speed      descent speed on landing back on the seabed (W3)    m/s
+21         gas_vented_surface cumulative mass vented by capsized bags (W2)       kg
+22         sensor_dropouts   depth samples lost to a sensor dropout (F5)          -
+23..       mass_j            gas mass in bag j, j = 1..N                          kg
+23+N..     valve_j           purge-valve opening of bag j                         -
+23+2N..    capsized_j        1 once open bag j has capsized at the surface (W2)   -
+23+3N..    fault_lost_k      gas lost by fault k, k = 1..K (F1, F2)               kg
+then       t_breakout        breakout time, +inf while attached                   s
+last K     fault_start_k     time fault k started, +inf until triggered           s
 =========  ================  ===================================================  ========
+
+K is the number of fault slots of the run record (``p["n_faults"]``, the same for every run of a
+batch; runs with fewer faults pad with empty slots). Everything before ``t_breakout`` must stay
+finite.
 
 The workspace of a run (1-D float64) holds the pressure sensor's memory (its held depth, the
 filtered ascent rate and the time of the last sample) followed by per-bag scratch rows that
@@ -40,19 +52,21 @@ from refloat._jit import jitable
 
 __all__ = [
     "DEPTH", "DRIFT", "THETA", "W", "Q", "VOLUME", "ATTACHED", "U", "XI", "SUPPLY", "S_BREAK", "INJECTED",
-    "PURGED", "SPILLED", "MAX_FILL", "CUR_SPEED", "CUR_DIR", "RELIEVED", "N_FIXED", "FIXED_NAMES", "mass_index",
-    "valve_index", "breakout_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST",
+    "PURGED", "SPILLED", "MAX_FILL", "CUR_SPEED", "CUR_DIR", "RELIEVED", "BROACHED", "T_SURFACE", "IMPACT",
+    "VENTED_SURFACE", "DROPOUTS", "N_FIXED", "FIXED_NAMES", "mass_index", "valve_index", "capsized_index", "fault_lost_index", "breakout_index",
+    "fault_start_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST",
     "WS_BAGS", "BAG_ROWS", "R_DTOP", "R_TEMP", "R_VOL", "R_PRES", "R_RHOG", "R_HEIGHT", "R_INFLOW", "R_PURGE",
     "R_RELIEF", "R_SPILL", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
 ]
 
 (DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, U, XI, SUPPLY, S_BREAK, INJECTED, PURGED, SPILLED, MAX_FILL,
- CUR_SPEED, CUR_DIR, RELIEVED) = range(18)
-#: Number of states that do not depend on the number of bags.
-N_FIXED = 18
+ CUR_SPEED, CUR_DIR, RELIEVED, BROACHED, T_SURFACE, IMPACT, VENTED_SURFACE, DROPOUTS) = range(23)
+#: Number of states that do not depend on the number of bags or faults.
+N_FIXED = 23
 FIXED_NAMES = ("depth", "drift", "theta", "w", "q", "volume", "attached", "u", "xi", "supply_mass",
                "uplift_breakout", "gas_injected", "gas_purged", "gas_spilled", "max_fill", "current_speed",
-               "current_dir", "gas_relieved")
+               "current_dir", "gas_relieved", "broached", "time_at_surface", "impact_speed", "gas_vented_surface",
+               "sensor_dropouts")
 
 
 @jitable
@@ -68,25 +82,46 @@ def valve_index(j, n_bags):
 
 
 @jitable
-def breakout_index(n_bags):
+def capsized_index(j, n_bags):
+    """State index of the capsized flag of bag j (0-based)."""
+    return N_FIXED + 2 * n_bags + j
+
+
+@jitable
+def fault_lost_index(k, n_bags):
+    """State index of the gas lost by fault k (0-based)."""
+    return N_FIXED + 3 * n_bags + k
+
+
+@jitable
+def breakout_index(n_bags, n_faults):
     """State index of the breakout time."""
-    return N_FIXED + 2 * n_bags
+    return N_FIXED + 3 * n_bags + n_faults
 
 
-def n_states(n_bags):
-    """Length of the state for ``n_bags`` bags."""
-    return N_FIXED + 2 * n_bags + 1
+@jitable
+def fault_start_index(k, n_bags, n_faults):
+    """State index of the start time of fault k (0-based)."""
+    return N_FIXED + 3 * n_bags + n_faults + 1 + k
 
 
-def n_finite(n_bags):
-    """Leading states that must stay finite (all but the breakout time, +inf until breakout)."""
-    return N_FIXED + 2 * n_bags
+def n_states(n_bags, n_faults=0):
+    """Length of the state for ``n_bags`` bags and ``n_faults`` fault slots."""
+    return N_FIXED + 3 * n_bags + 2 * n_faults + 1
 
 
-def state_names(n_bags):
-    """Column names of the state for ``n_bags`` bags."""
+def n_finite(n_bags, n_faults=0):
+    """Leading states that must stay finite (all before the breakout time, +inf until breakout)."""
+    return N_FIXED + 3 * n_bags + n_faults
+
+
+def state_names(n_bags, n_faults=0):
+    """Column names of the state for ``n_bags`` bags and ``n_faults`` fault slots."""
     return (FIXED_NAMES + tuple(f"mass_{j + 1}" for j in range(n_bags))
-            + tuple(f"valve_{j + 1}" for j in range(n_bags)) + ("t_breakout",))
+            + tuple(f"valve_{j + 1}" for j in range(n_bags))
+            + tuple(f"capsized_{j + 1}" for j in range(n_bags))
+            + tuple(f"fault_lost_{k + 1}" for k in range(n_faults)) + ("t_breakout",)
+            + tuple(f"fault_start_{k + 1}" for k in range(n_faults)))
 
 
 # workspace: the sensor's memory, then per-bag rows of scratch
