@@ -492,5 +492,9 @@ from refloat.apps.cli_design import make_design_command  # noqa: E402  (refloat 
 
 main.add_command(make_design_command(handle_errors, _load), "design")
 
+from refloat.apps.cli_faults import make_faults_command  # noqa: E402  (refloat faults, docs/faults.md)
+
+main.add_command(make_faults_command(handle_errors, _load), "faults")
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,525 @@
+"""The standard fault battery of a lift plan: each fault kind, at three moments, under each controller.
+
+``refloat faults SCENARIO`` runs it (:mod:`refloat.apps.cli_faults`); :mod:`refloat.studies.battery_report`
+writes its table, JSON and figures. Faults exist in physical mode only, so a paper-mode scenario is
+run in physical mode (its ``[physical]`` section, or the defaults derived from the plan); the
+battery says so in its table and manifest.
+
+The rules (each a derived number, never a constant of one lift; docs/faults.md):
+
+Moments (the trigger of every fault but ``charge_misfire``)
+    ``breakout``: ``on = "breakout"`` with ``delay_s`` = one rate-filter time constant
+    (``physical.sensors.rate_filter_s``, at least one controller sample): the fault hits the
+    controller's first reaction to the release. ``mid_ascent``: ``at_depth_m`` halfway between
+    the seabed and the target. ``near_target``: ``at_depth_m`` = target + 10 % of the lift height.
+    ``charge_misfire`` has no trigger (the charge never fires): it runs once, only for a plan
+    with gas-generator charges, on the charge of the largest mass.
+Targets
+    Bag faults (leak, tear, parted sling) act on the end bag, the one of largest ``|x|`` (the
+    largest pitch moment when it goes); valve faults act on every purge valve (one control line
+    or panel; a single valve of several is covered by the others).
+Sizes
+    The leak's area empties the end bag, full at the seabed, in :data:`LEAK_VENT_TIME_S` at its
+    initial orifice flow (V3-V5 with the valves' discharge coefficient); a depth bias of
+    :data:`DEPTH_BIAS_FRACTION` of the target depth, reading deeper than true (the controller
+    then lifts the hull toward the surface); a drift reaching that bias in :data:`DRIFT_TIME_S`;
+    spikes of the target depth with probability :data:`SPIKE_PROBABILITY` per sample; a pitch
+    bias of half the pitch limit; a slow valve :data:`VALVE_SLOW_FACTOR` x slower; an injector at
+    :data:`INJECTOR_FACTOR` of its discharge coefficient; a gust of the larger of
+    :data:`GUST_CURRENT_MULTIPLE` x the site's mean current and the ascent-rate limit.
+Durations
+    Sensor dropout and control loss :data:`DROPOUT_S` / :data:`CONTROL_LOSS_S`; the gust
+    :data:`GUST_DURATION_S` (ramped over :data:`GUST_RAMP_S`); every other fault to the end.
+
+Every run of a controller (the fault-free reference and all its fault cases) is one batch of
+:func:`refloat.simulation.run_batch`, the way a Monte Carlo chunk passes its plants, with one
+seed for all, so that two runs differ by their fault only.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from refloat.control.design import resolve
+from refloat.control.supervisor import CONTROLLER_TYPES
+from refloat.errors import RefloatError
+from refloat.models.physical.params import params_from_scenario
+from refloat.physics.gas import ambient_pressure, gas_density
+from refloat.physics.valves import open_bag_overpressure, orifice_mass_flow
+from refloat.result import Result
+from refloat.scenario.io import with_mode
+from refloat.simulation import run_batch
+from refloat.studies.risk import OVERSHOOT_LIMIT_M
+
+__all__ = [
+    "FAULT_CLASSES", "KINDS", "MOMENTS", "LIFTING_CONTROLLERS", "BatteryCase", "BatteryPlan", "BatteryResult",
+    "battery_plan", "run_battery", "end_bag", "leak_area", "select", "class_of",
+    "LEAK_VENT_TIME_S", "DEPTH_BIAS_FRACTION", "DRIFT_TIME_S", "SPIKE_FRACTION", "SPIKE_PROBABILITY",
+    "PITCH_BIAS_FRACTION", "VALVE_SLOW_FACTOR", "INJECTOR_FACTOR", "GUST_CURRENT_MULTIPLE", "GUST_RAMP_S",
+    "GUST_DURATION_S", "DROPOUT_S", "CONTROL_LOSS_S", "NEAR_TARGET_FRACTION",
+]
+
+#: The fault classes of docs/PHYSICS.md section 18 in order: id -> (title, kinds).
+FAULT_CLASSES = {
+    "F1": ("bag tear or leak", ("bag_leak", "bag_tear")),
+    "F2": ("sling or shackle parts", ("sling_parts",)),
+    "F3": ("purge valves", ("valve_stuck", "valve_fail_open", "valve_fail_closed", "valve_slow")),
+    "F4": ("gas supply", ("compressor_trip", "injector_blocked", "charge_misfire")),
+    "F5": ("depth sensor", ("depth_bias", "depth_drift", "depth_dropout", "depth_spikes")),
+    "F6": ("pitch sensor", ("pitch_frozen", "pitch_bias")),
+    "F7": ("current gust", ("current_gust",)),
+    "F8": ("control loss", ("control_loss",)),
+}
+#: Every fault kind, in the order of :data:`FAULT_CLASSES`.
+KINDS = tuple(kind for _, kinds in FAULT_CLASSES.values() for kind in kinds)
+#: The three moments a fault is started at.
+MOMENTS = ("breakout", "mid_ascent", "near_target")
+#: The controller kinds that lift (every built-in kind but ``uncontrolled``).
+LIFTING_CONTROLLERS = tuple(kind for kind in CONTROLLER_TYPES if kind != "uncontrolled")
+#: Kinds that act on one bag (the end bag).
+_BAG_KINDS = ("bag_leak", "bag_tear", "sling_parts")
+#: Kinds without a trigger.
+_UNTRIGGERED = ("charge_misfire",)
+
+# ASSUMED sizes of the battery's faults (engineering judgement for a standard test, not data): each
+# is the size of a fault a lift crew must be able to survive or at least see coming.
+#: A leak empties the full end bag in this time at its initial flow [s] (ASSUMED: a slow leak, 10 min).
+LEAK_VENT_TIME_S = 600.0
+#: Depth bias as a fraction of the target depth [-] (ASSUMED: half the margin to the surface).
+DEPTH_BIAS_FRACTION = 0.5
+#: The drift reaches the bias in this time [s] (ASSUMED: 10 min, a sensor warming up).
+DRIFT_TIME_S = 600.0
+#: Spike size as a fraction of the target depth [-] (ASSUMED: a glitch as large as the margin).
+SPIKE_FRACTION = 1.0
+#: Probability of a spike per sensor sample [-] (ASSUMED: one in fifty samples).
+SPIKE_PROBABILITY = 0.02
+#: Pitch bias as a fraction of the pitch limit [-] (ASSUMED).
+PITCH_BIAS_FRACTION = 0.5
+#: Stroke time and lag of a slow valve, as a multiple [-] (ASSUMED: a fouled actuator).
+VALVE_SLOW_FACTOR = 5.0
+#: Discharge coefficient of a partly blocked injector, as a fraction [-] (ASSUMED).
+INJECTOR_FACTOR = 0.25
+#: Gust as a multiple of the site's mean current [-] (ASSUMED; at least the ascent-rate limit).
+GUST_CURRENT_MULTIPLE = 2.0
+#: Ramp of the gust [s] (ASSUMED).
+GUST_RAMP_S = 30.0
+#: Duration of the gust [s] (ASSUMED: 5 min).
+GUST_DURATION_S = 300.0
+#: Duration of a depth-sensor dropout [s] (ASSUMED: 1 min).
+DROPOUT_S = 60.0
+#: Duration of a control loss [s] (ASSUMED: 1 min).
+CONTROL_LOSS_S = 60.0
+#: The near-target moment is this fraction of the lift height below the target [-].
+NEAR_TARGET_FRACTION = 0.1
+
+
+def class_of(kind):
+    """The class id (``F1``..``F8``) of a fault kind."""
+    for cls, (_, kinds) in FAULT_CLASSES.items():
+        if kind in kinds:
+            return cls
+    raise KeyError(kind)
+
+
+def select(names, allowed, what):
+    """Check a selection of names against the allowed ones; returns them in the allowed order.
+
+    Parameters
+    ----------
+    names : sequence of str or None
+        The selection; None (or empty): every allowed name.
+    allowed : sequence of str
+        Valid names, in their order.
+    what : str
+        Name of the selection for the message (``--kinds``, ``kinds``).
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+        One line naming the unknown name, the closest valid one and the list.
+    """
+    if not names:
+        return tuple(allowed)
+    for name in names:
+        if name not in allowed:
+            close = difflib.get_close_matches(str(name), allowed, n=1)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise RefloatError(f"{what}: unknown '{name}'; {hint}choose from {', '.join(allowed)}")
+    return tuple(name for name in allowed if name in names)
+
+
+def end_bag(scenario):
+    """The end bag: the bag of largest ``|x|`` (its loss gives the largest pitch moment).
+
+    Ties go to the bag nearer the bow (larger ``x``), then to the lower index.
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        A physical-mode scenario.
+
+    Returns
+    -------
+    int
+        0-based bag index.
+    """
+    _, bags = params_from_scenario(resolve(scenario))
+    x = bags["x"]
+    order = sorted(range(len(x)), key=lambda j: (-round(abs(float(x[j])), 9), -float(x[j]), j))
+    return order[0]
+
+
+def leak_area(scenario, bag, vent_time_s=LEAK_VENT_TIME_S):
+    """Leak area that empties a bag, full at the seabed, in ``vent_time_s`` at its initial flow [m^2].
+
+    The bag hangs at its rigged depth below the hull on the seabed, full: an open bag's gas
+    column is its height, so the tear at its top sees p_up = p_mouth - rho_g g h and p_dn =
+    p_w(d_top) (V1-V2); a closed bag is taken at its relief set pressure above the water at its
+    top. The flow is the orifice law (V3-V5) with the valves' discharge coefficient, linear in
+    the area, so A = m_full / (vent_time_s * mdot(1 m^2)).
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        A physical-mode scenario.
+    bag : int
+        0-based bag index.
+    vent_time_s : float
+        Time to empty the bag at the initial flow [s].
+
+    Returns
+    -------
+    float
+        Leak area [m^2].
+    """
+    run, bags = params_from_scenario(resolve(scenario))
+    b = bags[bag]
+    rho, g, p_atm = float(run["rho"]), float(run["gravity"]), float(run["p_atm"])
+    temp, molar, z, gamma = float(run["temperature"]), float(run["molar_mass"]), float(run["z_factor"]), float(run["gamma"])
+    d_top = float(run["water_depth"]) + float(b["z"]) - (float(b["sling"]) + float(b["height"]))
+    p_dn = float(ambient_pressure(d_top, rho, g, p_atm))
+    if b["open"]:
+        p_mouth = float(ambient_pressure(d_top + float(b["height"]), rho, g, p_atm))
+        rho_g = float(gas_density(p_mouth, temp, molar, z))
+        p_up = p_dn + float(open_bag_overpressure(float(b["height"]), rho_g, rho, g))
+    else:
+        p_up = p_dn + float(run["relief_set"])
+        rho_g = float(gas_density(p_up, temp, molar, z))
+    mass = rho_g * float(b["volume_max"])
+    per_m2 = float(orifice_mass_flow(p_up, p_dn, 1.0, float(run["valve_cd"]), temp, molar, gamma))
+    return mass / (vent_time_s * per_m2)
+
+
+@dataclass(frozen=True)
+class BatteryCase:
+    """One fault of the battery, at one moment.
+
+    Attributes
+    ----------
+    kind : str
+        Fault kind (:data:`KINDS`).
+    moment : str
+        One of :data:`MOMENTS`, or ``"never"`` for a fault without a trigger (``charge_misfire``).
+    fault : dict
+        The ``[[faults]]`` entry of the run, as a scenario file gives it.
+    """
+
+    kind: str
+    moment: str
+    fault: dict
+
+    @property
+    def fault_class(self):
+        """Class id ``F1``..``F8``."""
+        return class_of(self.kind)
+
+    @property
+    def label(self):
+        """``kind@moment``, unique in a battery."""
+        return f"{self.kind}@{self.moment}"
+
+
+@dataclass
+class BatteryPlan:
+    """What a battery runs: the physical-mode scenario, its controllers, its fault cases, the rules.
+
+    Attributes
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        The scenario in physical mode, without faults (the reference).
+    controllers : tuple of str
+        Controller kinds.
+    cases : list of BatteryCase
+        Fault cases (each run once under each controller).
+    rules : dict
+        ``{name: {"value": number, "unit": str, "rule": str}}``: every derived size, target and moment.
+    converted_from_paper : bool
+        The scenario file was in paper mode and is run in physical mode.
+    skipped : list of str
+        Kinds of the selection that do not apply to this plan, with why.
+    """
+
+    scenario: object
+    controllers: tuple
+    cases: list
+    rules: dict
+    converted_from_paper: bool = False
+    skipped: list = field(default_factory=list)
+
+    @property
+    def n_runs(self):
+        """Runs of the battery: (cases + one reference) per controller."""
+        return (len(self.cases) + 1) * len(self.controllers)
+
+
+def _rules(sc):
+    """Every derived number of the battery of ``sc`` (physical mode): {name: value, unit, rule}."""
+    site, sim, ph = sc.site, sc.simulation, sc.physical
+    seabed, target = site.water_depth_m, site.target_depth_m
+    height = seabed - target
+    j = end_bag(sc)
+    _, bags = params_from_scenario(resolve(sc))
+    area = leak_area(sc, j)
+    bias = DEPTH_BIAS_FRACTION * target
+    gust = max(GUST_CURRENT_MULTIPLE * ph.current.speed_m_s, sim.ascent_rate_limit_m_s)
+    charges = ph.supply.charges
+    rules = {
+        "breakout_delay_s": (max(ph.sensors.rate_filter_s, sc.controller.sample_time_s), "s",
+                             "on = breakout, delayed by one rate-filter time constant (physical.sensors.rate_filter_s), "
+                             "at least one controller sample"),
+        "mid_ascent_depth_m": (0.5 * (seabed + target), "m", "halfway between the seabed and the target"),
+        "near_target_depth_m": (target + NEAR_TARGET_FRACTION * height, "m",
+                                f"target + {NEAR_TARGET_FRACTION:g} x the lift height ({height:g} m)"),
+        "end_bag": (j + 1, "-", f"bag of largest |x| (x = {float(bags['x'][j]):+.3f} m), 1-based"),
+        "leak_area_m2": (area, "m^2", f"empties the full end bag in {LEAK_VENT_TIME_S:g} s at its initial orifice "
+                                      "flow on the seabed (V1-V5, the valves' discharge coefficient)"),
+        "valve_target": ("every purge valve", "-", "valve faults act on every purge valve (one control line)"),
+        "valve_slow_factor": (VALVE_SLOW_FACTOR, "-", "stroke time and lag x factor"),
+        "injector_factor": (INJECTOR_FACTOR, "-", "injector discharge coefficient x factor"),
+        "depth_bias_m": (bias, "m", f"{DEPTH_BIAS_FRACTION:g} x the target depth, reading deeper than true"),
+        "depth_drift_m_s": (bias / DRIFT_TIME_S, "m/s", f"reaches the depth bias in {DRIFT_TIME_S:g} s"),
+        "depth_spike_m": (SPIKE_FRACTION * target, "m", f"{SPIKE_FRACTION:g} x the target depth"),
+        "depth_spike_probability": (SPIKE_PROBABILITY, "-", "per sensor sample"),
+        "dropout_s": (DROPOUT_S, "s", "duration of the depth-sensor dropout"),
+        "pitch_bias_deg": (PITCH_BIAS_FRACTION * sim.pitch_limit_deg, "deg", f"{PITCH_BIAS_FRACTION:g} x the pitch limit"),
+        "gust_delta_m_s": (gust, "m/s", f"the larger of {GUST_CURRENT_MULTIPLE:g} x the mean current "
+                                        f"({ph.current.speed_m_s:g} m/s) and the ascent-rate limit"),
+        "gust_ramp_s": (GUST_RAMP_S, "s", "ramp of the gust"),
+        "gust_duration_s": (GUST_DURATION_S, "s", "duration of the gust"),
+        "control_loss_s": (CONTROL_LOSS_S, "s", "duration of the control loss (commands frozen, inflow stopped)"),
+        "other_durations": ("to the end", "-", "every other fault lasts to the end of the run"),
+    }
+    if charges:
+        k = max(range(len(charges)), key=lambda i: (charges[i].mass_kg, -i))
+        rules["misfired_charge"] = (k + 1, "-", f"the charge of the largest mass ({charges[k].mass_kg:g} kg), 1-based")
+    return {name: {"value": value, "unit": unit, "rule": rule} for name, (value, unit, rule) in rules.items()}
+
+
+def _trigger(moment, rules):
+    if moment == "breakout":
+        return {"on": "breakout", "delay_s": rules["breakout_delay_s"]["value"]}
+    if moment == "mid_ascent":
+        return {"at_depth_m": rules["mid_ascent_depth_m"]["value"]}
+    return {"at_depth_m": rules["near_target_depth_m"]["value"]}
+
+
+def _size(kind, rules):
+    """The target and size keys of one kind's ``[[faults]]`` entry."""
+    v = {name: r["value"] for name, r in rules.items()}
+    bag = int(v["end_bag"])
+    return {
+        "bag_leak": {"bag": bag, "area_m2": v["leak_area_m2"]},
+        "bag_tear": {"bag": bag},
+        "sling_parts": {"bag": bag},
+        "valve_stuck": {}, "valve_fail_open": {}, "valve_fail_closed": {},
+        "valve_slow": {"factor": v["valve_slow_factor"]},
+        "compressor_trip": {},
+        "injector_blocked": {"factor": v["injector_factor"]},
+        "charge_misfire": {"charge": int(v.get("misfired_charge", 1))},
+        "depth_bias": {"bias_m": v["depth_bias_m"]},
+        "depth_drift": {"rate_m_s": v["depth_drift_m_s"]},
+        "depth_dropout": {"duration_s": v["dropout_s"]},
+        "depth_spikes": {"spike_m": v["depth_spike_m"], "probability": v["depth_spike_probability"]},
+        "pitch_frozen": {},
+        "pitch_bias": {"bias_deg": v["pitch_bias_deg"]},
+        "current_gust": {"delta_m_s": v["gust_delta_m_s"], "ramp_s": v["gust_ramp_s"],
+                         "duration_s": v["gust_duration_s"]},
+        "control_loss": {"duration_s": v["control_loss_s"]},
+    }[kind]
+
+
+def battery_plan(scenario, controllers=None, kinds=None, moments=None):
+    """The fault battery of a lift plan (module docstring: the rules).
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        The lift plan, in either mode (a paper-mode plan is run in physical mode), without
+        ``[[faults]]`` of its own.
+    controllers : sequence of str, optional
+        Controller kinds (default :data:`LIFTING_CONTROLLERS`).
+    kinds : sequence of str, optional
+        Fault kinds (default :data:`KINDS`).
+    moments : sequence of str, optional
+        Moments (default :data:`MOMENTS`).
+
+    Returns
+    -------
+    BatteryPlan
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+        For an unknown name in a selection, a plan that has faults of its own, or a selection
+        that leaves no case to run.
+    """
+    controllers = select(controllers, LIFTING_CONTROLLERS, "controllers")
+    kinds = select(kinds, KINDS, "kinds")
+    moments = select(moments, MOMENTS, "moments")
+    own = getattr(scenario, "faults", None) or []
+    if own:
+        raise RefloatError(f"faults: {scenario.name} has {len(own)} [[faults]] of its own; the battery adds one fault "
+                           "at a time to a fault-free plan, so remove them (or run the file with 'refloat run')")
+    converted = scenario.mode != "physical"
+    sc = with_mode(scenario, "physical")
+    rules = _rules(sc)
+    cases, skipped = [], []
+    for kind in kinds:
+        if kind in _UNTRIGGERED:
+            if not sc.physical.supply.charges:
+                skipped.append(f"{kind}: the plan has no gas-generator charges (physical.supply.charges)")
+                continue
+            cases.append(BatteryCase(kind, "never", {"kind": kind, **_size(kind, rules)}))
+            continue
+        for moment in moments:
+            cases.append(BatteryCase(kind, moment, {"kind": kind, **_size(kind, rules), **_trigger(moment, rules)}))
+    if not cases:
+        raise RefloatError("kinds: " + "; ".join(skipped) + "; choose other kinds" if skipped
+                           else "kinds: the selection leaves no fault to run; choose other kinds")
+    for case in cases:  # every fault is validated as a scenario file's [[faults]] entry would be
+        _with_fault(sc, case)
+    return BatteryPlan(sc, controllers, cases, rules, converted, skipped)
+
+
+def _with_fault(sc, case):
+    return sc.with_values({"faults": [case.fault]})
+
+
+@dataclass
+class BatteryResult:
+    """A battery that ran: one row per (case or reference, controller), the depth and pitch series.
+
+    Attributes
+    ----------
+    plan : BatteryPlan
+        What ran.
+    rows : list of dict
+        One row per run (:data:`refloat.studies.battery_report.COLUMNS`); the reference rows have
+        ``fault = "none"``.
+    time : numpy.ndarray
+        Output times [s].
+    depth : dict
+        ``{(controller, label): depth [m] per output time, NaN after the run's end}``; the
+        reference's label is ``"none"``.
+    pitch : dict
+        The same for the pitch [deg].
+    elapsed_s : float
+        Wall-clock time of the runs [s].
+    """
+
+    plan: BatteryPlan
+    rows: list
+    time: np.ndarray
+    depth: dict
+    pitch: dict
+    elapsed_s: float = 0.0
+
+
+def _held(value, limit):
+    return None if value is None else bool(value <= limit)
+
+
+def _row(summary, case, controller, sc):
+    sim = sc.simulation
+    faults = summary.get("faults") or []
+    started = faults[0].get("started_s") if faults else None
+    rate, pitch, over = summary["max_ascent_rate_m_s"], summary["max_abs_pitch_deg"], summary["overshoot_m"]
+    return {
+        "fault": case.kind if case else "none", "fault_class": case.fault_class if case else "—",
+        "moment": case.moment if case else "—", "controller": controller,
+        "termination_reason": summary["termination_reason"], "end_time_s": summary["end_time_s"],
+        "breakout_time_s": summary["breakout_time_s"], "started_s": started,
+        "max_ascent_rate_m_s": rate, "ascent_limit_held": _held(rate, sim.ascent_rate_limit_m_s),
+        "max_abs_pitch_deg": pitch, "pitch_limit_held": _held(pitch, sim.pitch_limit_deg),
+        "overshoot_m": over, "overshoot_limit_held": _held(over or 0.0, OVERSHOOT_LIMIT_M),
+        "broached": summary.get("broached"), "resank": summary.get("resank"),
+        "impact_speed_m_s": summary.get("impact_speed_m_s"), "time_at_surface_s": summary.get("time_at_surface_s"),
+        "gas_lost_faults_kg": summary.get("gas_lost_faults_kg"),
+        "gas_vented_surface_kg": summary.get("gas_vented_surface_kg"),
+        "sensor_dropouts": summary.get("sensor_dropouts"), "final_depth_m": summary.get("final_depth_m"),
+    }
+
+
+def _nan_none(v):
+    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+
+
+def run_battery(plan, progress=None, force=False):
+    """Run a battery: one batch per controller, the reference first.
+
+    Parameters
+    ----------
+    plan : BatteryPlan
+        From :func:`battery_plan`.
+    progress : callable, optional
+        ``progress(runs_done, n_runs, label)``, also with fractions of a batch.
+    force : bool
+        Run even when the plan check refuses the plan (as ``refloat run --force``).
+
+    Returns
+    -------
+    BatteryResult
+
+    Raises
+    ------
+    refloat.control.plancheck.PlanError
+        When the plan check refuses the plan and ``force`` is False.
+    """
+    import time as clock
+
+    sc = plan.scenario
+    plants = [sc] + [_with_fault(sc, case) for case in plan.cases]
+    seeds = [sc.simulation.seed] * len(plants)
+    n_total = plan.n_runs
+    rows, depth, pitch = [], {}, {}
+    times = None
+    t0 = clock.perf_counter()
+    for i, kind in enumerate(plan.controllers):
+        done = i * len(plants)
+        label = f"faults {sc.name}: {kind}"
+        step = None
+        if progress is not None:
+            progress(done, n_total, label)
+            step = lambda f, done=done, label=label: progress(done + f * len(plants), n_total, label)  # noqa: E731
+        result = Result(run_batch(sc, plants, kind, seeds=seeds, progress=step, force=force), seeds)
+        times = np.asarray(result.time, dtype=float)
+        end = np.atleast_1d(result.end_time)
+        d, p = result.series("depth_m"), result.series("pitch_deg")
+        d, p = np.atleast_2d(d), np.atleast_2d(p)
+        for r, (case, summary) in enumerate(zip([None, *plan.cases], result.summary)):
+            rows.append({k: _nan_none(v) for k, v in _row(summary, case, kind, sc).items()})
+            key = (kind, case.label if case else "none")
+            after = times > end[r] + 1e-9
+            depth[key] = np.where(after, np.nan, d[r])
+            pitch[key] = np.where(after, np.nan, p[r])
+    if progress is not None:
+        progress(n_total, n_total, f"faults {sc.name}")
+    return BatteryResult(plan, rows, times, depth, pitch, clock.perf_counter() - t0)
