@@ -176,6 +176,18 @@ CASES = [
          edits=((PHYS, PHYS + "sensors.sample_time_s = 0.15\n"),)),
     Case("montecarlo-zero-runs", "montecarlo --runs 0", ("montecarlo", "case.toml", "--runs", "0", "--out", "mc"),
          "Invalid value for '--runs'"),
+    # --- the fault battery (refloat faults) ----------------------------------------------
+    Case("faults-unknown-kind", "faults --kinds with a misspelt kind",
+         ("faults", "case.toml", "--kinds", "bag_leek", "--out", "out"), "--kinds: unknown 'bag_leek'; did you mean 'bag_leak'?",
+         subprocess=True),
+    Case("faults-unknown-moment", "faults --moments with a moment the battery has not",
+         ("faults", "case.toml", "--moments", "surface", "--out", "out"), "--moments: unknown 'surface'"),
+    Case("faults-uncontrolled", "faults --controllers uncontrolled (a kind that does not lift)",
+         ("faults", "case.toml", "--controllers", "uncontrolled", "--out", "out"), "--controllers: unknown 'uncontrolled'"),
+    Case("faults-no-charges", "faults --kinds charge_misfire on a plan without charges",
+         ("faults", "case.toml", "--kinds", "charge_misfire", "--out", "out"), "the plan has no gas-generator charges (physical.supply.charges)"),
+    Case("faults-existing-out", "faults into an earlier result", ("faults", "case.toml", "--out", "old"),
+         "--out old: folder exists and is not empty", setup=("old-result",)),
     # --- options -------------------------------------------------------------------------
     Case("unknown-option", "a misspelt option", ("run", "case.toml", "--outt", "out"), "No such option '--outt'"),
     Case("bad-mode-option", "--mode fast", ("run", "case.toml", "--mode", "fast", "--out", "out"), "Invalid value for '--mode'"),
