@@ -57,7 +57,7 @@ from refloat.studies.risk import OVERSHOOT_LIMIT_M
 
 __all__ = [
     "FAULT_CLASSES", "KINDS", "MOMENTS", "LIFTING_CONTROLLERS", "BatteryCase", "BatteryPlan", "BatteryResult",
-    "battery_plan", "run_battery", "end_bag", "leak_area", "select", "class_of",
+    "battery_plan", "battery_rules", "run_battery", "end_bag", "leak_area", "select", "class_of",
     "LEAK_VENT_TIME_S", "DEPTH_BIAS_FRACTION", "DRIFT_TIME_S", "SPIKE_FRACTION", "SPIKE_PROBABILITY",
     "PITCH_BIAS_FRACTION", "VALVE_SLOW_FACTOR", "INJECTOR_FACTOR", "GUST_CURRENT_MULTIPLE", "GUST_RAMP_S",
     "GUST_DURATION_S", "DROPOUT_S", "CONTROL_LOSS_S", "NEAR_TARGET_FRACTION",
@@ -280,8 +280,19 @@ class BatteryPlan:
         return (len(self.cases) + 1) * len(self.controllers)
 
 
-def _rules(sc):
-    """Every derived number of the battery of ``sc`` (physical mode): {name: value, unit, rule}."""
+def battery_rules(sc):
+    """Every derived number of the battery of a plan: moments, targets, sizes, durations.
+
+    Parameters
+    ----------
+    sc : refloat.scenario.schema.Scenario
+        The plan in physical mode.
+
+    Returns
+    -------
+    dict
+        ``{name: {"value": number or str, "unit": str, "rule": str}}`` in a fixed order.
+    """
     site, sim, ph = sc.site, sc.simulation, sc.physical
     seabed, target = site.water_depth_m, site.target_depth_m
     height = seabed - target
@@ -390,7 +401,7 @@ def battery_plan(scenario, controllers=None, kinds=None, moments=None):
                            "at a time to a fault-free plan, so remove them (or run the file with 'refloat run')")
     converted = scenario.mode != "physical"
     sc = with_mode(scenario, "physical")
-    rules = _rules(sc)
+    rules = battery_rules(sc)
     cases, skipped = [], []
     for kind in kinds:
         if kind in _UNTRIGGERED:
@@ -433,6 +444,8 @@ class BatteryResult:
         The same for the pitch [deg].
     elapsed_s : float
         Wall-clock time of the runs [s].
+    check : refloat.control.plancheck.PlanReport or None
+        The plan check; errors in it were overridden with ``force=True``.
     """
 
     plan: BatteryPlan
@@ -441,6 +454,7 @@ class BatteryResult:
     depth: dict
     pitch: dict
     elapsed_s: float = 0.0
+    check: object = None
 
 
 def _held(value, limit):
@@ -500,7 +514,7 @@ def run_battery(plan, progress=None, force=False):
     seeds = [sc.simulation.seed] * len(plants)
     n_total = plan.n_runs
     rows, depth, pitch = [], {}, {}
-    times = None
+    times = check = None
     t0 = clock.perf_counter()
     for i, kind in enumerate(plan.controllers):
         done = i * len(plants)
@@ -509,7 +523,9 @@ def run_battery(plan, progress=None, force=False):
         if progress is not None:
             progress(done, n_total, label)
             step = lambda f, done=done, label=label: progress(done + f * len(plants), n_total, label)  # noqa: E731
-        result = Result(run_batch(sc, plants, kind, seeds=seeds, progress=step, force=force), seeds)
+        run = run_batch(sc, plants, kind, seeds=seeds, progress=step, force=force)
+        check = run.plan
+        result = Result(run, seeds)
         times = np.asarray(result.time, dtype=float)
         end = np.atleast_1d(result.end_time)
         d, p = result.series("depth_m"), result.series("pitch_deg")
@@ -522,4 +538,4 @@ def run_battery(plan, progress=None, force=False):
             pitch[key] = np.where(after, np.nan, p[r])
     if progress is not None:
         progress(n_total, n_total, f"faults {sc.name}")
-    return BatteryResult(plan, rows, times, depth, pitch, clock.perf_counter() - t0)
+    return BatteryResult(plan, rows, times, depth, pitch, clock.perf_counter() - t0, check)

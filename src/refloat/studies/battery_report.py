@@ -240,6 +240,8 @@ def write_battery(result, out_dir, figures=True, overwrite=False, command=None, 
     out_dir = Path(out_dir)
     check_output_dir(out_dir, overwrite, option=option)
     plan = result.plan
+    check = result.check
+    overridden = [e.message for e in check.errors] if check is not None else []
     figs = battery_figures(result) if figures else {}
     with staged_output(out_dir, option) as stage:
         (stage / "battery.md").write_text(battery_markdown(result), encoding="utf-8")
@@ -253,6 +255,9 @@ def write_battery(result, out_dir, figures=True, overwrite=False, command=None, 
         data = manifest(plan.scenario, files, stage, {
             "command": command, "controllers": list(plan.controllers), "n_runs": plan.n_runs,
             "kinds": sorted({c.kind for c in plan.cases}), "moments": sorted({c.moment for c in plan.cases}),
-            "converted_from_paper": plan.converted_from_paper})
+            "converted_from_paper": plan.converted_from_paper,
+            # run although the plan check refused it (--force / force=True), and what it refused
+            "forced": bool(overridden), "plan_errors_overridden": overridden,
+            "plan_warnings": [w.message for w in check.warnings] if check is not None else []})
         (stage / "manifest.json").write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     return out_dir
