@@ -43,6 +43,15 @@ class Case:
 
 
 RUN = ("run", "case.toml", "--out", "out", "--no-figures")
+#: [[faults]] entries go in before [physical.controller] (TOML: arrays of tables at the top level)
+FAULTS_AT = "[physical.controller]            # pinned"
+TO_PHYSICAL = ('mode = "paper"', 'mode = "physical"')
+
+
+def _faults(*entries):
+    """The edit putting ``[[faults]]`` entries (TOML bodies) into case.toml."""
+    return (FAULTS_AT, "".join(f"[[faults]]\n{e}\n\n" for e in entries) + FAULTS_AT)
+
 VALIDATE = ("validate", "case.toml")
 PHYS = "[physical]\n"
 
@@ -179,6 +188,39 @@ CASES = [
     # --- options -------------------------------------------------------------------------
     Case("unknown-option", "a misspelt option", ("run", "case.toml", "--outt", "out"), "No such option '--outt'"),
     Case("bad-mode-option", "--mode fast", ("run", "case.toml", "--mode", "fast", "--out", "out"), "Invalid value for '--mode'"),
+    # --- faults ([[faults]], physical mode only) ------------------------------------------
+    Case("fault-paper-mode", "a [[faults]] entry in a paper-mode scenario", RUN,
+         "faults: faults are modelled in physical mode only (paper mode has lumped bags and ideal actuators); "
+         'set mode = "physical" or remove [[faults]]',
+         edits=(_faults('kind = "bag_leak"\nbag = 2\nat_s = 600.0\narea_m2 = 0.001'),), subprocess=True),
+    Case("fault-bag-missing", "a leak on bag 7 of a 6-bag plan", RUN,
+         "faults.0.bag: bag 7 does not exist (the plan has 6 bags, numbered 1-6)",
+         edits=(TO_PHYSICAL, _faults('kind = "bag_leak"\nbag = 7\nat_s = 600.0\narea_m2 = 0.001')), subprocess=True),
+    Case("fault-charge-missing", "a misfire of a charge the supply does not have", VALIDATE,
+         "faults.0.charge: charge 1 does not exist (physical.supply.charges has no charges)",
+         edits=(TO_PHYSICAL, _faults('kind = "charge_misfire"\ncharge = 1'))),
+    Case("fault-kind-typo", "kind = \"bag_leek\"", VALIDATE, "faults.0.kind: unknown kind 'bag_leek'; did you mean 'bag_leak'?",
+         edits=(TO_PHYSICAL, _faults('kind = "bag_leek"\nbag = 2\nat_s = 600.0'))),
+    Case("fault-two-triggers", "a fault with at_s and on = \"breakout\"", VALIDATE,
+         'faults.0: a bag_tear fault needs exactly one trigger of at_s, at_depth_m, on = "breakout" (got at_s and on)',
+         edits=(TO_PHYSICAL, _faults('kind = "bag_tear"\nbag = 1\nat_s = 60.0\non = "breakout"'))),
+    Case("fault-no-trigger", "a fault without a trigger", VALIDATE,
+         "faults.0: a compressor_trip fault needs exactly one trigger of at_s, at_depth_m, on = \"breakout\" (got none)",
+         edits=(TO_PHYSICAL, _faults('kind = "compressor_trip"'))),
+    Case("fault-foreign-size", "a size another kind uses (bias_m on a leak)", VALIDATE,
+         "faults.0.bias_m: unknown key; valid keys here: bag, at_s, at_depth_m, on, delay_s, duration_s, kind, area_m2",
+         edits=(TO_PHYSICAL, _faults('kind = "bag_leak"\nbag = 2\nat_s = 600.0\narea_m2 = 0.001\nbias_m = 1.0'))),
+    Case("fault-size-bound", "valve_slow with factor 0.5 (a slow valve is slower: > 1)", VALIDATE,
+         "faults.0.factor: input should be greater than 1 (got 0.5)",
+         edits=(TO_PHYSICAL, _faults('kind = "valve_slow"\nat_s = 10.0\nfactor = 0.5'))),
+    Case("fault-nan-time", "at_s = nan", VALIDATE, "faults.0.at_s: must be a finite number (got nan)",
+         edits=(TO_PHYSICAL, _faults('kind = "control_loss"\nat_s = nan'))),
+    Case("fault-sling-duration", "a parted sling with a duration (it does not mend)", VALIDATE,
+         "faults.0.duration_s: unknown key",
+         edits=(TO_PHYSICAL, _faults('kind = "sling_parts"\nbag = 1\non = "breakout"\nduration_s = 30.0'))),
+    Case("fault-too-many", "nine faults in one run", VALIDATE,
+         "faults: 9 faults; at most 8 can be combined in one run, split them over several runs",
+         edits=(TO_PHYSICAL, _faults(*['kind = "control_loss"\nat_s = 10.0'] * 9))),
     # --- fuzzy files ---------------------------------------------------------------------
     Case("fis-corrupt", "a .fis with an unknown membership function", ("fis", "show", "sup.fis"),
          "unknown membership function type 'foomf'", setup=("fis-corrupt",), subprocess=True),

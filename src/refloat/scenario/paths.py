@@ -30,6 +30,7 @@ from pydantic import BaseModel
 __all__ = [
     "section_class",
     "list_item_class",
+    "list_item_union",
     "is_table",
     "walk_fields",
     "leaf_paths",
@@ -70,6 +71,30 @@ def list_item_class(annotation):
         args = typing.get_args(inner)
         return section_class(args[0]) if args else None
     return None
+
+
+def list_item_union(annotation):
+    """``{tag: model class}`` of a list of a discriminated union (``list[Annotated[A | B, Field(discriminator=...)]]``),
+    or None for any other field.
+
+    An entry of such a list is the member its discriminator field names (``[[faults]]``: the
+    ``kind``); pydantic reports an entry's errors under that tag (``faults.0.bag_leak.area_m2``).
+    """
+    inner = _optional_inner(annotation)
+    if typing.get_origin(inner) is not list or not typing.get_args(inner):
+        return None
+    item = typing.get_args(inner)[0]
+    if typing.get_origin(item) is not typing.Annotated:
+        return None
+    union, *meta = typing.get_args(item)
+    key = next((m.discriminator for m in meta if isinstance(getattr(m, "discriminator", None), str)), None)
+    if key is None:
+        return None
+    members = {}
+    for cls in typing.get_args(union):
+        for tag in typing.get_args(cls.model_fields[key].annotation):
+            members[tag] = cls
+    return members
 
 
 def is_table(annotation):
@@ -247,6 +272,7 @@ def _steps(model_cls, path):
         if not rest:
             return (*steps, ("leaf", part, where))
         sub, items = section_class(annotation), list_item_class(annotation)
+        members = list_item_union(annotation)
         if sub is not None:
             steps.append(("section", part, where))
             cls, i = sub, i + 1
@@ -257,6 +283,21 @@ def _steps(model_cls, path):
             if len(rest) == 1:
                 return tuple(steps)
             cls, i = items, i + 2
+        elif members is not None:
+            if not rest[0].isdigit():
+                return f"{where}.{rest[0]}: {where} is a list; name an entry by its index, e.g. {where}.0"
+            steps.append(("list", part, where, int(rest[0]), len(rest) == 1))
+            if len(rest) == 1:
+                return tuple(steps)
+            # the entry's kind is only known from the data: a key of any member is taken here, and
+            # validating the changed scenario rejects one its kind does not have
+            field = rest[1]
+            valid = sorted({name for cls in members.values() for name in cls.model_fields})
+            if field not in valid:
+                return _unknown(f"{where}.{rest[0]}.{field}", field, valid)
+            if len(rest) > 2:
+                return f"{where}.{rest[0]}.{field}.{rest[2]}: {field} holds a value, not a section; set it itself"
+            return (*steps[:-1], ("list", part, where, int(rest[0]), False), ("leaf", field, f"{where}.{rest[0]}.{field}"))
         elif is_table(annotation):
             return (*steps, ("table", part, where, ".".join(rest)))
         else:

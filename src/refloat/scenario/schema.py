@@ -23,7 +23,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from refloat.errors import ScenarioError
 from refloat.physics.seabed import SOILS, soil_kp
-from refloat.scenario.paths import list_item_class, section_class, set_path
+from refloat.scenario.faults import Fault, fault_problems
+from refloat.scenario.paths import list_item_class, list_item_union, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
 from refloat.scenario.uncertainty import Distribution, check_uncertainty
 
@@ -211,6 +212,10 @@ class Scenario(_Section):
     controller: Controller = Field(default_factory=Controller)
     simulation: Simulation = Field(default_factory=Simulation)
     physical: PhysicalSettings = Field(default_factory=PhysicalSettings)
+    faults: list[Fault] = Field(
+        default_factory=list,
+        description="Faults put into a physical-mode run (docs/PHYSICS.md section 18, F1-F8): [[faults]] entries.",
+    )
     uncertainty: dict[str, Distribution] = Field(
         default_factory=dict,
         description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
@@ -258,6 +263,11 @@ class Scenario(_Section):
                 f"physical.sensors.sample_time_s: {ph.sensors.sample_time_s:g} s must be a whole multiple of "
                 f"controller.sample_time_s = {ts:g} s; choose e.g. {ts * max(1, round(ratio)):g}"
             )
+        problems = fault_problems(self.faults, self.mode, len(ph.bags or ()) or self.bags.count,
+                                  len(ph.supply.charges))
+        if problems:
+            more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+            raise ValueError(problems[0] + more)
         # the series can be written at the step the mode integrates with (physical.time_step_s may be finer)
         step = (self.physical.time_step_s or sim.time_step_s) if self.mode == "physical" else sim.time_step_s
         if sim.output_interval_s < step * (1 - 1e-9):
@@ -367,24 +377,76 @@ class Scenario(_Section):
 
 def _fields_at(model_cls, loc):
     """Valid keys of the section that ``loc`` points into (for 'did you mean')."""
-    cls = model_cls
-    for part in loc[:-1]:
+    cls, i = model_cls, 0
+    while i < len(loc) - 1:
+        part = loc[i]
         if isinstance(part, int):
+            i += 1
             continue  # the entry of a list: its class is the list's item class, already taken
         field = cls.model_fields.get(part)
         if field is None:
             return []
-        cls = section_class(field.annotation) or list_item_class(field.annotation)
+        members = list_item_union(field.annotation)
+        if members is not None:  # an entry of a tagged list: pydantic names its tag after the index
+            cls = members.get(loc[i + 2]) if i + 2 < len(loc) - 1 else None
+            i += 3
+        else:
+            cls = section_class(field.annotation) or list_item_class(field.annotation)
+            i += 1
         if cls is None:
             return []
     return list(cls.model_fields)
 
 
+def _union_tags(model_cls, loc):
+    """The tags of the tagged list whose entry ``loc`` names (``("faults", 0)``), or []."""
+    cls = model_cls
+    for part in loc[:-1]:
+        if isinstance(part, int) or cls is None:
+            continue
+        field = cls.model_fields.get(part)
+        if field is None:
+            return []
+        members = list_item_union(field.annotation)
+        if members is not None:
+            return list(members)
+        cls = section_class(field.annotation) or list_item_class(field.annotation)
+    return []
+
+
+def _untagged(model_cls, loc):
+    """``loc`` without the tags pydantic puts after the index of a tagged-list entry (faults.0.bag_leak.bag)."""
+    out, cls, i = [], model_cls, 0
+    while i < len(loc):
+        part = loc[i]
+        out.append(part)
+        field = cls.model_fields.get(part) if (cls is not None and isinstance(part, str)) else None
+        members = list_item_union(field.annotation) if field is not None else None
+        if members is not None and i + 2 < len(loc) and loc[i + 2] in members:
+            out.append(loc[i + 1])
+            cls = members[loc[i + 2]]
+            i += 3
+            continue
+        cls = (section_class(field.annotation) or list_item_class(field.annotation)) if field is not None else (
+            cls if isinstance(part, int) else None)
+        i += 1
+    return out
+
+
 def _format_error(err, model_cls):
     loc = list(err["loc"])
     # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m)
-    path = ".".join(str(p) for p in loc) or "scenario"
+    path = ".".join(str(p) for p in _untagged(model_cls, loc)) or "scenario"
     kind = err["type"]
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        tags = _union_tags(model_cls, loc)
+        key = str(err.get("ctx", {}).get("discriminator", "kind")).strip("'")
+        got = err.get("ctx", {}).get("tag")
+        if got is None:
+            return f"{path}.{key}: required field is missing; one of {', '.join(tags)}"
+        close = difflib.get_close_matches(str(got), tags, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else f"one of {', '.join(tags)}"
+        return f"{path}.{key}: unknown {key} '{got}'; {hint}"
     if kind == "extra_forbidden":
         valid = _fields_at(model_cls, loc)
         close = difflib.get_close_matches(str(loc[-1]), valid, n=1)

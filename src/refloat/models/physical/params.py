@@ -26,15 +26,15 @@ from refloat.physics.drag import (
     pitch_added_inertia,
     surge_added_mass,
 )
+from refloat.physics.faults import FAULT_CODES, MAX_FAULTS, TRIGGER_CODES
 from refloat.physics.gas import ambient_pressure, gas_density, specific_gas_constant
 from refloat.scenario.physical import shape_problem
 
-__all__ = ["RUN", "BAG", "MAX_CHARGES", "MAX_FAULTS", "params_from_scenario", "batch_params", "controller_scenario"]
+__all__ = ["RUN", "BAG", "MAX_CHARGES", "MAX_FAULTS", "params_from_scenario", "pack_faults", "batch_params",
+           "controller_scenario"]
 
 #: Gas-generator charges a run record holds [-].
 MAX_CHARGES = 8
-#: Faults a run record holds [-].
-MAX_FAULTS = 8
 
 _F = "f8"
 # both records are aligned (C layout): unaligned loads of every field would slow the inner loop
@@ -60,7 +60,7 @@ RUN = np.dtype([
     # faults (F1-F8): n_faults slots, the same number for every run of a batch (empty slots: kind 0)
     ("n_faults", "i8"), ("fault_kind", "i8", (MAX_FAULTS,)), ("fault_target", "i8", (MAX_FAULTS,)),
     ("fault_trigger", "i8", (MAX_FAULTS,)), ("fault_at", _F, (MAX_FAULTS,)), ("fault_duration", _F, (MAX_FAULTS,)),
-    ("fault_size", _F, (MAX_FAULTS,)), ("fault_size2", _F, (MAX_FAULTS,)),
+    ("fault_size", _F, (MAX_FAULTS,)), ("fault_size2", _F, (MAX_FAULTS,)), ("fault_delay", _F, (MAX_FAULTS,)),
 ], align=True)
 
 #: One bag: attachment (x, z) and sling [m], shape code and its two lengths [m], and what follows
@@ -177,7 +177,67 @@ def params_from_scenario(scenario):
         run["charge_fire"][k] = charge.fire_time_s
         run["charge_burn"][k] = charge.burn_time_s
         run["charge_mass"][k] = charge.mass_kg
+    pack_faults(run, s.faults, bags)
     return run, bags
+
+
+def _fault_sizes(fault, bags):
+    """The two size fields of a fault's slot (their meaning depends on the kind, physics.faults)."""
+    kind = fault.kind
+    if kind == "bag_leak":
+        return fault.area_m2, 0.0
+    if kind == "bag_tear":  # the envelope opens over the bag's plan (mouth) area
+        return float(bags["plan_area"][fault.bag - 1]), 0.0
+    if kind in ("valve_slow", "injector_blocked"):
+        return fault.factor, 0.0
+    if kind == "depth_bias":
+        return fault.bias_m, 0.0
+    if kind == "depth_drift":
+        return fault.rate_m_s, 0.0
+    if kind == "depth_spikes":
+        return fault.spike_m, fault.probability
+    if kind == "pitch_bias":
+        return math.radians(fault.bias_deg), 0.0
+    if kind == "current_gust":
+        return fault.delta_m_s, fault.ramp_s
+    return 0.0, 0.0
+
+
+def pack_faults(run, faults, bags):
+    """Write a scenario's ``[[faults]]`` into the fault slots of a run record (in place).
+
+    Slot k holds the kind's code (:data:`refloat.physics.faults.FAULT_CODES`), its target
+    (0-based bag, or charge for a misfire; -1: every purge valve, or no target), the trigger's
+    code and value (time [s] or depth [m]), the delay and duration [s] and the kind's sizes.
+    Slots past ``n_faults`` stay empty (kind 0).
+
+    Parameters
+    ----------
+    run : numpy.ndarray
+        0-d record of :data:`RUN`.
+    faults : list of refloat.scenario.faults.Fault
+        The validated faults (at most MAX_FAULTS).
+    bags : numpy.ndarray
+        The run's bags (for a tear's area).
+    """
+    if len(faults) > MAX_FAULTS:
+        raise RefloatError(f"faults: {len(faults)} faults; at most {MAX_FAULTS} can be combined in one run")
+    run["n_faults"] = len(faults)
+    run["fault_target"] = -1
+    run["fault_duration"] = np.inf
+    for k, fault in enumerate(faults):
+        run["fault_kind"][k] = FAULT_CODES[fault.kind]
+        if fault.kind == "charge_misfire":
+            run["fault_target"][k] = fault.charge - 1
+        elif getattr(fault, "bag", None) is not None:
+            run["fault_target"][k] = fault.bag - 1
+        trigger = fault.trigger
+        run["fault_trigger"][k] = TRIGGER_CODES[trigger] if trigger else 0
+        run["fault_at"][k] = {"at_s": getattr(fault, "at_s", None), "at_depth_m": getattr(fault, "at_depth_m", None)
+                              }.get(trigger) or 0.0
+        run["fault_delay"][k] = getattr(fault, "delay_s", 0.0)
+        run["fault_duration"][k] = getattr(fault, "duration_s", math.inf)
+        run["fault_size"][k], run["fault_size2"][k] = _fault_sizes(fault, bags)
 
 
 def batch_params(scenarios):
@@ -207,6 +267,9 @@ def batch_params(scenarios):
                            "run them in separate batches")
     P = np.stack([run for run, _ in records])
     B = np.stack([bags for _, bags in records])
+    # one state layout for the batch: runs with fewer faults pad with empty slots (kind 0)
+    if len(P):
+        P["n_faults"] = P["n_faults"].max()
     if np.ptp(P["time_step"]) > 0:  # the loop steps every run of a batch with one step
         raise RefloatError("physical.time_step_s: the plants of one batch differ in their time step; "
                            "give them one time step or run them in separate batches")

@@ -1,0 +1,242 @@
+"""The ``[[faults]]`` of a scenario (docs/PHYSICS.md section 18, F1-F8): one model per fault kind.
+
+Each entry names its ``kind`` (the names of :data:`refloat.physics.faults.FAULT_KINDS`) and
+carries only the keys that kind uses; any other key is rejected. A fault starts at a time
+(``at_s``), at the first upward crossing of a depth of the hull's origin (``at_depth_m``) or at
+the breakout (``on = "breakout"``) — exactly one of them — plus ``delay_s``, and lasts
+``duration_s`` (default: to the end of the run). A charge misfire has no trigger: that charge
+never fires. A parted sling does not mend, so it has no duration.
+
+Bag and charge indices are 1-based, as a lift plan numbers them. Whether they exist, and the
+physical mode that faults need, are checked with the whole scenario
+(:func:`fault_problems`, called by :class:`refloat.scenario.schema.Scenario`).
+
+>>> from refloat.scenario.faults import BagLeak
+>>> BagLeak(kind="bag_leak", bag=2, at_s=600.0, area_m2=1e-3).trigger
+'at_s'
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from refloat.physics.faults import BAG_KINDS, MAX_FAULTS, TRIGGERS, VALVE_KINDS
+
+__all__ = [
+    "Fault", "FAULT_MODELS", "BagLeak", "BagTear", "SlingParts", "ValveStuck", "ValveFailOpen", "ValveFailClosed",
+    "ValveSlow", "CompressorTrip", "InjectorBlocked", "ChargeMisfire", "DepthBias", "DepthDrift", "DepthDropout",
+    "DepthSpikes", "PitchFrozen", "PitchBias", "CurrentGust", "ControlLoss", "fault_problems",
+]
+
+PAPER_REFUSAL = ("faults: faults are modelled in physical mode only (paper mode has lumped bags and ideal "
+                 "actuators); set mode = \"physical\" or remove [[faults]]")
+
+
+class _Fault(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @property
+    def trigger(self):
+        """The trigger key given (``at_s``, ``at_depth_m``, ``on``), or ``""`` for none."""
+        return ""
+
+
+class _Triggered(_Fault):
+    at_s: float | None = Field(None, ge=0, description="Trigger: start at this time [s].")
+    at_depth_m: float | None = Field(None, ge=0, description="Trigger: start when the hull's origin first rises to this true depth [m].")
+    on: Literal["breakout"] | None = Field(None, description="Trigger: start at the event named (the breakout).")
+    delay_s: float = Field(0.0, ge=0, description="Delay after the trigger [s].")
+
+    @property
+    def trigger(self):
+        return next(name for name in TRIGGERS if getattr(self, name) is not None)
+
+    @model_validator(mode="after")
+    def _one_trigger(self):
+        given = [name for name in TRIGGERS if getattr(self, name) is not None]
+        if len(given) != 1:
+            what = "none" if not given else " and ".join(given)
+            raise ValueError(f"a {self.kind} fault needs exactly one trigger of at_s, at_depth_m, on = \"breakout\" "
+                             f"(got {what}); give one")
+        return self
+
+
+class _Lasting(_Triggered):
+    duration_s: float = Field(math.inf, gt=0, allow_inf_nan=True, description="How long the fault lasts [s]; default (inf): to the end of the run.")
+
+
+class _OnBag(BaseModel):
+    bag: int = Field(ge=1, description="The bag (1-based, in the order of the plan).")
+
+
+class _OnValve(BaseModel):
+    bag: int | None = Field(None, ge=1, description="The bag whose purge valve fails (1-based); omitted: every purge valve.")
+
+
+class BagLeak(_Lasting, _OnBag):
+    """F1: a leak of area ``area_m2`` in the envelope at the bag's top."""
+
+    kind: Literal["bag_leak"]
+    area_m2: float = Field(gt=0, le=10.0, description="Leak area A_t [m^2] (a leak: cm^2).")
+
+
+class BagTear(_Lasting, _OnBag):
+    """F1: the envelope tears open at the top over the bag's plan (mouth) area; a closed bag becomes open."""
+
+    kind: Literal["bag_tear"]
+
+
+class SlingParts(_Triggered, _OnBag):
+    """F2: the bag's sling or shackle parts; the bag leaves with its gas."""
+
+    kind: Literal["sling_parts"]
+
+
+class ValveStuck(_Lasting, _OnValve):
+    """F3: the purge valve sticks at its opening at the trigger."""
+
+    kind: Literal["valve_stuck"]
+
+
+class ValveFailOpen(_Lasting, _OnValve):
+    """F3: the purge valve fails open (to 1 through its actuator)."""
+
+    kind: Literal["valve_fail_open"]
+
+
+class ValveFailClosed(_Lasting, _OnValve):
+    """F3: the purge valve fails closed (to 0 through its actuator)."""
+
+    kind: Literal["valve_fail_closed"]
+
+
+class ValveSlow(_Lasting, _OnValve):
+    """F3: the purge valve's actuator is slow: time constant and stroke time x ``factor``."""
+
+    kind: Literal["valve_slow"]
+    factor: float = Field(gt=1, le=1000, description="Slow-down factor of the time constant and stroke time [-].")
+
+
+class CompressorTrip(_Lasting):
+    """F4: the compressor trips: no inflow from the reservoir (charges still burn into it)."""
+
+    kind: Literal["compressor_trip"]
+
+
+class InjectorBlocked(_Lasting):
+    """F4: the injector is partly blocked: its discharge coefficient x ``factor``."""
+
+    kind: Literal["injector_blocked"]
+    factor: float = Field(gt=0, le=1, description="Factor on the injector's C_d [-].")
+
+
+class ChargeMisfire(_Fault):
+    """F4: a gas-generator charge never fires (no trigger)."""
+
+    kind: Literal["charge_misfire"]
+    charge: int = Field(ge=1, description="The charge (1-based, in the order of physical.supply.charges).")
+
+
+class DepthBias(_Lasting):
+    """F5: the depth sensor reads ``bias_m`` too deep (negative: too shallow)."""
+
+    kind: Literal["depth_bias"]
+    bias_m: float = Field(ge=-1000, le=1000, description="Depth bias b [m].")
+
+
+class DepthDrift(_Lasting):
+    """F5: the depth sensor drifts at ``rate_m_s`` from the fault's start."""
+
+    kind: Literal["depth_drift"]
+    rate_m_s: float = Field(ge=-10, le=10, description="Drift rate of the reading [m/s].")
+
+
+class DepthDropout(_Lasting):
+    """F5: the depth sensor delivers no samples; the controller holds its last command."""
+
+    kind: Literal["depth_dropout"]
+
+
+class DepthSpikes(_Lasting):
+    """F5: spikes of +/- ``spike_m`` in a sample with probability ``probability``."""
+
+    kind: Literal["depth_spikes"]
+    spike_m: float = Field(gt=0, le=1000, description="Spike size s [m].")
+    probability: float = Field(gt=0, le=1, description="Probability p of a spike per sample [-].")
+
+
+class PitchFrozen(_Lasting):
+    """F6: the pitch sensor freezes: pitch and pitch rate read their values at the fault's start."""
+
+    kind: Literal["pitch_frozen"]
+
+
+class PitchBias(_Lasting):
+    """F6: the pitch sensor reads ``bias_deg`` too far bow-up (negative: bow-down)."""
+
+    kind: Literal["pitch_bias"]
+    bias_deg: float = Field(ge=-90, le=90, description="Pitch bias [deg].")
+
+
+class CurrentGust(_Lasting):
+    """F7: a current gust, a step (``ramp_s = 0``) or a linear ramp of ``delta_m_s`` added to the current speed."""
+
+    kind: Literal["current_gust"]
+    delta_m_s: float = Field(gt=0, le=5, description="Added current speed Delta U [m/s].")
+    ramp_s: float = Field(0.0, ge=0, description="Ramp time to the full gust, 0 = a step [s].")
+
+
+class ControlLoss(_Lasting):
+    """F8: control is lost: every command frozen (valves hold, inflow stops)."""
+
+    kind: Literal["control_loss"]
+
+
+#: The model of each kind, in the order of FAULT_KINDS.
+FAULT_MODELS = (BagLeak, BagTear, SlingParts, ValveStuck, ValveFailOpen, ValveFailClosed, ValveSlow, CompressorTrip,
+                InjectorBlocked, ChargeMisfire, DepthBias, DepthDrift, DepthDropout, DepthSpikes, PitchFrozen,
+                PitchBias, CurrentGust, ControlLoss)
+
+#: One ``[[faults]]`` entry: the model its ``kind`` names.
+Fault = Annotated[Union[FAULT_MODELS], Field(discriminator="kind")]
+
+
+def fault_problems(faults, mode, n_bags, n_charges):
+    """What is wrong with a scenario's faults as a whole, one line each (empty: nothing).
+
+    Parameters
+    ----------
+    faults : list of Fault
+        The ``[[faults]]`` entries.
+    mode : str
+        ``"paper"`` or ``"physical"``.
+    n_bags : int
+        Bags of the plan [-].
+    n_charges : int
+        Gas-generator charges of the supply [-].
+
+    Returns
+    -------
+    list of str
+    """
+    if not faults:
+        return []
+    if mode != "physical":
+        return [PAPER_REFUSAL]
+    problems = []
+    if len(faults) > MAX_FAULTS:
+        problems.append(f"faults: {len(faults)} faults; at most {MAX_FAULTS} can be combined in one run, "
+                        "split them over several runs")
+    for i, f in enumerate(faults):
+        bag = getattr(f, "bag", None)
+        if (f.kind in BAG_KINDS or f.kind in VALVE_KINDS) and bag is not None and bag > n_bags:
+            problems.append(f"faults.{i}.bag: bag {bag} does not exist (the plan has {n_bags} bags, "
+                            f"numbered 1-{n_bags})")
+        if f.kind == "charge_misfire" and f.charge > n_charges:
+            have = f"{n_charges} charges, numbered 1-{n_charges}" if n_charges else "no charges"
+            problems.append(f"faults.{i}.charge: charge {f.charge} does not exist (physical.supply.charges has "
+                            f"{have})")
+    return problems
