@@ -20,7 +20,7 @@ Targets
     or panel; a single valve of several is covered by the others).
 Sizes
     The leak's area empties the end bag, full at the seabed, in :data:`LEAK_VENT_TIME_S` at its
-    initial orifice flow (V3-V5 with the valves' discharge coefficient); a depth bias of
+    initial flow through the tear (F1); a depth bias of
     :data:`DEPTH_BIAS_FRACTION` of the target depth, reading deeper than true (the controller
     then lifts the hull toward the surface); a drift reaching that bias in :data:`DRIFT_TIME_S`;
     spikes of the target depth with probability :data:`SPIKE_PROBABILITY` per sample; a pitch
@@ -48,8 +48,9 @@ from refloat.control.design import resolve
 from refloat.control.supervisor import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 from refloat.models.physical.params import params_from_scenario
+from refloat.physics.faults import FAULT_KINDS, tear_mass_flow
 from refloat.physics.gas import ambient_pressure, gas_density
-from refloat.physics.valves import open_bag_overpressure, orifice_mass_flow
+from refloat.physics.valves import open_bag_overpressure
 from refloat.result import Result
 from refloat.scenario.io import with_mode
 from refloat.simulation import run_batch
@@ -74,8 +75,8 @@ FAULT_CLASSES = {
     "F7": ("current gust", ("current_gust",)),
     "F8": ("control loss", ("control_loss",)),
 }
-#: Every fault kind, in the order of :data:`FAULT_CLASSES`.
-KINDS = tuple(kind for _, kinds in FAULT_CLASSES.values() for kind in kinds)
+#: Every fault kind (:data:`refloat.physics.faults.FAULT_KINDS`, whose order is that of :data:`FAULT_CLASSES`).
+KINDS = FAULT_KINDS
 #: The three moments a fault is started at.
 MOMENTS = ("breakout", "mid_ascent", "near_target")
 #: The controller kinds that lift (every built-in kind but ``uncontrolled``).
@@ -183,8 +184,9 @@ def leak_area(scenario, bag, vent_time_s=LEAK_VENT_TIME_S):
     The bag hangs at its rigged depth below the hull on the seabed, full: an open bag's gas
     column is its height, so the tear at its top sees p_up = p_mouth - rho_g g h and p_dn =
     p_w(d_top) (V1-V2); a closed bag is taken at its relief set pressure above the water at its
-    top. The flow is the orifice law (V3-V5) with the valves' discharge coefficient, linear in
-    the area, so A = m_full / (vent_time_s * mdot(1 m^2)).
+    top. The flow is the tear's orifice law (F1: V3-V5 with the tear's discharge coefficient,
+    :func:`refloat.physics.faults.tear_mass_flow`), linear in the area, so
+    A = m_full / (vent_time_s * mdot(1 m^2)).
 
     Parameters
     ----------
@@ -214,7 +216,7 @@ def leak_area(scenario, bag, vent_time_s=LEAK_VENT_TIME_S):
         p_up = p_dn + float(run["relief_set"])
         rho_g = float(gas_density(p_up, temp, molar, z))
     mass = rho_g * float(b["volume_max"])
-    per_m2 = float(orifice_mass_flow(p_up, p_dn, 1.0, float(run["valve_cd"]), temp, molar, gamma))
+    per_m2 = float(tear_mass_flow(p_up, p_dn, 1.0, temp, molar, gamma))
     return mass / (vent_time_s * per_m2)
 
 
@@ -311,7 +313,7 @@ def battery_rules(sc):
                                 f"target + {NEAR_TARGET_FRACTION:g} x the lift height ({height:g} m)"),
         "end_bag": (j + 1, "-", f"bag of largest |x| (x = {float(bags['x'][j]):+.3f} m), 1-based"),
         "leak_area_m2": (area, "m^2", f"empties the full end bag in {LEAK_VENT_TIME_S:g} s at its initial orifice "
-                                      "flow on the seabed (V1-V5, the valves' discharge coefficient)"),
+                                      "flow on the seabed (F1: V1-V5 with the tear's discharge coefficient)"),
         "valve_target": ("every purge valve", "-", "valve faults act on every purge valve (one control line)"),
         "valve_slow_factor": (VALVE_SLOW_FACTOR, "-", "stroke time and lag x factor"),
         "injector_factor": (INJECTOR_FACTOR, "-", "injector discharge coefficient x factor"),

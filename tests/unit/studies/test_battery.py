@@ -15,6 +15,7 @@ import pytest
 from refloat.control.supervisor import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 from refloat.models.layout import bag_layout
+from refloat.physics.faults import TEAR_DISCHARGE_COEFFICIENT
 from refloat.scenario import load_scenario
 from refloat.scenario.io import with_mode
 from refloat.studies import battery as bt
@@ -39,10 +40,13 @@ def test_kinds_are_the_eight_classes_of_the_spec():
     assert bt.class_of("sling_parts") == "F2" and bt.class_of("control_loss") == "F8"
 
 
-def test_every_kind_is_a_kind_of_the_scenario_schema():
-    faults = pytest.importorskip("refloat.scenario.faults")
-    kinds = getattr(faults, "FAULT_KINDS", None) or getattr(faults, "KINDS")
-    assert set(bt.KINDS) == set(kinds)
+def test_the_classes_group_every_kind_of_the_engine_once():
+    from refloat.physics.faults import FAULT_KINDS
+    from refloat.scenario.faults import FAULT_MODELS
+
+    grouped = [kind for _, kinds in bt.FAULT_CLASSES.values() for kind in kinds]
+    assert tuple(grouped) == FAULT_KINDS == bt.KINDS
+    assert {m.model_fields["kind"].annotation.__args__[0] for m in FAULT_MODELS} == set(FAULT_KINDS)
 
 
 def test_controllers_are_every_kind_that_lifts():
@@ -135,7 +139,7 @@ def test_leak_empties_the_full_end_bag_in_the_stated_time(name, request):
         rho_g = p_gas / (float(run["z_factor"]) * r_s * sc.site.water_temperature_k)
     x = dp / p_gas
     area = bt.leak_area(sc, j)
-    mdot = sc.physical.valves.discharge_coefficient * area * math.sqrt(2 * rho_g * dp)
+    mdot = TEAR_DISCHARGE_COEFFICIENT * area * math.sqrt(2 * rho_g * dp)
     t_incompressible = rho_g * float(b["volume_max"]) / mdot
     assert t_incompressible <= bt.LEAK_VENT_TIME_S * (1 + 1e-9)  # the compressible flow is the smaller
     assert t_incompressible == pytest.approx(bt.LEAK_VENT_TIME_S, rel=max(x, 0.005))
