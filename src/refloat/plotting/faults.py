@@ -89,8 +89,11 @@ def fault_class_figure(time, panels, reference, limits, controllers, title=""):
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    handles += [axes[0, 0].plot([], [], color="g", ls="--", lw=0.8)[0], axes[0, 0].plot([], [], color="r", ls="--", lw=0.8)[0]]
-    labels += ["target", "pitch limit"]
+    probe = axes[0, 0]
+    handles += [probe.plot([], [], color="g", ls="--", lw=0.8)[0], probe.plot([], [], color="r", ls="--", lw=0.8)[0],
+                probe.plot([], [], "o", color="0.6", ms=4, mec="k", mew=0.5)[0],
+                probe.plot([], [], "X", color="0.6", ms=7, mec="k", mew=0.5)[0]]
+    labels += ["target", "pitch limit", "fault starts", "run ended"]
     fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8)
     if title:
         fig.suptitle(title, fontsize=11)
