@@ -25,6 +25,9 @@ functions and a :class:`CompiledController` of arrays, in the protocol of
     opening [-]).
 ``signal_names`` and ``signals`` (optional)
     Names of signals to log, and their values (a dict of arrays) after each ``step``.
+``handles_dropout`` (optional, default False)
+    True: its command is used at every sample; False: a run whose measurement is not a fresh
+    depth sample (``valid`` = 0, a sensor dropout) keeps its last command.
 
 They run through :meth:`refloat.solvers.closed_loop.ClosedLoop.run_python`, the same compiled plant
 advanced one control interval at a time (slower by one Python call per sample).
@@ -41,11 +44,17 @@ __all__ = ["ControllerFunctions", "CompiledController"]
 
 @dataclass(frozen=True)
 class ControllerFunctions:
-    """A compiled controller's jitable ``step`` and ``workspace`` (see the module docstring)."""
+    """A compiled controller's jitable ``step`` and ``workspace`` (see the module docstring).
+
+    ``handles_dropout``: False (the default) and the loop does not call ``step`` at a sample whose
+    measurement is invalid (``valid`` = 0, a sensor dropout): the last command is held. True: the
+    controller is called at every sample and decides itself.
+    """
 
     step: object
     workspace: object
     name: str = "controller"
+    handles_dropout: bool = False
 
 
 @dataclass

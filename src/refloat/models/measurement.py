@@ -14,16 +14,22 @@ q              pitch rate, bow-up positive                                     r
 w              body heave velocity, positive down (its estimate)               m/s
 volume         gas volume in the bags at local pressure                        m^3
 attached       1 while the hull is held by the seabed, else 0                  -
+valid          1 when the depth is a fresh sample, 0 during a sensor dropout   -
 =============  ==============================================================  ======
+
+During a dropout (``valid`` = 0) the depth (and the ascent rate derived from it) hold their last
+sample, and the closed loop holds the controller's last command instead of calling it, unless
+the controller says it handles dropouts itself (``ControllerFunctions.handles_dropout``, or a
+``handles_dropout`` attribute of a Python controller).
 """
 
 from __future__ import annotations
 
 __all__ = ["MEASUREMENT_NAMES", "N_MEASUREMENTS", "M_DEPTH", "M_ASCENT_RATE", "M_THETA", "M_Q", "M_W", "M_VOLUME",
-           "M_ATTACHED", "COMMAND_NAMES", "N_COMMANDS", "C_FILL", "C_PURGE"]
+           "M_ATTACHED", "M_VALID", "COMMAND_NAMES", "N_COMMANDS", "C_FILL", "C_PURGE"]
 
-MEASUREMENT_NAMES = ("depth", "ascent_rate", "theta", "q", "w", "volume", "attached")
-M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED = range(len(MEASUREMENT_NAMES))
+MEASUREMENT_NAMES = ("depth", "ascent_rate", "theta", "q", "w", "volume", "attached", "valid")
+M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED, M_VALID = range(len(MEASUREMENT_NAMES))
 N_MEASUREMENTS = len(MEASUREMENT_NAMES)
 
 #: The lift command: inflow at local pressure [m^3/s] and purge-valve opening [-].

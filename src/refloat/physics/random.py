@@ -15,12 +15,14 @@ from numba.extending import overload
 from refloat._jit import jitable
 
 __all__ = ["seed_keys", "splitmix64", "counter_uniform", "counter_normal", "counter_normals",
-           "STREAM_SENSOR", "STREAM_CURRENT"]
+           "STREAM_SENSOR", "STREAM_CURRENT", "STREAM_SPIKES"]
 
 #: Stream of the pressure sensor's noise (E3) [-].
 STREAM_SENSOR = 1
 #: Stream of the Gauss-Markov current (E1) [-].
 STREAM_CURRENT = 2
+#: Stream of the depth sensor's spikes (F5): two uniforms per sample and fault slot [-].
+STREAM_SPIKES = 3
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -45,7 +45,10 @@ A **model** is a :class:`refloat.models.protocol.Plant` of five jitable function
 ``measure(t, x, p, b, ws, key, y)``
     Writes the controller's measurement (the layout of :mod:`refloat.models.measurement`) into
     ``y``; sensor sampling and noise live here (their memory in ``ws``). Called at controller
-    samples only.
+    samples only, once per sample (it may count lost samples into the state). When it reports
+    ``y[M_VALID] == 0`` (a sensor dropout) the controller's ``step`` is not called and its last
+    command holds, unless its ``ControllerFunctions.handles_dropout`` is True (a Python controller:
+    a ``handles_dropout`` attribute; otherwise its command is discarded for those runs).
 ``signals(t, x, u, p, b, ws, sig)``
     Writes the model's logged signals (e.g. realised flows) at an output time into ``sig``.
 ``watch(t, x, p, b, ws, e)``
@@ -80,6 +83,7 @@ import numpy as np
 from refloat._jit import announce_compile, compiled, jitable, prange, source_stamp
 from refloat.errors import SimulationError
 from refloat.control.protocol import CompiledController, ControllerFunctions
+from refloat.models.measurement import M_VALID
 from refloat.models.protocol import Plant
 from refloat.solvers.rk4 import make_rk4
 from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
@@ -196,6 +200,7 @@ def _make_loop(plant, controller, segment, freeze):
     measure = plant.measure
     step = controller.step
     workspace = controller.workspace
+    handles_dropout = bool(controller.handles_dropout)
     stamp = _STAMP
 
     def loop(P, B, WS, keys, CP, CS, cd, X, n_steps, dt, ctrl_every, out_every, n_finite, n_u, n_y, n_sm, n_sc,
@@ -221,7 +226,8 @@ def _make_loop(plant, controller, segment, freeze):
             for k0 in range(0, n_steps, ctrl_every):
                 t = k0 * dt
                 measure(t, x, p, b, ws, key, y)
-                step(t, y, cp, cs, cd, cw, u, sig_ctrl)
+                if handles_dropout or y[M_VALID] != 0.0:  # a lost sample: the last command holds
+                    step(t, y, cp, cs, cd, cw, u, sig_ctrl)
                 k1 = min(k0 + ctrl_every, n_steps)
                 if segment(i, k0, k1, dt, out_every, n_finite, x, u, p, b, ws, key, sig_ctrl, scratch, ev, e,
                            sig_model, states, sigs, reason, end_time, breakout_time, extrema, end_step, part):
@@ -439,6 +445,7 @@ class ClosedLoop:
         n_steps, ctrl_every, out_every = self._steps(duration, dt, float(controller.sample_time), output_interval)
         n_runs, n_states = batch.X.shape
         csig = tuple(getattr(controller, "signal_names", ()))
+        handles_dropout = bool(getattr(controller, "handles_dropout", False))
         out = self._outputs(n_runs, n_states, n_steps, dt, out_every, len(batch.signal_names) + len(csig),
                             batch.n_watch)
         Y = np.zeros((n_runs, batch.n_measurements))
@@ -459,7 +466,9 @@ class ClosedLoop:
                 if command.size != n_runs * batch.n_commands:
                     raise SimulationError(f"controller: step returned shape {command.shape}; it must return "
                                           f"({n_runs}, {batch.n_commands}), one command row per run")
-                U[:] = command.reshape(n_runs, batch.n_commands)
+                # a run whose sample was lost keeps its last command, unless the controller handles that
+                fresh = np.ones(n_runs, dtype=bool) if handles_dropout else Y[:, M_VALID] != 0.0
+                U[fresh] = command.reshape(n_runs, batch.n_commands)[fresh]
                 logged = getattr(controller, "signals", None) or {}
                 for c, name in enumerate(csig):
                     SIGC[:, c] = logged.get(name, 0.0)

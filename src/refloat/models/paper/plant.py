@@ -48,7 +48,7 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VALID, M_VOLUME, M_W,
 )
 from refloat.models.protocol import Plant
 from refloat.physics.gas import ambient_pressure, boyle_expansion_rate, gas_density
@@ -252,7 +252,7 @@ def measure(t, x, p, b, ws, key, y):
         Unused.
     y : numpy.ndarray
         Output: depth [m], ascent rate (earth frame, up) [m/s], theta [rad], q [rad/s], w [m/s],
-        volume [m^3], attached [-].
+        volume [m^3], attached [-], valid [-] (always 1).
     """
     y[M_DEPTH] = x[DEPTH]
     y[M_ASCENT_RATE] = -x[W] * np.cos(x[THETA]) * (1.0 - x[ATTACHED])
@@ -261,6 +261,7 @@ def measure(t, x, p, b, ws, key, y):
     y[M_W] = x[W]
     y[M_VOLUME] = x[VOLUME]
     y[M_ATTACHED] = x[ATTACHED]
+    y[M_VALID] = 1.0  # paper mode's sensors never drop out
 
 
 @jitable

@@ -74,14 +74,18 @@ import numpy as np
 from refloat._jit import jitable
 from refloat.models.protocol import Plant
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VALID, M_VOLUME, M_W,
+)
+from refloat.models.physical.faults import (
+    bag_detached, bag_torn, charge_fires, depth_reading, fill_demand, gust_speed, injector_capacity, leak_share,
+    leak_slot, part_slings, pitch_reading, resolve_triggers, supply_cut, tear_area, valve_rate,
 )
 from refloat.models.physical.state import (
-    ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
-    R_INFLOW, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_VOL, RELIEVED, S_BREAK, SPILLED, SUPPLY, THETA,
-    U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_RATE, XI, breakout_index, capsized_index, fault_start_index,
-    mass_index, n_states, valve_index,
-    workspace_size,
+    ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, DROPOUTS, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
+    R_INFLOW, R_LEAK, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_TORN, R_VOL, RELIEVED, S_BREAK, SPILLED,
+    SUPPLY, THETA, U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_RATE, WS_THETA_HELD, WS_VALID,
+    WS_VALID_AT, XI, breakout_index, capsized_index, fault_lost_index, fault_start_index, mass_index, n_states,
+    valve_index, workspace_size,
 )
 from refloat.physics.bags import (
     bag_buoyancy,
@@ -92,6 +96,7 @@ from refloat.physics.bags import (
     shape_column_height,
 )
 from refloat.physics.drag import bag_drag, crossflow_drag, surge_drag
+from refloat.physics.faults import tear_mass_flow
 from refloat.physics.environment import current_components, gauss_markov_step, relative_velocity
 from refloat.physics.gas import ambient_pressure, gas_density, gas_mass, polytropic_temperature
 from refloat.physics.hydrostatics import hull_buoyancy, restoring_heave, restoring_pitch, restoring_surge
@@ -102,7 +107,7 @@ from refloat.physics.supply import (
     generator_mass_flow, generator_mass_released, injector_mass_flow, limit_total_flow, reservoir_pressure,
     supply_mass_rate,
 )
-from refloat.physics.valves import open_bag_valve_pressures, orifice_mass_flow, valve_opening_rate
+from refloat.physics.valves import open_bag_valve_pressures, orifice_mass_flow
 
 __all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states", "gas_flows", "net_lift", "hydrostatic_loads",
            "initial_state", "initial_workspace", "batch_state", "extrema_from_watch", "surfaced_part_name", "HULL",
@@ -139,6 +144,12 @@ def _clip01(v):
 
 
 @jitable
+def _is_open(b, ws, j):
+    """Whether bag j has an open mouth now: built open, or a closed bag torn open (F1)."""
+    return b[j]["open"] or ws[_row(R_TORN, j, b.shape[0])] != 0.0
+
+
+@jitable
 def bag_states(x, p, b, ws):
     """Bag-top depth, temperature, volume, pressure, gas density and column height of every bag (G2-G4c, G6).
 
@@ -172,7 +183,7 @@ def bag_states(x, p, b, ws):
             temp = polytropic_temperature(ambient_pressure(d_top, p["rho"], p["gravity"], p["p_atm"]), p_ref,
                                           p["temperature"], p["poly_n"])
         h, vol, pres, _ = bag_gas_state(x[mass_index(j)], d_top, bj["shape"], bj["diameter"], bj["length"], temp,
-                                        p["molar_mass"], not bj["open"], p["z_factor"], p["rho"], p["gravity"],
+                                        p["molar_mass"], not _is_open(b, ws, j), p["z_factor"], p["rho"], p["gravity"],
                                         p["p_atm"])
         ws[_row(R_DTOP, j, n_b)] = d_top
         ws[_row(R_TEMP, j, n_b)] = temp
@@ -213,31 +224,41 @@ def gas_flows(t, x, u, p, b, ws):
             purge = orifice_mass_flow(p_up, p_dn, _clip01(opening) * p["valve_area"], p["valve_cd"], temp, molar,
                                       gamma)
         relief = 0.0
-        if not b[j]["open"]:
+        if not _is_open(b, ws, j):
             relief = relief_valve_mass_flow(p_up, p_dn, p["relief_area"], temp, molar, gamma, p["valve_cd"],
                                             p["relief_set"], p["relief_band"])
+        leak = 0.0
+        area = tear_area(t, x, p, n_b, j)
+        if area > 0.0:  # a tear or leak in the envelope at the top (F1)
+            leak = tear_mass_flow(p_up, p_dn, area, temp, molar, gamma)
+        ws[_row(R_LEAK, j, n_b)] = leak
         ws[_row(R_PURGE, j, n_b)] = purge
         ws[_row(R_RELIEF, j, n_b)] = relief
         ws[_row(R_INFLOW, j, n_b)] = 0.0
     # inflow (C3, A1-A2, A4)
-    fill = max(u[C_FILL], 0.0)
+    fill = max(fill_demand(t, x, p, n_b, u[C_FILL]), 0.0)
     total = 0.0
     ms = x[SUPPLY]
     if fill != 0.0:
         total_room = 0.0
-        if p["split_capacity"]:
-            for j in range(n_b):
-                total_room += max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
+        n_carried = 0
+        for j in range(n_b):
+            if not bag_detached(t, x, p, n_b, j):  # a bag whose sling parted gets nothing (F2)
+                n_carried += 1
+                if p["split_capacity"]:
+                    total_room += max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
         taper = _clip01(total_room / ROOM_TAPER_M3)
         demand_total = 0.0
         p_max = -math.inf
         for j in range(n_b):
+            if bag_detached(t, x, p, n_b, j):
+                continue
             if p["split_capacity"]:
                 # shares sum to 1 while there is room; the realisation stops injecting into full bags
                 room = max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
                 share = room / max(total_room, 1e-12) * taper
             else:
-                share = 1.0 / n_b
+                share = 1.0 / n_carried
             demand = fill * share * ws[_row(R_RHOG, j, n_b)]
             ws[_row(R_INFLOW, j, n_b)] = demand
             demand_total += demand
@@ -245,12 +266,14 @@ def gas_flows(t, x, u, p, b, ws):
         p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], molar, p["z_factor"])
         capacity = injector_mass_flow(p_s, p_max, 1.0, p["injector_area"], p["injector_cd"], p["supply_temperature"],
                                       molar, gamma, ms)
+        capacity = injector_capacity(t, x, p, n_b, capacity)  # a tripped compressor, a blocked injector (F4)
         total, scale = limit_total_flow(demand_total, min(capacity, p["max_inflow"]), _clip01(ms / SUPPLY_TAPER_KG))
         for j in range(n_b):
             ws[_row(R_INFLOW, j, n_b)] *= scale
     charges = 0.0
     for k in range(p["n_charges"]):
-        charges += generator_mass_flow(t, p["charge_fire"][k], p["charge_burn"][k], p["charge_mass"][k])
+        if charge_fires(p, k):  # a charge that misfires releases nothing (F4)
+            charges += generator_mass_flow(t, p["charge_fire"][k], p["charge_burn"][k], p["charge_mass"][k])
     return supply_mass_rate(total, charges)
 
 
@@ -336,16 +359,16 @@ def rhs(t, x, u, p, b, ws, dx):
         inflow = ws[_row(R_INFLOW, j, n_b)]
         purge = ws[_row(R_PURGE, j, n_b)]
         relief = ws[_row(R_RELIEF, j, n_b)]
-        net = inflow - purge - relief
+        net = inflow - purge - relief - ws[_row(R_LEAK, j, n_b)]
         spill = 0.0
-        if bj["open"]:
+        if _is_open(b, ws, j):
             top_rate = z_rate - free * q * (bj["x"] * c + bj["z"] * s)
             spill = open_bag_spill_rate(x[mass_index(j)], net, ws[_row(R_DTOP, j, n_b)], top_rate, bj["plan_area"],
                                         bj["volume_max"], ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"],
                                         FULL_TOLERANCE, rho, g, p["p_atm"], bj["height"])
         ws[_row(R_SPILL, j, n_b)] = spill
         dx[mass_index(j)] = net - spill
-        dx[valve_index(j, n_b)] = valve_opening_rate(x[valve_index(j, n_b)], u[C_PURGE], p["tau_v"], p["valve_rate"])
+        dx[valve_index(j, n_b)] = valve_rate(t, x, p, n_b, j, x[valve_index(j, n_b)], u[C_PURGE])  # V6, F3, F8
         injected += inflow
         purged += purge
         spilled += spill
@@ -361,16 +384,21 @@ def rhs(t, x, u, p, b, ws, dx):
     # flags, fault losses and times: no dynamics unless a fault or the surface phase gives them one
     for k in range(capsized_index(0, n_b), dx.shape[0]):
         dx[k] = 0.0
+    for k in range(p["n_faults"]):  # gas lost through tears and leaks (F1)
+        j, share = leak_share(t, x, p, n_b, k)
+        if j >= 0:
+            dx[fault_lost_index(k, n_b)] = share * ws[_row(R_LEAK, j, n_b)]
     if free != 0.0:
         # current and relative velocity (E1, R1)
-        uc, wc = current_components(x[CUR_SPEED], x[CUR_DIR], 0.0, 0.0)
+        uc, wc = current_components(x[CUR_SPEED] + gust_speed(t, x, p, n_b), x[CUR_DIR], 0.0, 0.0)  # E1, F7
         u_r, w_r = relative_velocity(uu, w, theta, uc, wc)
         # drag (H3) and linear damping (H4)
         zd, md = crossflow_drag(w_r, q, p["breadth"], p["length"], p["cd_z"], rho)
         for j in range(n_b):
-            zb, mb = bag_drag(w_r, q, b[j]["x"], b[j]["plan_area"], p["cd_bag"], rho)
-            zd += zb
-            md += mb
+            if not bag_detached(t, x, p, n_b, j):  # a bag gone with its sling drags no more (F2)
+                zb, mb = bag_drag(w_r, q, b[j]["x"], b[j]["plan_area"], p["cd_bag"], rho)
+                zd += zb
+                md += mb
         fz = fz + zd - p["c_w"] * w_r
         mq = mq + md - p["c_q"] * q
         # residual suction after breakout (S4), vertical down at the origin
@@ -458,7 +486,10 @@ def update(t, x, p, b, ws, key, ev):
     for j in range(n_b):
         m = x[mass_index(j)]
         if m < 0.0:
-            if (not b[j]["open"]) and x[valve_index(j, n_b)] <= 0.0:
+            leak = leak_slot(t, x, p, n_b, j)
+            if leak >= 0:  # a tear is open: it took the overshoot (F1)
+                x[fault_lost_index(leak, n_b)] += m
+            elif (not _is_open(b, ws, j)) and x[valve_index(j, n_b)] <= 0.0:
                 x[RELIEVED] += m
             else:
                 x[PURGED] += m
@@ -466,11 +497,16 @@ def update(t, x, p, b, ws, key, ev):
         opening = _clip01(x[valve_index(j, n_b)])
         x[valve_index(j, n_b)] = 0.0 if opening < VALVE_SHUT else opening  # this close to its seat: shut
     x[SUPPLY] = max(x[SUPPLY], 0.0)
+    # faults (F1-F8): starts of those triggered by now, parted slings, closed bags torn open
+    resolve_triggers(t, x, p, n_b)
+    part_slings(t, x, p, n_b)
+    for j in range(n_b):
+        ws[_row(R_TORN, j, n_b)] = 1.0 if bag_torn(t, x, p, n_b, j) else 0.0
     # G5 projection: remove integration drift above the full mass of open bags
     bag_states(x, p, b, ws)
     projected = False
     for j in range(n_b):
-        if b[j]["open"]:
+        if _is_open(b, ws, j):
             m_full = open_bag_full_mass(ws[_row(R_DTOP, j, n_b)], b[j]["plan_area"], b[j]["volume_max"],
                                         ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"], rho, g, p_atm,
                                         b[j]["height"])
@@ -500,6 +536,7 @@ def update(t, x, p, b, ws, key, ev):
         x[breakout_index(n_b, p["n_faults"])] = t
         x[S_BREAK] = uplift
         ev[0] = 1
+        resolve_triggers(t, x, p, n_b)  # faults triggered by the breakout start now
     theta = x[THETA]
     c = math.cos(theta)
     s = math.sin(theta)
@@ -531,12 +568,18 @@ def update(t, x, p, b, ws, key, ev):
         left = 0.0
         for k in range(p["n_charges"]):
             mass_k = p["charge_mass"][k]
-            left += mass_k - generator_mass_released(t, p["charge_fire"][k], p["charge_burn"][k], mass_k)
+            if charge_fires(p, k):  # a misfired charge (F4) will never deliver
+                left += mass_k - generator_mass_released(t, p["charge_fire"][k], p["charge_burn"][k], mass_k)
         empty = empty and left <= 1e-9
         if empty:
             rate = breakout_progress_rate(uplift, p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
             hopeless = rate <= 0.0 or (1.0 - x[XI]) > rate * (p["duration"] - t)
             exhausted = (not breakout) and hopeless
+    # the inflow cut by a fault for the rest of the run (F4 trip, F8), the hull held, the breakout out of reach
+    supply_lost = False
+    if attached and not exhausted and not breakout and supply_cut(t, x, p, n_b):
+        rate = breakout_progress_rate(uplift, p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
+        supply_lost = rate <= 0.0 or (1.0 - x[XI]) > rate * (p["duration"] - t)
     # current (E1): the exact Gauss-Markov step every update interval
     if p["current_speed_sigma"] > 0.0 or p["current_dir_sigma"] > 0.0:
         interval = p["current_interval"]
@@ -552,6 +595,8 @@ def update(t, x, p, b, ws, key, ev):
                                            p["current_dir"])
     if exhausted:
         return SUPPLY_EXHAUSTED
+    if supply_lost:
+        return SUPPLY_LOST
     if resettled:
         return RESETTLED
     if surfaced:
@@ -568,25 +613,35 @@ def measure(t, x, p, b, ws, key, y):
     the differenced, low-pass filtered depth (0 while the hull is held). Its memory is in ``ws``.
     """
     dt_s = p["sensor_dt"]
+    n_b = b.shape[0]
     if t - ws[WS_LAST] >= dt_s - 1e-9:
         k = np.rint(t / dt_s)
         normal = counter_normal(key, STREAM_SENSOR, np.int64(k), 1, 0) if p["sigma_p"] > 0.0 else 0.0
         depth = pressure_depth(x[DEPTH], normal, p["sigma_p"], p["resolution_p"], 0.0, p["rho"], p["gravity"],
                                p["p_atm"])
-        if math.isfinite(ws[WS_LAST]):
-            ws[WS_RATE] = ascent_rate_estimate(ws[WS_DEPTH], depth, dt_s, ws[WS_RATE], p["rate_tau"])
-        ws[WS_DEPTH] = depth
+        depth, valid = depth_reading(t, x, p, n_b, key, k, depth)  # bias, drift, dropout, spikes (F5)
+        if valid:
+            if math.isfinite(ws[WS_VALID_AT]):
+                # over the samples lost since the last valid one, if any
+                interval = dt_s if ws[WS_VALID_AT] == ws[WS_LAST] else k * dt_s - ws[WS_VALID_AT]
+                ws[WS_RATE] = ascent_rate_estimate(ws[WS_DEPTH], depth, interval, ws[WS_RATE], p["rate_tau"])
+            ws[WS_DEPTH] = depth
+            ws[WS_VALID_AT] = k * dt_s
+        else:  # no sample: the last one holds, and the loss is counted
+            x[DROPOUTS] += 1.0
+        ws[WS_VALID] = 1.0 if valid else 0.0
         ws[WS_LAST] = k * dt_s
     attached = x[ATTACHED] > 0.5
     rate = 0.0 if attached else ws[WS_RATE]
-    theta = x[THETA]
+    theta, q = pitch_reading(t, x, p, n_b, ws, x[THETA], x[Q])  # frozen or biased (F6)
     y[M_DEPTH] = ws[WS_DEPTH]
     y[M_ASCENT_RATE] = rate
     y[M_THETA] = theta
-    y[M_Q] = x[Q]
+    y[M_Q] = q
     y[M_W] = -rate / math.cos(theta)
     y[M_VOLUME] = x[VOLUME]
     y[M_ATTACHED] = 1.0 if attached else 0.0
+    y[M_VALID] = ws[WS_VALID]
 
 
 @jitable
@@ -627,6 +682,10 @@ def initial_workspace(n_bags):
     ws = np.zeros(workspace_size(n_bags))
     ws[WS_DEPTH] = np.nan
     ws[WS_LAST] = -np.inf
+    ws[WS_VALID_AT] = -np.inf
+    ws[WS_VALID] = 1.0
+    ws[WS_THETA_HELD] = np.nan
+    ws[WS_Q_HELD] = np.nan
     return ws
 
 

@@ -40,10 +40,14 @@ K is the number of fault slots of the run record (``p["n_faults"]``, the same fo
 batch; runs with fewer faults pad with empty slots). Everything before ``t_breakout`` must stay
 finite.
 
-The workspace of a run (1-D float64) holds the pressure sensor's memory (its held depth, the
-filtered ascent rate and the time of the last sample) followed by per-bag scratch rows that
+The workspace of a run (1-D float64) holds the sensors' memory (the pressure sensor's held depth,
+the filtered ascent rate, the time of its last sample, the time of its last valid sample and
+whether the latest sample arrived; the pitch and pitch rate a frozen pitch sensor holds, NaN
+while none is frozen) followed by per-bag scratch rows that
 the plant functions share within one call (bag-top depth, temperature, volume, pressure,
-density, gas-column height and the gas flows); nothing in the scratch rows outlives a call.
+density, gas-column height and the gas flows, the tear flow of F1); nothing in the scratch rows
+outlives a call, except the last row: 1 while a closed bag is torn open (F1), set by the update
+after each step.
 """
 
 from __future__ import annotations
@@ -54,9 +58,10 @@ __all__ = [
     "DEPTH", "DRIFT", "THETA", "W", "Q", "VOLUME", "ATTACHED", "U", "XI", "SUPPLY", "S_BREAK", "INJECTED",
     "PURGED", "SPILLED", "MAX_FILL", "CUR_SPEED", "CUR_DIR", "RELIEVED", "BROACHED", "T_SURFACE", "IMPACT",
     "VENTED_SURFACE", "DROPOUTS", "N_FIXED", "FIXED_NAMES", "mass_index", "valve_index", "capsized_index", "fault_lost_index", "breakout_index",
-    "fault_start_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST",
+    "fault_start_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST", "WS_VALID_AT",
+    "WS_VALID", "WS_THETA_HELD", "WS_Q_HELD",
     "WS_BAGS", "BAG_ROWS", "R_DTOP", "R_TEMP", "R_VOL", "R_PRES", "R_RHOG", "R_HEIGHT", "R_INFLOW", "R_PURGE",
-    "R_RELIEF", "R_SPILL", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
+    "R_RELIEF", "R_SPILL", "R_LEAK", "R_TORN", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
 ]
 
 (DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, U, XI, SUPPLY, S_BREAK, INJECTED, PURGED, SPILLED, MAX_FILL,
@@ -124,12 +129,12 @@ def state_names(n_bags, n_faults=0):
             + tuple(f"fault_start_{k + 1}" for k in range(n_faults)))
 
 
-# workspace: the sensor's memory, then per-bag rows of scratch
-WS_DEPTH, WS_RATE, WS_LAST = 0, 1, 2
+# workspace: the sensors' memory, then per-bag rows of scratch
+WS_DEPTH, WS_RATE, WS_LAST, WS_VALID_AT, WS_VALID, WS_THETA_HELD, WS_Q_HELD = range(7)
 #: Offset of the first per-bag scratch row.
-WS_BAGS = 3
-(R_DTOP, R_TEMP, R_VOL, R_PRES, R_RHOG, R_HEIGHT, R_INFLOW, R_PURGE, R_RELIEF, R_SPILL) = range(10)
-BAG_ROWS = 10
+WS_BAGS = 7
+(R_DTOP, R_TEMP, R_VOL, R_PRES, R_RHOG, R_HEIGHT, R_INFLOW, R_PURGE, R_RELIEF, R_SPILL, R_LEAK, R_TORN) = range(12)
+BAG_ROWS = 12
 
 
 def workspace_size(n_bags):

@@ -1,20 +1,22 @@
-"""What a physical-mode run adds to its summary: the gas budget and where the gas went (G7, A1-A3)."""
+"""What a physical-mode run adds to its summary: the gas budget and where the gas went (G7, A1-A3), and
+what its faults did (F1-F8)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from refloat.models.physical.state import N_FIXED
+from refloat.physics.faults import CHARGE_MISFIRE, FAULT_KINDS
 from refloat.physics.supply import generator_mass_released
 
-__all__ = ["gas_balance", "physical_metrics"]
+__all__ = ["gas_balance", "physical_metrics", "fault_metrics"]
 
 
 def gas_balance(first, last, n_bags, names):
     """Gas mass balance over a run [kg]: what came in minus where it went (G7 mass balance).
 
-    change of (injected) - change of (in bags + purged + spilled + relieved + lost); zero to
-    round-off when no path creates or destroys gas.
+    change of (injected) - change of (in bags + purged + spilled + relieved + lost to faults);
+    zero to round-off when no path creates or destroys gas.
 
     Parameters
     ----------
@@ -23,7 +25,7 @@ def gas_balance(first, last, n_bags, names):
     n_bags : int
         Number of bags.
     names : sequence of str
-        State names (``gas_lost`` is counted when the state has it).
+        State names (``gas_lost`` and every ``fault_lost_k`` are counted when the state has them).
 
     Returns
     -------
@@ -40,6 +42,9 @@ def gas_balance(first, last, n_bags, names):
     out = col("gas_purged") + col("gas_spilled") + col("gas_relieved")
     if "gas_lost" in names:
         out = out + col("gas_lost")
+    for name in names:
+        if name.startswith("fault_lost_"):  # gas through tears and with parted bags (F1, F2)
+            out = out + col(name)
     stored = last[:, ms].sum(axis=1) - first[:, ms].sum(axis=1)
     injected = col("gas_injected")
     return injected - stored - out, first[:, ms].sum(axis=1) + np.abs(injected)
@@ -63,15 +68,16 @@ def physical_metrics(result, P, n_bags):
         ``gas_injected_kg``, ``gas_vented_kg`` (purged + spilled + relieved), ``gas_purged_kg``,
         ``gas_spilled_kg`` (open-bag mouths), ``gas_relieved_kg`` (closed-bag relief valves),
         ``gas_balance_error_kg`` (:func:`gas_balance`), ``gas_remaining_kg`` (reservoir plus
-        unburnt charges), ``gas_in_bags_kg``, ``max_bag_fill_fraction``, ``horizontal_drift_m``
-        (x_n at the end).
+        unburnt charges, a misfired one whole), ``gas_in_bags_kg``, ``max_bag_fill_fraction``,
+        ``horizontal_drift_m`` (x_n at the end); the faults (:func:`fault_metrics`).
     """
     names = result.state_names
     final = result.states[:, -1, :]
     balance, _ = gas_balance(result.states[:, 0, :], final, n_bags, names)
     # unburnt charges: the A3 mass not yet released at each run's end
-    left = (P["charge_mass"] - generator_mass_released(result.end_time[:, None], P["charge_fire"], P["charge_burn"],
-                                                        P["charge_mass"])).sum(axis=1)
+    released = generator_mass_released(result.end_time[:, None], P["charge_fire"], P["charge_burn"], P["charge_mass"])
+    left = (P["charge_mass"] - np.where(_misfired(P), 0.0, released)).sum(axis=1)
+    faults = fault_metrics(result, P)
     out = []
     for i in range(result.n_runs):
         value = {name: float(final[i, names.index(name)]) for name in
@@ -87,5 +93,56 @@ def physical_metrics(result, P, n_bags):
             "gas_in_bags_kg": float(final[i, N_FIXED:N_FIXED + n_bags].sum()),
             "max_bag_fill_fraction": value["max_fill"],
             "horizontal_drift_m": value["drift"],
+            **faults[i],
         })
+    return out
+
+
+def _misfired(P):
+    """Which charges a misfire fault names, shape (n_runs, MAX_CHARGES) (F4)."""
+    out = np.zeros(P["charge_mass"].shape, dtype=bool)
+    for i in range(P.shape[0]):
+        for k in range(int(P["n_faults"][i])):
+            if P["fault_kind"][i, k] == CHARGE_MISFIRE:
+                out[i, P["fault_target"][i, k]] = True
+    return out
+
+
+def fault_metrics(result, P):
+    """What each run's faults did, one dict per run (F1-F8).
+
+    Parameters
+    ----------
+    result : refloat.solvers.trajectory.SimulationResult
+        The batch's trajectory (its final state holds the faults' start times and losses).
+    P : numpy.ndarray
+        Run records, shape (n_runs,).
+
+    Returns
+    -------
+    list of dict
+        ``faults``: one entry per fault of the run (empty slots left out), ``{"kind", "target"
+        (1-based bag or charge, None for every valve or no target), "started_s" (None if its
+        trigger never fired, or it would have started after the run ended), "gas_lost_kg"}``;
+        ``gas_lost_faults_kg`` their sum [kg]; ``sensor_dropouts`` depth samples lost [-].
+    """
+    names = result.state_names
+    final = result.states[:, -1, :]
+    out = []
+    for i in range(result.n_runs):
+        entries = []
+        for k in range(int(P["n_faults"][i])):
+            code = int(P["fault_kind"][i, k])
+            if code == 0:
+                continue
+            start = float(final[i, names.index(f"fault_start_{k + 1}")])
+            target = int(P["fault_target"][i, k])
+            entries.append({
+                "kind": FAULT_KINDS[code - 1],
+                "target": target + 1 if target >= 0 else None,
+                "started_s": start if start <= float(result.end_time[i]) else None,
+                "gas_lost_kg": float(final[i, names.index(f"fault_lost_{k + 1}")]),
+            })
+        out.append({"faults": entries, "gas_lost_faults_kg": float(sum(e["gas_lost_kg"] for e in entries)),
+                    "sensor_dropouts": int(final[i, names.index("sensor_dropouts")])})
     return out
