@@ -232,7 +232,7 @@ def _run_physical(design, plants, controller, seeds, progress, plan):
     args = (sim.duration_s, float(P["time_step"][0]), sim.output_interval_s, progress)
     result, kind = _close_loop(physical.PLANT, batch, cdesign, plant_model, controller, args)
     summaries = summarize(result, design, P, plants)
-    for summary, extra in zip(summaries, physical_summary.physical_metrics(result, P, n_b)):
+    for summary, extra in zip(summaries, physical_summary.physical_metrics(result, P, n_b, design.simulation.impact_speed_limit_m_s)):
         summary.update(extra)
     return RunResult(design, kind, result, summaries, (P, B), plan)
 

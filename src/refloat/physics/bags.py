@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from refloat._jit import jitable
-from refloat.physics.numeric import uniform, where
+from refloat.physics.numeric import anywhere, uniform, where
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
 from refloat.physics.gas import (
     ambient_pressure,
@@ -38,6 +38,7 @@ from refloat.physics.shapes import (
     shape_volume,
     shape_volume_at_height,
 )
+from refloat.physics.surface import surface_water_pressure
 from refloat.physics.valves import orifice_mass_flow
 
 __all__ = [
@@ -224,10 +225,11 @@ def open_bag_full_mass(
     numpy.ndarray
         Gas mass of a full bag [kg].
     """
+    # a mouth above the sea surface meets the atmosphere (W1)
     if height is None:
-        p_mouth = open_bag_pressure(volume_max, depth_top, area, rho_water, gravity, p_atm)
+        p_mouth = surface_water_pressure(depth_top + gas_column_height(volume_max, area), rho_water, gravity, p_atm)
     else:
-        p_mouth = ambient_pressure(depth_top + height, rho_water, gravity, p_atm)
+        p_mouth = surface_water_pressure(depth_top + height, rho_water, gravity, p_atm)
     return p_mouth * volume_max / (compressibility * specific_gas_constant(molar_mass) * temperature)
 
 
@@ -446,6 +448,12 @@ def open_bag_spill_rate(
                                 gravity, p_atm, height)
     zrt = compressibility * specific_gas_constant(molar_mass) * temperature
     dm_full = rho_water * gravity * volume_max * depth_rate / zrt
+    # with its mouth above the sea surface a full bag holds p_atm V_max / (Z R_s T) at any depth (W1)
+    if height is None:
+        mouth = depth_top + volume_max / area
+    else:
+        mouth = depth_top + height
+    dm_full = where(mouth > 0.0, dm_full, 0.0)
     full = mass >= m_full * (1.0 - full_tolerance)
     return where(full, np.maximum(mass_rate - dm_full, 0.0), 0.0)
 
@@ -535,6 +543,12 @@ def bag_gas_state(
     * closed bag: V = V_max, p = Z m R_s T / V_max above p_w(d_top + H), nothing leaves
       (the relief valve, V7, is a flow, not a projection).
 
+    At the surface (W1) the water pressure is clamped at p_atm
+    (:func:`refloat.physics.surface.surface_water_pressure`): gas above z = 0 is at p_atm, so a
+    bag whose top is out of the water holds p V(h) = Z m R_s T with
+    p = max(p_w(d_top + h), p_atm), and a bag whose mouth is out of the water is full at
+    p_atm V_max. The gas law never sees a pressure below p_atm.
+
     Parameters
     ----------
     mass : array-like
@@ -580,10 +594,11 @@ def bag_gas_state(
     zrt = compressibility * specific_gas_constant(molar_mass) * temperature
     c = zrt * m
     rg = rho_water * gravity
-    p_top = ambient_pressure(depth_top, rho_water, gravity, p_atm)
+    p_top = ambient_pressure(depth_top, rho_water, gravity, p_atm)  # below p_atm for a top above the surface
     height = shape_height(shape, d, ln)
     vmax = shape_volume(shape, d, ln)
-    p_bottom = p_top + rg * height
+    # the interface pressure never falls below p_atm: above the sea surface the gas meets the air (W1)
+    p_bottom = np.maximum(p_top + rg * height, p_atm)
     m_full = p_bottom * vmax / zrt
     full = m >= m_full
     vertical = shape == VERTICAL_CYLINDER
@@ -597,7 +612,22 @@ def bag_gas_state(
         h_gen = interface_height(p_top, rg, c, shape, d, ln, guess, 80)
         h = where(full, height, np.minimum(where(vertical, v_vert / area, h_gen), height))
         vol = where(full, vmax, where(vertical, np.minimum(v_vert, vmax), shape_volume_at_height(h, shape, d, ln)))
-    pressure = where(full & closed, np.maximum(c / vmax, p_bottom), p_top + rg * h)
+    if anywhere(depth_top < 0.0):
+        # W1: where the root of the linear law puts the interface above the surface, the gas is
+        # at p_atm and p_atm V(h) = Z m R_s T. The two roots are on the same side of the surface:
+        # the clamped left side max(p_w, p_atm) V(h) is the linear one below the surface and
+        # above it at and above the surface, and both increase with h.
+        up = (depth_top + h < 0.0) & np.logical_not(full)
+        if uniform(vertical):
+            v_atm = np.minimum(c / p_atm, vmax)
+            h_atm = v_atm / area
+        else:
+            h_atm = where(vertical, np.minimum(c / p_atm, vmax) / area,
+                          interface_height(p_atm, 0.0, c, shape, d, ln, h, 80))
+            v_atm = where(vertical, np.minimum(c / p_atm, vmax), shape_volume_at_height(h_atm, shape, d, ln))
+        h = where(up, h_atm, h)
+        vol = where(up, v_atm, vol)
+    pressure = where(full & closed, np.maximum(c / vmax, p_bottom), np.maximum(p_top + rg * h, p_atm))
     excess = where(full & np.logical_not(closed), m - m_full, 0.0)
     return h, vol, pressure, excess
 

@@ -16,7 +16,8 @@ import numpy as np
 from refloat._jit import jitable
 from refloat.physics.numeric import anywhere, where
 from refloat.constants import GRAVITY, P_ATM, RHO_SEA
-from refloat.physics.gas import ambient_pressure, specific_gas_constant
+from refloat.physics.gas import specific_gas_constant
+from refloat.physics.surface import surface_water_pressure
 
 __all__ = [
     "open_bag_valve_pressures",
@@ -43,7 +44,7 @@ def open_bag_valve_pressures(
     """Upstream and downstream pressures at a top-mounted purge valve (V1).
 
     p_up = p_j - rho_g g h_j (gas pressure at the top of the gas column) and
-    p_dn = p_w(d_top) (sea water just outside the valve).
+    p_dn = p_w(d_top) (sea water just outside the valve; p_atm for a valve above the surface, W1).
 
     Parameters
     ----------
@@ -70,7 +71,7 @@ def open_bag_valve_pressures(
         Water pressure at the valve outlet [Pa].
     """
     p_up = gas_pressure - gas_density * gravity * column_height
-    p_dn = ambient_pressure(depth_top, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
+    p_dn = surface_water_pressure(depth_top, rho_water, gravity, p_atm)  # a valve above the water vents to the air (W1)
     return p_up, p_dn
 
 
@@ -128,7 +129,7 @@ def closed_bag_valve_pressures(gas_pressure, depth_top, rho_water=RHO_SEA, gravi
         Water pressure at the valve outlet [Pa].
     """
     p_up = gas_pressure
-    p_dn = ambient_pressure(depth_top, rho_water=rho_water, gravity=gravity, p_atm=p_atm)
+    p_dn = surface_water_pressure(depth_top, rho_water, gravity, p_atm)  # a valve above the water vents to the air (W1)
     return p_up, p_dn
 
 

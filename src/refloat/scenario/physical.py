@@ -26,6 +26,7 @@ __all__ = [
     "GasSettings",
     "BagSpec",
     "PhysicalControllerOverrides",
+    "SurfaceSettings",
     "shape_problem",
 ]
 
@@ -176,6 +177,14 @@ def shape_problem(shape, kind, diameter, length, where):
     return ""
 
 
+class SurfaceSettings(_Section):
+    """The surface phase (W2): when an open bag capsizes at the surface and how fast it vents."""
+
+    capsize_speed_m_s: float = Field(0.5, gt=0, le=20, description="An open bag whose top reaches the surface rising faster than this capsizes [m/s] (W2, ASSUMED).")
+    capsize_tilt_deg: float = Field(30.0, gt=0, le=90, description="An open bag at the surface tilted (hull pitch) beyond this capsizes [deg] (W2, ASSUMED).")
+    vent_time_constant_s: float = Field(5.0, gt=0, le=3600, description="A capsized bag releases its gas as m / tau_vent [s] (W2, ASSUMED).")
+
+
 class PhysicalControllerOverrides(_Section):
     """Physical-mode overrides of the ``[controller]`` settings (merged before the controller is built)."""
 
@@ -199,6 +208,7 @@ class PhysicalSettings(_Section):
     current: CurrentSettings = Field(default_factory=CurrentSettings)
     sensors: SensorSettings = Field(default_factory=SensorSettings)
     gas: GasSettings = Field(default_factory=GasSettings)
+    surface: SurfaceSettings = Field(default_factory=SurfaceSettings)
     bags: list[BagSpec] | None = Field(None, description="Explicit bags; default: [bags].count equal bags packed around the lift point (refloat.models.layout.bag_layout).")
     bag_centre_x_m: float | None = Field(None, description="Mean x of the default bag layout [m]; default the lift point x_L (refloat.models.layout.lift_point).")
     controller: PhysicalControllerOverrides = Field(default_factory=PhysicalControllerOverrides)

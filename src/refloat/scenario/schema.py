@@ -194,6 +194,7 @@ class Simulation(_Section):
     target_band_m: float = Field(1.0, gt=0, description="Half-width of the band used for time_to_target_s [m].")
     ascent_rate_limit_m_s: float = Field(0.6, gt=0, description="L1 safety limit [m/s].")
     pitch_limit_deg: float = Field(15.0, gt=0, description="L2 safety limit [deg].")
+    impact_speed_limit_m_s: float = Field(0.5, gt=0, description="Landing speed on the seabed counted as unsafe when exceeded, physical mode (W3) [m/s]; default the 0.5 m/s set-down speed of GL Noble Denton 0027/ND Rev 11 section 19.5.1.")
 
 
 class Scenario(_Section):

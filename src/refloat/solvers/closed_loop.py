@@ -40,8 +40,9 @@ A **model** is a :class:`refloat.models.protocol.Plant` of five jitable function
     The discrete update after a step ending at ``t``; changes ``x`` in place. Returns a terminal
     event code (:data:`CONTINUE`, :data:`SURFACED`, :data:`RESETTLED`, :data:`SUPPLY_EXHAUSTED`,
     or another code of :data:`TERMINATION_REASONS`), and writes ``ev[EV_BREAKOUT]`` (1 when the
-    hull left the seabed in this step) and ``ev[EV_PART]`` (the surfaced part's code, the model's
-    ``surfaced_part_name``). ``ev`` is int64 of length :data:`N_EV`.
+    hull left the seabed in this step) and ``ev[EV_PART]`` (the code of the part that broke the
+    surface, the model's ``surfaced_part_name``, in the step it first did; the loop keeps the
+    first). ``ev`` is int64 of length :data:`N_EV`.
 ``measure(t, x, p, b, ws, key, y)``
     Writes the controller's measurement (the layout of :mod:`refloat.models.measurement`) into
     ``y``; sensor sampling and noise live here (their memory in ``ws``). Called at controller
@@ -144,12 +145,13 @@ def _make_segment(plant):
                 extrema[i, c] = _running_max(extrema[i, c], e[c])
             if ev[EV_BREAKOUT] != 0 and math.isnan(breakout_time[i]):
                 breakout_time[i] = t_end
+            if ev[EV_PART] >= 0 and part[i] < 0:  # the first part to break the surface
+                part[i] = ev[EV_PART]
             for c in range(n_finite):
                 if not math.isfinite(x[c]):
                     code = DIVERGED
             if code != CONTINUE:
                 reason[i] = code
-                part[i] = ev[EV_PART] if code == SURFACED else -1
                 end_time[i] = t_end
                 end_step[i] = k
                 return True
@@ -478,8 +480,7 @@ class ClosedLoop:
     @staticmethod
     def _result(batch, out, signal_names):
         reasons = np.array([TERMINATION_REASONS[r] for r in out["reason"]], dtype=object)
-        parts = np.array([batch.surfaced_part_name(c) if r == "surfaced" else ""
-                          for c, r in zip(out["part"], reasons)], dtype=object)
+        parts = np.array([batch.surfaced_part_name(c) for c in out["part"]], dtype=object)
         sig = out["signals"]
         signals = {name: np.ascontiguousarray(sig[:, :, c]) for c, name in enumerate(signal_names)}
         return SimulationResult(out["time"], out["states"], signals, reasons, out["end_time"], out["breakout_time"],

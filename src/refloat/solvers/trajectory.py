@@ -36,9 +36,10 @@ class SimulationResult:
     state_names : tuple of str
         Column names of ``states``.
     surfaced_part : numpy.ndarray of str
-        For a run ended ``surfaced``: which part broke the surface (``hull``, ``bag 3``,
-        ``bags``: the model's ``surfaced_part_name`` of its ``surfaced_part`` event); ``""``
-        otherwise.
+        Which part broke the surface first (``hull``, ``bag 3``, ``bags``: the model's
+        ``surfaced_part_name`` of its ``surfaced_part`` event), whether the run ended there
+        (paper mode: ``surfaced``) or went on (physical mode: the surface phase); ``""`` for
+        a run that never reached the surface.
     """
 
     time: np.ndarray

@@ -168,6 +168,8 @@ def params_from_scenario(scenario):
         sigma_p=sensors.pressure_noise_pa, resolution_p=sensors.pressure_resolution_pa,
         sensor_dt=sensors.sample_time_s, rate_tau=sensors.rate_filter_s, initial_supply=sup.mass_kg,
         initial_volume=s.bags.initial_gas_volume_m3,
+        capsize_speed=ph.surface.capsize_speed_m_s, capsize_tilt=math.radians(ph.surface.capsize_tilt_deg),
+        tau_vent=ph.surface.vent_time_constant_s,
     )
     for name, value in values.items():
         run[name] = value

@@ -77,11 +77,15 @@ from refloat.models.measurement import (
     C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
 )
 from refloat.models.physical.state import (
-    ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
+    ATTACHED, BAG_ROWS, BROACHED, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
     R_INFLOW, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_VOL, RELIEVED, S_BREAK, SPILLED, SUPPLY, THETA,
-    U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_RATE, XI, breakout_index, capsized_index, fault_start_index,
+    U, VENTED_SURFACE, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_RATE, XI, breakout_index, capsized_index, fault_start_index,
     mass_index, n_states, valve_index,
     workspace_size,
+)
+from refloat.models.physical.surface import (
+    HULL, LANDED_M, attachment_depth_rate, bag_displacement, hull_displacement_fraction, surface_events,
+    surface_venting,
 )
 from refloat.physics.bags import (
     bag_buoyancy,
@@ -98,6 +102,7 @@ from refloat.physics.hydrostatics import hull_buoyancy, restoring_heave, restori
 from refloat.physics.random import STREAM_CURRENT, STREAM_SENSOR, counter_normal
 from refloat.physics.seabed import breakout_progress_rate, immediate_breakout, keel_contact_force, residual_suction
 from refloat.physics.sensors import ascent_rate_estimate, pressure_depth
+from refloat.physics.surface import surface_water_pressure
 from refloat.physics.supply import (
     generator_mass_flow, generator_mass_released, injector_mass_flow, limit_total_flow, reservoir_pressure,
     supply_mass_rate,
@@ -108,8 +113,6 @@ __all__ = ["PLANT", "rhs", "update", "measure", "signals", "watch", "bag_states"
            "initial_state", "initial_workspace", "batch_state", "extrema_from_watch", "surfaced_part_name", "HULL",
            "CONTINUE", "SURFACED", "RESETTLED", "SUPPLY_EXHAUSTED"]
 
-#: Surfaced-part code of the hull; bag j (0-based) surfacing is code j + 1.
-HULL = 0
 # the closed loop's terminal codes (refloat.solvers.closed_loop)
 CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, RESANK, SUPPLY_LOST = 0, 1, 2, 3, 5, 6
 
@@ -121,8 +124,6 @@ VALVE_SHUT = 1e-6
 SUCTION_SPAN = 40.0
 #: Inflow tapers to 0 as the free bag volume falls below this (capacity split) [m^3].
 ROOM_TAPER_M3 = 0.02
-#: The origin within this of the seabed, sinking with negative net lift: re-landed [m].
-LANDED_M = 0.01
 #: Relative margin below the full mass at which an open bag counts as full (G5 rate) [-].
 FULL_TOLERANCE = 1e-9
 
@@ -169,7 +170,7 @@ def bag_states(x, p, b, ws):
         if isothermal:
             temp = p["temperature"]
         else:
-            temp = polytropic_temperature(ambient_pressure(d_top, p["rho"], p["gravity"], p["p_atm"]), p_ref,
+            temp = polytropic_temperature(surface_water_pressure(d_top, p["rho"], p["gravity"], p["p_atm"]), p_ref,
                                           p["temperature"], p["poly_n"])
         h, vol, pres, _ = bag_gas_state(x[mass_index(j)], d_top, bj["shape"], bj["diameter"], bj["length"], temp,
                                         p["molar_mass"], not bj["open"], p["z_factor"], p["rho"], p["gravity"],
@@ -256,10 +257,11 @@ def gas_flows(t, x, u, p, b, ws):
 
 @jitable
 def hydrostatic_loads(x, p, b, ws):
-    """Buoyancy, weight and their moment sums of hull and bags (B1, eq. 3), after :func:`bag_states`.
+    """Buoyancy, weight and their moment sums of hull and bags (B1, eq. 3, W1), after :func:`bag_states`.
 
-    The bags' net forces rho g V - m g (gas weight lumped at the bag, B1) act vertically at
-    their attachments (B2).
+    The bags' net forces rho g V_sub - m g (gas weight lumped at the bag, B1; V_sub the gas
+    under the water, W1) act vertically at their attachments (B2); the hull gives the
+    buoyancy of its submerged fraction at its centre of buoyancy (W1).
 
     Returns
     -------
@@ -273,13 +275,13 @@ def hydrostatic_loads(x, p, b, ws):
     n_b = b.shape[0]
     g = p["gravity"]
     hull_b = hull_buoyancy(p["displacement"], p["water_depth"] - x[DEPTH], p["rho"], g, p["compressibility"],
-                           p["rho_reference"])
+                           p["rho_reference"]) * hull_displacement_fraction(x, p)
     weight = p["m_hull"] * g
     f = 0.0
     fx = 0.0
     fz = 0.0
     for j in range(n_b):
-        fj = bag_buoyancy(ws[_row(R_VOL, j, n_b)], x[mass_index(j)], p["rho"], g)
+        fj = bag_buoyancy(bag_displacement(ws, b, j), x[mass_index(j)], p["rho"], g)
         f += fj
         fx += fj * b[j]["x"]
         fz += fj * b[j]["z"]
@@ -339,7 +341,7 @@ def rhs(t, x, u, p, b, ws, dx):
         net = inflow - purge - relief
         spill = 0.0
         if bj["open"]:
-            top_rate = z_rate - free * q * (bj["x"] * c + bj["z"] * s)
+            top_rate = attachment_depth_rate(z_rate, free * q, bj["x"], bj["z"], c, s)
             spill = open_bag_spill_rate(x[mass_index(j)], net, ws[_row(R_DTOP, j, n_b)], top_rate, bj["plan_area"],
                                         bj["volume_max"], ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"],
                                         FULL_TOLERANCE, rho, g, p["p_atm"], bj["height"])
@@ -431,6 +433,7 @@ def rhs(t, x, u, p, b, ws, dx):
     else:
         # seabed progress while attached (S1-S2)
         dx[XI] = breakout_progress_rate(max(lift, 0.0), p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
+    dx[VENTED_SURFACE] = surface_venting(x, p, b, ws, dx)  # capsized bags (W2)
     dx[SUPPLY] = supply_rate
     dx[INJECTED] = injected
     dx[PURGED] = purged
@@ -440,16 +443,19 @@ def rhs(t, x, u, p, b, ws, dx):
 
 @jitable
 def update(t, x, p, b, ws, key, ev):
-    """Events and projections after a step ending at ``t`` (G5 spill, S2-S3 breakout, S6 re-landing, E1 current).
+    """Events and projections after a step ending at ``t`` (G5 spill, S2-S3 breakout, S6 re-landing, W1-W4, E1 current).
 
-    Changes ``x`` in place; writes ``ev[0]`` (1 at breakout) and ``ev[1]`` (the surfaced part,
-    :func:`surfaced_part_name`).
+    Changes ``x`` in place; writes ``ev[0]`` (1 at breakout) and ``ev[1]`` (the part that broke
+    the surface first, :func:`surfaced_part_name`, at the first broach only). A run does not end
+    at the surface: it goes on through the surface phase
+    (:func:`refloat.models.physical.surface.surface_events`).
 
     Returns
     -------
     int
-        ``CONTINUE`` (0), ``SURFACED``, ``RESETTLED`` or ``SUPPLY_EXHAUSTED`` (the later in this
-        order wins when several hold).
+        ``CONTINUE`` (0), ``RESETTLED`` (landed back without having broached), ``RESANK``
+        (landed back after a broach) or ``SUPPLY_EXHAUSTED`` (the later in this order wins when
+        several hold).
     """
     n_b = b.shape[0]
     rho, g, p_atm = p["rho"], p["gravity"], p["p_atm"]
@@ -508,18 +514,8 @@ def update(t, x, p, b, ws, key, ev):
     ascent = (x[U] * s - x[W] * c) if free else 0.0
     landed = free and depth >= p["water_depth"] - LANDED_M
     resettled = landed and lift < 0.0 and ascent <= 0.0
-    # surfacing: a hull end or a bag top at z = 0 (the surface phase, W1-W4, is not modelled, and a
-    # bag above the water would put a pressure below p_atm into its gas law)
-    part = -1
-    shallowest = math.inf
-    for j in range(n_b):
-        d_top = ws[_row(R_DTOP, j, n_b)]
-        if d_top <= 0.0 and d_top < shallowest:
-            part = j + 1
-            shallowest = d_top
-    if part < 0 and depth - 0.5 * p["length"] * abs(s) <= 0.0:
-        part = HULL
-    surfaced = free and part >= 0
+    # the surface phase goes on: broach, time at the surface, capsize, impact speed (W1-W4)
+    surface_events(t, x, p, b, ws, ev)
     # supply exhausted with the hull still held and the breakout out of reach
     exhausted = False
     if attached:
@@ -552,11 +548,8 @@ def update(t, x, p, b, ws, key, ev):
                                            p["current_dir"])
     if exhausted:
         return SUPPLY_EXHAUSTED
-    if resettled:
-        return RESETTLED
-    if surfaced:
-        ev[1] = part
-        return SURFACED
+    if resettled:  # back on the seabed: after a broach it sank back
+        return RESANK if x[BROACHED] > 0.5 else RESETTLED
     return CONTINUE
 
 

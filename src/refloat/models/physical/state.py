@@ -56,7 +56,7 @@ __all__ = [
     "VENTED_SURFACE", "DROPOUTS", "N_FIXED", "FIXED_NAMES", "mass_index", "valve_index", "capsized_index", "fault_lost_index", "breakout_index",
     "fault_start_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST",
     "WS_BAGS", "BAG_ROWS", "R_DTOP", "R_TEMP", "R_VOL", "R_PRES", "R_RHOG", "R_HEIGHT", "R_INFLOW", "R_PURGE",
-    "R_RELIEF", "R_SPILL", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
+    "R_RELIEF", "R_SPILL", "scratch_index", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
 ]
 
 (DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, U, XI, SUPPLY, S_BREAK, INJECTED, PURGED, SPILLED, MAX_FILL,
@@ -130,6 +130,12 @@ WS_DEPTH, WS_RATE, WS_LAST = 0, 1, 2
 WS_BAGS = 3
 (R_DTOP, R_TEMP, R_VOL, R_PRES, R_RHOG, R_HEIGHT, R_INFLOW, R_PURGE, R_RELIEF, R_SPILL) = range(10)
 BAG_ROWS = 10
+
+
+@jitable
+def scratch_index(k, j, n_bags):
+    """Workspace index of scratch row k (``R_*``), bag j (0-based)."""
+    return WS_BAGS + k * n_bags + j
 
 
 def workspace_size(n_bags):

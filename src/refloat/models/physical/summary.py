@@ -1,20 +1,25 @@
-"""What a physical-mode run adds to its summary: the gas budget and where the gas went (G7, A1-A3)."""
+"""What a physical-mode run adds to its summary: the gas budget and where the gas went (G7, A1-A3), the surface phase (W4)."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from refloat.models.physical.state import N_FIXED
 from refloat.physics.supply import generator_mass_released
 
-__all__ = ["gas_balance", "physical_metrics"]
+__all__ = ["gas_balance", "physical_metrics", "LANDED_BACK"]
+
+#: Termination reasons of a run that ended back on the seabed after breakout.
+LANDED_BACK = ("resank", "resettled")
 
 
 def gas_balance(first, last, n_bags, names):
     """Gas mass balance over a run [kg]: what came in minus where it went (G7 mass balance).
 
-    change of (injected) - change of (in bags + purged + spilled + relieved + lost); zero to
-    round-off when no path creates or destroys gas.
+    change of (injected) - change of (in bags + purged + spilled + relieved + vented at the
+    surface by capsized bags + lost); zero to round-off when no path creates or destroys gas.
 
     Parameters
     ----------
@@ -37,7 +42,7 @@ def gas_balance(first, last, n_bags, names):
         return last[:, k] - first[:, k]
 
     ms = slice(N_FIXED, N_FIXED + n_bags)
-    out = col("gas_purged") + col("gas_spilled") + col("gas_relieved")
+    out = col("gas_purged") + col("gas_spilled") + col("gas_relieved") + col("gas_vented_surface")
     if "gas_lost" in names:
         out = out + col("gas_lost")
     stored = last[:, ms].sum(axis=1) - first[:, ms].sum(axis=1)
@@ -45,8 +50,8 @@ def gas_balance(first, last, n_bags, names):
     return injected - stored - out, first[:, ms].sum(axis=1) + np.abs(injected)
 
 
-def physical_metrics(result, P, n_bags):
-    """Physical-mode summary additions, one dict per run.
+def physical_metrics(result, P, n_bags, impact_limit_m_s=math.inf):
+    """Physical-mode summary additions, one dict per run (W4 for the surface phase).
 
     Parameters
     ----------
@@ -56,11 +61,20 @@ def physical_metrics(result, P, n_bags):
         Run records (:data:`refloat.models.physical.params.RUN`), shape (n_runs,).
     n_bags : int
         Number of bags.
+    impact_limit_m_s : float
+        Landing speed above which ``impact_limit_exceeded`` is set [m/s]
+        (``simulation.impact_speed_limit_m_s``).
 
     Returns
     -------
     list of dict
-        ``gas_injected_kg``, ``gas_vented_kg`` (purged + spilled + relieved), ``gas_purged_kg``,
+        The surface phase: ``broached`` (a bag top or the hull reached z = 0), ``resank`` (back
+        on the seabed after breakout, broached or not: ended ``resank`` or ``resettled``),
+        ``impact_speed_m_s`` (descent speed at the first landing back after breakout; NaN if it
+        never landed back), ``impact_limit_exceeded``, ``time_at_surface_s`` (time with a part
+        at or above the surface), ``gas_vented_surface_kg`` (vented by capsized bags). The gas:
+        ``gas_injected_kg``, ``gas_vented_kg`` (purged + spilled + relieved + vented at the
+        surface), ``gas_purged_kg``,
         ``gas_spilled_kg`` (open-bag mouths), ``gas_relieved_kg`` (closed-bag relief valves),
         ``gas_balance_error_kg`` (:func:`gas_balance`), ``gas_remaining_kg`` (reservoir plus
         unburnt charges), ``gas_in_bags_kg``, ``max_bag_fill_fraction``, ``horizontal_drift_m``
@@ -75,10 +89,23 @@ def physical_metrics(result, P, n_bags):
     out = []
     for i in range(result.n_runs):
         value = {name: float(final[i, names.index(name)]) for name in
-                 ("gas_injected", "gas_purged", "gas_spilled", "gas_relieved", "supply_mass", "max_fill", "drift")}
+                 ("gas_injected", "gas_purged", "gas_spilled", "gas_relieved", "supply_mass", "max_fill", "drift",
+                  "broached", "impact_speed", "time_at_surface", "gas_vented_surface")}
+        landed = str(result.termination_reason[i]) in LANDED_BACK
+        # the state holds the descent speed (>= 0) once the hull has landed back, a negative
+        # marker while it is off the seabed, 0 before it left it
+        impact = value["impact_speed"] if value["impact_speed"] >= 0.0 and (landed or value["impact_speed"] > 0.0) \
+            else math.nan
         out.append({
+            "broached": value["broached"] > 0.5,
+            "resank": landed,
+            "impact_speed_m_s": impact,
+            "impact_limit_exceeded": bool(impact > impact_limit_m_s),
+            "time_at_surface_s": value["time_at_surface"],
+            "gas_vented_surface_kg": value["gas_vented_surface"],
             "gas_injected_kg": value["gas_injected"],
-            "gas_vented_kg": value["gas_purged"] + value["gas_spilled"] + value["gas_relieved"],
+            "gas_vented_kg": (value["gas_purged"] + value["gas_spilled"] + value["gas_relieved"]
+                              + value["gas_vented_surface"]),
             "gas_purged_kg": value["gas_purged"],
             "gas_spilled_kg": value["gas_spilled"],
             "gas_relieved_kg": value["gas_relieved"],
