@@ -8,17 +8,17 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The equation families the list covers (the E*, L*, W* items of PHYSICS.md are not equations of the code).
-FAMILIES = "ABCGHRSV"
+#: The equation families the list covers (the E*, L* items of PHYSICS.md are not equations of the code).
+FAMILIES = "ABCGHRSVW"
 _ROW = re.compile(r"^\| *([A-Z]\d+[a-z]?) *\|[^|]*\| *`([^`]+)` *\| *`([^`]+)` *\|$")
 
 
 def _physics_tags():
-    """Tags defined in PHYSICS.md: a bold ``**(X1)`` heading or an ``(X1)`` item opening a line."""
+    """Tags defined in PHYSICS.md: a bold ``**(X1)`` heading or an ``(X1)`` item opening a line (or a ``- (X1)`` bullet)."""
     text = (ROOT / "docs" / "PHYSICS.md").read_text()
     tags = set()
     for line in text.splitlines():
-        for m in re.finditer(r"\*\*\(([" + FAMILIES + r"]\d+[a-z]?)\)|^\s*\*?\s*\(([" + FAMILIES + r"]\d+[a-z]?)\)",
+        for m in re.finditer(r"\*\*\(([" + FAMILIES + r"]\d+[a-z]?)\)|^\s*[-*]?\s*\(([" + FAMILIES + r"]\d+[a-z]?)\)",
                              line):
             tags.add(m.group(1) or m.group(2))
     return tags
@@ -36,7 +36,7 @@ def _rows():
 def test_physics_md_defines_the_known_tags():
     tags = _physics_tags()
     # a sample from each family, so that a change in PHYSICS.md's markup cannot empty the check
-    assert {"R1", "H3", "B2", "G4c", "V8", "A4", "S6", "C5"} <= tags
+    assert {"R1", "H3", "B2", "G4c", "V8", "A4", "S6", "C5", "W1", "W4"} <= tags
     assert len(tags) >= 40
 
 

@@ -19,6 +19,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import os
 import platform
 import shutil
@@ -378,6 +379,8 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         summary = {k: result.summary[k] for k in SUMMARY_KEYS}
         summary.update({k: v for k, v in result.summary.items() if k not in summary})
         summary = {"scenario": result.scenario.name, "mode": result.scenario.mode, "controller": result.controller, **summary}
+        # JSON has no NaN: a value not defined for the run (an impact speed without a landing) is null
+        summary = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in summary.items()}
         (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         (stage / "scenario.toml").write_text(_scenario_toml(result.scenario), encoding="utf-8")
         if figures:

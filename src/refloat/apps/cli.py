@@ -281,16 +281,26 @@ def _summary_text(sc, controller, s):
     def f(v, fmt):
         return "—" if v is None else format(v, fmt)
 
-    return "\n".join([
+    ended = s["termination_reason"] == "surfaced"  # paper mode ends at the surface; physical mode goes on
+    lines = [
         f"{sc.name}: {sc.mode} mode, {controller} controller, ended by {s['termination_reason']}"
-        + (f" ({s['surfaced_part']} reached the surface)" if s.get("surfaced_part") else "")
+        + (f" ({s['surfaced_part']} reached the surface)" if ended and s.get("surfaced_part") else "")
         + f" at {f(s['end_time_s'], '.0f')} s",
         f"  breakout {f(s['breakout_time_s'], '.1f')} s, required lift {s['required_lift_force_n']:.2f} N",
         f"  max ascent rate {f(s['max_ascent_rate_m_s'], '.3f')} m/s (limit {sc.simulation.ascent_rate_limit_m_s:g}), "
         f"max |pitch| {f(s['max_abs_pitch_deg'], '.2f')} deg (limit {sc.simulation.pitch_limit_deg:g})",
         f"  time to target {f(s['time_to_target_s'], '.0f')} s, overshoot {f(s['overshoot_m'], '.3f')} m, "
         f"steady-state error {f(s['steady_state_error_m'], '.3f')} m",
-    ])
+    ]
+    if s.get("broached"):
+        impact = s.get("impact_speed_m_s")
+        lines.append(
+            f"  surface phase: {s['surfaced_part']} reached the surface at {f(s['surfaced_time_s'], '.0f')} s, "
+            f"{f(s['time_at_surface_s'], '.0f')} s at the surface, {f(s['gas_vented_surface_kg'], '.1f')} kg vented "
+            "by capsized bags"
+            + ("" if impact is None or impact != impact else
+               f"; landed back at {impact:.2f} m/s (limit {sc.simulation.impact_speed_limit_m_s:g})"))
+    return "\n".join(lines)
 
 
 @main.group(invoke_without_command=True)

@@ -31,7 +31,8 @@ def verdict(summary, scenario):
     Returns
     -------
     str
-        E.g. ``"UNSAFE: ascent 1.20 m/s > 0.6; broached"`` or ``"safe"``.
+        E.g. ``"UNSAFE: ascent 1.20 m/s > 0.6; broached; sank back to the seabed; landed at 1.30 m/s > 0.5"``
+        or ``"safe"``.
     """
     sim = scenario.simulation
     problems = []
@@ -41,12 +42,16 @@ def verdict(summary, scenario):
     pitch = summary["max_abs_pitch_deg"]
     if pitch is not None and pitch > sim.pitch_limit_deg:
         problems.append(f"pitch {pitch:.1f}° > {sim.pitch_limit_deg:g}")
-    if summary["termination_reason"] == "surfaced":
+    # a paper run ends at the surface; a physical one goes on and says whether it broached
+    if summary["termination_reason"] == "surfaced" or summary.get("broached"):
         problems.append("broached")  # reached the surface
     elif (summary["overshoot_m"] or 0.0) > OVERSHOOT_LIMIT_M:
         problems.append(f"overshoot {summary['overshoot_m']:.2f} m > {OVERSHOOT_LIMIT_M:g} m above the target")
-    if summary["termination_reason"] == "resettled":
+    if summary["termination_reason"] in ("resettled", "resank"):
         problems.append("sank back to the seabed")
+    impact = summary.get("impact_speed_m_s")
+    if impact is not None and impact > sim.impact_speed_limit_m_s:
+        problems.append(f"landed at {impact:.2f} m/s > {sim.impact_speed_limit_m_s:g}")
     if summary["breakout_time_s"] is None:
         problems.append("no breakout")
     elif summary["time_to_target_s"] is None and not problems:

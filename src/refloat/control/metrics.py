@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["summarize", "time_to_band", "SUMMARY_KEYS", "integration_step_s", "metrics_sampling"]
+__all__ = ["summarize", "surfaced_times", "time_to_band", "SUMMARY_KEYS", "integration_step_s", "metrics_sampling"]
 
 #: Keys every summary has (in this order in summary.json).
 SUMMARY_KEYS = (
@@ -91,6 +91,36 @@ def _num(value):
     return None if not math.isfinite(value) else value
 
 
+def surfaced_times(result):
+    """When each run first broke the surface [s] (NaN: never).
+
+    A paper run ends there (``surfaced``: its end time). A physical run goes on through the
+    surface phase: the time is that of the first output sample with ``broached`` set, less the
+    ``time_at_surface`` accumulated by then, which is the broach time to the integration step
+    when the part stayed at the surface from its broach to that sample (and otherwise at most
+    one output interval late).
+
+    Parameters
+    ----------
+    result : refloat.solvers.trajectory.SimulationResult
+        Solver output.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n_runs,) [s].
+    """
+    names = result.state_names
+    if "broached" not in names:
+        return np.where(result.termination_reason == "surfaced", result.end_time, np.nan).astype(float)
+    broached = result.states[:, :, names.index("broached")] > 0.5
+    at_surface = result.states[:, :, names.index("time_at_surface")]
+    first = np.argmax(broached, axis=1)
+    rows = np.arange(result.n_runs)
+    times = result.time[first] - at_surface[rows, first]
+    return np.where(broached.any(axis=1), times, np.nan)
+
+
 def summarize(result, scenario, params, plants=None):
     """Metrics of each run of a :class:`~refloat.solvers.trajectory.SimulationResult`.
 
@@ -109,7 +139,8 @@ def summarize(result, scenario, params, plants=None):
     -------
     list of dict
         One dict per run with ``SUMMARY_KEYS`` plus ``surfaced_part`` and ``surfaced_time_s``
-        (None unless the run ended ``surfaced``); non-finite values become ``None``.
+        (which part first broke the surface and when, :func:`surfaced_times`; None if none
+        did); non-finite values become ``None``.
         ``time_to_target_s`` is the first time after which the depth stays within
         ``simulation.target_band_m`` of the target; ``steady_state_error_m`` is the mean
         absolute depth error over the last 10 % of the run; ``overshoot_m`` is how far the
@@ -130,6 +161,7 @@ def summarize(result, scenario, params, plants=None):
     max_pitch = np.degrees(result.extrema["max_abs_theta"])
     max_rate = result.extrema["max_ascent_rate"]
     sampling = metrics_sampling(scenario, dt_out if t.size > 1 else sim.output_interval_s)
+    surfaced_at = surfaced_times(result)
     out = []
     for i in range(result.n_runs):
         out.append({
@@ -150,8 +182,8 @@ def summarize(result, scenario, params, plants=None):
             "ascent_rate_limit_exceeded": bool(max_rate[i] > sim.ascent_rate_limit_m_s),
             "pitch_limit_exceeded": bool(max_pitch[i] > sim.pitch_limit_deg),
             "metrics_sampling": dict(sampling),
-            # which part broke the surface and when (runs ended "surfaced" only)
-            "surfaced_part": (result.surfaced_part[i] or None) if result.termination_reason[i] == "surfaced" else None,
-            "surfaced_time_s": _num(result.end_time[i]) if result.termination_reason[i] == "surfaced" else None,
+            # which part first broke the surface and when
+            "surfaced_part": result.surfaced_part[i] or None,
+            "surfaced_time_s": _num(surfaced_at[i]),
         })
     return out

@@ -42,6 +42,7 @@ NEVER_READ = {
         "vessel.breadth_m": "used by the physical mode's added mass and drag only",
         "bags.kind": "paper mode lumps the bags into one volume that cannot spill; open/closed bags are physical mode",
         "simulation.seed": "paper mode has no random streams: no sensor noise, no currents",
+        "simulation.impact_speed_limit_m_s": "paper mode ends at the surface and measures no landing speed; the surface phase is physical mode",
     },
     "physical": {
         "actuators.max_purge_rate_m3_s": "paper mode's purge limit; physical mode purges through physical.valves",
@@ -129,11 +130,9 @@ CONDITIONAL = [
     (("physical",), "physical.valves.relief_diameter_m", _any_closed_bag, "relief valves act on closed bags only (bags.kind = 'closed')"),
     (("physical",), "physical.hull.surge_added_mass_fraction", _surge_free, "surge is fixed (physical.hull.surge = false)"),
     (("physical",), "physical.hull.drag_surge", _surge_free, "surge is fixed (physical.hull.surge = false)"),
-    # the hull height places the default lift point (bags.lift_z_m omitted: the deck) and
-    # enters the physical mode's surge added mass
+    # the hull height places the default lift point (bags.lift_z_m omitted: the deck); physical
+    # mode reads it always (the surge added mass, the hull's submerged fraction at the surface, W1)
     (("paper",), "vessel.height_m", _default_lift_depth, "read only for the default lift depth, and bags.lift_z_m is set"),
-    (("physical",), "vessel.height_m", lambda s, c: _surge_free(s, c) or _default_lift_depth(s, c),
-     "read only for the default lift depth and the surge added mass, and bags.lift_z_m is set and surge is fixed"),
     (("physical",), "physical.current.mu_1_s", _current_random, "the current is steady (physical.current.speed_sigma_m_s = direction_sigma_deg = 0)"),
     (("physical",), "physical.current.update_interval_s", _current_random,
      "the current is steady (physical.current.speed_sigma_m_s = direction_sigma_deg = 0)"),

@@ -6,9 +6,15 @@ Failure definitions (``risk.json``; each with a Wilson 95 % interval):
 ``pitch_above_limit``    ``max_abs_pitch_deg > simulation.pitch_limit_deg``
 ``overshoot_over_limit`` ``overshoot_m > OVERSHOOT_LIMIT_M``: rose more than 0.5 m above
                          the target (not the surface: that is ``broached``)
-``broached``             ``termination_reason == "surfaced"``: reached the surface
+``broached``             a bag top or the hull reached the surface: the ``broached`` column
+                         (physical mode, which goes on through the surface phase) or
+                         ``termination_reason == "surfaced"`` (paper mode, which ends there)
+``resank``               back on the seabed after breakout, broached or not: the ``resank``
+                         column (``termination_reason`` ``resank`` or ``resettled``)
+``impact_above_limit``   ``impact_speed_m_s > simulation.impact_speed_limit_m_s``: landed back
+                         faster than the set-down limit (NaN, no landing: not a failure)
 ``no_breakout``          ``breakout_time_s`` undefined (the hull never left the seabed)
-``re_landing``           ``termination_reason == "resettled"``
+``re_landing``           ``termination_reason == "resettled"`` (landed back without a broach)
 ``supply_exhausted``     ``termination_reason == "supply_exhausted"``
 ``diverged``             ``termination_reason == "diverged"`` (numerical failure)
 ``any_failure``          any of the above
@@ -20,11 +26,13 @@ import math
 
 import numpy as np
 
+from refloat.models.physical.summary import LANDED_BACK
 from refloat.studies.plan import jsonable
 
 __all__ = [
     "OVERSHOOT_LIMIT_M",
     "FAILURES",
+    "surface_outcomes",
     "wilson_interval",
     "failure_flags",
     "failure_margins",
@@ -43,9 +51,11 @@ FAILURES = {
     "ascent_above_limit": "max_ascent_rate_m_s > simulation.ascent_rate_limit_m_s",
     "pitch_above_limit": "max_abs_pitch_deg > simulation.pitch_limit_deg",
     "overshoot_over_limit": f"overshoot_m > {OVERSHOOT_LIMIT_M} m (rose that far above the target)",
-    "broached": "termination_reason == 'surfaced' (reached the surface)",
+    "broached": "broached (a bag top or the hull reached the surface; paper mode: termination_reason == 'surfaced')",
+    "resank": "resank (back on the seabed after breakout, broached or not: termination_reason 'resank' or 'resettled')",
+    "impact_above_limit": "impact_speed_m_s > simulation.impact_speed_limit_m_s (landed back too fast)",
     "no_breakout": "breakout_time_s undefined (never left the seabed)",
-    "re_landing": "termination_reason == 'resettled'",
+    "re_landing": "termination_reason == 'resettled' (landed back without a broach)",
     "supply_exhausted": "termination_reason == 'supply_exhausted'",
     "diverged": "termination_reason == 'diverged' (numerical failure)",
 }
@@ -77,6 +87,35 @@ def wilson_interval(k, n, z=1.959963984540054):
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def _column(frame, name, fallback):
+    """A boolean column of the run table, or ``fallback`` where the table has none (a paper study)."""
+    if name in frame.columns:
+        return frame[name].to_numpy(dtype=bool)
+    return fallback
+
+
+def surface_outcomes(frame):
+    """``broached``, ``resank`` and the impact speed of every run of a table, in either mode.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table.
+
+    Returns
+    -------
+    broached, resank : numpy.ndarray of bool
+    impact : numpy.ndarray of float
+        Impact speed [m/s], NaN where the run did not land back (or the table has no column).
+    """
+    reason = frame["termination_reason"].astype(str).to_numpy()
+    broached = _column(frame, "broached", reason == "surfaced")
+    resank = _column(frame, "resank", np.isin(reason, LANDED_BACK))
+    impact = (frame["impact_speed_m_s"].to_numpy(dtype=float) if "impact_speed_m_s" in frame.columns
+              else np.full(len(frame), np.nan))
+    return broached, resank, impact
+
+
 def failure_flags(frame, scenario):
     """Boolean failure columns (see the module docstring for the definitions).
 
@@ -96,12 +135,15 @@ def failure_flags(frame, scenario):
     ascent = frame["max_ascent_rate_m_s"].to_numpy(dtype=float)
     pitch = frame["max_abs_pitch_deg"].to_numpy(dtype=float)
     overshoot = frame["overshoot_m"].to_numpy(dtype=float)
+    broached, resank, impact = surface_outcomes(frame)
     with np.errstate(invalid="ignore"):
         flags = {
             "ascent_above_limit": ascent > sim.ascent_rate_limit_m_s,
             "pitch_above_limit": pitch > sim.pitch_limit_deg,
             "overshoot_over_limit": overshoot > OVERSHOOT_LIMIT_M,
-            "broached": reason == "surfaced",
+            "broached": broached,
+            "resank": resank,
+            "impact_above_limit": impact > sim.impact_speed_limit_m_s,
             "no_breakout": ~np.isfinite(frame["breakout_time_s"].to_numpy(dtype=float)),
             "re_landing": reason == "resettled",
             "supply_exhausted": reason == "supply_exhausted",
@@ -130,11 +172,14 @@ def failure_margins(frame, scenario):
     duration = sim.duration_s
     bt = frame["breakout_time_s"].to_numpy(dtype=float)
     reason = frame["termination_reason"].astype(str).to_numpy()
+    broached, resank, impact = surface_outcomes(frame)
     return {
         "ascent_margin_m_s": sim.ascent_rate_limit_m_s - frame["max_ascent_rate_m_s"].to_numpy(dtype=float),
         "pitch_margin_deg": sim.pitch_limit_deg - frame["max_abs_pitch_deg"].to_numpy(dtype=float),
         "overshoot_margin_m": OVERSHOOT_LIMIT_M - frame["overshoot_m"].to_numpy(dtype=float),
-        "not_broached": (reason != "surfaced").astype(float),
+        "not_broached": (~broached).astype(float),
+        "not_resank": (~resank).astype(float),
+        "impact_margin_m_s": sim.impact_speed_limit_m_s - impact,  # NaN (no landing) is left out
         "breakout_margin_s": duration - np.where(np.isfinite(bt), bt, duration),
         "no_re_landing": (reason != "resettled").astype(float),
         "supply_left": (reason != "supply_exhausted").astype(float),
@@ -251,7 +296,7 @@ def risk_summary(frame, plan):
         "study": plan.describe(),
         "n_runs": int(len(frame)),
         "limits": {"ascent_rate_limit_m_s": sim.ascent_rate_limit_m_s, "pitch_limit_deg": sim.pitch_limit_deg,
-                   "overshoot_limit_m": OVERSHOOT_LIMIT_M},
+                   "overshoot_limit_m": OVERSHOOT_LIMIT_M, "impact_speed_limit_m_s": sim.impact_speed_limit_m_s},
         "confidence": "Wilson score interval, 95 %",
         "failures": risk_block(frame, scenario),
         "termination_reasons": {str(k): int(v) for k, v in frame["termination_reason"].value_counts().sort_index().items()},

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from refloat.control.metrics import SUMMARY_KEYS
+from refloat.models.physical.summary import SURFACE_KEYS
 from refloat.control.plancheck import enforce_plan
 from refloat.errors import RefloatError
 from refloat.scenario import Scenario, load_scenario
@@ -45,9 +46,13 @@ class StudyInterrupted(RefloatError):
     """The study was interrupted; finished chunks are kept, rerun to resume."""
 
 
-def _summary_types():
-    return {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
-            for key in SUMMARY_KEYS}
+def _summary_types(summaries=()):
+    """Column types of the run table: the keys of every summary, then the surface phase's (physical mode)."""
+    types = {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
+             for key in SUMMARY_KEYS}
+    if summaries and "broached" in summaries[0]:
+        types.update(SURFACE_KEYS)
+    return types
 
 
 def run_chunk(task):
@@ -99,7 +104,7 @@ def _run_chunk(task):
             columns[path] = [task["overrides"][path]] * n
     for path, vals in sampled.items():
         columns[path] = [float(v) for v in vals]
-    for key, kind in _summary_types().items():
+    for key, kind in _summary_types(result.summaries).items():
         vals = [s.get(key) for s in result.summaries]
         if kind == "float":
             vals = [math.nan if v is None else float(v) for v in vals]

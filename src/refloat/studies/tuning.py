@@ -58,6 +58,7 @@ import numpy as np
 
 from refloat.control.design import resolve
 from refloat.control.metrics import SUMMARY_KEYS
+from refloat.models.physical.summary import SURFACE_KEYS
 from refloat.errors import RefloatError
 from refloat.models.physical.params import controller_scenario
 from refloat.scenario import with_mode
@@ -407,7 +408,9 @@ def evaluate(design, crn, values=None, controller=None, allowed=0):
 
     tuned = apply_gains(design, values) if values else design
     result = run_batch(tuned, crn.plants, controller, seeds=crn.seeds)
-    frame = pd.DataFrame([{k: s.get(k) for k in SUMMARY_KEYS} for s in result.summaries])
+    # the surface phase's keys too (physical mode): a broach no longer ends a run "surfaced"
+    keys = SUMMARY_KEYS + tuple(k for k in SURFACE_KEYS if result.summaries and k in result.summaries[0])
+    frame = pd.DataFrame([{k: s.get(k) for k in keys} for s in result.summaries])
     frame.insert(0, "seed", crn.seeds)
     frame.insert(0, "run", np.arange(crn.n_runs))
     for path, vals in crn.sampled.items():

@@ -42,6 +42,9 @@ NOT_BINDING = {
         "physical.seabed.immediate_factor",  # the breakout comes from the progress variable first
         "controller.supervisor.lookup_table_points",  # a table of 2^k + 1 points; 0 -> 1 or 16 stays exact evaluation
         "simulation.ascent_rate_limit_m_s", "simulation.pitch_limit_deg",  # metrics flags far from the limit
+        # the surface phase: the supervised 250 m lift stops 10 m below the surface and never lands back
+        "simulation.impact_speed_limit_m_s", "physical.surface.capsize_speed_m_s", "physical.surface.capsize_tilt_deg",
+        "physical.surface.vent_time_constant_s", "vessel.height_m",
     },
     "paper": {
         "controller.supervisor.lookup_table_points",

@@ -9,10 +9,13 @@ import numpy as np
 from refloat.models.physical.state import N_FIXED
 from refloat.physics.supply import generator_mass_released
 
-__all__ = ["gas_balance", "physical_metrics", "LANDED_BACK"]
+__all__ = ["gas_balance", "physical_metrics", "LANDED_BACK", "SURFACE_KEYS"]
 
 #: Termination reasons of a run that ended back on the seabed after breakout.
 LANDED_BACK = ("resank", "resettled")
+#: The surface-phase keys of a physical summary and their column types in a run table (W4).
+SURFACE_KEYS = {"broached": "bool", "resank": "bool", "impact_speed_m_s": "float", "impact_limit_exceeded": "bool",
+                "time_at_surface_s": "float", "gas_vented_surface_kg": "float"}
 
 
 def gas_balance(first, last, n_bags, names):
