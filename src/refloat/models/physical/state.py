@@ -61,7 +61,7 @@ __all__ = [
     "fault_start_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST", "WS_VALID_AT",
     "WS_VALID", "WS_THETA_HELD", "WS_Q_HELD",
     "WS_BAGS", "BAG_ROWS", "R_DTOP", "R_TEMP", "R_VOL", "R_PRES", "R_RHOG", "R_HEIGHT", "R_INFLOW", "R_PURGE",
-    "R_RELIEF", "R_SPILL", "R_LEAK", "R_TORN", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
+    "R_RELIEF", "R_SPILL", "R_LEAK", "R_TORN", "scratch_index", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
 ]
 
 (DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, U, XI, SUPPLY, S_BREAK, INJECTED, PURGED, SPILLED, MAX_FILL,
@@ -135,6 +135,12 @@ WS_DEPTH, WS_RATE, WS_LAST, WS_VALID_AT, WS_VALID, WS_THETA_HELD, WS_Q_HELD = ra
 WS_BAGS = 7
 (R_DTOP, R_TEMP, R_VOL, R_PRES, R_RHOG, R_HEIGHT, R_INFLOW, R_PURGE, R_RELIEF, R_SPILL, R_LEAK, R_TORN) = range(12)
 BAG_ROWS = 12
+
+
+@jitable
+def scratch_index(k, j, n_bags):
+    """Workspace index of scratch row k (``R_*``), bag j (0-based)."""
+    return WS_BAGS + k * n_bags + j
 
 
 def workspace_size(n_bags):
