@@ -14,7 +14,7 @@ from pathlib import Path
 from refloat._io import save_figure
 from refloat.plotting.faults import fault_class_figure
 from refloat.result import check_output_dir, manifest, staged_output
-from refloat.studies.battery import FAULT_CLASSES, MOMENTS
+from refloat.studies.battery import FAULT_CLASSES, KINDS, MOMENTS
 from refloat.studies.risk import OVERSHOOT_LIMIT_M, clean_json
 
 __all__ = ["COLUMNS", "OUTCOMES", "battery_markdown", "battery_json", "battery_figures", "write_battery"]
@@ -133,10 +133,8 @@ def battery_markdown(result):
               "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] |",
               "|---|---|---|---|---:|---:|---:|---|---|---:|---:|---:|---:|"]
     order = {m: i for i, m in enumerate(("—",) + MOMENTS + ("never",))}
-    classes = list(FAULT_CLASSES)
-    rows = sorted(result.rows, key=lambda r: (
-        -1 if r["fault"] == "none" else classes.index(r["fault_class"]),
-        r["fault"], order[r["moment"]], ctrls.index(r["controller"])))
+    rows = sorted(result.rows, key=lambda r: (-1 if r["fault"] == "none" else KINDS.index(r["fault"]),
+                                              order[r["moment"]], ctrls.index(r["controller"])))
     for r in rows:
         lines.append(
             f"| {r['fault']} | {r['moment']} | {r['controller']} | {r['termination_reason']} "
