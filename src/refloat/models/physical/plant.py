@@ -73,17 +73,16 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.models.protocol import Plant
-from refloat.models.measurement import (
-    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VALID, M_VOLUME, M_W,
-)
+from refloat.models.measurement import C_FILL, C_PURGE
 from refloat.models.physical.faults import (
-    bag_detached, bag_torn, charge_fires, depth_reading, fill_demand, gust_speed, injector_capacity, leak_share,
-    leak_slot, part_slings, pitch_reading, resolve_triggers, supply_cut, tear_area, valve_rate,
+    bag_detached, bag_torn, charge_fires, fill_demand, gust_speed, injector_capacity, leak_share, leak_slot,
+    part_slings, resolve_triggers, supply_cut, tear_area, valve_rate,
 )
+from refloat.models.physical.sensors import measure
 from refloat.models.physical.state import (
-    ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, DROPOUTS, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
+    ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
     R_INFLOW, R_LEAK, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_TORN, R_VOL, RELIEVED, S_BREAK, SPILLED,
-    SUPPLY, THETA, U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_RATE, WS_THETA_HELD, WS_VALID,
+    SUPPLY, THETA, U, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_THETA_HELD, WS_VALID,
     WS_VALID_AT, XI, breakout_index, capsized_index, fault_lost_index, fault_start_index, mass_index, n_states,
     valve_index, workspace_size,
 )
@@ -100,9 +99,8 @@ from refloat.physics.faults import tear_mass_flow
 from refloat.physics.environment import current_components, gauss_markov_step, relative_velocity
 from refloat.physics.gas import ambient_pressure, gas_density, gas_mass, polytropic_temperature
 from refloat.physics.hydrostatics import hull_buoyancy, restoring_heave, restoring_pitch, restoring_surge
-from refloat.physics.random import STREAM_CURRENT, STREAM_SENSOR, counter_normal
+from refloat.physics.random import STREAM_CURRENT, counter_normal
 from refloat.physics.seabed import breakout_progress_rate, immediate_breakout, keel_contact_force, residual_suction
-from refloat.physics.sensors import ascent_rate_estimate, pressure_depth
 from refloat.physics.supply import (
     generator_mass_flow, generator_mass_released, injector_mass_flow, limit_total_flow, reservoir_pressure,
     supply_mass_rate,
@@ -603,45 +601,6 @@ def update(t, x, p, b, ws, key, ev):
         ev[1] = part
         return SURFACED
     return CONTINUE
-
-
-@jitable
-def measure(t, x, p, b, ws, key, y):
-    """The controller's measurements (:mod:`refloat.models.measurement` layout) from the sensors (E3, V8).
-
-    The pressure sensor is sampled every ``sensor_dt`` and held in between; the ascent rate is
-    the differenced, low-pass filtered depth (0 while the hull is held). Its memory is in ``ws``.
-    """
-    dt_s = p["sensor_dt"]
-    n_b = b.shape[0]
-    if t - ws[WS_LAST] >= dt_s - 1e-9:
-        k = np.rint(t / dt_s)
-        normal = counter_normal(key, STREAM_SENSOR, np.int64(k), 1, 0) if p["sigma_p"] > 0.0 else 0.0
-        depth = pressure_depth(x[DEPTH], normal, p["sigma_p"], p["resolution_p"], 0.0, p["rho"], p["gravity"],
-                               p["p_atm"])
-        depth, valid = depth_reading(t, x, p, n_b, key, k, depth)  # bias, drift, dropout, spikes (F5)
-        if valid:
-            if math.isfinite(ws[WS_VALID_AT]):
-                # over the samples lost since the last valid one, if any
-                interval = dt_s if ws[WS_VALID_AT] == ws[WS_LAST] else k * dt_s - ws[WS_VALID_AT]
-                ws[WS_RATE] = ascent_rate_estimate(ws[WS_DEPTH], depth, interval, ws[WS_RATE], p["rate_tau"])
-            ws[WS_DEPTH] = depth
-            ws[WS_VALID_AT] = k * dt_s
-        else:  # no sample: the last one holds, and the loss is counted
-            x[DROPOUTS] += 1.0
-        ws[WS_VALID] = 1.0 if valid else 0.0
-        ws[WS_LAST] = k * dt_s
-    attached = x[ATTACHED] > 0.5
-    rate = 0.0 if attached else ws[WS_RATE]
-    theta, q = pitch_reading(t, x, p, n_b, ws, x[THETA], x[Q])  # frozen or biased (F6)
-    y[M_DEPTH] = ws[WS_DEPTH]
-    y[M_ASCENT_RATE] = rate
-    y[M_THETA] = theta
-    y[M_Q] = q
-    y[M_W] = -rate / math.cos(theta)
-    y[M_VOLUME] = x[VOLUME]
-    y[M_ATTACHED] = 1.0 if attached else 0.0
-    y[M_VALID] = ws[WS_VALID]
 
 
 @jitable
