@@ -23,7 +23,7 @@ from refloat.solvers.closed_loop import Batch, make_closed_loop
 
 from conftest import assert_gas_balance
 
-DEFINED = {"end_time", "surfaced", "resettled", "supply_exhausted"}
+DEFINED = {"end_time", "resettled", "resank", "supply_exhausted"}
 RHO, G = 1025.0, 9.81
 
 
@@ -348,7 +348,7 @@ def test_uncontrolled_baseline_is_unsafe():
 
     sc = _scenario(simulation={"duration_s": 700.0})
     s = run_scenario(sc, "uncontrolled").summary
-    assert s["max_ascent_rate_m_s"] > 0.6 or s["termination_reason"] == "surfaced"
+    assert s["max_ascent_rate_m_s"] > 0.6 or s["broached"]
     assert verdict(s, sc).startswith("UNSAFE")
 
 
@@ -459,23 +459,27 @@ def test_batch_with_varied_sensor_noise():
 RUNAWAY = __import__("pathlib").Path(__file__).parents[1] / "data" / "pitch-runaway.toml"
 
 
-def test_pitch_runaway_ends_surfaced_with_the_bag_and_a_full_summary():
+def test_pitch_runaway_broaches_with_the_bag_and_a_full_summary():
     """Bags spread over a long hull near the surface, uncontrolled: the bow bag pierces the surface.
-    The run ends 'surfaced' (not 'diverged'), names bag 1 and the time, and every summary value is
-    defined; the bow bag's top is at z <= 0."""
+    The run goes on through the surface phase (not 'diverged': the gas law is clamped at p_atm),
+    names bag 1 and the time of the broach, and every summary value is defined; at the first
+    output sample after the broach the bow bag's top is the shallowest."""
     from refloat.simulation import run_scenario
 
     sc = load_scenario(RUNAWAY, {"simulation": {"duration_s": 40.0}})
     res = run_scenario(sc, force=True)  # the plan check refuses this layout: it is the runaway
     assert "pitch" in [e.check for e in res.plan.errors]
     s = res.summaries[0]
-    assert s["termination_reason"] == "surfaced"
+    assert s["termination_reason"] in DEFINED and s["broached"]
     assert s["surfaced_part"] == "bag 1"
-    assert s["surfaced_time_s"] == pytest.approx(s["end_time_s"]) and 5.0 < s["end_time_s"] < 40.0
+    assert 5.0 < s["surfaced_time_s"] < s["end_time_s"] and s["time_at_surface_s"] > 0.0
     assert s["max_abs_pitch_deg"] > 15.0  # it was a pitch runaway
     P, B = res.params
-    d_top = _bags(res.simulation.states[0, -1], P[0], B[0])["d_top"]
-    assert d_top[0] <= 0.0 and d_top[0] == d_top.min()
+    sim = res.simulation
+    first = int(np.argmax(sim.states[0, :, st.BROACHED] > 0.5))
+    d_top = _bags(sim.states[0, first], P[0], B[0])["d_top"]
+    assert d_top[0] == d_top.min()
+    assert np.isfinite(sim.states[0, :, :st.n_finite(B.shape[1])]).all()
     for key in ("gas_injected_kg", "gas_in_bags_kg", "gas_balance_error_kg", "max_ascent_rate_m_s", "final_depth_m"):
         assert s[key] is not None and math.isfinite(s[key])
 
