@@ -336,7 +336,7 @@ class Simulation:
         ``"pid"``, ``"uncontrolled"``); or an object with ``sample_time`` [s],
         ``reset(n_runs)`` and ``step(t, measurement) -> command`` (the protocol of
         :mod:`refloat.control.protocol`: a dict of measurement arrays in, an ``(n_runs, 2)``
-        command of inflow [m^3/s] and purge opening [-] out), run by the slower Python loop
+        command of inflow [m^3/s] and purge opening [-] out, or ``(n_runs, 3)`` with a pitch trim [-]), run by the slower Python loop
         over the compiled plant.
     mode : {"paper", "physical"}, optional
         Model to run; None: the scenario's ``mode``.

@@ -20,9 +20,9 @@ functions and a :class:`CompiledController` of arrays, in the protocol of
     Clear the memory for a batch of ``n_runs``.
 ``step(t, measurement) -> command``
     ``measurement`` a dict of arrays over the runs, by
-    :data:`refloat.models.measurement.MEASUREMENT_NAMES`; ``command`` shape (n_runs, 2),
+    :data:`refloat.models.measurement.MEASUREMENT_NAMES`; ``command`` shape (n_runs, 3),
     :data:`~refloat.models.measurement.COMMAND_NAMES` (inflow at local pressure [m^3/s], purge
-    opening [-]).
+    opening [-], pitch trim [-]), or (n_runs, 2) without the trim (it then reads 0).
 ``signal_names`` and ``signals`` (optional)
     Names of signals to log, and their values (a dict of arrays) after each ``step``.
 

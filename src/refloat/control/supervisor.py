@@ -32,7 +32,7 @@ from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.smc import SlidingModeController, default_poles, saturation, smc_volume
 from refloat.fuzzy.compiled import empty_pack, evaluate_pair, workspace
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
     MEASUREMENT_NAMES, N_COMMANDS,
 )
 from refloat.models.paper import linear_model, neutral_gas_volume, trim_angle
@@ -115,7 +115,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
     cw : refloat.fuzzy.compiled.Workspace
         Its scratch (:func:`lift_workspace`).
     u : numpy.ndarray
-        Output: ``[fill_rate, purge_opening]`` [m^3/s, -].
+        Output: ``[fill_rate, purge_opening, trim]`` [m^3/s, -, -] (trim 0).
     sig : numpy.ndarray
         Output: ``fuzzy_u`` [-], ``volume_demand`` [m^3], ``valve_opening`` [-].
     """
@@ -168,6 +168,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         fill = cp["max_fill"] if attached else 0.0
     u[C_FILL] = fill
     u[C_PURGE] = purge
+    u[C_TRIM] = 0.0  # the paper's controllers do not trim
     sig[0] = fuzzy_u
     sig[1] = demand
     sig[2] = opening
@@ -356,8 +357,8 @@ class LiftController:
         Returns
         -------
         numpy.ndarray
-            ``[fill_rate, purge_opening]``, shape (n_runs, 2): inflow demand at local pressure
-            [m^3/s] and purge-valve opening command [-]. The internal signals (``fuzzy_u`` [-],
+            ``[fill_rate, purge_opening, trim]``, shape (n_runs, 3): inflow demand at local pressure
+            [m^3/s], purge-valve opening command [-] and trim (0) [-]. The internal signals (``fuzzy_u`` [-],
             ``volume_demand`` [m^3], ``valve_opening`` [-]) are left in ``self.signals``.
         """
         y = np.column_stack([np.asarray(measurement[name], dtype=float) for name in MEASUREMENT_NAMES])

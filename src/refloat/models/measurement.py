@@ -26,7 +26,15 @@ MEASUREMENT_NAMES = ("depth", "ascent_rate", "theta", "q", "w", "volume", "attac
 M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED = range(len(MEASUREMENT_NAMES))
 N_MEASUREMENTS = len(MEASUREMENT_NAMES)
 
-#: The lift command: inflow at local pressure [m^3/s] and purge-valve opening [-].
-COMMAND_NAMES = ("fill_rate", "purge_opening")
-C_FILL, C_PURGE = range(len(COMMAND_NAMES))
+#: The lift command: inflow at local pressure [m^3/s], purge-valve opening [-] and pitch trim [-].
+#: The trim in [-1, 1] leans the physical plant's fill toward the bags at one end and its purge
+#: toward the other (:mod:`refloat.models.physical.trim`); 0 (what every controller but the
+#: fault-aware one writes) leaves the fill split and the openings as they are; the paper plant
+#: ignores it.
+COMMAND_NAMES = ("fill_rate", "purge_opening", "trim")
+C_FILL, C_PURGE, C_TRIM = range(len(COMMAND_NAMES))
 N_COMMANDS = len(COMMAND_NAMES)
+#: Commands of a Python controller that writes no trim (the trim then reads 0).
+N_LIFT_COMMANDS = 2
+
+__all__ += ["C_TRIM", "N_LIFT_COMMANDS"]

@@ -80,6 +80,7 @@ import numpy as np
 from refloat._jit import announce_compile, compiled, jitable, prange, source_stamp
 from refloat.errors import SimulationError
 from refloat.control.protocol import CompiledController, ControllerFunctions
+from refloat.models.measurement import N_LIFT_COMMANDS
 from refloat.models.protocol import Plant
 from refloat.solvers.rk4 import make_rk4
 from refloat.solvers.trajectory import TERMINATION_REASONS, SimulationResult
@@ -456,10 +457,12 @@ class ClosedLoop:
                 self._sense(t, batch.P, batch.B, batch.WS, batch.keys, batch.X, out["end_step"], Y)
                 meas = {name: Y[:, c].copy() for c, name in enumerate(batch.measurement_names)}
                 command = np.asarray(controller.step(t, meas), dtype=float)
-                if command.size != n_runs * batch.n_commands:
+                width = command.size // n_runs if n_runs else 0
+                if command.size != n_runs * width or width not in (N_LIFT_COMMANDS, batch.n_commands):
                     raise SimulationError(f"controller: step returned shape {command.shape}; it must return "
-                                          f"({n_runs}, {batch.n_commands}), one command row per run")
-                U[:] = command.reshape(n_runs, batch.n_commands)
+                                          f"({n_runs}, {batch.n_commands}) or ({n_runs}, {N_LIFT_COMMANDS}) "
+                                          "(no trim), one command row per run")
+                U[:, :width] = command.reshape(n_runs, width)  # a controller without a trim column trims 0
                 logged = getattr(controller, "signals", None) or {}
                 for c, name in enumerate(csig):
                     SIGC[:, c] = logged.get(name, 0.0)

@@ -25,7 +25,8 @@ horizontal Gauss-Markov current (E1).
 Frames: NED body frame, x forward, z down, pitch bow-up positive (docs/PHYSICS.md section 2).
 
 Input ``u`` (:data:`refloat.models.measurement.COMMAND_NAMES`): the controller's inflow demand
-at local pressure [m^3/s] and its purge-valve opening command [-] (C3).
+at local pressure [m^3/s], its purge-valve opening command [-] (C3) and its pitch trim [-] (C6,
+:mod:`refloat.models.physical.trim`: it leans the fill split and the valve openings; 0 leaves them).
 
 Actuator realisation (C3). The fill demand times the gas density at each bag's pressure is a
 mass-flow demand, split over the bags in proportion to their remaining capacity
@@ -74,7 +75,7 @@ import numpy as np
 from refloat._jit import jitable
 from refloat.models.protocol import Plant
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
 )
 from refloat.models.physical.state import (
     ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
@@ -83,6 +84,7 @@ from refloat.models.physical.state import (
     mass_index, n_states, valve_index,
     workspace_size,
 )
+from refloat.models.physical.trim import bag_span, fill_weight, purge_command
 from refloat.physics.bags import (
     bag_buoyancy,
     bag_gas_state,
@@ -231,6 +233,9 @@ def gas_flows(t, x, u, p, b, ws):
         taper = _clip01(total_room / ROOM_TAPER_M3)
         demand_total = 0.0
         p_max = -math.inf
+        span = bag_span(b)
+        plain = 0.0  # sum of the shares before the trim's lean (C6), and after it
+        leaned = 0.0
         for j in range(n_b):
             if p["split_capacity"]:
                 # shares sum to 1 while there is room; the realisation stops injecting into full bags
@@ -238,10 +243,17 @@ def gas_flows(t, x, u, p, b, ws):
                 share = room / max(total_room, 1e-12) * taper
             else:
                 share = 1.0 / n_b
+            plain += share
+            share *= fill_weight(u[C_TRIM], b[j]["x"], span)
+            leaned += share
             demand = fill * share * ws[_row(R_RHOG, j, n_b)]
             ws[_row(R_INFLOW, j, n_b)] = demand
             demand_total += demand
             p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
+        if leaned != plain and leaned > 0.0:  # the trim moves the fill between the bags, not its total
+            for j in range(n_b):
+                ws[_row(R_INFLOW, j, n_b)] *= plain / leaned
+            demand_total *= plain / leaned
         p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], molar, p["z_factor"])
         capacity = injector_mass_flow(p_s, p_max, 1.0, p["injector_area"], p["injector_cd"], p["supply_temperature"],
                                       molar, gamma, ms)
@@ -331,6 +343,7 @@ def rhs(t, x, u, p, b, ws, dx):
     purged = 0.0
     spilled = 0.0
     relieved = 0.0
+    span = bag_span(b)
     for j in range(n_b):
         bj = b[j]
         inflow = ws[_row(R_INFLOW, j, n_b)]
@@ -345,7 +358,8 @@ def rhs(t, x, u, p, b, ws, dx):
                                         FULL_TOLERANCE, rho, g, p["p_atm"], bj["height"])
         ws[_row(R_SPILL, j, n_b)] = spill
         dx[mass_index(j)] = net - spill
-        dx[valve_index(j, n_b)] = valve_opening_rate(x[valve_index(j, n_b)], u[C_PURGE], p["tau_v"], p["valve_rate"])
+        command = purge_command(u[C_PURGE], u[C_TRIM], bj["x"], span)  # C6: the trim leans the purge
+        dx[valve_index(j, n_b)] = valve_opening_rate(x[valve_index(j, n_b)], command, p["tau_v"], p["valve_rate"])
         injected += inflow
         purged += purge
         spilled += spill

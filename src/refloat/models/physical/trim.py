@@ -1,0 +1,86 @@
+"""Pitch trim of the lift command (C6): lean the fill toward one end of the hull and the purge toward the other.
+
+The controller's trim command tau in [-1, 1] (:data:`refloat.models.measurement.C_TRIM`) is
+realised by the physical plant without new hardware, on the injector manifold and the purge
+valves it already has. Each bag j at the body-frame abscissa x_j (forward positive) leans by
+
+    lambda_j = tau x_j / max_k |x_k|   in [-1, 1]  [-]
+
+toward the command: its share of the fill demand is weighted by (1 + lambda_j) and the weighted
+shares are renormalised to the same total (the trim moves gas between the ends, it does not
+change how much is injected), and its purge-valve command is u_purge (1 - lambda_j), clipped to
+[0, 1]. tau > 0 thus fills the bow bags and purges the stern ones: a bow-up moment (NED, pitch
+bow-up positive: an upward force at x > 0 raises the bow). tau = 0 leaves the split and the
+openings exactly as they were (the functions return their input unchanged), so a controller that
+writes no trim gives the same trajectory bit for bit. A hull whose bags all sit at x = 0 has no
+lever to trim with: the lean is 0.
+"""
+
+from __future__ import annotations
+
+from refloat._jit import jitable
+
+__all__ = ["bag_span", "bag_lean", "fill_weight", "purge_command"]
+
+
+@jitable
+def bag_span(b):
+    """Largest |x_j| of the bags, the lever the trim is normalised by (C6) [m].
+
+    Parameters
+    ----------
+    b : numpy.ndarray
+        The run's bags (:data:`refloat.models.physical.params.BAG`, field ``x`` [m]).
+    """
+    span = 0.0
+    for j in range(b.shape[0]):
+        span = max(span, abs(b[j]["x"]))
+    return span
+
+
+@jitable
+def bag_lean(trim, x_j, span):
+    """Lean lambda_j = tau x_j / max|x| of bag j toward the trim command (C6), in [-1, 1] [-].
+
+    Parameters
+    ----------
+    trim : float
+        Trim command tau [-] (clipped to [-1, 1]).
+    x_j : float
+        The bag's body-frame abscissa, forward positive [m].
+    span : float
+        max_k |x_k| over the bags [m] (:func:`bag_span`); 0 gives no lean.
+    """
+    if span <= 0.0:
+        return 0.0
+    tau = min(max(trim, -1.0), 1.0)
+    return tau * x_j / span
+
+
+@jitable
+def fill_weight(trim, x_j, span):
+    """Weight 1 + lambda_j of bag j's share of the fill (C6), in [0, 2] [-] (exactly 1 at zero trim)."""
+    if trim == 0.0:
+        return 1.0
+    return 1.0 + bag_lean(trim, x_j, span)
+
+
+@jitable
+def purge_command(purge, trim, x_j, span):
+    """Purge-valve command of bag j, u_purge (1 - lambda_j) clipped to [0, 1] (C6) [-].
+
+    Parameters
+    ----------
+    purge : float
+        The controller's purge opening command [-].
+    trim, x_j, span : float
+        As :func:`bag_lean` [-, m, m].
+
+    Returns
+    -------
+    float
+        The command to bag j's valve [-]; ``purge`` itself at zero trim.
+    """
+    if trim == 0.0:
+        return purge
+    return min(max(purge * (1.0 - bag_lean(trim, x_j, span)), 0.0), 1.0)
