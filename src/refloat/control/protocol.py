@@ -46,6 +46,7 @@ class ControllerFunctions:
     step: object
     workspace: object
     name: str = "controller"
+    handles_dropout: bool = False
 
 
 @dataclass

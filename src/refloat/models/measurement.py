@@ -22,8 +22,8 @@ from __future__ import annotations
 __all__ = ["MEASUREMENT_NAMES", "N_MEASUREMENTS", "M_DEPTH", "M_ASCENT_RATE", "M_THETA", "M_Q", "M_W", "M_VOLUME",
            "M_ATTACHED", "COMMAND_NAMES", "N_COMMANDS", "C_FILL", "C_PURGE"]
 
-MEASUREMENT_NAMES = ("depth", "ascent_rate", "theta", "q", "w", "volume", "attached")
-M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED = range(len(MEASUREMENT_NAMES))
+MEASUREMENT_NAMES = ("depth", "ascent_rate", "theta", "q", "w", "volume", "attached", "valid")
+M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED, M_VALID = range(len(MEASUREMENT_NAMES))
 N_MEASUREMENTS = len(MEASUREMENT_NAMES)
 
 #: The lift command: inflow at local pressure [m^3/s], purge-valve opening [-] and pitch trim [-].
@@ -37,4 +37,4 @@ N_COMMANDS = len(COMMAND_NAMES)
 #: Commands of a Python controller that writes no trim (the trim then reads 0).
 N_LIFT_COMMANDS = 2
 
-__all__ += ["C_TRIM", "N_LIFT_COMMANDS"]
+__all__ += ["C_TRIM", "N_LIFT_COMMANDS", "M_VALID"]

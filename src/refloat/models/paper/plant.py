@@ -48,7 +48,7 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VALID, M_VOLUME, M_W,
 )
 from refloat.models.protocol import Plant
 from refloat.physics.gas import ambient_pressure, boyle_expansion_rate, gas_density
@@ -261,6 +261,7 @@ def measure(t, x, p, b, ws, key, y):
     y[M_W] = x[W]
     y[M_VOLUME] = x[VOLUME]
     y[M_ATTACHED] = x[ATTACHED]
+    y[M_VALID] = 1.0
 
 
 @jitable

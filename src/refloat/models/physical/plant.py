@@ -75,7 +75,7 @@ import numpy as np
 from refloat._jit import jitable
 from refloat.models.protocol import Plant
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_VALID, M_DEPTH, M_Q, M_THETA, M_VOLUME, M_W,
 )
 from refloat.models.physical.state import (
     ATTACHED, BAG_ROWS, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
@@ -601,6 +601,7 @@ def measure(t, x, p, b, ws, key, y):
     y[M_W] = -rate / math.cos(theta)
     y[M_VOLUME] = x[VOLUME]
     y[M_ATTACHED] = 1.0 if attached else 0.0
+    y[M_VALID] = 1.0
 
 
 @jitable
