@@ -403,7 +403,7 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
 
 def _supervisor_of(result):
     c = result.scenario.controller
-    if result.controller != "supervisor":
+    if result.controller not in ("supervisor", "fault_aware"):  # the fault-aware controller runs the supervisor
         return None, None
     from refloat.control.supervisor import load_supervisor_system
 

@@ -15,8 +15,8 @@ import numpy as np
 from refloat.control.design import design_plant, resolve, resolve_plant
 from refloat.control.metrics import summarize
 from refloat.control.plancheck import enforce_plan
+from refloat.control.kinds import CONTROLLER_TYPES, build_controller
 from refloat.control.supervisor import SIGNAL_NAMES as CONTROLLER_SIGNALS
-from refloat.control.supervisor import LIFT, build_controller
 from refloat.errors import RefloatError
 from refloat.models import paper, physical
 from refloat.models.physical import summary as physical_summary
@@ -78,7 +78,7 @@ def run_scenario(scenario, controller=None, n_runs=1, progress=None, force=False
         Validated scenario.
     controller : str, optional
         Controller kind overriding ``scenario.controller.type``
-        (``supervisor``, ``smc``, ``pid``, ``uncontrolled``).
+        (``supervisor``, ``smc``, ``pid``, ``uncontrolled``, ``fault_aware``).
     n_runs : int
         Number of identical runs in the batch (for timing; Monte Carlo varies them).
     progress : callable, optional
@@ -173,7 +173,8 @@ def _close_loop(plant, batch, cdesign, design_model, controller, args):
     if controller is None or isinstance(controller, str):
         ctrl = build_controller(cdesign, design_model, controller)
         ctrl.reset(batch.X.shape[0])
-        return make_closed_loop(plant, LIFT).run(batch, ctrl.compiled(), *args), ctrl.kind
+        arrays = ctrl.compiled()
+        return make_closed_loop(plant, arrays.functions).run(batch, arrays, *args), ctrl.kind
     return make_closed_loop(plant).run_python(batch, controller, *args), type(controller).__name__
 
 
@@ -276,7 +277,6 @@ def _as_scenario(scenario, mode):
 
 def _check_controller(controller):
     """None, a built-in kind, or an object with the Controller protocol (reset, step, sample_time)."""
-    from refloat.control.supervisor import CONTROLLER_TYPES
     from refloat.errors import RefloatError
 
     if controller is None or isinstance(controller, str):
@@ -333,7 +333,7 @@ class Simulation:
         (loaded with :func:`refloat.load_scenario`).
     controller : str or Controller, optional
         None: the scenario's ``controller.type``; a kind (``"supervisor"``, ``"smc"``,
-        ``"pid"``, ``"uncontrolled"``); or an object with ``sample_time`` [s],
+        ``"pid"``, ``"uncontrolled"``, ``"fault_aware"``); or an object with ``sample_time`` [s],
         ``reset(n_runs)`` and ``step(t, measurement) -> command`` (the protocol of
         :mod:`refloat.control.protocol`: a dict of measurement arrays in, an ``(n_runs, 2)``
         command of inflow [m^3/s] and purge opening [-] out, or ``(n_runs, 3)`` with a pitch trim [-]), run by the slower Python loop

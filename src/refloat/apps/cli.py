@@ -192,7 +192,7 @@ def main(verbose):
 @main.command()
 @click.argument("scenario", default="velayudhan2018-250m")
 @click.option("--mode", type=click.Choice(["paper", "physical"]), help="Override the scenario's mode.")
-@click.option("--controller", type=click.Choice(["supervisor", "smc", "pid", "uncontrolled"]), help="Override the controller.")
+@click.option("--controller", type=click.Choice(["supervisor", "smc", "pid", "uncontrolled", "fault_aware"]), help="Override the controller.")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path),
               help="Output folder [default: results/SCENARIO-MODE-CONTROLLER, plus a short hash of the --set values].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")

@@ -20,7 +20,7 @@ from refloat.errors import RefloatError, ScenarioError
 __all__ = ["montecarlo", "sweep"]
 
 _MODE = click.Choice(["paper", "physical"])
-_CONTROLLER = click.Choice(["supervisor", "smc", "pid", "uncontrolled"])
+_CONTROLLER = click.Choice(["supervisor", "smc", "pid", "uncontrolled", "fault_aware"])
 
 
 def _common(f):

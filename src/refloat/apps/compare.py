@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from refloat._io import save_figure
-from refloat.control.supervisor import CONTROLLER_TYPES
+from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.plotting.figures import controller_overlay, paper_figures
 from refloat.result import staged_output
 from refloat.simulation import run_scenario

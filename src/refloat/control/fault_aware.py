@@ -1,0 +1,327 @@
+"""Fault-aware lift controller (docs/PHYSICS.md C7): the paper's supervisor with three responses to faults.
+
+Every sample runs the [V18] lift controller of :func:`refloat.control.supervisor.lift_step`
+(kind ``supervisor``: the fuzzy supervisor over the SMC fill and the PID purge), unchanged, and
+then overrides its command when one of three responses holds. Their thresholds come from the
+lift plan by the rules of :func:`response_thresholds`; none is a pontoon constant.
+
+**Sensor dropout** (``y[M_VALID] == 0``: no fresh depth sample). The depth and the ascent rate
+are stale, so the supervisor is not stepped (its memory stays at the last fresh sample) and the
+command is the last *safe* one: the purge opening of the last fresh sample (closing it blind would
+let the Boyle expansion run away, opening it blind could sink the hull); the inflow of the last
+fresh sample while the hull is held (the load cell, not the depth sensor, says so; the hull does
+not move and its breakout fill needs no depth), and no inflow once it is free (gas added blind can
+only feed a runaway). The pitch, the gas volume and the load cell are other sensors: the lost-bag
+response goes on through a dropout. :data:`FAULT_AWARE` says ``handles_dropout=True``, so the loop
+steps it on invalid samples instead of holding its command.
+
+**Runaway** (the measured ascent rate above ``simulation.ascent_rate_limit_m_s`` for longer than
+``runaway_time``): stop the inflow and open every purge valve fully, until the measured rate is
+back below ``release_rate``; the supervisor then takes over again.
+
+**Lost bag** (the measured gas volume falls by more than ``volume_drop`` of one bag's share of it
+within one sample, or the pitch leaves the design trim by more than ``pitch_alarm``): from then on
+(a lost bag does not come back) the controller writes a pitch trim (C6,
+:mod:`refloat.models.physical.trim`) proportional to the pitch error,
+trim = clip(-(theta - theta_trim) / pitch_alarm, -1, 1), full authority at the alarm, so that the
+fill goes to the end that lost its lift and the purge to the other. Before any bag is lost the
+trim is 0 and, with no dropout and no runaway, the command is the supervisor's, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from refloat._jit import compiled, jitable
+from refloat.control.protocol import CompiledController, ControllerFunctions
+from refloat.control.supervisor import LIFT_RECORD, N_LIFT_STATE, SUPERVISOR, lift_step, lift_workspace
+from refloat.control.supervisor import SIGNAL_NAMES as LIFT_SIGNALS
+from refloat.models.layout import bag_layout
+from refloat.models.measurement import (
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES, N_COMMANDS,
+)
+from refloat.physics.numeric import clip
+
+__all__ = ["FaultAwareController", "ResponseThresholds", "response_thresholds", "fault_aware_step",
+           "fault_aware_workspace", "FAULT_AWARE", "AWARE_RECORD", "SIGNAL_NAMES", "N_AWARE_STATE",
+           "RUNAWAY_FILTER_MULTIPLE", "RUNAWAY_MIN_SAMPLES", "PITCH_ALARM_FRACTION", "VOLUME_DROP_FRACTION"]
+
+#: Runaway confirmation time as a multiple of the ascent-rate filter's time constant [-]: the
+#: first-order filter shows 95 % of a sustained step after 3 tau, while a single noisy or spiked
+#: depth sample decays from the filtered rate within about one tau.
+RUNAWAY_FILTER_MULTIPLE = 3.0
+#: ... and at least this many samples above the limit (one sample is never a runaway) [-].
+RUNAWAY_MIN_SAMPLES = 2
+#: Pitch excursion from the design trim that counts as a lost bag, as a fraction of the pitch
+#: limit [-]: half the limit leaves the other half for the trim to act in; the fault-free breakout
+#: jolt of the [V18] pontoon (physical mode) reaches 5 deg of its 15 deg (a third).
+PITCH_ALARM_FRACTION = 0.5
+#: Fall of the measured gas volume within one sample that counts as a lost bag, as a fraction of
+#: one bag's share of the gas [-]: half a bag. The purge valves are sized (D13) to pass twice the
+#: Boyle expansion at the ascent limit, about 1 % of the gas per 0.1 s sample even at the surface,
+#: so a purge alone never empties half a bag's share within one sample of a lift of up to ~40 bags.
+VOLUME_DROP_FRACTION = 0.5
+
+#: The fault-aware controller's logged signals: the lift controller's, then its trim command [-]
+#: and its responses (1 while each acts) [-].
+SIGNAL_NAMES = LIFT_SIGNALS + ("trim", "runaway", "dropout_hold", "bag_lost")
+
+
+_AWARE_FIELDS = ("rate_limit", "runaway_time", "release_rate", "pitch_alarm", "volume_drop", "n_bags")
+#: One run's parameters: the lift controller's (:data:`refloat.control.supervisor.LIFT_RECORD`, with
+#: ``kind`` = supervisor, the kind :func:`lift_step` runs) followed by the responses' thresholds (SI).
+AWARE_RECORD = np.dtype({
+    "names": list(LIFT_RECORD.names) + list(_AWARE_FIELDS),
+    "formats": [LIFT_RECORD.fields[name][0] for name in LIFT_RECORD.names] + ["f8"] * len(_AWARE_FIELDS),
+}, align=True)
+
+# per-run state after the lift controller's: the last fresh gas volume [m^3], the time the ascent
+# rate has been above the limit [s], the runaway and lost-bag flags, the last safe command (fill
+# [m^3/s], purge [-]) and the lift controller's signals at the last fresh sample
+_V_PREV = N_LIFT_STATE
+_OVER = N_LIFT_STATE + 1
+_RUNAWAY = N_LIFT_STATE + 2
+_LOST = N_LIFT_STATE + 3
+_HOLD_FILL = N_LIFT_STATE + 4
+_HOLD_PURGE = N_LIFT_STATE + 5
+_HOLD_SIG = N_LIFT_STATE + 6
+_N_LIFT_SIG = len(LIFT_SIGNALS)
+N_AWARE_STATE = N_LIFT_STATE + 6 + _N_LIFT_SIG
+
+
+@jitable(refcounted=False)  # allocates nothing, as lift_step
+def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
+    """One sample of the fault-aware controller (C7; the module docstring states the responses).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    y : numpy.ndarray
+        Measurement (:mod:`refloat.models.measurement`, with ``valid``).
+    cp : numpy.void or numba record
+        Parameters (:data:`AWARE_RECORD`).
+    cs : numpy.ndarray
+        State (the lift controller's, then the responses'), changed in place.
+    cd, cw :
+        The supervisor's packed fuzzy system and its scratch (:func:`lift_step`).
+    u : numpy.ndarray
+        Output: ``[fill_rate, purge_opening, trim]`` [m^3/s, -, -].
+    sig : numpy.ndarray
+        Output: :data:`SIGNAL_NAMES`.
+    """
+    attached = y[M_ATTACHED] > 0.5
+    valid = y[M_VALID] > 0.5
+    volume = y[M_VOLUME]
+    # lost bag: the gas-level sensors and the inclinometer do not depend on the depth sample
+    prev = cs[_V_PREV]
+    if prev == prev and prev - volume > cp["volume_drop"] * prev / cp["n_bags"]:
+        cs[_LOST] = 1.0
+    cs[_V_PREV] = volume
+    pitch_error = y[M_THETA] + cp["trim"]  # from the design trim (cp["trim"] is in [V18]'s bow-down frame)
+    if abs(pitch_error) > cp["pitch_alarm"]:
+        cs[_LOST] = 1.0
+    trim = clip(-pitch_error / cp["pitch_alarm"], -1.0, 1.0) if cs[_LOST] > 0.5 else 0.0
+    if valid:
+        lift_step(t, y, cp, cs, cd, cw, u, sig)
+        rate = y[M_ASCENT_RATE]
+        if (not attached) and rate > cp["rate_limit"]:
+            cs[_OVER] += cp["sample_time"]
+        else:
+            cs[_OVER] = 0.0
+        if cs[_RUNAWAY] > 0.5:
+            if attached or rate < cp["release_rate"]:
+                cs[_RUNAWAY] = 0.0
+        elif cs[_OVER] >= cp["runaway_time"] - 1e-9 * cp["sample_time"]:
+            cs[_RUNAWAY] = 1.0
+        if cs[_RUNAWAY] > 0.5:  # every valve open, no inflow
+            u[C_FILL] = 0.0
+            u[C_PURGE] = 1.0
+        cs[_HOLD_FILL] = u[C_FILL]
+        cs[_HOLD_PURGE] = u[C_PURGE]
+        for c in range(_N_LIFT_SIG):
+            cs[_HOLD_SIG + c] = sig[c]
+    else:
+        # no fresh depth: hold the last safe command (inflow only while the hull is held)
+        u[C_FILL] = cs[_HOLD_FILL] if attached else 0.0
+        u[C_PURGE] = cs[_HOLD_PURGE]
+        for c in range(_N_LIFT_SIG):
+            sig[c] = cs[_HOLD_SIG + c]
+    u[C_TRIM] = trim
+    n = _N_LIFT_SIG
+    sig[n] = trim
+    sig[n + 1] = cs[_RUNAWAY]
+    sig[n + 2] = 0.0 if valid else 1.0
+    sig[n + 3] = cs[_LOST]
+
+
+@jitable
+def fault_aware_workspace(cd):
+    """The fault-aware controller's scratch for one run: the supervisor's."""
+    return lift_workspace(cd)
+
+
+#: The fault-aware controller's functions for the compiled loop; it reads ``valid`` itself.
+FAULT_AWARE = ControllerFunctions(fault_aware_step, fault_aware_workspace, "fault-aware controller",
+                                  handles_dropout=True)
+
+
+@compiled
+def _aware_batch(t, Y, CP, CS, cd, U, SIG):
+    for i in range(Y.shape[0]):
+        cw = fault_aware_workspace(cd)
+        fault_aware_step(t, Y[i], CP[i], CS[i], cd, cw, U[i], SIG[i])
+
+
+@dataclass(frozen=True)
+class ResponseThresholds:
+    """The thresholds of the three responses (:func:`response_thresholds` derives them).
+
+    Attributes
+    ----------
+    rate_limit : float
+        Ascent rate above which the runaway timer runs [m/s].
+    runaway_time : float
+        Time above ``rate_limit`` that confirms a runaway [s].
+    release_rate : float
+        Measured ascent rate below which a runaway response ends [m/s].
+    pitch_alarm : float
+        Pitch excursion from the design trim that counts as a lost bag [rad]; also the pitch
+        error of full trim.
+    volume_drop : float
+        Fall of the gas volume within one sample, as a fraction of one bag's share, that counts
+        as a lost bag [-].
+    n_bags : int
+        Bags the gas is shared over [-].
+    """
+
+    rate_limit: float
+    runaway_time: float
+    release_rate: float
+    pitch_alarm: float
+    volume_drop: float
+    n_bags: int
+
+
+def response_thresholds(scenario, eta):
+    """The responses' thresholds from the lift plan (C7).
+
+    * ``rate_limit`` = ``simulation.ascent_rate_limit_m_s`` (L1);
+    * ``runaway_time`` = max(:data:`RUNAWAY_FILTER_MULTIPLE` x ``physical.sensors.rate_filter_s``
+      (paper mode measures the rate unfiltered: 0), :data:`RUNAWAY_MIN_SAMPLES` x
+      ``controller.sample_time_s``);
+    * ``release_rate`` = min(eta, limit): the SMC's cruise speed (D7: 2/3 of the limit unless
+      given), the rate the supervisor is designed to fly at;
+    * ``pitch_alarm`` = :data:`PITCH_ALARM_FRACTION` x ``simulation.pitch_limit_deg`` (L2);
+    * ``volume_drop`` = :data:`VOLUME_DROP_FRACTION` of one bag's share; ``n_bags`` from the bag
+      layout (physical mode) or ``bags.count``.
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        The (resolved) design scenario.
+    eta : float
+        The SMC's reaching speed [m/s].
+
+    Returns
+    -------
+    ResponseThresholds
+    """
+    sim = scenario.simulation
+    limit = float(sim.ascent_rate_limit_m_s)
+    physical = scenario.mode == "physical"
+    rate_filter = float(scenario.physical.sensors.rate_filter_s) if physical else 0.0
+    n_bags = len(bag_layout(scenario)) if physical else int(scenario.bags.count)
+    return ResponseThresholds(
+        rate_limit=limit,
+        runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter, RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
+        release_rate=min(float(eta), limit),
+        pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg),
+        volume_drop=VOLUME_DROP_FRACTION,
+        n_bags=max(n_bags, 1),
+    )
+
+
+class FaultAwareController:
+    """The paper's supervisor with the dropout, runaway and lost-bag responses (module docstring).
+
+    Parameters
+    ----------
+    lift : refloat.control.supervisor.LiftController
+        The lift controller of kind ``supervisor`` it runs.
+    thresholds : ResponseThresholds
+        The responses' thresholds.
+    """
+
+    kind = "fault_aware"
+    signal_names = SIGNAL_NAMES
+
+    def __init__(self, lift, thresholds):
+        if lift.kind != "supervisor":
+            raise ValueError(f"controller.type = 'fault_aware' runs the supervisor, not a '{lift.kind}' controller")
+        self.lift = lift
+        self.thresholds = thresholds
+        self.sample_time = lift.sample_time
+        self.n_runs = 0
+
+    def reset(self, n_runs):
+        """Prepare for a batch of ``n_runs``: clear the supervisor's memory and the responses'."""
+        self.lift.reset(n_runs)
+        self.n_runs = n_runs
+        state = np.zeros((n_runs, N_AWARE_STATE))
+        state[:, :N_LIFT_STATE] = self.lift.state
+        state[:, _V_PREV] = np.nan  # no volume seen yet
+        self.state = state
+        self.signals = {name: np.zeros(n_runs) for name in SIGNAL_NAMES}
+
+    def record(self, n_runs):
+        """The controller's parameters as :data:`AWARE_RECORD` rows, shape (n_runs,)."""
+        lift = self.lift.record(1)[0]
+        r = np.zeros(1, dtype=AWARE_RECORD)[0]
+        for name in LIFT_RECORD.names:
+            r[name] = lift[name]
+        r["kind"] = SUPERVISOR
+        th = self.thresholds
+        for name in _AWARE_FIELDS:
+            r[name] = float(getattr(th, name))
+        return np.full(n_runs, r, dtype=AWARE_RECORD)
+
+    def compiled(self):
+        """This controller's arrays for the compiled loop (``reset`` first), sharing its state.
+
+        Returns
+        -------
+        refloat.control.protocol.CompiledController
+        """
+        return CompiledController(FAULT_AWARE, self.record(self.n_runs), self.state, self.lift.packed_supervisor(),
+                                  self.sample_time, SIGNAL_NAMES, N_COMMANDS)
+
+    def step(self, t, measurement):
+        """Commands of every run for one sample (:func:`fault_aware_step`, compiled).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        measurement : dict of numpy.ndarray
+            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``[fill_rate, purge_opening, trim]``, shape (n_runs, 3) [m^3/s, -, -]; the signals
+            (:data:`SIGNAL_NAMES`) are left in ``self.signals``.
+        """
+        y = np.column_stack([np.asarray(measurement[name], dtype=float) for name in MEASUREMENT_NAMES])
+        n = y.shape[0]
+        if getattr(self, "_params", None) is None or self._params.shape[0] != n:
+            self._params = self.record(n)
+        u = np.zeros((n, N_COMMANDS))
+        sig = np.zeros((n, len(SIGNAL_NAMES)))
+        _aware_batch(float(t), np.ascontiguousarray(y), self._params, self.state, self.lift.packed_supervisor(), u,
+                     sig)
+        self.signals = {name: sig[:, c].copy() for c, name in enumerate(SIGNAL_NAMES)}
+        return u
