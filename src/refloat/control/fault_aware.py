@@ -20,8 +20,10 @@ steps it on invalid samples instead of holding its command.
 back below ``release_rate``; the supervisor then takes over again.
 
 **Lost bag** (the measured gas volume falls by more than ``volume_drop`` of one bag's share of it
-within one sample, or the pitch leaves the design trim by more than ``pitch_alarm``): from then on
-(a lost bag does not come back) the controller writes a pitch trim (C6,
+within one sample, or the free hull's pitch is more than ``pitch_alarm`` away from the design trim
+and still moving away from it: a hull that leaves the seabed level and swings to its trim is not
+alarmed):
+from then on (a lost bag does not come back), while the hull is free, the controller writes a pitch trim (C6,
 :mod:`refloat.models.physical.trim`) proportional to the pitch error,
 trim = clip(-(theta - theta_trim) / pitch_alarm, -1, 1), full authority at the alarm, so that the
 fill goes to the end that lost its lift and the purge to the other. Before any bag is lost the
@@ -36,12 +38,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from refloat._jit import compiled, jitable
+from refloat.control.design import ETA_FRACTION
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.supervisor import LIFT_RECORD, N_LIFT_STATE, SUPERVISOR, lift_step, lift_workspace
 from refloat.control.supervisor import SIGNAL_NAMES as LIFT_SIGNALS
 from refloat.models.layout import bag_layout
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES, N_COMMANDS,
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_Q, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES, N_COMMANDS,
 )
 from refloat.physics.numeric import clip
 
@@ -121,10 +124,15 @@ def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
     if prev == prev and prev - volume > cp["volume_drop"] * prev / cp["n_bags"]:
         cs[_LOST] = 1.0
     cs[_V_PREV] = volume
-    pitch_error = y[M_THETA] + cp["trim"]  # from the design trim (cp["trim"] is in [V18]'s bow-down frame)
-    if abs(pitch_error) > cp["pitch_alarm"]:
+    # the pitch from the design trim (cp["trim"] is in [V18]'s bow-down frame), once the hull is free
+    # and only while it moves away from the trim: the seabed holds the hull level, so it leaves the
+    # seabed up to a trim angle away and swings toward it, which is no fault
+    pitch_error = y[M_THETA] + cp["trim"]
+    if (not attached) and abs(pitch_error) > cp["pitch_alarm"] and pitch_error * y[M_Q] > 0.0:
         cs[_LOST] = 1.0
-    trim = clip(-pitch_error / cp["pitch_alarm"], -1.0, 1.0) if cs[_LOST] > 0.5 else 0.0
+    trim = 0.0
+    if cs[_LOST] > 0.5 and not attached:
+        trim = clip(-pitch_error / cp["pitch_alarm"], -1.0, 1.0)
     if valid:
         lift_step(t, y, cp, cs, cd, cw, u, sig)
         rate = y[M_ASCENT_RATE]
@@ -213,8 +221,9 @@ def response_thresholds(scenario, eta):
     * ``runaway_time`` = max(:data:`RUNAWAY_FILTER_MULTIPLE` x ``physical.sensors.rate_filter_s``
       (paper mode measures the rate unfiltered: 0), :data:`RUNAWAY_MIN_SAMPLES` x
       ``controller.sample_time_s``);
-    * ``release_rate`` = min(eta, limit): the SMC's cruise speed (D7: 2/3 of the limit unless
-      given), the rate the supervisor is designed to fly at;
+    * ``release_rate`` = min(eta, :data:`refloat.control.design.ETA_FRACTION` x limit): the SMC's
+      cruise speed (D7: 2/3 of the limit unless given), the rate the supervisor is designed to
+      fly at, and never above 2/3 of the limit, so that the response has a hysteresis;
     * ``pitch_alarm`` = :data:`PITCH_ALARM_FRACTION` x ``simulation.pitch_limit_deg`` (L2);
     * ``volume_drop`` = :data:`VOLUME_DROP_FRACTION` of one bag's share; ``n_bags`` from the bag
       layout (physical mode) or ``bags.count``.
@@ -238,7 +247,7 @@ def response_thresholds(scenario, eta):
     return ResponseThresholds(
         rate_limit=limit,
         runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter, RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
-        release_rate=min(float(eta), limit),
+        release_rate=min(float(eta), ETA_FRACTION * limit),
         pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg),
         volume_drop=VOLUME_DROP_FRACTION,
         n_bags=max(n_bags, 1),
