@@ -1,0 +1,88 @@
+"""The pitch-trim command (C6) as the physical plant realises it: the lean law, the fill split it
+leans (same total), the valve commands it leans, and nothing at all at zero trim."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from refloat.models import physical as ph
+from refloat.models.measurement import C_FILL, C_PURGE, C_TRIM, N_COMMANDS
+from refloat.models.physical import state as st
+from refloat.models.physical.plant import bag_states, gas_flows
+from refloat.models.physical.trim import bag_lean, bag_span, fill_weight, purge_command
+from refloat.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def pontoon():
+    run, bags = ph.params_from_scenario(load_scenario("velayudhan2018-250m", {"mode": "physical"}))
+    return run[()], bags
+
+
+def test_the_lean_law():
+    # lambda = tau x / max|x|, clipped command, 0 without a lever
+    assert bag_lean(0.5, 2.0, 4.0) == 0.25
+    assert bag_lean(3.0, -4.0, 4.0) == -1.0  # tau clipped to 1
+    assert bag_lean(1.0, 1.0, 0.0) == 0.0
+    assert fill_weight(1.0, 4.0, 4.0) == 2.0 and fill_weight(1.0, -4.0, 4.0) == 0.0
+    assert purge_command(0.6, 1.0, -4.0, 4.0) == 1.0  # 0.6 x 2 clipped
+    assert purge_command(0.6, 1.0, 4.0, 4.0) == 0.0
+    assert purge_command(0.6, -0.5, 2.0, 4.0) == pytest.approx(0.6 * 1.25)
+    # zero trim: the input itself, even outside [0, 1]
+    assert fill_weight(0.0, 3.0, 4.0) == 1.0 and purge_command(1.7, 0.0, 3.0, 4.0) == 1.7
+
+
+def _flows(p, b, u):
+    x = ph.initial_state(p, b)
+    ws = ph.initial_workspace(b.shape[0])
+    bag_states(x, p, b, ws)
+    gas_flows(0.0, x, u, p, b, ws)
+    n = b.shape[0]
+    rows = {k: ws[st.WS_BAGS + k * n:st.WS_BAGS + (k + 1) * n].copy() for k in (st.R_INFLOW, st.R_RHOG)}
+    return rows[st.R_INFLOW] / rows[st.R_RHOG]  # volume flow of each bag at its pressure [m^3/s]
+
+
+@pytest.mark.parametrize("trim", [0.5, -1.0])
+def test_the_trim_leans_the_fill_and_keeps_its_total(pontoon, trim):
+    p, b = pontoon
+    u0 = np.zeros(N_COMMANDS)
+    u0[C_FILL] = 0.01  # below every limit of the injector
+    plain = _flows(p, b, u0)
+    u = u0.copy()
+    u[C_TRIM] = trim
+    leaned = _flows(p, b, u)
+    assert leaned.sum() == pytest.approx(plain.sum(), rel=1e-12)
+    weight = 1.0 + trim * b["x"] / np.abs(b["x"]).max()
+    # the shares leaned by (1 + lambda_j), renormalised
+    np.testing.assert_allclose(leaned, plain * weight * plain.sum() / (plain * weight).sum(), rtol=1e-12)
+    bow, stern = b["x"].argmax(), b["x"].argmin()
+    assert (leaned[bow] - plain[bow]) * trim > 0 and (leaned[stern] - plain[stern]) * trim < 0
+
+
+def test_zero_trim_leaves_the_plant_bit_for_bit(pontoon):
+    p, b = pontoon
+    u = np.zeros(N_COMMANDS)
+    u[C_FILL], u[C_PURGE] = 0.02, 0.3
+    x = ph.initial_state(p, b)
+    dx0, dx1 = np.zeros_like(x), np.zeros_like(x)
+    ph.rhs(0.0, x, u, p, b, ph.initial_workspace(b.shape[0]), dx0)
+    u[C_TRIM] = -0.0  # any zero
+    ph.rhs(0.0, x, u, p, b, ph.initial_workspace(b.shape[0]), dx1)
+    np.testing.assert_array_equal(dx0, dx1)
+
+
+def test_the_trim_leans_the_valves(pontoon):
+    """trim > 0 purges the stern harder and the bow less (valve rates toward each bag's command)."""
+    p, b = pontoon
+    u = np.zeros(N_COMMANDS)
+    u[C_PURGE], u[C_TRIM] = 0.4, 0.5
+    x = ph.initial_state(p, b)
+    dx = np.zeros_like(x)
+    ph.rhs(0.0, x, u, p, b, ph.initial_workspace(b.shape[0]), dx)
+    n = b.shape[0]
+    rates = np.array([dx[st.valve_index(j, n)] for j in range(n)])
+    commands = np.array([purge_command(0.4, 0.5, b[j]["x"], bag_span(b)) for j in range(n)])
+    assert rates[b["x"].argmin()] > rates[b["x"].argmax()] > 0.0
+    # from shut valves the opening rate grows with the command: same order
+    assert np.array_equal(np.argsort(rates, kind="stable"), np.argsort(commands, kind="stable"))
