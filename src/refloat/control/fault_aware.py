@@ -267,6 +267,8 @@ class FaultAwareController:
 
     kind = "fault_aware"
     signal_names = SIGNAL_NAMES
+    #: stepped at every sample, a lost one included (the Python loop reads this)
+    handles_dropout = True
 
     def __init__(self, lift, thresholds):
         if lift.kind != "supervisor":

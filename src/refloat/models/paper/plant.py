@@ -252,7 +252,7 @@ def measure(t, x, p, b, ws, key, y):
         Unused.
     y : numpy.ndarray
         Output: depth [m], ascent rate (earth frame, up) [m/s], theta [rad], q [rad/s], w [m/s],
-        volume [m^3], attached [-].
+        volume [m^3], attached [-], valid [-] (always 1).
     """
     y[M_DEPTH] = x[DEPTH]
     y[M_ASCENT_RATE] = -x[W] * np.cos(x[THETA]) * (1.0 - x[ATTACHED])
@@ -261,7 +261,7 @@ def measure(t, x, p, b, ws, key, y):
     y[M_W] = x[W]
     y[M_VOLUME] = x[VOLUME]
     y[M_ATTACHED] = x[ATTACHED]
-    y[M_VALID] = 1.0
+    y[M_VALID] = 1.0  # paper mode's sensors never drop out
 
 
 @jitable
