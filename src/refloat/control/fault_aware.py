@@ -17,7 +17,8 @@ steps it on invalid samples instead of holding its command.
 
 **Runaway** (the measured ascent rate above ``simulation.ascent_rate_limit_m_s`` for longer than
 ``runaway_time``): stop the inflow and open every purge valve fully, until the measured rate is
-back below ``release_rate``; the supervisor then takes over again.
+back below ``release_rate``; the supervisor then takes over again. The runaway comes first: while it
+acts the trim is 0 (a trim leans the purge and would shut the valves at one end).
 
 **Lost bag** (the measured gas volume falls by more than ``volume_drop`` of one bag's share of it
 within one sample, or the free hull's pitch is more than ``pitch_alarm`` away from the design trim
@@ -158,6 +159,8 @@ def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
         u[C_PURGE] = cs[_HOLD_PURGE]
         for c in range(_N_LIFT_SIG):
             sig[c] = cs[_HOLD_SIG + c]
+    if cs[_RUNAWAY] > 0.5:
+        trim = 0.0  # a runaway opens every valve fully: the trim would close those at one end
     u[C_TRIM] = trim
     n = _N_LIFT_SIG
     sig[n] = trim

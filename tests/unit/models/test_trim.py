@@ -27,8 +27,9 @@ def test_the_lean_law():
     assert bag_lean(1.0, 1.0, 0.0) == 0.0
     assert fill_weight(1.0, 4.0, 4.0) == 2.0 and fill_weight(1.0, -4.0, 4.0) == 0.0
     assert purge_command(0.6, 1.0, -4.0, 4.0) == 1.0  # 0.6 x 2 clipped
-    assert purge_command(0.6, 1.0, 4.0, 4.0) == 0.0
+    assert purge_command(0.6, 1.0, 4.0, 4.0) == 0.6  # the end to come up keeps its command
     assert purge_command(0.6, -0.5, 2.0, 4.0) == pytest.approx(0.6 * 1.25)
+    assert purge_command(0.6, -0.5, -2.0, 4.0) == 0.6
     # zero trim: the input itself, even outside [0, 1]
     assert fill_weight(0.0, 3.0, 4.0) == 1.0 and purge_command(1.7, 0.0, 3.0, 4.0) == 1.7
 
@@ -73,16 +74,21 @@ def test_zero_trim_leaves_the_plant_bit_for_bit(pontoon):
 
 
 def test_the_trim_leans_the_valves(pontoon):
-    """trim > 0 purges the stern harder and the bow less (valve rates toward each bag's command)."""
+    """trim > 0 purges the stern harder and the bow as commanded (valve rates toward each bag's command)."""
     p, b = pontoon
     u = np.zeros(N_COMMANDS)
-    u[C_PURGE], u[C_TRIM] = 0.4, 0.5
+    u[C_PURGE], u[C_TRIM] = 0.05, 0.5  # small: below the valves' rate limit
     x = ph.initial_state(p, b)
     dx = np.zeros_like(x)
     ph.rhs(0.0, x, u, p, b, ph.initial_workspace(b.shape[0]), dx)
     n = b.shape[0]
     rates = np.array([dx[st.valve_index(j, n)] for j in range(n)])
-    commands = np.array([purge_command(0.4, 0.5, b[j]["x"], bag_span(b)) for j in range(n)])
+    commands = np.array([purge_command(0.05, 0.5, b[j]["x"], bag_span(b)) for j in range(n)])
     assert rates[b["x"].argmin()] > rates[b["x"].argmax()] > 0.0
+    u[C_TRIM] = 0.0
+    plain = np.zeros_like(x)
+    ph.rhs(0.0, x, u, p, b, ph.initial_workspace(b.shape[0]), plain)
+    bow = b["x"] > 0
+    np.testing.assert_array_equal(rates[bow], [plain[st.valve_index(j, n)] for j in np.flatnonzero(bow)])
     # from shut valves the opening rate grows with the command: same order
     assert np.array_equal(np.argsort(rates, kind="stable"), np.argsort(commands, kind="stable"))

@@ -7,10 +7,14 @@ valves it already has. Each bag j at the body-frame abscissa x_j (forward positi
     lambda_j = tau x_j / max_k |x_k|   in [-1, 1]  [-]
 
 toward the command: its share of the fill demand is weighted by (1 + lambda_j) and the weighted
-shares are renormalised to the same total (the trim moves gas between the ends, it does not
-change how much is injected), and its purge-valve command is u_purge (1 - lambda_j), clipped to
-[0, 1]. tau > 0 thus fills the bow bags and purges the stern ones: a bow-up moment (NED, pitch
-bow-up positive: an upward force at x > 0 raises the bow). tau = 0 leaves the split and the
+shares are renormalised to the same total (the trim moves the fill between the ends, it does not
+change how much is injected), and its purge-valve command is u_purge (1 + max(-lambda_j, 0)),
+clipped to [0, 1]: the valves at the end that is to come down open wider, and no valve is ever
+closed below the controller's command. tau > 0 thus fills the bow bags and purges the stern ones
+harder: a bow-up moment (NED, pitch bow-up positive: an upward force at x > 0 raises the bow).
+Taking purge from the low end instead (u_purge (1 - lambda_j)) would shut the only valves left
+when the others have failed closed, and turn a pitch correction into a runaway; the one-sided law
+cannot reduce the purge anywhere, so the trim alone never makes the vessel rise faster. tau = 0 leaves the split and the
 openings exactly as they were (the functions return their input unchanged), so a controller that
 writes no trim gives the same trajectory bit for bit. A hull whose bags all sit at x = 0 has no
 lever to trim with: the lean is 0.
@@ -67,7 +71,7 @@ def fill_weight(trim, x_j, span):
 
 @jitable
 def purge_command(purge, trim, x_j, span):
-    """Purge-valve command of bag j, u_purge (1 - lambda_j) clipped to [0, 1] (C6) [-].
+    """Purge-valve command of bag j, u_purge (1 + max(-lambda_j, 0)) clipped to [0, 1] (C6) [-].
 
     Parameters
     ----------
@@ -83,4 +87,4 @@ def purge_command(purge, trim, x_j, span):
     """
     if trim == 0.0:
         return purge
-    return min(max(purge * (1.0 - bag_lean(trim, x_j, span)), 0.0), 1.0)
+    return min(max(purge * (1.0 + max(-bag_lean(trim, x_j, span), 0.0)), 0.0), 1.0)
