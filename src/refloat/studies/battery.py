@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from refloat.control.design import resolve
-from refloat.control.supervisor import CONTROLLER_TYPES
+from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 from refloat.models.physical.params import params_from_scenario
 from refloat.physics.faults import FAULT_KINDS, tear_mass_flow

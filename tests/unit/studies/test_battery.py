@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from refloat.control.supervisor import CONTROLLER_TYPES
+from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 from refloat.models.layout import bag_layout
 from refloat.physics.faults import TEAR_DISCHARGE_COEFFICIENT
@@ -60,6 +60,7 @@ def test_counts_of_the_full_battery(pontoon):
     assert len(plan.cases) == (len(bt.KINDS) - 1) * 3 == 51
     assert [s.split(":")[0] for s in plan.skipped] == ["charge_misfire"]
     assert plan.n_runs == 52 * len(bt.LIFTING_CONTROLLERS)
+    assert "fault_aware" in plan.controllers  # the fault-aware kind is measured against the paper's
     assert len({c.label for c in plan.cases}) == len(plan.cases)
     assert plan.converted_from_paper and plan.scenario.mode == "physical"
     assert not getattr(plan.scenario, "faults", None)  # the reference is fault-free
