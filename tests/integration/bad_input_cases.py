@@ -195,6 +195,9 @@ CASES = [
          ("faults", "case.toml", "--controllers", "uncontrolled", "--out", "out"), "--controllers: unknown 'uncontrolled'"),
     Case("faults-no-charges", "faults --kinds charge_misfire on a plan without charges",
          ("faults", "case.toml", "--kinds", "charge_misfire", "--out", "out"), "the plan has no gas-generator charges (physical.supply.charges)"),
+    Case("faults-own-faults", "faults on a plan that has [[faults]] of its own",
+         ("faults", "case.toml", "--out", "out"), "[[faults]] of its own; the battery adds one fault at a time",
+         edits=(('mode = "paper"', 'mode = "physical"'), (PHYS, '[[faults]]\nkind = "compressor_trip"\nat_s = 50.0\n\n' + PHYS))),
     Case("faults-existing-out", "faults into an earlier result", ("faults", "case.toml", "--out", "old"),
          "--out old: folder exists and is not empty", setup=("old-result",)),
     # --- options -------------------------------------------------------------------------
