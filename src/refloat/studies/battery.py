@@ -473,6 +473,7 @@ def _row(summary, case, controller, sc):
         "moment": case.moment if case else "—", "controller": controller,
         "termination_reason": summary["termination_reason"], "end_time_s": summary["end_time_s"],
         "breakout_time_s": summary["breakout_time_s"], "started_s": started,
+        "time_to_target_s": summary["time_to_target_s"],
         "max_ascent_rate_m_s": rate, "ascent_limit_held": _held(rate, sim.ascent_rate_limit_m_s),
         "max_abs_pitch_deg": pitch, "pitch_limit_held": _held(pitch, sim.pitch_limit_deg),
         "overshoot_m": over, "overshoot_limit_held": _held(over or 0.0, OVERSHOOT_LIMIT_M),

@@ -30,6 +30,8 @@ COLUMNS = {
     "end_time_s": "time the run ended [s]",
     "breakout_time_s": "time the hull left the seabed [s] (None: never)",
     "started_s": "time the fault started [s] (None: never triggered)",
+    "time_to_target_s": "first time after which the depth stays within simulation.target_band_m of the target [s] "
+                        "(None: it never settles there)",
     "max_ascent_rate_m_s": "largest ascent rate [m/s]",
     "ascent_limit_held": "max_ascent_rate_m_s <= simulation.ascent_rate_limit_m_s",
     "max_abs_pitch_deg": "largest |pitch| [deg]",
@@ -48,9 +50,11 @@ COLUMNS = {
 
 #: One-letter outcome codes of the overview matrix (``ok`` when none applies).
 OUTCOMES = {
+    "ok": "every limit held and the hull settled in the target band",
     "A": "ascent-rate limit broken", "P": "pitch limit broken", "O": f"rose more than {OVERSHOOT_LIMIT_M:g} m above the target",
     "B": "broached (reached the surface)", "R": "resank (back on the seabed after breakout)",
     "S": "ended supply_exhausted or supply_lost", "N": "no breakout", "D": "diverged",
+    "T": "every limit held, but the hull never settled in the target band",
 }
 
 
@@ -72,6 +76,8 @@ def _outcome(row):
         codes += "N"
     if row["termination_reason"] == "diverged":
         codes += "D"
+    if not codes and row["time_to_target_s"] is None:
+        codes = "T"
     return codes or "ok"
 
 
@@ -130,8 +136,8 @@ def battery_markdown(result):
         lines.append(f"| {fault} | {moment} | " + " | ".join(cells) + " |")
     lines += ["", "## Table", "", "Broken limits in bold.", "",
               "| fault | moment | controller | termination | ascent [m/s] | pitch [deg] | overshoot [m] | broached | "
-              "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] |",
-              "|---|---|---|---|---:|---:|---:|---|---|---:|---:|---:|---:|"]
+              "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] | on target [s] |",
+              "|---|---|---|---|---:|---:|---:|---|---|---:|---:|---:|---:|---:|"]
     order = {m: i for i, m in enumerate(("—",) + MOMENTS + ("never",))}
     rows = sorted(result.rows, key=lambda r: (-1 if r["fault"] == "none" else KINDS.index(r["fault"]),
                                               order[r["moment"]], ctrls.index(r["controller"])))
@@ -143,7 +149,7 @@ def battery_markdown(result):
             f"| {_limit(r['overshoot_m'], r['overshoot_limit_held'], '.2f')} "
             f"| {_yes(r['broached'])} | {_yes(r['resank'])} | {_num(r['impact_speed_m_s'], '.2f')} "
             f"| {_num(r['time_at_surface_s'], '.0f')} | {_num(r['gas_lost_faults_kg'], '.1f')} "
-            f"| {_num(r['started_s'], '.1f')} |")
+            f"| {_num(r['started_s'], '.1f')} | {_num(r['time_to_target_s'], '.0f')} |")
     return "\n".join(lines) + "\n"
 
 
