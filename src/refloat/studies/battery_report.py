@@ -41,6 +41,7 @@ COLUMNS = {
     "broached": "a bag or the hull reached the surface",
     "resank": "back on the seabed after breakout (broached or not)",
     "impact_speed_m_s": "descent speed when it landed back [m/s] (None: it never did)",
+    "impact_limit_held": "impact_speed_m_s <= simulation.impact_speed_limit_m_s (None: it never landed back)",
     "time_at_surface_s": "time a bag or the hull spent at the surface [s]",
     "gas_lost_faults_kg": "gas lost through the fault (leak, tear, parted sling) [kg]",
     "gas_vented_surface_kg": "gas vented by bags capsized at the surface [kg]",
@@ -53,7 +54,8 @@ OUTCOMES = {
     "ok": "every limit held and the hull settled in the target band",
     "A": "ascent-rate limit broken", "P": "pitch limit broken", "O": f"rose more than {OVERSHOOT_LIMIT_M:g} m above the target",
     "B": "broached (reached the surface)", "R": "resank (back on the seabed after breakout)",
-    "S": "ended supply_exhausted or supply_lost", "N": "no breakout", "D": "diverged",
+    "I": "landed back faster than simulation.impact_speed_limit_m_s", "S": "ended supply_exhausted or supply_lost",
+    "N": "no breakout", "D": "diverged",
     "T": "every limit held, but the hull never settled in the target band",
 }
 
@@ -70,6 +72,8 @@ def _outcome(row):
         codes += "B"
     if row["resank"]:
         codes += "R"
+    if row["impact_limit_held"] is False:
+        codes += "I"
     if row["termination_reason"] in ("supply_exhausted", "supply_lost"):
         codes += "S"
     if row["breakout_time_s"] is None:
@@ -117,7 +121,8 @@ def battery_markdown(result):
     lines += [f"{plan.n_runs} runs ({len(plan.cases)} fault cases and the fault-free reference, under "
               f"{', '.join(plan.controllers)}), seed {sim.seed}, {sim.duration_s:g} s each, in "
               f"{result.elapsed_s:.0f} s. Limits: ascent {sim.ascent_rate_limit_m_s:g} m/s, pitch "
-              f"{sim.pitch_limit_deg:g} deg, overshoot {OVERSHOOT_LIMIT_M:g} m above the {sc.site.target_depth_m:g} m target.",
+              f"{sim.pitch_limit_deg:g} deg, overshoot {OVERSHOOT_LIMIT_M:g} m above the {sc.site.target_depth_m:g} m target, "
+              f"landing speed {sim.impact_speed_limit_m_s:g} m/s.",
               ""]
     if plan.skipped:
         lines += ["Not run: " + "; ".join(plan.skipped) + ".", ""]
@@ -147,7 +152,7 @@ def battery_markdown(result):
             f"| {_limit(r['max_ascent_rate_m_s'], r['ascent_limit_held'], '.2f')} "
             f"| {_limit(r['max_abs_pitch_deg'], r['pitch_limit_held'], '.1f')} "
             f"| {_limit(r['overshoot_m'], r['overshoot_limit_held'], '.2f')} "
-            f"| {_yes(r['broached'])} | {_yes(r['resank'])} | {_num(r['impact_speed_m_s'], '.2f')} "
+            f"| {_yes(r['broached'])} | {_yes(r['resank'])} | {_limit(r['impact_speed_m_s'], r['impact_limit_held'], '.2f')} "
             f"| {_num(r['time_at_surface_s'], '.0f')} | {_num(r['gas_lost_faults_kg'], '.1f')} "
             f"| {_num(r['started_s'], '.1f')} | {_num(r['time_to_target_s'], '.0f')} |")
     return "\n".join(lines) + "\n"
@@ -172,7 +177,7 @@ def battery_json(result):
         "seed": sim.seed, "duration_s": sim.duration_s, "n_runs": plan.n_runs, "elapsed_s": result.elapsed_s,
         "controllers": list(plan.controllers),
         "limits": {"ascent_rate_limit_m_s": sim.ascent_rate_limit_m_s, "pitch_limit_deg": sim.pitch_limit_deg,
-                   "overshoot_limit_m": OVERSHOOT_LIMIT_M},
+                   "overshoot_limit_m": OVERSHOOT_LIMIT_M, "impact_speed_limit_m_s": sim.impact_speed_limit_m_s},
         "rules": plan.rules, "skipped": plan.skipped,
         "cases": [{"label": c.label, "kind": c.kind, "class": c.fault_class, "moment": c.moment, "fault": c.fault}
                   for c in plan.cases],
