@@ -72,6 +72,10 @@ def test_table_columns_and_rows(battery):
     for row in doc["rows"]:
         assert set(row) == set(doc["columns"]) | {"outcome"}
     assert {r["fault"] for r in doc["rows"]} == {"none", "bag_leak", "control_loss"}
+    ref = next(r for r in doc["rows"] if r["fault"] == "none" and r["controller"] == "supervisor")
+    # the fault-free supervisor neither lands back nor breaks a limit in its first 600 s
+    assert ref["impact_speed_m_s"] is None and ref["impact_limit_held"] is None and ref["resank"] is False
+    assert ref["outcome"] in ("ok", "T")
     assert doc["rules"]["mid_ascent_depth_m"]["value"] == pytest.approx(130.0)
     assert {c["label"] for c in doc["cases"]} == {"bag_leak@breakout", "bag_leak@mid_ascent", "control_loss@breakout",
                                                  "control_loss@mid_ascent"}

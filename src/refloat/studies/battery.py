@@ -464,6 +464,7 @@ def _held(value, limit):
 
 
 def _row(summary, case, controller, sc):
+    summary = {k: _nan_none(v) for k, v in summary.items()}  # NaN (e.g. no landing) is None, as in the JSON
     sim = sc.simulation
     faults = summary.get("faults") or []
     started = faults[0].get("started_s") if faults else None

@@ -17,7 +17,7 @@ from refloat.result import check_output_dir, manifest, staged_output
 from refloat.studies.battery import FAULT_CLASSES, KINDS, MOMENTS
 from refloat.studies.risk import OVERSHOOT_LIMIT_M, clean_json
 
-__all__ = ["COLUMNS", "OUTCOMES", "battery_markdown", "battery_json", "battery_figures", "write_battery"]
+__all__ = ["COLUMNS", "OUTCOMES", "outcome", "battery_markdown", "battery_json", "battery_figures", "write_battery"]
 
 #: Columns of a battery row and what each means (``battery.json`` carries this table).
 COLUMNS = {
@@ -60,7 +60,18 @@ OUTCOMES = {
 }
 
 
-def _outcome(row):
+def outcome(row):
+    """The overview's code of one row: the letters of :data:`OUTCOMES` that apply, or ``ok``.
+
+    Parameters
+    ----------
+    row : dict
+        A battery row (:data:`COLUMNS`).
+
+    Returns
+    -------
+    str
+    """
     codes = ""
     if row["ascent_limit_held"] is False:
         codes += "A"
@@ -137,7 +148,7 @@ def battery_markdown(result):
     lines += ["| fault | moment | " + " | ".join(ctrls) + " |", "|---|---|" + "---|" * len(ctrls)]
     by = {(r["fault"], r["moment"], r["controller"]): r for r in result.rows}
     for fault, moment in [("none", "—")] + [(c.kind, c.moment) for c in plan.cases]:
-        cells = [_outcome(by[(fault, moment, k)]) for k in ctrls]
+        cells = [outcome(by[(fault, moment, k)]) for k in ctrls]
         lines.append(f"| {fault} | {moment} | " + " | ".join(cells) + " |")
     lines += ["", "## Table", "", "Broken limits in bold.", "",
               "| fault | moment | controller | termination | ascent [m/s] | pitch [deg] | overshoot [m] | broached | "
@@ -182,7 +193,7 @@ def battery_json(result):
         "cases": [{"label": c.label, "kind": c.kind, "class": c.fault_class, "moment": c.moment, "fault": c.fault}
                   for c in plan.cases],
         "columns": COLUMNS, "outcomes": OUTCOMES,
-        "rows": [{**r, "outcome": _outcome(r)} for r in result.rows],
+        "rows": [{**r, "outcome": outcome(r)} for r in result.rows],
     })
 
 

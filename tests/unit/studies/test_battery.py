@@ -199,3 +199,29 @@ def test_a_plan_with_faults_of_its_own_is_refused(pontoon):
     sc = with_mode(pontoon, "physical").with_values({"faults": [{"kind": "compressor_trip", "at_s": 100.0}]})
     with pytest.raises(RefloatError, match=r"^faults: .* has 1 \[\[faults\]\] of its own"):
         bt.battery_plan(sc)
+
+
+def _row(**changes):
+    from refloat.studies.battery_report import COLUMNS
+
+    row = dict.fromkeys(COLUMNS)
+    row.update(termination_reason="end_time", breakout_time_s=190.0, time_to_target_s=950.0, ascent_limit_held=True,
+               pitch_limit_held=True, overshoot_limit_held=True, broached=False, resank=False, impact_limit_held=None)
+    row.update(changes)
+    return row
+
+
+def test_outcome_codes():
+    from refloat.studies.battery_report import outcome
+
+    assert outcome(_row()) == "ok"
+    assert outcome(_row(time_to_target_s=None)) == "T"  # held every limit but never settled on the target
+    assert outcome(_row(ascent_limit_held=False, pitch_limit_held=False)) == "AP"
+    # a broach is B, not also O (rising to the surface is more than an overshoot)
+    broach = _row(ascent_limit_held=False, overshoot_limit_held=False, broached=True, resank=True,
+                  impact_limit_held=False, termination_reason="resank", time_to_target_s=None)
+    assert outcome(broach) == "ABRI"
+    assert outcome(_row(overshoot_limit_held=False)) == "O"
+    assert outcome(_row(resank=True, impact_limit_held=True, termination_reason="resettled")) == "R"
+    assert outcome(_row(termination_reason="supply_lost", time_to_target_s=None)) == "S"
+    assert outcome(_row(breakout_time_s=None, time_to_target_s=None)) == "N"
