@@ -192,7 +192,7 @@ CASES = [
     Case("faults-unknown-moment", "faults --moments with a moment the battery has not",
          ("faults", "case.toml", "--moments", "surface", "--out", "out"), "--moments: unknown 'surface'"),
     Case("faults-uncontrolled", "faults --controllers uncontrolled (a kind that does not lift)",
-         ("faults", "case.toml", "--controllers", "uncontrolled", "--out", "out"), "--controllers: unknown 'uncontrolled'"),
+         ("faults", "case.toml", "--controllers", "uncontrolled", "--out", "out"), "--controllers: 'uncontrolled' does not lift"),
     Case("faults-no-charges", "faults --kinds charge_misfire on a plan without charges",
          ("faults", "case.toml", "--kinds", "charge_misfire", "--out", "out"), "the plan has no gas-generator charges (physical.supply.charges)"),
     Case("faults-own-faults", "faults on a plan that has [[faults]] of its own",

@@ -49,10 +49,10 @@ def make_faults_command(handle_errors, load):
         existing result is never replaced unless --overwrite is given.
         """
         from refloat.result import check_output_dir
-        from refloat.studies.battery import KINDS, LIFTING_CONTROLLERS, MOMENTS, battery_plan, run_battery, select
+        from refloat.studies.battery import KINDS, LIFTING_CONTROLLERS, MOMENTS, NOT_LIFTING, battery_plan, run_battery, select
         from refloat.studies.battery_report import battery_markdown, write_battery
 
-        chosen = dict(controllers=select(_names(controllers), LIFTING_CONTROLLERS, "--controllers"),
+        chosen = dict(controllers=select(_names(controllers), LIFTING_CONTROLLERS, "--controllers", NOT_LIFTING),
                       kinds=select(_names(kinds), KINDS, "--kinds"), moments=select(_names(moments), MOMENTS, "--moments"))
         sc = load(scenario, None, sets)
         out_dir = out_dir or Path("results") / f"faults-{sc.name}"

@@ -57,7 +57,7 @@ from refloat.simulation import run_batch
 from refloat.studies.risk import OVERSHOOT_LIMIT_M
 
 __all__ = [
-    "FAULT_CLASSES", "KINDS", "MOMENTS", "LIFTING_CONTROLLERS", "BatteryCase", "BatteryPlan", "BatteryResult",
+    "FAULT_CLASSES", "KINDS", "MOMENTS", "LIFTING_CONTROLLERS", "NOT_LIFTING", "BatteryCase", "BatteryPlan", "BatteryResult",
     "battery_plan", "battery_rules", "run_battery", "end_bag", "leak_area", "select", "class_of",
     "LEAK_VENT_TIME_S", "DEPTH_BIAS_FRACTION", "DRIFT_TIME_S", "SPIKE_FRACTION", "SPIKE_PROBABILITY",
     "PITCH_BIAS_FRACTION", "VALVE_SLOW_FACTOR", "INJECTOR_FACTOR", "GUST_CURRENT_MULTIPLE", "GUST_RAMP_S",
@@ -81,6 +81,9 @@ KINDS = FAULT_KINDS
 MOMENTS = ("breakout", "mid_ascent", "near_target")
 #: The controller kinds that lift (every built-in kind but ``uncontrolled``).
 LIFTING_CONTROLLERS = tuple(kind for kind in CONTROLLER_TYPES if kind != "uncontrolled")
+#: Controller kinds left out of the battery, and why.
+NOT_LIFTING = {kind: "does not lift (no controller: nothing to measure against the faults)"
+               for kind in CONTROLLER_TYPES if kind not in LIFTING_CONTROLLERS}
 #: Kinds that act on one bag (the end bag).
 _BAG_KINDS = ("bag_leak", "bag_tear", "sling_parts")
 #: Kinds without a trigger.
@@ -126,7 +129,7 @@ def class_of(kind):
     raise KeyError(kind)
 
 
-def select(names, allowed, what):
+def select(names, allowed, what, excluded=None):
     """Check a selection of names against the allowed ones; returns them in the allowed order.
 
     Parameters
@@ -137,6 +140,8 @@ def select(names, allowed, what):
         Valid names, in their order.
     what : str
         Name of the selection for the message (``--kinds``, ``kinds``).
+    excluded : dict, optional
+        ``{name: why}`` of names that exist elsewhere but are not allowed here.
 
     Returns
     -------
@@ -150,6 +155,8 @@ def select(names, allowed, what):
     if not names:
         return tuple(allowed)
     for name in names:
+        if excluded and name in excluded:
+            raise RefloatError(f"{what}: '{name}' {excluded[name]}; choose from {', '.join(allowed)}")
         if name not in allowed:
             close = difflib.get_close_matches(str(name), allowed, n=1)
             hint = f"did you mean '{close[0]}'? " if close else ""
@@ -394,7 +401,7 @@ def battery_plan(scenario, controllers=None, kinds=None, moments=None):
         For an unknown name in a selection, a plan that has faults of its own, or a selection
         that leaves no case to run.
     """
-    controllers = select(controllers, LIFTING_CONTROLLERS, "controllers")
+    controllers = select(controllers, LIFTING_CONTROLLERS, "controllers", NOT_LIFTING)
     kinds = select(kinds, KINDS, "kinds")
     moments = select(moments, MOMENTS, "moments")
     own = getattr(scenario, "faults", None) or []

@@ -189,7 +189,7 @@ def test_selections(pontoon):
     assert plan.n_runs == 3 * 2
     with pytest.raises(RefloatError, match=r"^kinds: unknown 'bag_leek'; did you mean 'bag_leak'\?"):
         bt.battery_plan(pontoon, kinds=["bag_leek"])
-    with pytest.raises(RefloatError, match=r"^controllers: unknown 'uncontrolled'"):
+    with pytest.raises(RefloatError, match=r"^controllers: 'uncontrolled' does not lift"):
         bt.battery_plan(pontoon, controllers=["uncontrolled"])
     with pytest.raises(RefloatError, match=r"physical.supply.charges"):
         bt.battery_plan(pontoon, kinds=["charge_misfire"])
