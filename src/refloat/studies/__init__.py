@@ -14,4 +14,6 @@ Modules, in the order a study uses them (each imports only those before it):
   local processes or a Dask cluster, progress, resume;
 * :mod:`~refloat.studies.tuning` and :mod:`~refloat.studies.tuning_report` -- tuning the
   controller under uncertainty (``refloat tune``) and its files.
+* :mod:`~refloat.studies.battery` and :mod:`~refloat.studies.battery_report` -- the standard
+  fault battery of a plan (``refloat faults``, docs/faults.md) and its files.
 """
