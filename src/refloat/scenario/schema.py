@@ -19,12 +19,13 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_serializer, model_validator
 
 from refloat.errors import ScenarioError
 from refloat.physics.seabed import SOILS, soil_kp
 from refloat.scenario.paths import list_item_class, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
+from refloat.scenario.uncertain_faults import UncertainFault, check_uncertain_faults
 from refloat.scenario.uncertainty import Distribution, check_uncertainty
 
 __all__ = [
@@ -215,6 +216,45 @@ class Scenario(_Section):
         default_factory=dict,
         description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
     )
+    # written [[uncertainty.faults]] in a file (the [uncertainty] table holds both): moved
+    # here on the way in and back on the way out, so that `uncertainty` stays one table
+    # of dotted path -> distribution for every reader
+    uncertain_faults: list[UncertainFault] = Field(
+        default_factory=list,
+        description="[[uncertainty.faults]]: faults that may happen, each with a probability (refloat.scenario.uncertain_faults).",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _uncertain_faults_in(cls, data):
+        if isinstance(data, dict):
+            if "uncertain_faults" in data:
+                raise ValueError("uncertain_faults: unknown key; write the entries as [[uncertainty.faults]]")
+            table = data.get("uncertainty")
+            if isinstance(table, dict) and "faults" in table:
+                data = dict(data)
+                table = dict(table)
+                data["uncertain_faults"] = table.pop("faults")
+                data["uncertainty"] = table
+        return data
+
+    @model_serializer(mode="wrap")
+    def _uncertain_faults_out(self, handler):
+        data = handler(self)
+        if isinstance(data, dict) and "uncertain_faults" in data:
+            entries = data.pop("uncertain_faults")
+            if entries:
+                data["uncertainty"] = {**(data.get("uncertainty") or {}), "faults": entries}
+        return data
+
+    @model_validator(mode="after")
+    def _check_uncertain_faults(self):
+        if self.uncertain_faults:
+            problems = check_uncertain_faults(self)
+            if problems:
+                more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+                raise ValueError(problems[0] + more)
+        return self
 
     @model_validator(mode="after")
     def _check_uncertainty_paths(self):
@@ -382,8 +422,10 @@ def _fields_at(model_cls, loc):
 
 def _format_error(err, model_cls):
     loc = list(err["loc"])
-    # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m)
-    path = ".".join(str(p) for p in loc) or "scenario"
+    # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m);
+    # the [[uncertainty.faults]] entries by the file's name of them
+    named = ["uncertainty", "faults", *loc[1:]] if loc and loc[0] == "uncertain_faults" else loc
+    path = ".".join(str(p) for p in named) or "scenario"
     kind = err["type"]
     if kind == "extra_forbidden":
         valid = _fields_at(model_cls, loc)

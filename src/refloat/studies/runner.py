@@ -25,13 +25,15 @@ from refloat.control.plancheck import enforce_plan
 from refloat.errors import RefloatError
 from refloat.scenario import Scenario, load_scenario
 from refloat.simulation import run_batch
+from refloat.scenario.uncertain_faults import plan_counts
+from refloat.studies.fault_sampling import draw_faults
 from refloat.studies.plan import StudyPlan, montecarlo_plan, run_seeds
 from refloat.studies.result import StudyResult
 from refloat.studies.risk import risk_summary
 from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
 
-__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH"]
+__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH", "PHYSICAL_COLUMNS"]
 
 logger = logging.getLogger(__name__)
 
@@ -45,9 +47,18 @@ class StudyInterrupted(RefloatError):
     """The study was interrupted; finished chunks are kept, rerun to resume."""
 
 
-def _summary_types():
-    return {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
-            for key in SUMMARY_KEYS}
+#: Summary keys a physical run adds that a study keeps (the surface phase, the faults), with their column type.
+PHYSICAL_COLUMNS = {"broached": "bool", "resank": "bool", "impact_speed_m_s": "float", "time_at_surface_s": "float",
+                    "gas_vented_surface_kg": "float", "gas_lost_faults_kg": "float", "sensor_dropouts": "float"}
+
+
+def _summary_types(summaries=()):
+    types = {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
+             for key in SUMMARY_KEYS}
+    # the physical keys where the runs have them (a paper run has no surface phase, no faults)
+    first = summaries[0] if len(summaries) else {}
+    types.update({key: kind for key, kind in PHYSICAL_COLUMNS.items() if key in first})
+    return types
 
 
 def run_chunk(task):
@@ -84,11 +95,16 @@ def _run_chunk(task):
     start, stop = task["start"], task["stop"]
     seeds = run_seeds(task["seed"], start, stop)
     n = stop - start
-    sampled = {}
+    sampled, drawn = {}, {}
     table = active_table(design.uncertainty, design.mode, design, task["controller"])[0] if task["sample"] else {}
-    if table:
+    entries = design.uncertain_faults if task["sample"] else []
+    faults = [()] * n
+    if entries:
+        faults, drawn = draw_faults(entries, seeds, *plan_counts(design))
+    if table or entries:
         sampled = sample_values(table, seeds)
-        plants = [run_plant(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
+        plants = [run_plant(design, {p: v[j] for p, v in sampled.items()}, run=start + j, faults=faults[j])
+                  for j in range(n)]
     else:
         plants = [design] * n
     result = run_batch(design, plants, task["controller"], seeds=seeds, force=task.get("force", False))
@@ -99,7 +115,9 @@ def _run_chunk(task):
             columns[path] = [task["overrides"][path]] * n
     for path, vals in sampled.items():
         columns[path] = [float(v) for v in vals]
-    for key, kind in _summary_types().items():
+    for name, vals in drawn.items():
+        columns[name] = [float(v) for v in vals]
+    for key, kind in _summary_types(result.summaries).items():
         vals = [s.get(key) for s in result.summaries]
         if kind == "float":
             vals = [math.nan if v is None else float(v) for v in vals]

@@ -101,8 +101,8 @@ def active_table(table, mode, scenario=None, controller=None):
     return {p: d for p, d in table.items() if p not in ignored}, sorted(ignored)
 
 
-def run_plant(design, values, run=None):
-    """The plant of one run: ``design`` with the run's sampled ``values`` set, its uncertainty table emptied.
+def run_plant(design, values, run=None, faults=()):
+    """The plant of one run: ``design`` with the run's sampled ``values`` and drawn ``faults`` set, its uncertainty emptied.
 
     Parameters
     ----------
@@ -112,6 +112,9 @@ def run_plant(design, values, run=None):
         ``{dotted_path: number}``; an integer field's value is taken as the integer it holds.
     run : int, optional
         Run number, named in error messages.
+    faults : sequence of dict, optional
+        The run's drawn faults as ``[[faults]]`` entries
+        (:func:`refloat.studies.fault_sampling.draw_faults`), added after the design's own.
 
     Returns
     -------
@@ -125,10 +128,14 @@ def run_plant(design, values, run=None):
     """
     kinds = numeric_paths(Scenario, include_forbidden=True)
     plain = {p: int(round(float(v))) if kinds.get(p, ("float",))[0] == "int" else float(v) for p, v in values.items()}
+    changes = dict(plain)
+    if faults:
+        changes["faults"] = [f.model_dump(exclude_none=True) for f in design.faults] + [dict(f) for f in faults]
     try:
-        return design.with_values(plain, keep_uncertainty=False)
+        return design.with_values(changes, keep_uncertainty=False)
     except ScenarioError as exc:
-        shown = ", ".join(f"{p} = {v:.6g}" for p, v in plain.items())
+        shown = ", ".join([f"{p} = {v:.6g}" for p, v in plain.items()] +
+                          [", ".join(f"{k} = {v}" for k, v in f.items()) for f in faults])
         label = f"run {run}" if run is not None else "sample"
         raise ScenarioError([f"{p} ({label}: {shown}); narrow the distributions so every sample is a valid scenario"
                              for p in exc.problems], design.name) from None

@@ -1,0 +1,253 @@
+"""Faults that may happen, for Monte Carlo studies: the ``[[uncertainty.faults]]`` entries.
+
+A scenario's ``[[faults]]`` list says which faults *do* happen in a run; an entry of
+``[[uncertainty.faults]]`` says which fault *may* happen, how likely it is and when::
+
+    [[uncertainty.faults]]
+    kind = "bag_leak"
+    probability = 0.01      # the chance that the fault happens ...
+    per = "bag"             # ... to each bag independently ("run": once per run; "charge": per charge)
+    area_m2 = 0.0005        # the kind's own fields: a number or a distribution
+    at_s = { dist = "uniform", low = 0.0, high = 1500.0 }
+
+The fields of an entry are those of a ``[[faults]]`` entry of the same kind (``bag``,
+``charge``, the trigger ``at_s`` / ``at_depth_m`` / ``on``, ``delay_s``, ``duration_s`` and
+the size fields), each number optionally replaced by a distribution of
+:mod:`refloat.scenario.uncertainty`, plus:
+
+``probability``  the chance the fault happens, in [0, 1]
+``per``          ``"run"`` (default): one Bernoulli draw per run; ``"bag"``: one per bag
+                 (bag, sling and valve kinds); ``"charge"``: one per gas-generator charge
+                 (``charge_misfire``)
+
+``depth_spikes`` takes its per-sample spike probability as ``spike_probability`` here
+(``probability`` is the chance that the fault happens at all).
+
+A bag kind drawn once per run (``per = "run"``) without ``bag`` strikes a bag drawn
+uniformly; a valve kind without ``bag`` strikes every purge valve, as in ``[[faults]]``.
+
+This module is the schema of the entries and their checks (at load time, one line
+each, naming ``uncertainty.faults.<i>.<field>``); drawing them is
+:mod:`refloat.studies.fault_sampling`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+
+from refloat.scenario.uncertainty import Distribution
+
+__all__ = [
+    "UncertainFault",
+    "FAULT_KINDS",
+    "BAG_KINDS",
+    "VALVE_KINDS",
+    "VALUE_FIELDS",
+    "TRIGGER_FIELDS",
+    "SIZE_FIELDS",
+    "entry_labels",
+    "fault_field_name",
+    "plan_counts",
+    "check_uncertain_faults",
+]
+
+#: Every fault kind of ``[[faults]]`` (docs/PHYSICS.md section 18, F1-F8).
+FAULT_KINDS = (
+    "bag_leak", "bag_tear", "sling_parts",
+    "valve_stuck", "valve_fail_open", "valve_fail_closed", "valve_slow",
+    "compressor_trip", "injector_blocked", "charge_misfire",
+    "depth_bias", "depth_drift", "depth_dropout", "depth_spikes",
+    "pitch_frozen", "pitch_bias",
+    "current_gust",
+    "control_loss",
+)
+#: Kinds that strike one bag (``bag`` required in ``[[faults]]``).
+BAG_KINDS = ("bag_leak", "bag_tear", "sling_parts")
+#: Kinds that strike a purge valve (``bag`` optional: omitted, every valve).
+VALVE_KINDS = ("valve_stuck", "valve_fail_open", "valve_fail_closed", "valve_slow")
+
+#: Size fields of an entry and the kinds that use them (in ``[[faults]]``: ``probability``
+#: for ``spike_probability``).
+SIZE_FIELDS = {
+    "area_m2": ("bag_leak",),
+    "factor": ("valve_slow", "injector_blocked"),
+    "bias_m": ("depth_bias",),
+    "rate_m_s": ("depth_drift",),
+    "spike_m": ("depth_spikes",),
+    "spike_probability": ("depth_spikes",),
+    "bias_deg": ("pitch_bias",),
+    "delta_m_s": ("current_gust",),
+    "ramp_s": ("current_gust",),
+}
+#: Trigger fields that take a number or a distribution.
+TRIGGER_FIELDS = ("at_s", "at_depth_m")
+#: Every field that takes a number or a distribution, in the order draws are recorded.
+VALUE_FIELDS = ("at_s", "at_depth_m", "delay_s", "duration_s", *SIZE_FIELDS)
+
+
+
+def _value_tag(v):
+    return "dist" if isinstance(v, dict | BaseModel) else "number"
+
+
+#: A number, or a distribution of :mod:`refloat.scenario.uncertainty` (a table): a
+#: problem is reported for the one the value is, not for both.
+Value = Annotated[
+    Union[Annotated[float, Tag("number")], Annotated[Distribution, Tag("dist")]],  # noqa: UP007
+    Discriminator(_value_tag),
+]
+
+
+def fault_field_name(name):
+    """The ``[[faults]]`` key of entry field ``name`` (``spike_probability`` -> ``probability``)."""
+    return "probability" if name == "spike_probability" else name
+
+
+class UncertainFault(BaseModel):
+    """One ``[[uncertainty.faults]]`` entry: a fault that happens with a probability."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: Literal[FAULT_KINDS] = Field(description="Fault kind, as in [[faults]].")
+    probability: float = Field(ge=0.0, le=1.0, description="Chance that the fault happens (per run, bag or charge) [-].")
+    per: Literal["run", "bag", "charge"] = Field("run", description="One draw per run, per bag or per charge.")
+    bag: int | None = Field(None, ge=1, description="1-based bag (per = 'run'); omitted: a bag drawn uniformly (bag kinds) or every valve (valve kinds).")
+    charge: int | None = Field(None, ge=1, description="1-based charge (charge_misfire, per = 'run').")
+    on: Literal["breakout"] | None = Field(None, description="Trigger at an event.")
+    at_s: Value | None = Field(None, description="Trigger time [s].")
+    at_depth_m: Value | None = Field(None, description="Trigger depth, first upward crossing [m].")
+    delay_s: Value | None = Field(None, description="Delay after the trigger [s].")
+    duration_s: Value | None = Field(None, description="Duration [s]; omitted: to the end of the run.")
+    area_m2: Value | None = None
+    factor: Value | None = None
+    bias_m: Value | None = None
+    rate_m_s: Value | None = None
+    spike_m: Value | None = None
+    spike_probability: Value | None = None
+    bias_deg: Value | None = None
+    delta_m_s: Value | None = None
+    ramp_s: Value | None = None
+
+    @model_validator(mode="after")
+    def _shape(self):
+        kind = self.kind
+        for name, v in self.values().items():
+            if isinstance(v, int | float) and (math.isnan(v) or (math.isinf(v) and name != "duration_s")):
+                raise ValueError(f"{name} must be a finite number (got {v!r}); only duration_s may be inf")
+        for name, kinds in SIZE_FIELDS.items():
+            if getattr(self, name) is not None and kind not in kinds:
+                if kind == "depth_spikes" or name != "spike_probability":
+                    users = " and ".join(kinds)
+                    raise ValueError(f"{name} is not a field of {kind} (only of {users}); remove it")
+        if kind == "depth_spikes" and self.spike_probability is None:
+            raise ValueError("depth_spikes needs spike_probability, the per-sample spike probability "
+                             "('probability' is the chance that the fault happens at all)")
+        per = self.per
+        if per == "bag" and kind not in BAG_KINDS + VALVE_KINDS:
+            raise ValueError(f"per = 'bag' needs a bag or valve kind, and {kind} strikes no bag; use per = 'run'")
+        if per == "charge" and kind != "charge_misfire":
+            raise ValueError(f"per = 'charge' is for charge_misfire only; use per = 'run' for {kind}")
+        if self.bag is not None and (per != "run" or kind not in BAG_KINDS + VALVE_KINDS):
+            why = "per = 'bag' draws every bag" if per == "bag" else f"{kind} does not strike a bag"
+            raise ValueError(f"bag is not used: {why}; remove it")
+        if self.charge is not None and (per != "run" or kind != "charge_misfire"):
+            why = "per = 'charge' draws every charge" if per == "charge" else f"{kind} does not strike a charge"
+            raise ValueError(f"charge is not used: {why}; remove it")
+        if kind == "charge_misfire":
+            if per == "run" and self.charge is None:
+                raise ValueError("charge_misfire needs charge (1-based) with per = 'run', or per = 'charge'")
+            given = [n for n in ("on", "at_s", "at_depth_m", "delay_s", "duration_s") if getattr(self, n) is not None]
+            if given:
+                raise ValueError(f"{given[0]} is not used: a charge that misfires simply never fires; remove it")
+            return self
+        triggers = [n for n in ("at_s", "at_depth_m", "on") if getattr(self, n) is not None]
+        if len(triggers) != 1:
+            have = f"got {', '.join(triggers)}" if triggers else "none given"
+            raise ValueError(f"give exactly one trigger: at_s, at_depth_m or on = 'breakout' ({have})")
+        return self
+
+    @property
+    def trigger(self):
+        """``"at_s"``, ``"at_depth_m"``, ``"on"`` or None (``charge_misfire``)."""
+        for name in ("at_s", "at_depth_m", "on"):
+            if getattr(self, name) is not None:
+                return name
+        return None
+
+    def values(self):
+        """``{field: number or Distribution}`` of the fields given (triggers, delay, duration, sizes)."""
+        return {n: getattr(self, n) for n in VALUE_FIELDS if getattr(self, n) is not None}
+
+    def distributions(self):
+        """``{field: Distribution}`` of the fields that vary from run to run."""
+        return {n: v for n, v in self.values().items() if not isinstance(v, int | float)}
+
+    def slots(self, n_bags, n_charges):
+        """How many faults this entry can draw in one run: 1, the bags or the charges [-]."""
+        return {"run": 1, "bag": n_bags, "charge": n_charges}[self.per]
+
+
+def entry_labels(entries):
+    """Column label of each entry: its kind, numbered (``bag_leak_2``) when a kind repeats.
+
+    The label also keys the entry's random stream, so that adding an entry of another
+    kind does not change the draws of this one.
+
+    Parameters
+    ----------
+    entries : sequence of UncertainFault
+
+    Returns
+    -------
+    list of str
+    """
+    kinds = [e.kind for e in entries]
+    seen = {}
+    out = []
+    for kind in kinds:
+        seen[kind] = seen.get(kind, 0) + 1
+        out.append(kind if kinds.count(kind) == 1 else f"{kind}_{seen[kind]}")
+    return out
+
+
+def plan_counts(scenario):
+    """``(bags, charges)`` of a scenario's physical plant: the explicit ``[[physical.bags]]`` or ``bags.count``."""
+    ph = scenario.physical
+    return (len(ph.bags) if ph.bags else scenario.bags.count), len(ph.supply.charges)
+
+
+def check_uncertain_faults(scenario):
+    """Problems of a scenario's ``[[uncertainty.faults]]`` entries, one line each (empty when valid).
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        The scenario (its mode, bags and charges).
+
+    Returns
+    -------
+    list of str
+        Each naming ``uncertainty.faults.<i>.<field>`` and the fix.
+    """
+    entries = scenario.uncertain_faults
+    if not entries:
+        return []
+    if scenario.mode != "physical":
+        return ["uncertainty.faults: paper mode has no faults (its lumped bags have no valves, slings, supply or "
+                "sensors to fail); remove [[uncertainty.faults]] or set mode = 'physical'"]
+    n_bags, n_charges = plan_counts(scenario)
+    problems = []
+    for i, e in enumerate(entries):
+        where = f"uncertainty.faults.{i}"
+        if e.bag is not None and e.bag > n_bags:
+            problems.append(f"{where}.bag: bag {e.bag} does not exist (the plan has {n_bags} bags); give 1 to {n_bags}")
+        if e.charge is not None and e.charge > n_charges:
+            have = f"1 to {n_charges}" if n_charges else "none: add [[physical.supply.charges]]"
+            problems.append(f"{where}.charge: charge {e.charge} does not exist (charges: {have})")
+        if e.per == "charge" and n_charges == 0:
+            problems.append(f"{where}.per: the plan has no gas-generator charges to misfire; add "
+                            "[[physical.supply.charges]] or remove the entry")
+    return problems
