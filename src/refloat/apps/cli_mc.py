@@ -116,6 +116,10 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
     for name, f in result.failures.items():
         lo, hi = f["wilson95"]
         click.echo(f"  {name:<20} {f['count']:>7}  {100 * f['probability']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %")
+    for label, f in (result.risk.get("faults") or {}).items():
+        lo, hi = f["wilson95"]
+        click.echo(f"  fault {label:<14} {f['runs_with']:>7}  {100 * f['fraction']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %"
+                   f"  runs that drew it ({f['faults_drawn']} faults; expected {100 * f['expected_fraction']:.2f} %)")
 
 
 def _fail(exc):

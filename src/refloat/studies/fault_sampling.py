@@ -27,10 +27,13 @@ import zlib
 
 import numpy as np
 
+from refloat.errors import RefloatError
+from refloat.models.physical.params import MAX_FAULTS
 from refloat.physics.random import counter_uniform, seed_keys
-from refloat.scenario.uncertain_faults import BAG_KINDS, entry_labels, fault_field_name
+from refloat.scenario.uncertain_faults import BAG_KINDS, entry_labels, fault_field_name, plan_counts
 
-__all__ = ["FAULT_STREAM_TAG", "stream_id", "fault_uniforms", "draw_faults", "column_prefix"]
+__all__ = ["FAULT_STREAM_TAG", "stream_id", "fault_uniforms", "draw_faults", "column_prefix", "check_fault_slots",
+           "fault_labels"]
 
 #: Top 32 bits of every fault stream id ("MCFA"): keeps them apart from the engine's streams.
 FAULT_STREAM_TAG = 0x4D43_4641
@@ -153,3 +156,38 @@ def draw_faults(entries, seeds, n_bags, n_charges):
                 fault[fault_field_name(name)] = float(vals[i, j])
             faults[i].append(fault)
     return faults, columns
+
+
+def fault_labels(scenario):
+    """``{label: entry}`` of a scenario's ``[[uncertainty.faults]]`` (the labels of the study columns)."""
+    entries = scenario.uncertain_faults
+    return dict(zip(entry_labels(entries), entries))
+
+
+def check_fault_slots(scenario, where=""):
+    """Refuse a study whose runs could draw more faults than a run holds (before anything runs).
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario
+        A study's design (its ``[[faults]]`` and ``[[uncertainty.faults]]``).
+    where : str
+        Prefix of the message (a sweep point).
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+        When the scenario's own faults plus the most every entry can draw exceed
+        :data:`refloat.models.physical.params.MAX_FAULTS`.
+    """
+    entries = scenario.uncertain_faults
+    if not entries:
+        return
+    n_bags, n_charges = plan_counts(scenario)
+    fixed = len(getattr(scenario, "faults", ()) or ())
+    most = fixed + sum(e.slots(n_bags, n_charges) for e in entries)
+    if most > MAX_FAULTS:
+        parts = [f"{e.slots(n_bags, n_charges)} ({label}, per {e.per})" for label, e in fault_labels(scenario).items()]
+        own = f"{fixed} of [[faults]] + " if fixed else ""
+        raise RefloatError(f"{where}uncertainty.faults: a run could draw up to {most} faults ({own}{' + '.join(parts)}) "
+                           f"but holds at most {MAX_FAULTS}; draw fewer entries per bag (per = 'run' strikes one bag)")

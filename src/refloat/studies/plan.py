@@ -37,6 +37,7 @@ import numpy as np
 from refloat.errors import RefloatError
 from refloat.models.modes import ignored_reason, used_in
 from refloat.scenario import Scenario, leaf_paths, numeric_paths, scenario_hash, with_mode
+from refloat.studies.fault_sampling import check_fault_slots, fault_labels
 from refloat.studies.sampling import active_table, sweep_design
 
 __all__ = [
@@ -136,6 +137,8 @@ class StudyPlan:
             "controller": self.controller or self.scenario.controller.type, "n_runs": self.n_runs,
             "seed": self.seed, "study_hash": self.study_hash, "swept": self.swept,
             "uncertain": sorted(self.active_uncertainty), "ignored_uncertain": self.ignored_uncertainty,
+            "uncertain_faults": [{"label": label, "kind": e.kind, "probability": e.probability, "per": e.per}
+                                 for label, e in self.uncertain_faults.items()],
             "forced": bool(self.plan_errors_overridden), "plan_errors_overridden": self.plan_errors_overridden,
         }
 
@@ -150,6 +153,11 @@ class StudyPlan:
         if not self.samples:
             return {}
         return active_table(self.scenario.uncertainty, self.scenario.mode, self.scenario, self.controller)[0]
+
+    @property
+    def uncertain_faults(self):
+        """``{label: entry}`` of the ``[[uncertainty.faults]]`` this study draws (none in a nominal sweep)."""
+        return fault_labels(self.scenario) if self.samples else {}
 
     @property
     def ignored_uncertainty(self):
@@ -181,6 +189,7 @@ def montecarlo_plan(scenario, n_runs, seed, mode=None, controller=None):
     """
     check_counts(n_runs, seed)
     scenario = with_mode(scenario, mode)
+    check_fault_slots(scenario)
     return StudyPlan("montecarlo", scenario, int(n_runs), int(seed), controller, [(0, int(n_runs), {}, True)])
 
 
@@ -296,6 +305,9 @@ def sweep_plan(scenario, sets, runs_per_point=0, seed=0, mode=None, controller=N
     points = [dict(zip(paths, combo)) for combo in itertools.product(*[v for _, v in pairs])]
     check_counts(len(points) * per, seed)
     designs = [sweep_design(scenario, point) for point in points]  # validate every point before anything runs
+    if runs_per_point > 0:
+        for point, design in zip(points, designs):
+            check_fault_slots(design, "point " + ", ".join(f"{k}={v}" for k, v in point.items()) + ": ")
     _refuse_ignored(paths, designs, scenario.mode, controller)
     groups = [(k * per, (k + 1) * per, point, runs_per_point > 0) for k, point in enumerate(points)]
     return StudyPlan("sweep", scenario, len(points) * per, int(seed), controller, groups, paths)

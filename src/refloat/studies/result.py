@@ -13,7 +13,7 @@ from refloat.errors import RefloatError
 from refloat.plotting.montecarlo import fan_chart, metric_histograms, sensitivity_chart
 from refloat.studies.store import require_tables
 
-__all__ = ["StudyResult", "report_markdown", "fan_quantiles", "PLOTS"]
+__all__ = ["StudyResult", "report_markdown", "fault_lines", "fan_quantiles", "PLOTS"]
 
 #: What :meth:`StudyResult.plot` draws, by name.
 PLOTS = ("fan", "histograms", "sensitivity")
@@ -237,6 +237,37 @@ def _pct(x):
     return "n/a" if x is None else f"{100 * x:.2f} %"
 
 
+def fault_lines(risk):
+    """The report's section on the drawn faults (``risk["faults"]``), as markdown lines (none without faults).
+
+    Parameters
+    ----------
+    risk : dict
+        The ``risk.json`` document.
+
+    Returns
+    -------
+    list of str
+    """
+    faults = risk.get("faults")
+    if not faults:
+        return []
+    lines = ["", "## Faults drawn ([[uncertainty.faults]])", "",
+             "Runs with a fault: those that drew at least one fault of the entry; expected = 1 - (1 - p)^slots "
+             "(slots: 1 per run, the bags or the charges). Failures among the runs that drew the fault, with their "
+             "Wilson 95 % interval.", "",
+             "| entry | kind | per | p | faults drawn | runs with a fault | 95 % interval | expected | failures among them |",
+             "|---|---|---|---:|---:|---:|---|---:|---|"]
+    for label, f in faults.items():
+        lo, hi = f["wilson95"]
+        given = ", ".join(f"{name} {g['count']} ({_pct(g['probability'])}, {_pct(g['wilson95'][0])} - {_pct(g['wilson95'][1])})"
+                          for name, g in f["failures_given_drawn"].items() if name != "any_failure") or "none"
+        lines.append(f"| {label} | {f['kind']} | {f['per']} | {f['probability']:g} | {f['faults_drawn']} | "
+                     f"{f['runs_with']} ({_pct(f['fraction'])}) | {_pct(lo)} - {_pct(hi)} | {_pct(f['expected_fraction'])} | "
+                     f"{given} |")
+    return lines
+
+
 def report_markdown(risk, plan, figures=None):
     """Markdown report of a study (failure table, termination reasons, sensitivity).
 
@@ -276,6 +307,7 @@ def report_markdown(risk, plan, figures=None):
     for name, f in risk["failures"].items():
         lo, hi = f["wilson95"]
         lines.append(f"| {name} | {f['count']} | {_pct(f['probability'])} | {_pct(lo)} - {_pct(hi)} | {f['definition']} |")
+    lines += fault_lines(risk)
     lines += ["", "## Termination reasons", "", "| reason | runs |", "|---|---:|"]
     lines += [f"| {k} | {v} |" for k, v in risk["termination_reasons"].items()]
     # an input whose rank correlation is undefined with every margin (constant margins) says nothing

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from refloat.scenario.uncertain_faults import plan_counts
 from refloat.studies.plan import jsonable
 
 __all__ = [
@@ -32,8 +33,12 @@ __all__ = [
     "sensitivity",
     "risk_block",
     "risk_summary",
+    "fault_summary",
     "clean_json",
 ]
+
+#: Columns of the faults a run drew (:func:`refloat.studies.fault_sampling.draw_faults`).
+FAULT_COLUMN_PREFIX = "fault."
 
 #: Rise above the target depth counted as a failure (``overshoot_over_limit``) [m].
 OVERSHOOT_LIMIT_M = 0.5
@@ -155,7 +160,9 @@ def input_columns(frame, plan):
     -------
     list of str
     """
-    names = list(plan.swept) + sorted(plan.active_uncertainty)
+    # the drawn faults are inputs too: how many a run drew, when, how large (fault.<label>.*)
+    drawn = [c for c in frame.columns if str(c).startswith(FAULT_COLUMN_PREFIX)]
+    names = list(plan.swept) + sorted(plan.active_uncertainty) + drawn
     out = []
     for name in dict.fromkeys(names):
         if name in frame.columns:
@@ -257,6 +264,8 @@ def risk_summary(frame, plan):
         "termination_reasons": {str(k): int(v) for k, v in frame["termination_reason"].value_counts().sort_index().items()},
         "sensitivity": sensitivity(frame, plan),
     }
+    if plan.uncertain_faults:
+        doc["faults"] = fault_summary(frame, plan)
     if plan.kind == "sweep":
         points = []
         medians = ("max_ascent_rate_m_s", "max_abs_pitch_deg", "time_to_target_s", "overshoot_m")
@@ -267,6 +276,51 @@ def risk_summary(frame, plan):
                            "median": {k: _nan_none(sub[k].median()) for k in medians}})
         doc["points"] = points
     return clean_json(doc)
+
+
+def fault_summary(frame, plan):
+    """What a study's ``[[uncertainty.faults]]`` drew, and the failures of the runs that drew each.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Run table (its ``fault.<label>.count`` columns).
+    plan : refloat.studies.plan.StudyPlan
+        The study.
+
+    Returns
+    -------
+    dict
+        ``{label: {...}}``: the entry (``kind``, ``per``, ``probability``), ``faults_drawn``
+        (total over the runs), ``runs_with`` (runs that drew at least one) with its
+        fraction and Wilson 95 % interval, ``expected_fraction`` = 1 - (1 - p)^slots (the
+        chance that a run draws at least one; slots = 1, the bags or the charges), and
+        ``failures_given_drawn``: count, probability and Wilson interval of each failure
+        that occurred, among the runs that drew the fault.
+    """
+    n = len(frame)
+    flags = failure_flags(frame, plan.scenario)
+    out = {}
+    for label, entry in plan.uncertain_faults.items():
+        column = FAULT_COLUMN_PREFIX + label + ".count"
+        count = frame[column].to_numpy(dtype=float) if column in frame.columns else np.zeros(n)
+        drew = count > 0
+        k = int(np.count_nonzero(drew))
+        lo, hi = wilson_interval(k, n)
+        # a sweep point's bags can differ: the chance of each group, weighted by its runs
+        expected = sum((b - a) * (1.0 - (1.0 - entry.probability) ** entry.slots(*plan_counts(plan.design(gi))))
+                       for gi, (a, b, _, sample) in enumerate(plan.groups) if sample) / max(1, plan.n_runs)
+        given = {}
+        for name, flag in flags.items():
+            kf = int(np.count_nonzero(flag & drew))
+            if kf:
+                glo, ghi = wilson_interval(kf, k)
+                given[name] = {"count": kf, "probability": kf / k, "wilson95": [glo, ghi]}
+        out[label] = {"kind": entry.kind, "per": entry.per, "probability": entry.probability,
+                      "faults_drawn": int(count.sum()), "runs_with": k, "fraction": k / n if n else None,
+                      "wilson95": [lo, hi], "expected_fraction": expected,
+                      "failures_given_drawn": given}
+    return out
 
 
 def clean_json(obj):
