@@ -145,7 +145,7 @@ def _matches(entry, path):
 
 
 def _leaf_paths():
-    return sorted(leaf_paths(Scenario) - {"name", "description", "mode", "uncertainty"})
+    return sorted(leaf_paths(Scenario) - {"name", "description", "mode", "uncertainty", "uncertain_faults"})
 
 
 def never_read_reason(path, mode):

@@ -231,7 +231,7 @@ def parse_set(spec):
         raise RefloatError(f"--set {spec}: expected path=v1,v2,... (e.g. --set bags.count=5,6,7)")
     path, _, text = spec.partition("=")
     path = path.strip()
-    valid = sorted(leaf_paths(Scenario) - {"uncertainty"})
+    valid = sorted(leaf_paths(Scenario) - {"uncertainty", "uncertain_faults"})
     if path not in valid:
         close = difflib.get_close_matches(path, valid, n=1, cutoff=0.6)
         hint = f"did you mean '{close[0]}'?" if close else "see 'refloat scenarios show' for the field names"

@@ -50,7 +50,7 @@ NOT_BINDING = {
 }
 #: Not perturbed: identity, lists, grids that must divide each other, and the file of an
 #: external supervisor.
-_SKIP = {"name", "description", "mode", "uncertainty", "physical.bags", "physical.supply.charges",
+_SKIP = {"name", "description", "mode", "uncertainty", "uncertain_faults", "physical.bags", "physical.supply.charges",
          "controller.sample_time_s", "simulation.time_step_s", "controller.supervisor.fis_file",
          "physical.sensors.sample_time_s", "physical.current.update_interval_s", "site.gravity_m_s2"}
 
