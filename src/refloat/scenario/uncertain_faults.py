@@ -36,15 +36,16 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
-from refloat.scenario.uncertainty import Distribution
+from refloat.physics.faults import BAG_KINDS, FAULT_KINDS, VALVE_KINDS
+from refloat.scenario.faults import FAULT_MODELS
+from refloat.scenario.uncertainty import Distribution, support_problem
 
 __all__ = [
     "UncertainFault",
-    "FAULT_KINDS",
-    "BAG_KINDS",
-    "VALVE_KINDS",
+    "KIND_MODELS",
     "VALUE_FIELDS",
     "TRIGGER_FIELDS",
     "SIZE_FIELDS",
@@ -54,34 +55,12 @@ __all__ = [
     "check_uncertain_faults",
 ]
 
-#: Every fault kind of ``[[faults]]`` (docs/PHYSICS.md section 18, F1-F8).
-FAULT_KINDS = (
-    "bag_leak", "bag_tear", "sling_parts",
-    "valve_stuck", "valve_fail_open", "valve_fail_closed", "valve_slow",
-    "compressor_trip", "injector_blocked", "charge_misfire",
-    "depth_bias", "depth_drift", "depth_dropout", "depth_spikes",
-    "pitch_frozen", "pitch_bias",
-    "current_gust",
-    "control_loss",
-)
-#: Kinds that strike one bag (``bag`` required in ``[[faults]]``).
-BAG_KINDS = ("bag_leak", "bag_tear", "sling_parts")
-#: Kinds that strike a purge valve (``bag`` optional: omitted, every valve).
-VALVE_KINDS = ("valve_stuck", "valve_fail_open", "valve_fail_closed", "valve_slow")
-
-#: Size fields of an entry and the kinds that use them (in ``[[faults]]``: ``probability``
-#: for ``spike_probability``).
-SIZE_FIELDS = {
-    "area_m2": ("bag_leak",),
-    "factor": ("valve_slow", "injector_blocked"),
-    "bias_m": ("depth_bias",),
-    "rate_m_s": ("depth_drift",),
-    "spike_m": ("depth_spikes",),
-    "spike_probability": ("depth_spikes",),
-    "bias_deg": ("pitch_bias",),
-    "delta_m_s": ("current_gust",),
-    "ramp_s": ("current_gust",),
-}
+#: Size fields an entry can give (a kind takes those of its [[faults]] model, with
+#: ``spike_probability`` for the ``probability`` of depth_spikes).
+SIZE_FIELDS = ("area_m2", "factor", "bias_m", "rate_m_s", "spike_m", "spike_probability", "bias_deg", "delta_m_s",
+               "ramp_s")
+#: The [[faults]] model of each kind.
+KIND_MODELS = dict(zip(FAULT_KINDS, FAULT_MODELS))
 #: Trigger fields that take a number or a distribution.
 TRIGGER_FIELDS = ("at_s", "at_depth_m")
 #: Every field that takes a number or a distribution, in the order draws are recorded.
@@ -104,6 +83,16 @@ Value = Annotated[
 def fault_field_name(name):
     """The ``[[faults]]`` key of entry field ``name`` (``spike_probability`` -> ``probability``)."""
     return "probability" if name == "spike_probability" else name
+
+
+def entry_field_name(name):
+    """The entry field of ``[[faults]]`` key ``name`` (``probability`` -> ``spike_probability``)."""
+    return "spike_probability" if name == "probability" else name
+
+
+def kind_fields(kind):
+    """The entry fields a kind takes: its [[faults]] model's, ``probability`` as ``spike_probability``."""
+    return {entry_field_name(n) for n in KIND_MODELS[kind].model_fields} - {"kind"}
 
 
 class UncertainFault(BaseModel):
@@ -134,17 +123,15 @@ class UncertainFault(BaseModel):
     @model_validator(mode="after")
     def _shape(self):
         kind = self.kind
+        takes = kind_fields(kind)
         for name, v in self.values().items():
+            if name not in takes:
+                extra = " (a charge that misfires simply never fires)" if kind == "charge_misfire" else ""
+                raise ValueError(f"{name} is not a field of {kind}{extra}; remove it")
             if isinstance(v, int | float) and (math.isnan(v) or (math.isinf(v) and name != "duration_s")):
                 raise ValueError(f"{name} must be a finite number (got {v!r}); only duration_s may be inf")
-        for name, kinds in SIZE_FIELDS.items():
-            if getattr(self, name) is not None and kind not in kinds:
-                if kind == "depth_spikes" or name != "spike_probability":
-                    users = " and ".join(kinds)
-                    raise ValueError(f"{name} is not a field of {kind} (only of {users}); remove it")
-        if kind == "depth_spikes" and self.spike_probability is None:
-            raise ValueError("depth_spikes needs spike_probability, the per-sample spike probability "
-                             "('probability' is the chance that the fault happens at all)")
+        if self.on is not None and "on" not in takes:
+            raise ValueError(f"on is not a field of {kind}; remove it")
         per = self.per
         if per == "bag" and kind not in BAG_KINDS + VALVE_KINDS:
             raise ValueError(f"per = 'bag' needs a bag or valve kind, and {kind} strikes no bag; use per = 'run'")
@@ -156,18 +143,53 @@ class UncertainFault(BaseModel):
         if self.charge is not None and (per != "run" or kind != "charge_misfire"):
             why = "per = 'charge' draws every charge" if per == "charge" else f"{kind} does not strike a charge"
             raise ValueError(f"charge is not used: {why}; remove it")
-        if kind == "charge_misfire":
-            if per == "run" and self.charge is None:
-                raise ValueError("charge_misfire needs charge (1-based) with per = 'run', or per = 'charge'")
-            given = [n for n in ("on", "at_s", "at_depth_m", "delay_s", "duration_s") if getattr(self, n) is not None]
-            if given:
-                raise ValueError(f"{given[0]} is not used: a charge that misfires simply never fires; remove it")
-            return self
-        triggers = [n for n in ("at_s", "at_depth_m", "on") if getattr(self, n) is not None]
-        if len(triggers) != 1:
-            have = f"got {', '.join(triggers)}" if triggers else "none given"
-            raise ValueError(f"give exactly one trigger: at_s, at_depth_m or on = 'breakout' ({have})")
+        if kind == "charge_misfire" and per == "run" and self.charge is None:
+            raise ValueError("charge_misfire needs charge (1-based) with per = 'run', or per = 'charge'")
+        model = KIND_MODELS[kind]
+        for name, dist in self.distributions().items():
+            problem = support_problem(dist, model.model_fields[fault_field_name(name)])
+            if problem:
+                raise ValueError(f"{name}: {problem}".replace(": the field", " is a field that", 1))
+        # the rest (a required size, a number out of bounds, the one trigger) as [[faults]]
+        # checks it, on the fault with every distribution at its median
+        probe = {"kind": kind, **self.concrete({n: float(d.ppf(np.array([0.5]))[0])
+                                                for n, d in self.distributions().items()})}
+        if kind in BAG_KINDS and "bag" not in probe:
+            probe["bag"] = 1
+        if kind == "charge_misfire" and "charge" not in probe:
+            probe["charge"] = 1
+        try:
+            model.model_validate(probe)
+        except ValidationError as exc:
+            raise ValueError(_fault_error(exc.errors()[0], kind)) from None
         return self
+
+    def concrete(self, drawn, target=None):
+        """The ``[[faults]]`` entry (file layout) of this entry with the ``drawn`` values of its distributions.
+
+        Parameters
+        ----------
+        drawn : dict
+            ``{field: number}`` for each field given as a distribution.
+        target : int, optional
+            1-based bag (bag kinds) or charge (``charge_misfire``) drawn for it.
+
+        Returns
+        -------
+        dict
+        """
+        fault = {"kind": self.kind}
+        if target is not None:
+            fault["charge" if self.kind == "charge_misfire" else "bag"] = int(target)
+        elif self.bag is not None:
+            fault["bag"] = self.bag
+        elif self.charge is not None:
+            fault["charge"] = self.charge
+        if self.on is not None:
+            fault["on"] = self.on
+        for name, v in self.values().items():
+            fault[fault_field_name(name)] = float(drawn[name]) if name in drawn else float(v)
+        return fault
 
     @property
     def trigger(self):
@@ -211,6 +233,17 @@ def entry_labels(entries):
         seen[kind] = seen.get(kind, 0) + 1
         out.append(kind if kinds.count(kind) == 1 else f"{kind}_{seen[kind]}")
     return out
+
+
+def _fault_error(err, kind):
+    """One error of validating the probe fault, in the entry's words."""
+    name = entry_field_name(str(err["loc"][0])) if err["loc"] else kind
+    if err["type"] == "missing":
+        return f"{kind} needs {name}"
+    text = err["msg"][len("Value error, "):] if err["msg"].startswith("Value error, ") else err["msg"].lower()
+    got = err.get("input")
+    shown = f" (got {got!r})" if isinstance(got, int | float) else ""
+    return f"{name} {text}{shown}" if err["loc"] else text
 
 
 def plan_counts(scenario):

@@ -28,9 +28,9 @@ import zlib
 import numpy as np
 
 from refloat.errors import RefloatError
-from refloat.models.physical.params import MAX_FAULTS
+from refloat.physics.faults import BAG_KINDS, MAX_FAULTS
 from refloat.physics.random import counter_uniform, seed_keys
-from refloat.scenario.uncertain_faults import BAG_KINDS, entry_labels, fault_field_name, plan_counts
+from refloat.scenario.uncertain_faults import entry_labels, plan_counts
 
 __all__ = ["FAULT_STREAM_TAG", "stream_id", "fault_uniforms", "draw_faults", "column_prefix", "check_fault_slots",
            "fault_labels"]
@@ -117,7 +117,6 @@ def draw_faults(entries, seeds, n_bags, n_charges):
         occurs = fault_uniforms(keys, label, "occurs", n_slots) < entry.probability
         drawn = {name: np.asarray(dist.ppf(fault_uniforms(keys, label, name, n_slots)), dtype=float)
                  for name, dist in entry.distributions().items()}
-        fixed = {name: float(v) for name, v in entry.values().items() if name not in drawn}
         target = None
         if entry.per == "bag":
             target = "bag"
@@ -141,20 +140,8 @@ def draw_faults(entries, seeds, n_bags, n_charges):
         for name, vals in drawn.items():
             columns[prefix + name] = np.where(none, math.nan, vals[rows, first])
         for i, j in zip(*np.nonzero(occurs)):
-            fault = {"kind": entry.kind}
-            if target is not None:
-                fault[target] = int(index[i, j])
-            elif entry.bag is not None:
-                fault["bag"] = entry.bag
-            elif entry.charge is not None:
-                fault["charge"] = entry.charge
-            if entry.on is not None:
-                fault["on"] = entry.on
-            for name, v in fixed.items():
-                fault[fault_field_name(name)] = v
-            for name, vals in drawn.items():
-                fault[fault_field_name(name)] = float(vals[i, j])
-            faults[i].append(fault)
+            faults[i].append(entry.concrete({name: vals[i, j] for name, vals in drawn.items()},
+                                            None if target is None else index[i, j]))
     return faults, columns
 
 
@@ -184,7 +171,7 @@ def check_fault_slots(scenario, where=""):
     if not entries:
         return
     n_bags, n_charges = plan_counts(scenario)
-    fixed = len(getattr(scenario, "faults", ()) or ())
+    fixed = len(scenario.faults)
     most = fixed + sum(e.slots(n_bags, n_charges) for e in entries)
     if most > MAX_FAULTS:
         parts = [f"{e.slots(n_bags, n_charges)} ({label}, per {e.per})" for label, e in fault_labels(scenario).items()]

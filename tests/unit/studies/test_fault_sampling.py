@@ -54,7 +54,13 @@ def test_entries_load_and_go_back_to_the_file_layout():
     ({"probability": 1.5}, "uncertainty.faults.0.probability: input should be less than or equal to 1"),
     ({"probability": -0.1}, "uncertainty.faults.0.probability: input should be greater than or equal to 0"),
     ({"bias_m": 1.0}, "uncertainty.faults.0: bias_m is not a field of bag_leak"),
-    ({"on": "breakout"}, "uncertainty.faults.0: give exactly one trigger"),
+    ({"on": "breakout"}, "uncertainty.faults.0: a bag_leak fault needs exactly one trigger of at_s, at_depth_m"),
+    ({"area_m2": None}, "uncertainty.faults.0: bag_leak needs area_m2"),
+    ({"area_m2": -1.0}, "uncertainty.faults.0: area_m2 input should be greater than 0 (got -1.0)"),
+    ({"area_m2": {"dist": "normal", "mean": 5e-4, "sd": 1e-4}},
+     "uncertainty.faults.0: area_m2 is a field that must be > 0 but dist = 'normal' can go below; use dist = 'truncnormal'"),
+    ({"delay_s": {"dist": "uniform", "low": -5.0, "high": 5.0}},
+     "uncertainty.faults.0: delay_s is a field that must be >= 0 but dist = 'uniform' can go below"),
     ({"per": "run", "bag": 7}, "uncertainty.faults.0.bag: bag 7 does not exist (the plan has 6 bags); give 1 to 6"),
     ({"per": "charge"}, "uncertainty.faults.0: per = 'charge' is for charge_misfire only"),
     ({"bag": 2}, "uncertainty.faults.0: bag is not used: per = 'bag' draws every bag"),
@@ -68,7 +74,7 @@ def test_bad_entries_name_the_field_and_the_fix(change, expected):
 
 def test_depth_spikes_takes_its_spike_probability_by_its_own_name():
     entry = {"kind": "depth_spikes", "probability": 0.1, "spike_m": 2.0, "at_s": 0.0}
-    assert "spike_probability" in _problems([entry])[0]
+    assert _problems([entry]) == ["uncertainty.faults.0: depth_spikes needs spike_probability"]
     sc = _physical([{**entry, "spike_probability": 0.05}])
     faults, _ = draw_faults(sc.uncertain_faults, run_seeds(0, 0, 200), 6, 0)
     drawn = [f for run in faults for f in run]
@@ -77,7 +83,10 @@ def test_depth_spikes_takes_its_spike_probability_by_its_own_name():
 
 def test_charge_misfire_needs_a_charge_and_no_trigger():
     assert "charge_misfire needs charge" in _problems([{"kind": "charge_misfire", "probability": 0.1}])[0]
-    assert "at_s is not used" in _problems([{"kind": "charge_misfire", "probability": 0.1, "charge": 1, "at_s": 3.0}])[0]
+    assert "at_s is not a field of charge_misfire (a charge that misfires simply never fires)" in _problems(
+        [{"kind": "charge_misfire", "probability": 0.1, "charge": 1, "at_s": 3.0}])[0]
+    assert "duration_s is not a field of sling_parts" in _problems(
+        [{"kind": "sling_parts", "probability": 0.1, "on": "breakout", "duration_s": 5.0}])[0]
     assert "no gas-generator charges" in _problems([{"kind": "charge_misfire", "probability": 0.1, "per": "charge"}])[0]
 
 
@@ -87,6 +96,15 @@ def test_paper_mode_refuses_faults_in_one_line():
     assert err.value.problems == ["uncertainty.faults: paper mode has no faults (its lumped bags have no valves, "
                                   "slings, supply or sensors to fail); remove [[uncertainty.faults]] or set "
                                   "mode = 'physical'"]
+
+
+def test_an_entry_takes_the_size_fields_of_its_kinds_faults_model():
+    # the entry declares every size field; each kind accepts exactly its [[faults]] model's
+    from refloat.scenario.uncertain_faults import KIND_MODELS, SIZE_FIELDS, VALUE_FIELDS, kind_fields
+
+    sizes = set().union(*(kind_fields(k) for k in KIND_MODELS)) - {"bag", "charge", "on", "at_s", "at_depth_m",
+                                                                    "delay_s", "duration_s"}
+    assert sizes == set(SIZE_FIELDS) and set(VALUE_FIELDS) <= set(UncertainFault.model_fields)
 
 
 def test_labels_number_a_repeated_kind():

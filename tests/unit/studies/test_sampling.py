@@ -58,7 +58,7 @@ def test_unknown_path_names_the_closest_valid_one():
         ("seabed.breakout_factor", {"dist": "triangular", "low": 0.2, "mode": 0.5, "high": 0.4}, "need low <= mode <= high"),
         ("seabed.breakout_factor", {"dist": "choice", "values": [0.2, 0.3], "weights": [1]}, "weights has 1 entries but values has 2"),
         ("seabed.breakout_factor", {"dist": "truncnormal", "mean": 0.3, "sd": 0.1}, "give low and/or high"),
-        ("hydrodynamics.z_w", {"dist": "gauss", "mean": -0.04, "sd": 0.01}, "does not match any of the expected tags"),
+        ("hydrodynamics.z_w", {"dist": "gauss", "mean": -0.04, "sd": 0.01}, "unknown dist 'gauss'; one of normal, truncnormal"),
     ],
 )
 def test_invalid_tables_are_reported(path, dist, message):
