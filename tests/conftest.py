@@ -47,9 +47,9 @@ def _gas_balance_hook(monkeypatch):
 
     original = summary.physical_metrics
 
-    def checked(result, P, n_bags):
+    def checked(result, P, n_bags, *args, **kwargs):
         assert_gas_balance(result, n_bags)
-        out = original(result, P, n_bags)
+        out = original(result, P, n_bags, *args, **kwargs)
         for line in out:
             assert "gas_balance_error_kg" in line
         return out

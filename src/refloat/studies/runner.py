@@ -48,8 +48,9 @@ class StudyInterrupted(RefloatError):
 
 
 #: Summary keys a physical run adds that a study keeps (the surface phase, the faults), with their column type.
-PHYSICAL_COLUMNS = {"broached": "bool", "resank": "bool", "impact_speed_m_s": "float", "time_at_surface_s": "float",
-                    "gas_vented_surface_kg": "float", "gas_lost_faults_kg": "float", "sensor_dropouts": "float"}
+PHYSICAL_COLUMNS = {"broached": "bool", "resank": "bool", "impact_speed_m_s": "float", "impact_limit_exceeded": "bool",
+                    "time_at_surface_s": "float", "gas_vented_surface_kg": "float", "gas_lost_faults_kg": "float",
+                    "sensor_dropouts": "float"}
 
 
 def _summary_types(summaries=()):
