@@ -21,11 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from refloat.control.metrics import SUMMARY_KEYS
+from refloat.models.physical.summary import SURFACE_KEYS
 from refloat.control.plancheck import enforce_plan
 from refloat.errors import RefloatError
 from refloat.scenario import Scenario, load_scenario
-from refloat.simulation import run_batch
 from refloat.scenario.uncertain_faults import plan_counts
+from refloat.simulation import run_batch
 from refloat.studies.fault_sampling import draw_faults
 from refloat.studies.plan import StudyPlan, montecarlo_plan, run_seeds
 from refloat.studies.result import StudyResult
@@ -33,7 +34,7 @@ from refloat.studies.risk import risk_summary
 from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
 
-__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH", "PHYSICAL_COLUMNS"]
+__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH", "FAULT_KEYS"]
 
 logger = logging.getLogger(__name__)
 
@@ -47,18 +48,18 @@ class StudyInterrupted(RefloatError):
     """The study was interrupted; finished chunks are kept, rerun to resume."""
 
 
-#: Summary keys a physical run adds that a study keeps (the surface phase, the faults), with their column type.
-PHYSICAL_COLUMNS = {"broached": "bool", "resank": "bool", "impact_speed_m_s": "float", "impact_limit_exceeded": "bool",
-                    "time_at_surface_s": "float", "gas_vented_surface_kg": "float", "gas_lost_faults_kg": "float",
-                    "sensor_dropouts": "float"}
+#: The fault keys of a physical summary a study keeps, with their column types (F1-F8).
+FAULT_KEYS = {"gas_lost_faults_kg": "float", "sensor_dropouts": "float"}
 
 
 def _summary_types(summaries=()):
+    """Column types of the run table: the keys of every summary, then the surface phase's and the faults' (physical mode)."""
     types = {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
              for key in SUMMARY_KEYS}
-    # the physical keys where the runs have them (a paper run has no surface phase, no faults)
-    first = summaries[0] if len(summaries) else {}
-    types.update({key: kind for key, kind in PHYSICAL_COLUMNS.items() if key in first})
+    if summaries and "broached" in summaries[0]:
+        types.update(SURFACE_KEYS)
+    if summaries and "sensor_dropouts" in summaries[0]:
+        types.update(FAULT_KEYS)
     return types
 
 
