@@ -52,6 +52,16 @@ def _faults(*entries):
     """The edit putting ``[[faults]]`` entries (TOML bodies) into case.toml."""
     return (FAULTS_AT, "".join(f"[[faults]]\n{e}\n\n" for e in entries) + FAULTS_AT)
 
+
+def _uncertain_faults(*entries):
+    """The edit putting ``[[uncertainty.faults]]`` entries (TOML bodies) into case.toml (after its [uncertainty])."""
+    return (FAULTS_AT, "".join(f"[[uncertainty.faults]]\n{e}\n\n" for e in entries) + FAULTS_AT)
+
+
+#: A 1 % per-bag leak, triggered anywhere in the first 1500 s.
+LEAK_ENTRY = ('kind = "bag_leak"\nprobability = 0.01\nper = "bag"\narea_m2 = 0.0005\n'
+              'at_s = { dist = "uniform", low = 0.0, high = 1500.0 }')
+MC = ("montecarlo", "case.toml", "--runs", "4", "--out", "mc")
 VALIDATE = ("validate", "case.toml")
 PHYS = "[physical]\n"
 
@@ -221,6 +231,30 @@ CASES = [
     Case("fault-too-many", "nine faults in one run", VALIDATE,
          "faults: 9 faults; at most 8 can be combined in one run, split them over several runs",
          edits=(TO_PHYSICAL, _faults(*['kind = "control_loss"\nat_s = 10.0'] * 9))),
+    # --- faults in a Monte Carlo study ([[uncertainty.faults]], physical mode only) ---------
+    Case("mc-fault-paper-mode", "a fault probability in a paper-mode study", MC,
+         "uncertainty.faults: paper mode has no faults (its lumped bags have no valves, slings, supply or sensors to "
+         "fail); remove [[uncertainty.faults]] or set mode = 'physical'",
+         edits=(_uncertain_faults(LEAK_ENTRY),), subprocess=True),
+    Case("mc-fault-probability", "probability = 1.5", MC,
+         "uncertainty.faults.0.probability: input should be less than or equal to 1 (got 1.5)",
+         edits=(TO_PHYSICAL, _uncertain_faults(LEAK_ENTRY.replace("probability = 0.01", "probability = 1.5")))),
+    Case("mc-fault-bag-missing", "a leak drawn on bag 7 of a 6-bag plan", MC,
+         "uncertainty.faults.0.bag: bag 7 does not exist (the plan has 6 bags); give 1 to 6",
+         edits=(TO_PHYSICAL, _uncertain_faults(LEAK_ENTRY.replace('per = "bag"', 'per = "run"\nbag = 7')))),
+    Case("mc-fault-support", "a leak area with a normal distribution (it must be > 0)", VALIDATE,
+         "uncertainty.faults.0: area_m2 is a field that must be > 0 but dist = 'normal' can go below; use dist = "
+         "'truncnormal' with low inside the bound",
+         edits=(TO_PHYSICAL, _uncertain_faults(LEAK_ENTRY.replace(
+             "area_m2 = 0.0005", 'area_m2 = { dist = "normal", mean = 0.0005, sd = 0.0002 }')))),
+    Case("mc-fault-foreign-size", "a size another kind uses (bias_m on a leak)", VALIDATE,
+         "uncertainty.faults.0: bias_m is not a field of bag_leak; remove it",
+         edits=(TO_PHYSICAL, _uncertain_faults(LEAK_ENTRY + "\nbias_m = 1.0"))),
+    Case("mc-fault-too-many", "two per-bag faults on 6 bags (12 > the 8 a run holds)", MC,
+         "uncertainty.faults: a run could draw up to 12 faults (6 (bag_leak, per bag) + 6 (valve_stuck, per bag)) "
+         "but holds at most 8",
+         edits=(TO_PHYSICAL, _uncertain_faults(LEAK_ENTRY, 'kind = "valve_stuck"\nprobability = 0.01\nper = "bag"\n'
+                                                           'on = "breakout"'))),
     # --- fuzzy files ---------------------------------------------------------------------
     Case("fis-corrupt", "a .fis with an unknown membership function", ("fis", "show", "sup.fis"),
          "unknown membership function type 'foomf'", setup=("fis-corrupt",), subprocess=True),
