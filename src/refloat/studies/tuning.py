@@ -62,7 +62,9 @@ from refloat.models.physical.summary import SURFACE_KEYS
 from refloat.errors import RefloatError
 from refloat.models.physical.params import controller_scenario
 from refloat.scenario import with_mode
+from refloat.scenario.uncertain_faults import plan_counts
 from refloat.simulation import run_batch
+from refloat.studies.fault_sampling import draw_faults
 from refloat.studies.plan import run_seeds
 from refloat.studies.risk import OVERSHOOT_LIMIT_M, failure_flags, wilson_interval
 from refloat.studies.sampling import active_table, run_plant, sample_values
@@ -304,7 +306,11 @@ def crn_sample(scenario, n_runs, seed):
     seeds = run_seeds(seed, 0, n_runs)
     table = active_table(scenario.uncertainty, scenario.mode)[0]
     sampled = sample_values(table, seeds) if table else {}
-    plants = [run_plant(scenario, {p: v[j] for p, v in sampled.items()}, run=j) for j in range(n_runs)]
+    # the faults the study's runs draw ([[uncertainty.faults]]), so the tuned plan meets them too
+    faults = (draw_faults(scenario.uncertain_faults, seeds, *plan_counts(scenario))[0] if scenario.uncertain_faults
+              else [()] * n_runs)
+    plants = [run_plant(scenario, {p: v[j] for p, v in sampled.items()}, run=j, faults=faults[j])
+              for j in range(n_runs)]
     return CrnSample(int(seed), seeds, plants, sampled)
 
 
@@ -548,9 +554,9 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     if max_evals is not None and int(max_evals) < 1:
         raise RefloatError(f"--max-evals: must be at least 1 (got {max_evals})")
     scenario = with_mode(scenario, mode)
-    if not scenario.uncertainty:
+    if not scenario.uncertainty and not scenario.uncertain_faults:
         raise RefloatError(f"{scenario.name}: has no [uncertainty] table to tune over; add one (docs/montecarlo.md)")
-    if not active_table(scenario.uncertainty, scenario.mode)[0]:
+    if not active_table(scenario.uncertainty, scenario.mode)[0] and not scenario.uncertain_faults:
         raise RefloatError(f"{scenario.name}: no [uncertainty] entry acts in {scenario.mode} mode; add a plant field to [uncertainty]")
     vseed = int(seed) + 1 if validation_seed is None else int(validation_seed)
     if vseed == int(seed) and validation_runs:

@@ -198,3 +198,44 @@ def test_fault_streams_are_apart_from_each_other_and_from_the_engine():
     # independent streams: correlation within 4 / sqrt(n)
     assert abs(np.corrcoef(a.ravel(), b.ravel())[0, 1]) < 4 / math.sqrt(a.size)
     assert stream_id("bag_leak", "occurs") >> 32 == 0x4D434641 and stream_id("bag_leak", "occurs") not in (1, 2)
+
+
+# --- where the draws go ----------------------------------------------------------------------
+
+
+def test_a_run_plant_holds_the_scenarios_faults_then_the_drawn_ones():
+    from refloat.studies.sampling import run_plant
+
+    sc = _physical([LEAK], faults=[{"kind": "control_loss", "at_s": 50.0, "duration_s": 10.0}])
+    drawn = [{"kind": "bag_leak", "bag": 3, "area_m2": 5e-4, "at_s": 700.0}]
+    plant = run_plant(sc, {"seabed.breakout_factor": 0.33}, run=4, faults=drawn)
+    assert [f.kind for f in plant.faults] == ["control_loss", "bag_leak"]
+    assert plant.faults[1].bag == 3 and plant.faults[1].at_s == 700.0 and plant.faults[1].area_m2 == 5e-4
+    assert plant.uncertain_faults == [] and plant.uncertainty == {} and plant.seabed.breakout_factor == 0.33
+    # a drawn fault the scenario cannot take is reported with the run and its draws
+    with pytest.raises(ScenarioError) as err:
+        run_plant(sc, {}, run=4, faults=[{"kind": "bag_leak", "bag": 3, "area_m2": 5e-4, "at_s": -1.0}])
+    assert "run 4" in str(err.value) and "at_s = -1.0" in str(err.value)
+
+
+def test_tuning_samples_the_same_faults_as_the_study_runs():
+    from refloat.studies.tuning import crn_sample
+
+    sc = _physical([{**LEAK, "probability": 0.3}])
+    sample = crn_sample(sc, 60, 5)
+    expected, _ = draw_faults(sc.uncertain_faults, run_seeds(5, 0, 60), 6, 0)
+    got = [[f.model_dump(exclude_none=True, exclude_defaults=True) | {"kind": f.kind} for f in p.faults]
+           for p in sample.plants]
+    assert got == expected and any(expected)
+
+
+def test_a_study_that_could_draw_more_faults_than_a_run_holds_is_refused_before_it_runs():
+    from refloat.errors import RefloatError
+    from refloat.studies.plan import montecarlo_plan, sweep_plan
+
+    sc = _physical([LEAK, {**LEAK, "kind": "valve_stuck", "area_m2": None, "at_s": 10.0}])
+    with pytest.raises(RefloatError, match=r"uncertainty.faults: a run could draw up to 12 faults"):
+        montecarlo_plan(sc, 10, 0)
+    with pytest.raises(RefloatError, match=r"point vessel.cg_x_m=0.0: uncertainty.faults: a run could draw"):
+        sweep_plan(sc, {"vessel.cg_x_m": [0.0]}, runs_per_point=2)
+    sweep_plan(sc, {"vessel.cg_x_m": [0.0]}, runs_per_point=0)  # nominal points draw nothing
