@@ -133,7 +133,18 @@ def reproduction_block(results):
 
 def _ending(s):
     when = f"{s['end_time_s']:.0f} s"
-    return f"it surfaces at {when}" if s["termination_reason"] == "surfaced" else f"the run ends ({s['termination_reason']}) at {when}"
+    reason = s["termination_reason"]
+    if reason == "surfaced":  # paper mode ends at the surface
+        return f"it surfaces at {when}"
+    if not s.get("broached"):
+        return f"the run ends ({reason}) at {when}"
+    # physical mode goes on through the surface phase
+    text = f"it broaches at {s['surfaced_time_s']:.0f} s"
+    if s.get("gas_vented_surface_kg"):
+        text += ", its open bags capsize and vent"
+    if reason == "resank":
+        return text + f", and it sinks back onto the seabed at {s['impact_speed_m_s']:.1f} m/s, ending {reason} at {when}"
+    return text + f"; the run ends ({reason}) at {when}"
 
 
 def uncontrolled_block(summaries):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from refloat._io import save_figure
@@ -108,7 +109,10 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
     text = "\n".join(lines) + "\n"
     out_dir = Path(out_dir)
     with staged_output(out_dir) as stage:
-        (stage / "compare.json").write_text(json.dumps(table, indent=2) + "\n", encoding="utf-8")
+        # JSON has no NaN: a value not defined for a run (an impact speed without a landing) is null
+        clean = {kind: {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in row.items()}
+                 for kind, row in table.items()}
+        (stage / "compare.json").write_text(json.dumps(clean, indent=2) + "\n", encoding="utf-8")
         (stage / "compare.md").write_text(text, encoding="utf-8")
         fig_dir = stage / "figures"
         fig_dir.mkdir()

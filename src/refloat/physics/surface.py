@@ -190,7 +190,7 @@ def bag_capsizes(depth_top, rise_speed, tilt, capsize_speed, capsize_tilt):
     -----
     An open bag that broaches too fast is thrown over by its momentum and the gas spilling
     round its rim; one that arrives tilted spills at its lower rim until it turns over (the
-    lifting-bag literature and the IMCA safety flashes of PHYSICS.md section 18). A closed bag
+    lifting-bag literature and the IMCA safety flashes of docs/PHYSICS.md section 18). A closed bag
     does not capsize: the caller applies this to open bags only.
     """
     return (depth_top <= 0.0) & ((rise_speed > capsize_speed) | (np.abs(tilt) > capsize_tilt))
