@@ -270,7 +270,9 @@ def report_markdown(risk, plan, figures=None):
     lim = risk["limits"]
     lines += ["", "## Probability of failure", "",
               f"Limits: ascent rate {lim['ascent_rate_limit_m_s']:g} m/s, pitch {lim['pitch_limit_deg']:g} deg, "
-              f"overshoot {lim['overshoot_limit_m']:g} m above the target; broached = reached the surface. "
+              f"overshoot {lim['overshoot_limit_m']:g} m above the target"
+              + (f", impact {lim['impact_speed_limit_m_s']:g} m/s landing back" if "impact_speed_limit_m_s" in lim else "")
+              + "; broached = reached the surface, resank = back on the seabed after breakout. "
               "Intervals: Wilson 95 %.", "",
               "| failure | runs | probability | 95 % interval | definition |", "|---|---:|---:|---|---|"]
     for name, f in risk["failures"].items():

@@ -25,7 +25,8 @@ index      name              meaning                                            
 17         gas_relieved      cumulative mass vented by closed-bag relief valves   kg
 18         broached          1 once a bag top or the hull reached the surface     -
 19         time_at_surface   time with a part at or above the surface (W4)       s
-20         impact_speed      descent speed on landing back on the seabed (W3)    m/s
+20         impact_speed      descent speed on landing back on the seabed (W3;    m/s
+                             0 before leaving the seabed, -1 while off it)
 21         gas_vented_surface cumulative mass vented by capsized bags (W2)       kg
 22         sensor_dropouts   depth samples lost to a sensor dropout (F5)          -
 23..       mass_j            gas mass in bag j, j = 1..N                          kg

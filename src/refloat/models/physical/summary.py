@@ -97,8 +97,8 @@ def physical_metrics(result, P, n_bags, impact_limit_m_s=math.inf):
         landed = str(result.termination_reason[i]) in LANDED_BACK
         # the state holds the descent speed (>= 0) once the hull has landed back, a negative
         # marker while it is off the seabed, 0 before it left it
-        impact = value["impact_speed"] if value["impact_speed"] >= 0.0 and (landed or value["impact_speed"] > 0.0) \
-            else math.nan
+        speed = value["impact_speed"]
+        impact = speed if speed > 0.0 or (speed == 0.0 and landed) else math.nan
         out.append({
             "broached": value["broached"] > 0.5,
             "resank": landed,

@@ -144,7 +144,8 @@ def surface_events(t, x, p, b, ws, ev):
             bj = b[j]
             k = capsized_index(j, n_b)
             if bj["open"] and x[k] < 0.5:
-                rise = -attachment_depth_rate(z_rate, q, bj["x"], bj["z"], c, s)  # the bag hangs plumb below its top
+                # the top moves with the attachment point: the bag hangs plumb above it
+                rise = -attachment_depth_rate(z_rate, q, bj["x"], bj["z"], c, s)
                 if bag_capsizes(d_top, rise, theta, p["capsize_speed"], p["capsize_tilt"]):
                     x[k] = 1.0
     if part < 0 and hull_displacement_fraction(x, p) < 1.0:
