@@ -9,15 +9,19 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The equation families the list covers (the E*, L*, W* items of PHYSICS.md are not equations of the code).
-FAMILIES = "ABCGHRSV"
+FAMILIES = "ABCFGHRSV"
 _ROW = re.compile(r"^\| *([A-Z]\d+[a-z]?) *\|[^|]*\| *`([^`]+)` *\| *`([^`]+)` *\|$")
 
 
 def _physics_tags():
-    """Tags defined in PHYSICS.md: a bold ``**(X1)`` heading or an ``(X1)`` item opening a line."""
+    """Tags defined in PHYSICS.md: a bold ``**(X1)`` heading, an ``(X1)`` item opening a line, or
+    the first cell of a table row (``| F1 | ...``, the fault table of section 18)."""
     text = (ROOT / "docs" / "PHYSICS.md").read_text()
     tags = set()
     for line in text.splitlines():
+        row = re.match(r"^\| *([" + FAMILIES + r"]\d+[a-z]?) *\|", line)
+        if row:
+            tags.add(row.group(1))
         for m in re.finditer(r"\*\*\(([" + FAMILIES + r"]\d+[a-z]?)\)|^\s*\*?\s*\(([" + FAMILIES + r"]\d+[a-z]?)\)",
                              line):
             tags.add(m.group(1) or m.group(2))
@@ -36,7 +40,7 @@ def _rows():
 def test_physics_md_defines_the_known_tags():
     tags = _physics_tags()
     # a sample from each family, so that a change in PHYSICS.md's markup cannot empty the check
-    assert {"R1", "H3", "B2", "G4c", "V8", "A4", "S6", "C5"} <= tags
+    assert {"R1", "H3", "B2", "G4c", "V8", "A4", "S6", "C5", "F1", "F8"} <= tags
     assert len(tags) >= 40
 
 
