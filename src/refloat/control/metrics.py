@@ -91,19 +91,21 @@ def _num(value):
     return None if not math.isfinite(value) else value
 
 
-def surfaced_times(result):
+def surfaced_times(result, step):
     """When each run first broke the surface [s] (NaN: never).
 
     A paper run ends there (``surfaced``: its end time). A physical run goes on through the
     surface phase: the time is that of the first output sample with ``broached`` set, less the
-    ``time_at_surface`` accumulated by then, which is the broach time to the integration step
-    when the part stayed at the surface from its broach to that sample (and otherwise at most
-    one output interval late).
+    ``time_at_surface`` accumulated by then (which counts the step that ended at the broach),
+    plus one step. That is the end of the step in which it broached when the part stayed at
+    the surface from its broach to that sample, and otherwise at most one output interval late.
 
     Parameters
     ----------
     result : refloat.solvers.trajectory.SimulationResult
         Solver output.
+    step : float
+        The integration step [s] (:func:`integration_step_s`).
 
     Returns
     -------
@@ -117,7 +119,7 @@ def surfaced_times(result):
     at_surface = result.states[:, :, names.index("time_at_surface")]
     first = np.argmax(broached, axis=1)
     rows = np.arange(result.n_runs)
-    times = result.time[first] - at_surface[rows, first]
+    times = result.time[first] - at_surface[rows, first] + step
     return np.where(broached.any(axis=1), times, np.nan)
 
 
@@ -161,7 +163,7 @@ def summarize(result, scenario, params, plants=None):
     max_pitch = np.degrees(result.extrema["max_abs_theta"])
     max_rate = result.extrema["max_ascent_rate"]
     sampling = metrics_sampling(scenario, dt_out if t.size > 1 else sim.output_interval_s)
-    surfaced_at = surfaced_times(result)
+    surfaced_at = surfaced_times(result, integration_step_s(scenario))
     out = []
     for i in range(result.n_runs):
         out.append({
