@@ -1,5 +1,5 @@
-"""What a physical-mode run adds to its summary: the gas budget and where the gas went (G7, A1-A3), the
-surface phase (W4) and what its faults did (F1-F8)."""
+"""What a physical-mode run adds to its summary: the gas budget and where the gas went (G7, A1-A3), the surface
+phase (W4) and what its faults did (F1-F8)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,8 @@ def gas_balance(first, last, n_bags, names):
     """Gas mass balance over a run [kg]: what came in minus where it went (G7 mass balance).
 
     change of (injected) - change of (in bags + purged + spilled + relieved + vented at the
-    surface by capsized bags + lost to faults); zero to round-off when no path creates or destroys gas.
+    surface by capsized bags + lost to faults); zero to round-off when no path creates or
+    destroys gas.
 
     Parameters
     ----------
@@ -103,8 +104,8 @@ def physical_metrics(result, P, n_bags, impact_limit_m_s=math.inf):
         landed = str(result.termination_reason[i]) in LANDED_BACK
         # the state holds the descent speed (>= 0) once the hull has landed back, a negative
         # marker while it is off the seabed, 0 before it left it
-        impact = value["impact_speed"] if value["impact_speed"] >= 0.0 and (landed or value["impact_speed"] > 0.0) \
-            else math.nan
+        speed = value["impact_speed"]
+        impact = speed if speed > 0.0 or (speed == 0.0 and landed) else math.nan
         out.append({
             "broached": value["broached"] > 0.5,
             "resank": landed,

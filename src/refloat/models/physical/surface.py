@@ -29,9 +29,10 @@ import math
 
 from refloat._jit import jitable
 from refloat.models.physical.state import (
-    ATTACHED, BROACHED, DEPTH, IMPACT, Q, R_DTOP, R_HEIGHT, R_INFLOW, R_VOL, T_SURFACE, THETA, U, W,
+    ATTACHED, BROACHED, DEPTH, IMPACT, Q, R_DTOP, R_HEIGHT, R_INFLOW, R_TORN, R_VOL, T_SURFACE, THETA, U, W,
     capsized_index, mass_index, scratch_index,
 )
+from refloat.models.physical.faults import bag_detached
 from refloat.physics.surface import bag_capsizes, capsized_vent_rate, hull_submerged_fraction, submerged_gas_volume
 
 __all__ = [
@@ -136,6 +137,8 @@ def surface_events(t, x, p, b, ws, ev):
     part = -1
     shallowest = math.inf
     for j in range(n_b):
+        if bag_detached(t, x, p, n_b, j):  # a bag whose sling parted is no longer the vessel's (F2)
+            continue
         d_top = ws[scratch_index(R_DTOP, j, n_b)]
         if d_top <= 0.0:
             if d_top < shallowest:
@@ -143,8 +146,10 @@ def surface_events(t, x, p, b, ws, ev):
                 shallowest = d_top
             bj = b[j]
             k = capsized_index(j, n_b)
-            if bj["open"] and x[k] < 0.5:
-                rise = -attachment_depth_rate(z_rate, q, bj["x"], bj["z"], c, s)  # the bag hangs plumb below its top
+            torn = ws[scratch_index(R_TORN, j, n_b)] != 0.0  # a closed bag torn open (F1) is an open one
+            if (bj["open"] or torn) and x[k] < 0.5:
+                # the top moves with the attachment point: the bag hangs plumb above it
+                rise = -attachment_depth_rate(z_rate, q, bj["x"], bj["z"], c, s)
                 if bag_capsizes(d_top, rise, theta, p["capsize_speed"], p["capsize_tilt"]):
                     x[k] = 1.0
     if part < 0 and hull_displacement_fraction(x, p) < 1.0:
