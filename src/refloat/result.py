@@ -289,12 +289,14 @@ SERIES = {
     "fuzzy_u": ("supervisor output u [-]", _signal("fuzzy_u")),
     "volume_demand_m3": ("gas volume demanded [m$^3$]", _signal("volume_demand")),
     "valve_opening": ("purge valve opening [-]", _signal("valve_opening")),
+    "sensor_dropouts": ("depth samples lost, cumulative [-]", _state("sensor_dropouts")),
 }
 
-#: Per-bag series: state-name prefix -> (name pattern, label pattern); j is 1-based.
+#: Per-bag (and per-fault) series: state-name prefix -> (name pattern, label pattern); j is 1-based.
 _PER_BAG = {
     "mass_": ("gas_mass_bag{j}_kg", "gas mass in bag {j} [kg]"),
     "valve_": ("valve_opening_bag{j}", "purge valve opening of bag {j} [-]"),
+    "fault_lost_": ("gas_lost_fault{j}_kg", "gas lost by fault {j}, cumulative [kg]"),
 }
 
 #: Columns of timeseries.csv, in order (``time_s`` first).
