@@ -347,6 +347,22 @@ def test_control_loss_freezes_every_command(pontoon):
     _ended_cleanly(res)
 
 
+def test_runs_with_different_faults_share_a_batch(pontoon):
+    # the batch pads every run to its largest fault count; a run's numbers do not depend on its batch
+    from refloat.simulation import run_batch
+
+    sc = pontoon.with_values({"simulation.duration_s": 400.0})
+    two = sc.with_values({"faults": [{"kind": "bag_leak", "bag": 2, "on": "breakout", "area_m2": 2e-3},
+                                     {"kind": "depth_spikes", "at_s": 100.0, "spike_m": 1.0, "probability": 0.05}]})
+    plants = [two, sc, sc.with_values({"faults": [{"kind": "control_loss", "at_s": 250.0, "duration_s": 10.0}]})]
+    batch = run_batch(sc, plants, None, seeds=[3, 3, 3])
+    for plant, summary in zip(plants, batch.summaries):
+        alone = run_batch(plant, [plant], None, seeds=[3]).summaries[0]
+        for key in ("termination_reason", "final_depth_m", "gas_lost_faults_kg", "max_abs_pitch_deg", "faults"):
+            assert summary[key] == alone[key], key
+    assert batch.summaries[1]["faults"] == [] and len(batch.summaries[0]["faults"]) == 2
+
+
 # --- every kind ---------------------------------------------------------------------------------
 
 _ONE_OF_EACH = {

@@ -204,7 +204,7 @@ FAULT_MODELS = (BagLeak, BagTear, SlingParts, ValveStuck, ValveFailOpen, ValveFa
 Fault = Annotated[Union[FAULT_MODELS], Field(discriminator="kind")]
 
 
-def fault_problems(faults, mode, n_bags, n_charges):
+def fault_problems(faults, mode, n_bags, n_charges, water_depth=math.inf):
     """What is wrong with a scenario's faults as a whole, one line each (empty: nothing).
 
     Parameters
@@ -217,6 +217,8 @@ def fault_problems(faults, mode, n_bags, n_charges):
         Bags of the plan [-].
     n_charges : int
         Gas-generator charges of the supply [-].
+    water_depth : float
+        Depth of the seabed [m] (an ``at_depth_m`` trigger must lie above it).
 
     Returns
     -------
@@ -235,6 +237,10 @@ def fault_problems(faults, mode, n_bags, n_charges):
         if (f.kind in BAG_KINDS or f.kind in VALVE_KINDS) and bag is not None and bag > n_bags:
             problems.append(f"faults.{i}.bag: bag {bag} does not exist (the plan has {n_bags} bags, "
                             f"numbered 1-{n_bags})")
+        at_depth = getattr(f, "at_depth_m", None)
+        if at_depth is not None and at_depth >= water_depth:
+            problems.append(f"faults.{i}.at_depth_m: {at_depth:g} m is not above the seabed (site.water_depth_m = "
+                            f"{water_depth:g} m); give a shallower depth, or on = \"breakout\" for the breakout")
         if f.kind == "charge_misfire" and f.charge > n_charges:
             have = f"{n_charges} charges, numbered 1-{n_charges}" if n_charges else "no charges"
             problems.append(f"faults.{i}.charge: charge {f.charge} does not exist (physical.supply.charges has "

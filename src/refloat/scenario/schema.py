@@ -264,7 +264,7 @@ class Scenario(_Section):
                 f"controller.sample_time_s = {ts:g} s; choose e.g. {ts * max(1, round(ratio)):g}"
             )
         problems = fault_problems(self.faults, self.mode, len(ph.bags or ()) or self.bags.count,
-                                  len(ph.supply.charges))
+                                  len(ph.supply.charges), site.water_depth_m)
         if problems:
             more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
             raise ValueError(problems[0] + more)

@@ -68,6 +68,8 @@ def test_batch_pads_to_the_largest_fault_count(physical):
     ([{"kind": "injector_blocked", "at_s": 3.0, "factor": 1.5}], "faults.0.factor: input should be less than or equal to 1"),
     ([{"kind": "current_gust", "at_s": 3.0, "delta_m_s": 0.2, "bias_m": 1.0}], "faults.0.bias_m: unknown key"),
     ([{"kind": "control_loss", "on": "surfaced"}], "faults.0.on: input should be 'breakout'"),
+    ([{"kind": "control_loss", "at_s": 1.0}, {"kind": "pitch_frozen", "at_depth_m": 250.0}],
+     "faults.1.at_depth_m: 250 m is not above the seabed (site.water_depth_m = 250 m)"),
 ])
 def test_bad_faults_one_line_naming_the_field(physical, faults, expect):
     with pytest.raises(ScenarioError) as err:
