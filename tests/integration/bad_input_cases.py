@@ -208,7 +208,7 @@ CASES = [
          "faults.0: a compressor_trip fault needs exactly one trigger of at_s, at_depth_m, on = \"breakout\" (got none)",
          edits=(TO_PHYSICAL, _faults('kind = "compressor_trip"'))),
     Case("fault-foreign-size", "a size another kind uses (bias_m on a leak)", VALIDATE,
-         "faults.0.bias_m: unknown key; valid keys here: bag, at_s, at_depth_m, on, delay_s, duration_s, kind, area_m2",
+         "faults.0.bias_m: unknown key; valid keys here: kind, bag, at_s, at_depth_m, on, delay_s, duration_s, area_m2",
          edits=(TO_PHYSICAL, _faults('kind = "bag_leak"\nbag = 2\nat_s = 600.0\narea_m2 = 0.001\nbias_m = 1.0'))),
     Case("fault-size-bound", "valve_slow with factor 0.5 (a slow valve is slower: > 1)", VALIDATE,
          "faults.0.factor: input should be greater than 1 (got 0.5)",

@@ -38,6 +38,8 @@ PAPER_REFUSAL = ("faults: faults are modelled in physical mode only (paper mode 
 class _Fault(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
+    kind: str  # each kind's model narrows it to its name (declared here so that it comes first)
+
     @property
     def trigger(self):
         """The trigger key given (``at_s``, ``at_depth_m``, ``on``), or ``""`` for none."""
@@ -68,11 +70,11 @@ class _Lasting(_Triggered):
     duration_s: float = Field(math.inf, gt=0, allow_inf_nan=True, description="How long the fault lasts [s]; default (inf): to the end of the run.")
 
 
-class _OnBag(BaseModel):
+class _OnBag(_Fault):
     bag: int = Field(ge=1, description="The bag (1-based, in the order of the plan).")
 
 
-class _OnValve(BaseModel):
+class _OnValve(_Fault):
     bag: int | None = Field(None, ge=1, description="The bag whose purge valve fails (1-based); omitted: every purge valve.")
 
 

@@ -20,7 +20,11 @@ charges (A3). The hull is held by the seabed while a breakout progress variable 
 (S1-S3), lets go through a residual-suction transient (S4) and can land again on a unilateral
 keel contact (S6). Hydrodynamics: plate added mass (H1), quadratic cross-flow drag of hull
 and bags (H3), small linear damping (H4), optional surge with the Munk moment (R1), a
-horizontal Gauss-Markov current (E1).
+horizontal Gauss-Markov current (E1). Faults (F1-F8) act through
+:mod:`refloat.models.physical.faults`: tears and leaks in ``gas_flows`` and ``rhs``, parted slings,
+trigger times and torn closed bags in ``update``, valve, supply, gust and control faults where the
+healthy actuator or current would act, sensor faults in ``measure``
+(:mod:`refloat.models.physical.sensors`).
 
 Frames: NED body frame, x forward, z down, pitch bow-up positive (docs/PHYSICS.md section 2).
 
