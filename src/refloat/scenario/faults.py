@@ -38,6 +38,8 @@ PAPER_REFUSAL = ("faults: faults are modelled in physical mode only (paper mode 
 class _Fault(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
+    kind: str  # each kind's model narrows it to its name (declared here so that it comes first)
+
     @property
     def trigger(self):
         """The trigger key given (``at_s``, ``at_depth_m``, ``on``), or ``""`` for none."""
@@ -68,11 +70,11 @@ class _Lasting(_Triggered):
     duration_s: float = Field(math.inf, gt=0, allow_inf_nan=True, description="How long the fault lasts [s]; default (inf): to the end of the run.")
 
 
-class _OnBag(BaseModel):
+class _OnBag(_Fault):
     bag: int = Field(ge=1, description="The bag (1-based, in the order of the plan).")
 
 
-class _OnValve(BaseModel):
+class _OnValve(_Fault):
     bag: int | None = Field(None, ge=1, description="The bag whose purge valve fails (1-based); omitted: every purge valve.")
 
 
@@ -204,7 +206,7 @@ FAULT_MODELS = (BagLeak, BagTear, SlingParts, ValveStuck, ValveFailOpen, ValveFa
 Fault = Annotated[Union[FAULT_MODELS], Field(discriminator="kind")]
 
 
-def fault_problems(faults, mode, n_bags, n_charges):
+def fault_problems(faults, mode, n_bags, n_charges, water_depth=math.inf):
     """What is wrong with a scenario's faults as a whole, one line each (empty: nothing).
 
     Parameters
@@ -217,6 +219,8 @@ def fault_problems(faults, mode, n_bags, n_charges):
         Bags of the plan [-].
     n_charges : int
         Gas-generator charges of the supply [-].
+    water_depth : float
+        Depth of the seabed [m] (an ``at_depth_m`` trigger must lie above it).
 
     Returns
     -------
@@ -235,6 +239,10 @@ def fault_problems(faults, mode, n_bags, n_charges):
         if (f.kind in BAG_KINDS or f.kind in VALVE_KINDS) and bag is not None and bag > n_bags:
             problems.append(f"faults.{i}.bag: bag {bag} does not exist (the plan has {n_bags} bags, "
                             f"numbered 1-{n_bags})")
+        at_depth = getattr(f, "at_depth_m", None)
+        if at_depth is not None and at_depth >= water_depth:
+            problems.append(f"faults.{i}.at_depth_m: {at_depth:g} m is not above the seabed (site.water_depth_m = "
+                            f"{water_depth:g} m); give a shallower depth, or on = \"breakout\" for the breakout")
         if f.kind == "charge_misfire" and f.charge > n_charges:
             have = f"{n_charges} charges, numbered 1-{n_charges}" if n_charges else "no charges"
             problems.append(f"faults.{i}.charge: charge {f.charge} does not exist (physical.supply.charges has "
