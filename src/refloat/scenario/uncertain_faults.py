@@ -47,10 +47,11 @@ __all__ = [
     "UncertainFault",
     "KIND_MODELS",
     "VALUE_FIELDS",
-    "TRIGGER_FIELDS",
     "SIZE_FIELDS",
     "entry_labels",
     "fault_field_name",
+    "entry_field_name",
+    "kind_fields",
     "plan_counts",
     "check_uncertain_faults",
 ]
@@ -61,11 +62,8 @@ SIZE_FIELDS = ("area_m2", "factor", "bias_m", "rate_m_s", "spike_m", "spike_prob
                "ramp_s")
 #: The [[faults]] model of each kind.
 KIND_MODELS = dict(zip(FAULT_KINDS, FAULT_MODELS))
-#: Trigger fields that take a number or a distribution.
-TRIGGER_FIELDS = ("at_s", "at_depth_m")
 #: Every field that takes a number or a distribution, in the order draws are recorded.
 VALUE_FIELDS = ("at_s", "at_depth_m", "delay_s", "duration_s", *SIZE_FIELDS)
-
 
 
 def _value_tag(v):
@@ -110,15 +108,16 @@ class UncertainFault(BaseModel):
     at_depth_m: Value | None = Field(None, description="Trigger depth, first upward crossing [m].")
     delay_s: Value | None = Field(None, description="Delay after the trigger [s].")
     duration_s: Value | None = Field(None, description="Duration [s]; omitted: to the end of the run.")
-    area_m2: Value | None = None
-    factor: Value | None = None
-    bias_m: Value | None = None
-    rate_m_s: Value | None = None
-    spike_m: Value | None = None
-    spike_probability: Value | None = None
-    bias_deg: Value | None = None
-    delta_m_s: Value | None = None
-    ramp_s: Value | None = None
+    # the sizes, each for the kinds whose [[faults]] model has it (refloat.scenario.faults)
+    area_m2: Value | None = Field(None, description="Leak area (bag_leak) [m^2].")
+    factor: Value | None = Field(None, description="Slow-down (valve_slow, > 1) or C_d factor (injector_blocked, (0, 1]) [-].")
+    bias_m: Value | None = Field(None, description="Depth bias (depth_bias) [m].")
+    rate_m_s: Value | None = Field(None, description="Depth drift rate (depth_drift) [m/s].")
+    spike_m: Value | None = Field(None, description="Spike size (depth_spikes) [m].")
+    spike_probability: Value | None = Field(None, description="Probability of a spike per sample (depth_spikes; 'probability' in [[faults]]) [-].")
+    bias_deg: Value | None = Field(None, description="Pitch bias (pitch_bias) [deg].")
+    delta_m_s: Value | None = Field(None, description="Added current speed (current_gust) [m/s].")
+    ramp_s: Value | None = Field(None, description="Ramp time of the gust (current_gust) [s].")
 
     @model_validator(mode="after")
     def _shape(self):
