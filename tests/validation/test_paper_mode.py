@@ -272,13 +272,13 @@ def test_an_ended_run_is_frozen_while_the_batch_goes_on(plant):
 
 def test_logged_ascent_rate_is_the_models_own(short_scenario):
     """Outputs (CSV, figures) use the same earth-frame ascent rate as the controllers and metrics."""
-    from refloat.models.measurement import M_ASCENT_RATE
+    from refloat.models.measurement import M_ASCENT_RATE, N_MEASUREMENTS
     from refloat.solvers.trajectory import SimulationResult
 
     res = run_scenario(short_scenario)
     sim = res.simulation
     rec = paper.records([res.params])[0]
-    y = np.zeros(7)
+    y = np.zeros(N_MEASUREMENTS)
     measured = []
     for k in range(sim.time.size):
         paper.measure(0.0, sim.states[0, k].copy(), rec, None, None, 0, y)

@@ -351,7 +351,8 @@ class LiftController:
         t : float
             Time [s].
         measurement : dict of numpy.ndarray
-            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,).
+            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,)
+            (``valid`` may be left out).
 
         Returns
         -------
@@ -360,7 +361,10 @@ class LiftController:
             [m^3/s] and purge-valve opening command [-]. The internal signals (``fuzzy_u`` [-],
             ``volume_demand`` [m^3], ``valve_opening`` [-]) are left in ``self.signals``.
         """
-        y = np.column_stack([np.asarray(measurement[name], dtype=float) for name in MEASUREMENT_NAMES])
+        # a measurement without "valid" is a fresh sample (this controller does not read it)
+        fresh = np.ones_like(np.asarray(measurement["depth"], dtype=float))
+        y = np.column_stack([np.asarray(measurement[name], dtype=float) if name != "valid" or name in measurement
+                             else fresh for name in MEASUREMENT_NAMES])
         n = y.shape[0]
         if getattr(self, "_params", None) is None or self._params.shape[0] != n:
             self._params = self.record(n)
