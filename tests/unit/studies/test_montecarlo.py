@@ -119,7 +119,32 @@ def test_failure_flags_definitions():
     assert list(f["re_landing"]) == [False, False, True, False, False]
     assert list(f["supply_exhausted"]) == [False, False, False, True, False]
     assert list(f["no_breakout"]) == [False, False, False, True, False]
+    assert list(f["resank"]) == [False, False, True, False, False]  # without the column: from the reason
+    assert not f["impact_above_limit"].any()
     assert f["any_failure"].all()
+
+
+def test_failure_flags_of_the_surface_phase():
+    """Physical runs go on past the surface: broached and resank come from their columns, the
+    impact from its speed against simulation.impact_speed_limit_m_s (NaN: no landing, no failure)."""
+    sc = _scenario()
+    limit = sc.simulation.impact_speed_limit_m_s
+    frame = pd.DataFrame({
+        "termination_reason": ["end_time", "resank", "resettled", "end_time", "resank"],
+        "broached": [True, True, False, False, True],
+        "resank": [False, True, True, False, True],
+        "impact_speed_m_s": [np.nan, 1.3, 0.2, np.nan, limit],
+        "max_ascent_rate_m_s": [0.5, 0.5, 0.5, 0.5, 0.5],
+        "max_abs_pitch_deg": [1.0] * 5,
+        "overshoot_m": [0.0] * 5,
+        "breakout_time_s": [100.0] * 5,
+    })
+    f = failure_flags(frame, sc)
+    assert list(f["broached"]) == [True, True, False, False, True]
+    assert list(f["resank"]) == [False, True, True, False, True]
+    assert list(f["impact_above_limit"]) == [False, True, False, False, False]  # at the limit is not above it
+    assert list(f["re_landing"]) == [False, False, True, False, False]
+    assert list(f["any_failure"]) == [True, True, True, False, True]
 
 
 @pytest.mark.slow
