@@ -129,6 +129,8 @@ CASES = [
          edits=(("output_interval_s = 1.0", "output_interval_s = 0.01"),)),
     Case("valve-lag", "physical.valves.time_constant_s = 0.01 with a 0.1 s step", VALIDATE, "physical.valves.time_constant_s",
          edits=((PHYS, PHYS + "time_step_s = 0.1\nvalves.time_constant_s = 0.01\n"),)),
+    Case("capsize-tilt", "physical.surface.capsize_tilt_deg = 120 (a tilt beyond the vertical)", VALIDATE,
+         "physical.surface.capsize_tilt_deg", edits=((PHYS, PHYS + "surface.capsize_tilt_deg = 120.0\n"),)),
     # --- the file itself -----------------------------------------------------------------
     Case("malformed-toml", "a section header without its ']'", RUN, "malformed TOML", edits=(("[vessel]", "[vessel"),)),
     Case("duplicate-key", "mass_kg given twice", VALIDATE, "Cannot overwrite a value (at line 17, column 17) in 'mass_kg = 9400.0'",
