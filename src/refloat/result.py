@@ -460,7 +460,7 @@ class Result:
     ``result["depth_m"]``. Per-run values drop the run axis when the result holds a single
     run, as python-control's responses do: ``result.depth_m`` has the shape of
     :attr:`time` for one run and ``(n_runs, len(time))`` for several. A run that ended
-    before the end time (surfaced, resettled, ...) holds its final state in the arrays;
+    before the end time (surfaced, resettled, resank, ...) holds its final state in the arrays;
     :meth:`to_pandas` and :meth:`save` keep its rows up to its end only.
 
     Parameters
@@ -581,8 +581,9 @@ class Result:
 
     @property
     def termination_reason(self):
-        """Why each run ended: ``end_time`` (truncated) or a terminal event (``surfaced``,
-        ``resettled``, ``supply_exhausted``, ``diverged``); a str for a single run, else a tuple."""
+        """Why each run ended: ``end_time`` (truncated) or a terminal event (``surfaced`` in paper
+        mode; ``resettled``, ``resank`` (landed back after a broach, physical mode), ``supply_exhausted``,
+        ``supply_lost``, ``diverged``); a str for a single run, else a tuple."""
         reasons = tuple(str(r) for r in self.run_result.simulation.termination_reason)
         return reasons[0] if self.n_runs == 1 else reasons
 
