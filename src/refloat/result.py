@@ -290,12 +290,14 @@ SERIES = {
     "fuzzy_u": ("supervisor output u [-]", _signal("fuzzy_u")),
     "volume_demand_m3": ("gas volume demanded [m$^3$]", _signal("volume_demand")),
     "valve_opening": ("purge valve opening [-]", _signal("valve_opening")),
+    "sensor_dropouts": ("depth samples lost, cumulative [-]", _state("sensor_dropouts")),
 }
 
-#: Per-bag series: state-name prefix -> (name pattern, label pattern); j is 1-based.
+#: Per-bag (and per-fault) series: state-name prefix -> (name pattern, label pattern); j is 1-based.
 _PER_BAG = {
     "mass_": ("gas_mass_bag{j}_kg", "gas mass in bag {j} [kg]"),
     "valve_": ("valve_opening_bag{j}", "purge valve opening of bag {j} [-]"),
+    "fault_lost_": ("gas_lost_fault{j}_kg", "gas lost by fault {j}, cumulative [kg]"),
 }
 
 #: Columns of timeseries.csv, in order (``time_s`` first).
@@ -460,7 +462,7 @@ class Result:
     ``result["depth_m"]``. Per-run values drop the run axis when the result holds a single
     run, as python-control's responses do: ``result.depth_m`` has the shape of
     :attr:`time` for one run and ``(n_runs, len(time))`` for several. A run that ended
-    before the end time (surfaced, resettled, ...) holds its final state in the arrays;
+    before the end time (surfaced, resettled, resank, ...) holds its final state in the arrays;
     :meth:`to_pandas` and :meth:`save` keep its rows up to its end only.
 
     Parameters
@@ -581,8 +583,9 @@ class Result:
 
     @property
     def termination_reason(self):
-        """Why each run ended: ``end_time`` (truncated) or a terminal event (``surfaced``,
-        ``resettled``, ``supply_exhausted``, ``diverged``); a str for a single run, else a tuple."""
+        """Why each run ended: ``end_time`` (truncated) or a terminal event (``surfaced`` in paper
+        mode; ``resettled``, ``resank`` (landed back after a broach, physical mode), ``supply_exhausted``,
+        ``supply_lost``, ``diverged``); a str for a single run, else a tuple."""
         reasons = tuple(str(r) for r in self.run_result.simulation.termination_reason)
         return reasons[0] if self.n_runs == 1 else reasons
 

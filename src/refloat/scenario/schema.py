@@ -19,13 +19,14 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_serializer, model_validator
 
 from refloat.errors import ScenarioError
 from refloat.physics.seabed import SOILS, soil_kp
 from refloat.scenario.faults import Fault, fault_problems
 from refloat.scenario.paths import list_item_class, list_item_union, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
+from refloat.scenario.uncertain_faults import UncertainFault, check_uncertain_faults
 from refloat.scenario.uncertainty import Distribution, check_uncertainty
 
 __all__ = [
@@ -223,6 +224,45 @@ class Scenario(_Section):
         default_factory=dict,
         description="Distributions on numeric plant fields by dotted path, for 'refloat montecarlo'.",
     )
+    # written [[uncertainty.faults]] in a file (the [uncertainty] table holds both): moved
+    # here on the way in and back on the way out, so that `uncertainty` stays one table
+    # of dotted path -> distribution for every reader
+    uncertain_faults: list[UncertainFault] = Field(
+        default_factory=list,
+        description="[[uncertainty.faults]]: faults that may happen, each with a probability (refloat.scenario.uncertain_faults).",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _uncertain_faults_in(cls, data):
+        if isinstance(data, dict):
+            if "uncertain_faults" in data:
+                raise ValueError("uncertain_faults: unknown key; write the entries as [[uncertainty.faults]]")
+            table = data.get("uncertainty")
+            if isinstance(table, dict) and "faults" in table:
+                data = dict(data)
+                table = dict(table)
+                data["uncertain_faults"] = table.pop("faults")
+                data["uncertainty"] = table
+        return data
+
+    @model_serializer(mode="wrap")
+    def _uncertain_faults_out(self, handler):
+        data = handler(self)
+        if isinstance(data, dict) and "uncertain_faults" in data:
+            entries = data.pop("uncertain_faults")
+            if entries:
+                data["uncertainty"] = {**(data.get("uncertainty") or {}), "faults": entries}
+        return data
+
+    @model_validator(mode="after")
+    def _check_uncertain_faults(self):
+        if self.uncertain_faults:
+            problems = check_uncertain_faults(self)
+            if problems:
+                more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+                raise ValueError(problems[0] + more)
+        return self
 
     @model_validator(mode="after")
     def _check_uncertainty_paths(self):
@@ -267,7 +307,7 @@ class Scenario(_Section):
                 f"controller.sample_time_s = {ts:g} s; choose e.g. {ts * max(1, round(ratio)):g}"
             )
         problems = fault_problems(self.faults, self.mode, len(ph.bags or ()) or self.bags.count,
-                                  len(ph.supply.charges))
+                                  len(ph.supply.charges), site.water_depth_m)
         if problems:
             more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
             raise ValueError(problems[0] + more)
@@ -438,11 +478,15 @@ def _untagged(model_cls, loc):
 
 def _format_error(err, model_cls):
     loc = list(err["loc"])
-    # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m)
+    # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m);
+    # the [[uncertainty.faults]] entries by the file's name of them
     path = ".".join(str(p) for p in _untagged(model_cls, loc)) or "scenario"
+    if loc and loc[0] == "uncertain_faults":
+        path = "uncertainty.faults" + path[len("uncertain_faults"):]
     kind = err["type"]
     if kind in ("union_tag_invalid", "union_tag_not_found"):
-        tags = _union_tags(model_cls, loc)
+        # a tagged list's members, or the tags pydantic expected (a distribution's 'dist')
+        tags = _union_tags(model_cls, loc) or [t.strip(" '") for t in str(err.get("ctx", {}).get("expected_tags", "")).split(",") if t.strip(" '")]
         key = str(err.get("ctx", {}).get("discriminator", "kind")).strip("'")
         got = err.get("ctx", {}).get("tag")
         if got is None:

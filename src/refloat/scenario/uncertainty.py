@@ -65,6 +65,7 @@ __all__ = [
     "numeric_paths",
     "check_uncertainty",
     "forbidden_reason",
+    "support_problem",
 ]
 
 _SHARED = "every run of a batch shares the integration and sampling grids; vary them with 'refloat sweep --set'"
@@ -343,6 +344,25 @@ def _check_one(path, dist, paths, all_fields, leaves):
     if kind == "int":
         if not isinstance(dist, Choice) or any(v != int(v) for v in dist.values):
             return f"{where}: integer field; use dist = 'choice' with integer values (e.g. values = [5, 6, 7])"
+    problem = support_problem(dist, field)
+    return f"{where}: {problem}" if problem else None
+
+
+def support_problem(dist, field):
+    """Why ``dist`` can draw a value outside the bounds of ``field``, or None when it cannot.
+
+    Parameters
+    ----------
+    dist : Distribution
+        The distribution.
+    field : pydantic.fields.FieldInfo
+        The field its draws are set on (its ``gt``, ``ge``, ``lt``, ``le``).
+
+    Returns
+    -------
+    str or None
+        ``"the field must be > 0 but dist = 'normal' can go below; <fix>"``.
+    """
     s_lo, s_hi, lo_att, hi_att = dist.support()
     lo, hi = field_bounds(field)
     if lo is not None:
@@ -351,14 +371,14 @@ def _check_one(path, dist, paths, all_fields, leaves):
         if not ok:
             rel = ">=" if allowed else ">"
             fix = "use dist = 'truncnormal' with low inside the bound" if math.isinf(s_lo) else f"raise the lower end of the distribution (now {s_lo:g})"
-            return f"{where}: the field must be {rel} {bound:g} but dist = '{dist.dist}' can go below; {fix}"
+            return f"the field must be {rel} {bound:g} but dist = '{dist.dist}' can go below; {fix}"
     if hi is not None:
         bound, allowed = hi
         ok = s_hi < bound or (s_hi == bound and (allowed or not hi_att))
         if not ok:
             rel = "<=" if allowed else "<"
             fix = "use dist = 'truncnormal' with high inside the bound" if math.isinf(s_hi) else f"lower the upper end of the distribution (now {s_hi:g})"
-            return f"{where}: the field must be {rel} {bound:g} but dist = '{dist.dist}' can go above; {fix}"
+            return f"the field must be {rel} {bound:g} but dist = '{dist.dist}' can go above; {fix}"
     return None
 
 

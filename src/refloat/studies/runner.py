@@ -25,14 +25,16 @@ from refloat.models.physical.summary import SURFACE_KEYS
 from refloat.control.plancheck import enforce_plan
 from refloat.errors import RefloatError
 from refloat.scenario import Scenario, load_scenario
+from refloat.scenario.uncertain_faults import plan_counts
 from refloat.simulation import run_batch
+from refloat.studies.fault_sampling import draw_faults
 from refloat.studies.plan import StudyPlan, montecarlo_plan, run_seeds
 from refloat.studies.result import StudyResult
 from refloat.studies.risk import risk_summary
 from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
 
-__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH"]
+__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH", "FAULT_KEYS"]
 
 logger = logging.getLogger(__name__)
 
@@ -46,12 +48,18 @@ class StudyInterrupted(RefloatError):
     """The study was interrupted; finished chunks are kept, rerun to resume."""
 
 
+#: The fault keys of a physical summary a study keeps, with their column types (F1-F8).
+FAULT_KEYS = {"gas_lost_faults_kg": "float", "sensor_dropouts": "float"}
+
+
 def _summary_types(summaries=()):
-    """Column types of the run table: the keys of every summary, then the surface phase's (physical mode)."""
+    """Column types of the run table: the keys of every summary, then the surface phase's and the faults' (physical mode)."""
     types = {key: "str" if key == "termination_reason" else ("bool" if key.endswith("_exceeded") else "float")
              for key in SUMMARY_KEYS}
     if summaries and "broached" in summaries[0]:
         types.update(SURFACE_KEYS)
+    if summaries and "sensor_dropouts" in summaries[0]:
+        types.update(FAULT_KEYS)
     return types
 
 
@@ -89,11 +97,16 @@ def _run_chunk(task):
     start, stop = task["start"], task["stop"]
     seeds = run_seeds(task["seed"], start, stop)
     n = stop - start
-    sampled = {}
+    sampled, drawn = {}, {}
     table = active_table(design.uncertainty, design.mode, design, task["controller"])[0] if task["sample"] else {}
-    if table:
+    entries = design.uncertain_faults if task["sample"] else []
+    faults = [()] * n
+    if entries:
+        faults, drawn = draw_faults(entries, seeds, *plan_counts(design))
+    if table or entries:
         sampled = sample_values(table, seeds)
-        plants = [run_plant(design, {p: v[j] for p, v in sampled.items()}, run=start + j) for j in range(n)]
+        plants = [run_plant(design, {p: v[j] for p, v in sampled.items()}, run=start + j, faults=faults[j])
+                  for j in range(n)]
     else:
         plants = [design] * n
     result = run_batch(design, plants, task["controller"], seeds=seeds, force=task.get("force", False))
@@ -104,6 +117,8 @@ def _run_chunk(task):
             columns[path] = [task["overrides"][path]] * n
     for path, vals in sampled.items():
         columns[path] = [float(v) for v in vals]
+    for name, vals in drawn.items():
+        columns[name] = [float(v) for v in vals]
     for key, kind in _summary_types(result.summaries).items():
         vals = [s.get(key) for s in result.summaries]
         if kind == "float":
