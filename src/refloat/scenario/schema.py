@@ -438,8 +438,8 @@ def _format_error(err, model_cls):
     # a list entry is named by its index, as Scenario.with_values names it (physical.bags.0.x_m)
     path = ".".join(str(p) for p in _untagged(model_cls, loc)) or "scenario"
     kind = err["type"]
-    if kind in ("union_tag_invalid", "union_tag_not_found"):
-        tags = _union_tags(model_cls, loc)
+    tags = _union_tags(model_cls, loc) if kind in ("union_tag_invalid", "union_tag_not_found") else []
+    if tags:  # an entry of a tagged list ([[faults]]) with a missing or unknown tag
         key = str(err.get("ctx", {}).get("discriminator", "kind")).strip("'")
         got = err.get("ctx", {}).get("tag")
         if got is None:
