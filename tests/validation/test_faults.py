@@ -7,6 +7,7 @@ Figures quoted in comments were measured with these scenarios (refloat 0.x, 2026
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,9 +17,7 @@ from refloat.scenario import load_scenario
 from refloat.simulation import Simulation
 from refloat.solvers.trajectory import TERMINATION_REASONS
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
-
-EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[2] / "examples" / "lifts"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "lifts"
 
 
 @pytest.fixture(scope="module")
