@@ -17,7 +17,11 @@ steps it on invalid samples instead of holding its command.
 
 **Runaway** (the measured ascent rate above ``simulation.ascent_rate_limit_m_s`` for longer than
 ``runaway_time``): stop the inflow and open every purge valve fully, until the measured rate is
-back below ``release_rate``; the supervisor then takes over again. The runaway comes first: while it
+back below ``release_rate``; the supervisor then takes over again. The valves open fully only while
+the gas volume exceeds the SMC's volume demand (the supervisor's purge PID's reference): venting
+below it makes the hull heavy by the plan's own model, and valves that close with a lag then sink
+it back (measured: a full purge down to the release rate alone resettled the workboat lift whose
+valves had slowed three times). The runaway comes first: while it
 acts the trim is 0 (a trim leans the purge and would shut the valves at one end).
 
 **Lost bag** (the measured gas volume falls by more than ``volume_drop`` of one bag's share of it
@@ -146,7 +150,9 @@ def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
                 cs[_RUNAWAY] = 0.0
         elif cs[_OVER] >= cp["runaway_time"] - 1e-9 * cp["sample_time"]:
             cs[_RUNAWAY] = 1.0
-        if cs[_RUNAWAY] > 0.5:  # every valve open, no inflow
+        # every valve open, no inflow, while there is gas beyond the SMC's demand (sig[1], the PID's
+        # reference): venting below it would make the hull heavy by the plan's own model
+        if cs[_RUNAWAY] > 0.5 and volume > sig[1]:
             u[C_FILL] = 0.0
             u[C_PURGE] = 1.0
         cs[_HOLD_FILL] = u[C_FILL]
