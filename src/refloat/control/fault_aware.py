@@ -6,12 +6,17 @@ then overrides its command when one of three responses holds. Their thresholds c
 lift plan by the rules of :func:`response_thresholds`; none is a pontoon constant.
 
 **Sensor dropout** (``y[M_VALID] == 0``: no fresh depth sample). The depth and the ascent rate
-are stale, so the supervisor is not stepped (its memory stays at the last fresh sample) and the
-command is the last *safe* one: the purge opening of the last fresh sample (closing it blind would
-let the Boyle expansion run away, opening it blind could sink the hull); the inflow of the last
-fresh sample while the hull is held (the load cell, not the depth sensor, says so; the hull does
-not move and its breakout fill needs no depth), and no inflow once it is free (gas added blind can
-only feed a runaway). The pitch, the gas volume and the load cell are other sensors: the lost-bag
+are stale, so the fuzzy supervisor and the SMC are not stepped, and the command is a *safe* one.
+While the hull is held (the load cell, not the depth sensor, says so) it is the last fresh command:
+the hull does not move and its breakout fill needs no depth. Once the hull is free: no inflow (gas
+added blind can only feed a runaway), and the purge holds the gas at the neutral volume of the last
+depth sample, through the supervisor's own purge PID (its gains and memory, so the opening carries
+on from the last one) with full authority. The gas-level sensors are not blind: the expansion of
+an ascent is vented as it comes, so the hull keeps the neutral buoyancy it needs (the neutral
+volume hardly depends on depth: only the hull's compressibility moves it) and coasts to a stop
+under its drag instead of running away. Holding the last command instead (what the loop does for
+the paper's controllers) is no safe choice: the valves stay where they were while the gas expands
+(measured: the [V18] pontoon, blind for 60 s from its breakout, rises at up to 1.39 m/s). The pitch, the gas volume and the load cell are other sensors: the lost-bag
 response goes on through a dropout. :data:`FAULT_AWARE` says ``handles_dropout=True``, so the loop
 steps it on invalid samples instead of holding its command.
 
@@ -44,12 +49,15 @@ import numpy as np
 
 from refloat._jit import compiled, jitable
 from refloat.control.design import ETA_FRACTION
+from refloat.control.pid import pid_step
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.supervisor import LIFT_RECORD, N_LIFT_STATE, SUPERVISOR, lift_step, lift_workspace
 from refloat.control.supervisor import SIGNAL_NAMES as LIFT_SIGNALS
 from refloat.models.layout import bag_layout
+from refloat.models.paper import neutral_gas_volume
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_Q, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES, N_COMMANDS,
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES,
+    N_COMMANDS,
 )
 from refloat.physics.numeric import clip
 
@@ -159,12 +167,27 @@ def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
         cs[_HOLD_PURGE] = u[C_PURGE]
         for c in range(_N_LIFT_SIG):
             cs[_HOLD_SIG + c] = sig[c]
-    else:
-        # no fresh depth: hold the last safe command (inflow only while the hull is held)
-        u[C_FILL] = cs[_HOLD_FILL] if attached else 0.0
+    elif attached:
+        # no fresh depth, hull held: the last command (the hull does not move; the load cell tells the breakout)
+        u[C_FILL] = cs[_HOLD_FILL]
         u[C_PURGE] = cs[_HOLD_PURGE]
         for c in range(_N_LIFT_SIG):
             sig[c] = cs[_HOLD_SIG + c]
+    else:
+        # no fresh depth, hull free: no inflow, and the supervisor's purge PID (its memory: bumpless)
+        # holds the gas at the neutral volume of the last depth sample, with full authority: the
+        # expansion of a blind ascent is vented as it comes, so the hull keeps neutral buoyancy
+        # instead of running away
+        neutral = neutral_gas_volume(y[M_DEPTH], cp["water_depth"], cp["mass"], cp["displacement"],
+                                     cp["compressibility"], cp["rho_reference"], cp["rho"], cp["gravity"],
+                                     cp["p_atm"], cp["temperature"], cp["molar_mass"], 0.0)
+        opening = pid_step(volume - neutral, 0.0, True, cp["pid_kp"], cp["pid_ki"], cp["pid_kd"], cp["pid_dt"],
+                           cp["pid_filter"], cp["pid_low"], cp["pid_high"], cs)
+        u[C_FILL] = 0.0
+        u[C_PURGE] = opening
+        sig[0] = 0.0
+        sig[1] = neutral
+        sig[2] = opening
     if cs[_RUNAWAY] > 0.5:
         trim = 0.0  # a runaway opens every valve fully: the trim would close those at one end
     u[C_TRIM] = trim

@@ -11,7 +11,9 @@ import pytest
 from refloat.control import fault_aware as fa
 from refloat.control.design import ETA_FRACTION, design_plant, resolve
 from refloat.control.kinds import CONTROLLER_TYPES, build_controller
+from refloat.control.pid import N_PID_STATE, pid_step
 from refloat.models import physical
+from refloat.models.paper import neutral_gas_volume
 from refloat.models.measurement import C_FILL, C_PURGE, C_TRIM, MEASUREMENT_NAMES
 from refloat.scenario import load_scenario
 from refloat.scenario.schema import Controller
@@ -39,6 +41,13 @@ def _y(**values):
     base = dict(depth=100.0, ascent_rate=0.3, theta=0.0, q=0.0, w=-0.3, volume=20.0, attached=0.0, valid=1.0)
     base.update(values)
     return {name: np.array([float(base[name])]) for name in MEASUREMENT_NAMES}
+
+
+def _demand(design, y):
+    """The SMC's volume demand for a measurement (it has no memory) [m^3]."""
+    _, probe = _pair(design)
+    probe.step(0.0, y)
+    return float(probe.signals["volume_demand"][0])
 
 
 def _theta_trim(aware):
@@ -87,26 +96,45 @@ def test_no_response_gives_the_supervisors_command(design):
         assert aware.signals["runaway"][0] == aware.signals["bag_lost"][0] == aware.signals["dropout_hold"][0] == 0.0
 
 
-@pytest.mark.parametrize("attached", [0.0, 1.0])
-def test_a_dropout_holds_the_last_safe_command(design, attached):
-    """No fresh depth: the last purge opening; the last inflow only while the hull is held, none once
-    free; the supervisor not stepped (its memory as at the last fresh sample)."""
+def test_a_dropout_on_the_seabed_holds_the_last_command(design):
+    """Held by the seabed and blind: the last fresh command, the supervisor not stepped."""
     aware, _ = _pair(design)
-    theta = _theta_trim(aware)
-    # a free hull above its target with gas to spare purges; a held one fills
-    fresh = _y(depth=60.0 if not attached else 250.0, ascent_rate=0.0 if attached else 0.5,
-               volume=1.0 if attached else 40.0,
-               attached=attached, theta=theta if not attached else 0.0)
+    fresh = _y(depth=250.0, ascent_rate=0.0, w=0.0, volume=1.0, attached=1.0)
     u0 = aware.step(0.0, fresh).copy()
     memory = aware.state[0, :fa.N_LIFT_STATE].copy()
-    assert (u0[0, C_FILL] > 0.0) if attached else (u0[0, C_PURGE] > 0.0), u0
-    for k in range(1, 6):  # the stale sample would change the supervisor's command if it were read
-        stale = dict(fresh, depth=np.array([5.0]), ascent_rate=np.array([0.0]), valid=np.array([0.0]))
-        u = aware.step(0.1 * k, stale)
-        assert u[0, C_PURGE] == u0[0, C_PURGE]
-        assert u[0, C_FILL] == (u0[0, C_FILL] if attached else 0.0)
+    assert u0[0, C_FILL] > 0.0
+    for k in range(1, 6):  # a stale depth that would change the supervisor's command if it were read
+        u = aware.step(0.1 * k, dict(fresh, depth=np.array([5.0]), valid=np.array([0.0])))
+        np.testing.assert_array_equal(u, u0)
         assert aware.signals["dropout_hold"][0] == 1.0
     np.testing.assert_array_equal(aware.state[0, :fa.N_LIFT_STATE], memory)
+
+
+def test_a_dropout_in_the_ascent_holds_the_neutral_volume(design):
+    """Free and blind: no inflow, and the supervisor's own purge PID (gains and memory) on the gas
+    beyond the neutral volume at the held depth, with full authority."""
+    aware, _ = _pair(design)
+    rec = aware.record(1)[0]
+    theta = _theta_trim(aware)
+    depth = 120.0
+    aware.step(0.0, _y(depth=depth, volume=12.0, theta=theta))
+    neutral = neutral_gas_volume(depth, rec["water_depth"], rec["mass"], rec["displacement"], rec["compressibility"],
+                                 rec["rho_reference"], rec["rho"], rec["gravity"], rec["p_atm"], rec["temperature"],
+                                 rec["molar_mass"], 0.0)
+    pid = aware.state[0, :N_PID_STATE].copy()
+    openings = []
+    for k, volume in enumerate(neutral + np.array([0.2, 0.5, 1.0, 1.5])):  # the gas expands in a blind ascent
+        u = aware.step(0.1 * (k + 1), _y(depth=depth, volume=volume, theta=theta, valid=0.0, ascent_rate=0.3))
+        expected = pid_step(volume - neutral, 0.0, True, rec["pid_kp"], rec["pid_ki"], rec["pid_kd"], rec["pid_dt"],
+                            rec["pid_filter"], rec["pid_low"], rec["pid_high"], pid)
+        assert u[0, C_FILL] == 0.0 and u[0, C_PURGE] == expected
+        assert aware.signals["dropout_hold"][0] == 1.0
+        openings.append(expected)
+    assert openings[-1] > openings[0] > 0.0
+    # gas below the neutral volume: the valves shut
+    for k in range(40):
+        u = aware.step(1.0 + 0.1 * k, _y(depth=depth, volume=neutral - 2.0, theta=theta, valid=0.0))
+    assert u[0, C_PURGE] == 0.0 and u[0, C_FILL] == 0.0
 
 
 def test_a_runaway_opens_every_valve_after_its_threshold_and_not_before(design):
@@ -116,12 +144,12 @@ def test_a_runaway_opens_every_valve_after_its_threshold_and_not_before(design):
     theta = _theta_trim(aware)
     n_confirm = math.ceil(th.runaway_time / dt - 1e-9)  # samples above the limit that confirm it
     fast = 1.2 * th.rate_limit
+    y = _y(depth=150.0, ascent_rate=fast, w=-fast, theta=theta)
+    y["volume"] = _demand(design, y) + 0.02  # a little gas beyond the SMC's demand
     for k in range(n_confirm + 3):
-        # little gas (6 m^3 at 150 m): the supervisor alone keeps its valves shut
-        y = _y(depth=150.0 - k * 0.1, ascent_rate=fast, w=-fast, theta=theta, volume=6.0)
         u_a = aware.step(k * dt, y)
         u_s = sup.step(k * dt, y)
-        assert u_s[0, C_PURGE] == 0.0
+        assert u_s[0, C_PURGE] < 0.5  # the supervisor alone opens its valves partly
         if k + 1 < n_confirm:  # not yet: the supervisor's command
             np.testing.assert_array_equal(u_a, u_s)
             assert aware.signals["runaway"][0] == 0.0
@@ -130,14 +158,21 @@ def test_a_runaway_opens_every_valve_after_its_threshold_and_not_before(design):
             assert aware.signals["runaway"][0] == 1.0
     # below the limit but above the release rate: still purging
     between = 0.5 * (th.rate_limit + th.release_rate)
-    y = _y(ascent_rate=between, w=-between, theta=theta, volume=6.0)
+    y = _y(depth=150.0, ascent_rate=between, w=-between, theta=theta)
+    y["volume"] = _demand(design, y) + 0.02
     u, u_s = aware.step(10.0, y), sup.step(10.0, y)
-    assert (u[0, C_FILL], u[0, C_PURGE]) == (0.0, 1.0) and u_s[0, C_PURGE] == 0.0
+    assert (u[0, C_FILL], u[0, C_PURGE]) == (0.0, 1.0) and u_s[0, C_PURGE] < 1.0
     assert aware.signals["runaway"][0] == 1.0
-    # below the release rate: the supervisor's command again (its memory ran all along)
-    slow = 0.9 * th.release_rate
-    y = _y(ascent_rate=slow, w=-slow, theta=theta, volume=6.0)
+    # no gas beyond the demand: the supervisor's command, the runaway still on
+    y = dict(y, volume=y["volume"] - 0.04)
     u, u_s = aware.step(10.1, y), sup.step(10.1, y)
+    np.testing.assert_array_equal(u, u_s)
+    assert aware.signals["runaway"][0] == 1.0
+    # below the release rate: over (the supervisor's command; its memory ran all along)
+    slow = 0.9 * th.release_rate
+    y = _y(depth=150.0, ascent_rate=slow, w=-slow, theta=theta)
+    y["volume"] = _demand(design, y) + 0.02
+    u, u_s = aware.step(10.2, y), sup.step(10.2, y)
     assert aware.signals["runaway"][0] == 0.0
     np.testing.assert_array_equal(u, u_s)
 
