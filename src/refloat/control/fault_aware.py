@@ -16,9 +16,10 @@ an ascent is vented as it comes, so the hull keeps the neutral buoyancy it needs
 volume hardly depends on depth: only the hull's compressibility moves it) and coasts to a stop
 under its drag instead of running away. Holding the last command instead (what the loop does for
 the paper's controllers) is no safe choice: the valves stay where they were while the gas expands
-(measured: the [V18] pontoon, blind for 60 s from its breakout, rises at up to 1.39 m/s). The pitch, the gas volume and the load cell are other sensors: the lost-bag
-response goes on through a dropout. :data:`FAULT_AWARE` says ``handles_dropout=True``, so the loop
-steps it on invalid samples instead of holding its command.
+(measured: the [V18] pontoon, blind for 120 s from 100 m, broaches at 1.44 m/s). The pitch, the
+gas volume and the load cell are other sensors: the lost-bag response goes on through a dropout.
+:data:`FAULT_AWARE` says ``handles_dropout=True``, so the loop steps it on invalid samples instead
+of holding its command.
 
 **Runaway** (the measured ascent rate above ``simulation.ascent_rate_limit_m_s`` for longer than
 ``runaway_time``): stop the inflow and open every purge valve fully, until the measured rate is
@@ -26,15 +27,14 @@ back below ``release_rate``; the supervisor then takes over again. The valves op
 the gas volume exceeds the SMC's volume demand (the supervisor's purge PID's reference): venting
 below it makes the hull heavy by the plan's own model, and valves that close with a lag then sink
 it back (measured: a full purge down to the release rate alone resettled the workboat lift whose
-valves had slowed three times). The runaway comes first: while it
-acts the trim is 0 (a trim leans the purge and would shut the valves at one end).
+valves had slowed three times). The runaway comes first: while it acts the trim is 0 (a trim
+leans the purge toward one end).
 
 **Lost bag** (the measured gas volume falls by more than ``volume_drop`` of one bag's share of it
 within one sample, or the free hull's pitch is more than ``pitch_alarm`` away from the design trim
 and still moving away from it: a hull that leaves the seabed level and swings to its trim is not
-alarmed):
-from then on (a lost bag does not come back), while the hull is free, the controller writes a pitch trim (C6,
-:mod:`refloat.models.physical.trim`) proportional to the pitch error,
+alarmed): from then on (a lost bag does not come back), while the hull is free, the controller
+writes a pitch trim (C6, :mod:`refloat.models.physical.trim`) proportional to the pitch error,
 trim = clip(-(theta - theta_trim) / pitch_alarm, -1, 1), full authority at the alarm, so that the
 fill goes to the end that lost its lift and the purge to the other. Before any bag is lost the
 trim is 0 and, with no dropout and no runaway, the command is the supervisor's, bit for bit.
@@ -65,17 +65,18 @@ __all__ = ["FaultAwareController", "ResponseThresholds", "response_thresholds", 
            "fault_aware_workspace", "FAULT_AWARE", "AWARE_RECORD", "SIGNAL_NAMES", "N_AWARE_STATE",
            "RUNAWAY_FILTER_MULTIPLE", "RUNAWAY_MIN_SAMPLES", "PITCH_ALARM_FRACTION", "VOLUME_DROP_FRACTION"]
 
-#: Runaway confirmation time as a multiple of the ascent-rate filter's time constant [-]: the
+#: ASSUMED (docs/physical-mode.md). Runaway confirmation time as a multiple of the ascent-rate
+#: filter's time constant [-]: the
 #: first-order filter shows 95 % of a sustained step after 3 tau, while a single noisy or spiked
 #: depth sample decays from the filtered rate within about one tau.
 RUNAWAY_FILTER_MULTIPLE = 3.0
-#: ... and at least this many samples above the limit (one sample is never a runaway) [-].
+#: ASSUMED: and at least this many samples above the limit (one sample is never a runaway) [-].
 RUNAWAY_MIN_SAMPLES = 2
-#: Pitch excursion from the design trim that counts as a lost bag, as a fraction of the pitch
+#: ASSUMED. Pitch excursion from the design trim that counts as a lost bag, as a fraction of the pitch
 #: limit [-]: half the limit leaves the other half for the trim to act in; the fault-free breakout
 #: jolt of the [V18] pontoon (physical mode) reaches 5 deg of its 15 deg (a third).
 PITCH_ALARM_FRACTION = 0.5
-#: Fall of the measured gas volume within one sample that counts as a lost bag, as a fraction of
+#: ASSUMED. Fall of the measured gas volume within one sample that counts as a lost bag, as a fraction of
 #: one bag's share of the gas [-]: half a bag. The purge valves are sized (D13) to pass twice the
 #: Boyle expansion at the ascent limit, about 1 % of the gas per 0.1 s sample even at the surface,
 #: so a purge alone never empties half a bag's share within one sample of a lift of up to ~40 bags.
@@ -278,7 +279,8 @@ def response_thresholds(scenario, eta):
     n_bags = len(bag_layout(scenario)) if physical else int(scenario.bags.count)
     return ResponseThresholds(
         rate_limit=limit,
-        runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter, RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
+        runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter,
+                         RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
         release_rate=min(float(eta), ETA_FRACTION * limit),
         pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg),
         volume_drop=VOLUME_DROP_FRACTION,

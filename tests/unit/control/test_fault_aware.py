@@ -67,7 +67,8 @@ def test_thresholds_follow_the_plan(design):
     th = fa.response_thresholds(cd, cd.controller.smc.eta_m_s)
     limit = cd.simulation.ascent_rate_limit_m_s
     assert th.rate_limit == limit
-    assert th.runaway_time == pytest.approx(max(3.0 * cd.physical.sensors.rate_filter_s, 2 * cd.controller.sample_time_s))
+    assert th.runaway_time == pytest.approx(max(3.0 * cd.physical.sensors.rate_filter_s,
+                                                2 * cd.controller.sample_time_s))
     assert th.release_rate == pytest.approx(min(cd.controller.smc.eta_m_s, ETA_FRACTION * limit))
     assert th.release_rate < th.rate_limit  # a hysteresis
     assert th.pitch_alarm == pytest.approx(0.5 * math.radians(cd.simulation.pitch_limit_deg))

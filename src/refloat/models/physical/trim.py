@@ -1,8 +1,9 @@
 """Pitch trim of the lift command (C6): lean the fill toward one end of the hull and the purge toward the other.
 
 The controller's trim command tau in [-1, 1] (:data:`refloat.models.measurement.C_TRIM`) is
-realised by the physical plant without new hardware, on the injector manifold and the purge
-valves it already has. Each bag j at the body-frame abscissa x_j (forward positive) leans by
+realised (ASSUMED, docs/physical-mode.md) by the physical plant without new hardware, on the
+injector manifold and the purge valves it already has. Each bag j at the body-frame abscissa x_j
+(forward positive) leans by
 
     lambda_j = tau x_j / max_k |x_k|   in [-1, 1]  [-]
 
