@@ -92,3 +92,39 @@ def test_the_trim_leans_the_valves(pontoon):
     np.testing.assert_array_equal(rates[bow], [plain[st.valve_index(j, n)] for j in np.flatnonzero(bow)])
     # from shut valves the opening rate grows with the command: same order
     assert np.array_equal(np.argsort(rates, kind="stable"), np.argsort(commands, kind="stable"))
+
+
+class _Fill:
+    """Fill at a constant rate, purge shut, with or without a trim column (Python controller)."""
+
+    sample_time = 0.1
+
+    def __init__(self, trim=None):
+        self.trim = trim
+
+    def reset(self, n_runs):
+        pass
+
+    def step(self, t, m):
+        n = m["depth"].shape[0]
+        cols = [np.full(n, 0.02), np.zeros(n)] + ([] if self.trim is None else [np.full(n, self.trim)])
+        return np.column_stack(cols)
+
+
+def test_a_python_controller_trims_through_its_third_column():
+    """Two columns read as trim 0 (the same run to the bit as a zero third column); a trim of 0.5
+    puts more of the same total inflow into the bow bags than into the stern ones."""
+    from refloat.simulation import run_batch
+
+    sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 60.0}})
+    runs = [run_batch(sc, [sc], controller) for controller in (_Fill(), _Fill(0.0), _Fill(0.5))]
+    np.testing.assert_array_equal(runs[0].simulation.states, runs[1].simulation.states)
+    names = list(runs[0].simulation.state_names)
+    _, bags = ph.params_from_scenario(sc)
+    masses = [np.array([r.simulation.states[0, -1, names.index(f"mass_{j + 1}")] for j in range(bags.shape[0])])
+              for r in (runs[0], runs[2])]
+    # the same volume at local pressure: the mass differs only by the gas density of fuller and emptier
+    # bags (their interface sits lower or higher by the gas column, G4): measured 5e-5 of it
+    assert masses[1].sum() == pytest.approx(masses[0].sum(), rel=1e-3)
+    bow, stern = bags["x"].argmax(), bags["x"].argmin()
+    assert masses[1][bow] > masses[0][bow] and masses[1][stern] < masses[0][stern]

@@ -183,13 +183,13 @@ class _OffGrid(_Uncontrolled):
 
 class _WrongShape(_Uncontrolled):
     def step(self, t, m):
-        return np.zeros(3)
+        return np.zeros(5)
 
 
 @pytest.mark.parametrize(("controller", "message"), [
     (_Incomplete(), "controller: a _Incomplete has no reset; a controller needs sample_time"),
     (_OffGrid(0.1), "controller sample_time: 0.15 s is not a whole number of integration steps of 0.1 s"),
-    (_WrongShape(0.1), r"controller: step returned shape \(3,\); it must return \(1, 2\)"),
+    (_WrongShape(0.1), r"controller: step returned shape \(5,\); it must return \(1, 3\) or \(1, 2\) \(no trim\)"),
 ])
 def test_a_python_controller_that_does_not_fit_is_refused_in_one_line(short_scenario, controller, message):
     from refloat.errors import SimulationError
