@@ -352,7 +352,8 @@ class FaultAwareController:
         t : float
             Time [s].
         measurement : dict of numpy.ndarray
-            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,).
+            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,)
+            (``valid`` may be left out: a fresh sample).
 
         Returns
         -------
@@ -360,7 +361,9 @@ class FaultAwareController:
             ``[fill_rate, purge_opening, trim]``, shape (n_runs, 3) [m^3/s, -, -]; the signals
             (:data:`SIGNAL_NAMES`) are left in ``self.signals``.
         """
-        y = np.column_stack([np.asarray(measurement[name], dtype=float) for name in MEASUREMENT_NAMES])
+        fresh = np.ones_like(np.asarray(measurement["depth"], dtype=float))  # no "valid": a fresh sample
+        y = np.column_stack([np.asarray(measurement[name], dtype=float) if name != "valid" or name in measurement
+                             else fresh for name in MEASUREMENT_NAMES])
         n = y.shape[0]
         if getattr(self, "_params", None) is None or self._params.shape[0] != n:
             self._params = self.record(n)
