@@ -6,26 +6,35 @@ then overrides its command when one of three responses holds. Their thresholds c
 lift plan by the rules of :func:`response_thresholds`; none is a pontoon constant.
 
 **Sensor dropout** (``y[M_VALID] == 0``: no fresh depth sample). The depth and the ascent rate
-are stale, so the supervisor is not stepped (its memory stays at the last fresh sample) and the
-command is the last *safe* one: the purge opening of the last fresh sample (closing it blind would
-let the Boyle expansion run away, opening it blind could sink the hull); the inflow of the last
-fresh sample while the hull is held (the load cell, not the depth sensor, says so; the hull does
-not move and its breakout fill needs no depth), and no inflow once it is free (gas added blind can
-only feed a runaway). The pitch, the gas volume and the load cell are other sensors: the lost-bag
-response goes on through a dropout. :data:`FAULT_AWARE` says ``handles_dropout=True``, so the loop
-steps it on invalid samples instead of holding its command.
+are stale, so the fuzzy supervisor and the SMC are not stepped, and the command is a *safe* one.
+While the hull is held (the load cell, not the depth sensor, says so) it is the last fresh command:
+the hull does not move and its breakout fill needs no depth. Once the hull is free: no inflow (gas
+added blind can only feed a runaway), and the purge holds the gas at the neutral volume of the last
+depth sample, through the supervisor's own purge PID (its gains and memory, so the opening carries
+on from the last one) with full authority. The gas-level sensors are not blind: the expansion of
+an ascent is vented as it comes, so the hull keeps the neutral buoyancy it needs (the neutral
+volume hardly depends on depth: only the hull's compressibility moves it) and coasts to a stop
+under its drag instead of running away. Holding the last command instead (what the loop does for
+the paper's controllers) is no safe choice: the valves stay where they were while the gas expands
+(measured: the [V18] pontoon, blind for 120 s from 100 m, broaches at 1.44 m/s). The pitch, the
+gas volume and the load cell are other sensors: the lost-bag response goes on through a dropout.
+:data:`FAULT_AWARE` says ``handles_dropout=True``, so the loop steps it on invalid samples instead
+of holding its command.
 
 **Runaway** (the measured ascent rate above ``simulation.ascent_rate_limit_m_s`` for longer than
 ``runaway_time``): stop the inflow and open every purge valve fully, until the measured rate is
-back below ``release_rate``; the supervisor then takes over again. The runaway comes first: while it
-acts the trim is 0 (a trim leans the purge and would shut the valves at one end).
+back below ``release_rate``; the supervisor then takes over again. The valves open fully only while
+the gas volume exceeds the SMC's volume demand (the supervisor's purge PID's reference): venting
+below it makes the hull heavy by the plan's own model, and valves that close with a lag then sink
+it back (measured: a full purge down to the release rate alone resettled the workboat lift whose
+valves had slowed three times). The runaway comes first: while it acts the trim is 0 (a trim
+leans the purge toward one end).
 
 **Lost bag** (the measured gas volume falls by more than ``volume_drop`` of one bag's share of it
 within one sample, or the free hull's pitch is more than ``pitch_alarm`` away from the design trim
 and still moving away from it: a hull that leaves the seabed level and swings to its trim is not
-alarmed):
-from then on (a lost bag does not come back), while the hull is free, the controller writes a pitch trim (C6,
-:mod:`refloat.models.physical.trim`) proportional to the pitch error,
+alarmed): from then on (a lost bag does not come back), while the hull is free, the controller
+writes a pitch trim (C6, :mod:`refloat.models.physical.trim`) proportional to the pitch error,
 trim = clip(-(theta - theta_trim) / pitch_alarm, -1, 1), full authority at the alarm, so that the
 fill goes to the end that lost its lift and the purge to the other. Before any bag is lost the
 trim is 0 and, with no dropout and no runaway, the command is the supervisor's, bit for bit.
@@ -40,12 +49,15 @@ import numpy as np
 
 from refloat._jit import compiled, jitable
 from refloat.control.design import ETA_FRACTION
+from refloat.control.pid import pid_step
 from refloat.control.protocol import CompiledController, ControllerFunctions
 from refloat.control.supervisor import LIFT_RECORD, N_LIFT_STATE, SUPERVISOR, lift_step, lift_workspace
 from refloat.control.supervisor import SIGNAL_NAMES as LIFT_SIGNALS
 from refloat.models.layout import bag_layout
+from refloat.models.paper import neutral_gas_volume
 from refloat.models.measurement import (
-    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_Q, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES, N_COMMANDS,
+    C_FILL, C_PURGE, C_TRIM, M_ASCENT_RATE, M_ATTACHED, M_DEPTH, M_Q, M_THETA, M_VALID, M_VOLUME, MEASUREMENT_NAMES,
+    N_COMMANDS,
 )
 from refloat.physics.numeric import clip
 
@@ -53,17 +65,18 @@ __all__ = ["FaultAwareController", "ResponseThresholds", "response_thresholds", 
            "fault_aware_workspace", "FAULT_AWARE", "AWARE_RECORD", "SIGNAL_NAMES", "N_AWARE_STATE",
            "RUNAWAY_FILTER_MULTIPLE", "RUNAWAY_MIN_SAMPLES", "PITCH_ALARM_FRACTION", "VOLUME_DROP_FRACTION"]
 
-#: Runaway confirmation time as a multiple of the ascent-rate filter's time constant [-]: the
+#: ASSUMED (docs/physical-mode.md). Runaway confirmation time as a multiple of the ascent-rate
+#: filter's time constant [-]: the
 #: first-order filter shows 95 % of a sustained step after 3 tau, while a single noisy or spiked
 #: depth sample decays from the filtered rate within about one tau.
 RUNAWAY_FILTER_MULTIPLE = 3.0
-#: ... and at least this many samples above the limit (one sample is never a runaway) [-].
+#: ASSUMED: and at least this many samples above the limit (one sample is never a runaway) [-].
 RUNAWAY_MIN_SAMPLES = 2
-#: Pitch excursion from the design trim that counts as a lost bag, as a fraction of the pitch
+#: ASSUMED. Pitch excursion from the design trim that counts as a lost bag, as a fraction of the pitch
 #: limit [-]: half the limit leaves the other half for the trim to act in; the fault-free breakout
 #: jolt of the [V18] pontoon (physical mode) reaches 5 deg of its 15 deg (a third).
 PITCH_ALARM_FRACTION = 0.5
-#: Fall of the measured gas volume within one sample that counts as a lost bag, as a fraction of
+#: ASSUMED. Fall of the measured gas volume within one sample that counts as a lost bag, as a fraction of
 #: one bag's share of the gas [-]: half a bag. The purge valves are sized (D13) to pass twice the
 #: Boyle expansion at the ascent limit, about 1 % of the gas per 0.1 s sample even at the surface,
 #: so a purge alone never empties half a bag's share within one sample of a lift of up to ~40 bags.
@@ -146,19 +159,36 @@ def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
                 cs[_RUNAWAY] = 0.0
         elif cs[_OVER] >= cp["runaway_time"] - 1e-9 * cp["sample_time"]:
             cs[_RUNAWAY] = 1.0
-        if cs[_RUNAWAY] > 0.5:  # every valve open, no inflow
+        # every valve open, no inflow, while there is gas beyond the SMC's demand (sig[1], the PID's
+        # reference): venting below it would make the hull heavy by the plan's own model
+        if cs[_RUNAWAY] > 0.5 and volume > sig[1]:
             u[C_FILL] = 0.0
             u[C_PURGE] = 1.0
         cs[_HOLD_FILL] = u[C_FILL]
         cs[_HOLD_PURGE] = u[C_PURGE]
         for c in range(_N_LIFT_SIG):
             cs[_HOLD_SIG + c] = sig[c]
-    else:
-        # no fresh depth: hold the last safe command (inflow only while the hull is held)
-        u[C_FILL] = cs[_HOLD_FILL] if attached else 0.0
+    elif attached:
+        # no fresh depth, hull held: the last command (the hull does not move; the load cell tells the breakout)
+        u[C_FILL] = cs[_HOLD_FILL]
         u[C_PURGE] = cs[_HOLD_PURGE]
         for c in range(_N_LIFT_SIG):
             sig[c] = cs[_HOLD_SIG + c]
+    else:
+        # no fresh depth, hull free: no inflow, and the supervisor's purge PID (its memory: bumpless)
+        # holds the gas at the neutral volume of the last depth sample, with full authority: the
+        # expansion of a blind ascent is vented as it comes, so the hull keeps neutral buoyancy
+        # instead of running away
+        neutral = neutral_gas_volume(y[M_DEPTH], cp["water_depth"], cp["mass"], cp["displacement"],
+                                     cp["compressibility"], cp["rho_reference"], cp["rho"], cp["gravity"],
+                                     cp["p_atm"], cp["temperature"], cp["molar_mass"], 0.0)
+        opening = pid_step(volume - neutral, 0.0, True, cp["pid_kp"], cp["pid_ki"], cp["pid_kd"], cp["pid_dt"],
+                           cp["pid_filter"], cp["pid_low"], cp["pid_high"], cs)
+        u[C_FILL] = 0.0
+        u[C_PURGE] = opening
+        sig[0] = 0.0
+        sig[1] = neutral
+        sig[2] = opening
     if cs[_RUNAWAY] > 0.5:
         trim = 0.0  # a runaway opens every valve fully: the trim would close those at one end
     u[C_TRIM] = trim
@@ -249,7 +279,8 @@ def response_thresholds(scenario, eta):
     n_bags = len(bag_layout(scenario)) if physical else int(scenario.bags.count)
     return ResponseThresholds(
         rate_limit=limit,
-        runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter, RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
+        runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter,
+                         RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
         release_rate=min(float(eta), ETA_FRACTION * limit),
         pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg),
         volume_drop=VOLUME_DROP_FRACTION,
@@ -321,7 +352,8 @@ class FaultAwareController:
         t : float
             Time [s].
         measurement : dict of numpy.ndarray
-            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,).
+            Measurements by :data:`refloat.models.measurement.MEASUREMENT_NAMES`, each (n_runs,)
+            (``valid`` may be left out: a fresh sample).
 
         Returns
         -------
@@ -329,7 +361,9 @@ class FaultAwareController:
             ``[fill_rate, purge_opening, trim]``, shape (n_runs, 3) [m^3/s, -, -]; the signals
             (:data:`SIGNAL_NAMES`) are left in ``self.signals``.
         """
-        y = np.column_stack([np.asarray(measurement[name], dtype=float) for name in MEASUREMENT_NAMES])
+        fresh = np.ones_like(np.asarray(measurement["depth"], dtype=float))  # no "valid": a fresh sample
+        y = np.column_stack([np.asarray(measurement[name], dtype=float) if name != "valid" or name in measurement
+                             else fresh for name in MEASUREMENT_NAMES])
         n = y.shape[0]
         if getattr(self, "_params", None) is None or self._params.shape[0] != n:
             self._params = self.record(n)
