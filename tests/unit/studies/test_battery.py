@@ -225,3 +225,30 @@ def test_outcome_codes():
     assert outcome(_row(resank=True, impact_limit_held=True, termination_reason="resettled")) == "R"
     assert outcome(_row(termination_reason="supply_lost", time_to_target_s=None)) == "S"
     assert outcome(_row(breakout_time_s=None, time_to_target_s=None)) == "N"
+
+
+def test_fault_figure_draws_each_moment_over_the_reference_with_the_limits():
+    import numpy as np
+
+    from refloat.plotting.faults import MOMENT_COLOURS, fault_class_figure
+
+    t = np.linspace(0.0, 100.0, 101)
+    ref = (250.0 - 2.0 * t, 0.05 * t)
+    ended = np.where(t > 60.0, np.nan, 250.0 - 3.0 * t)  # this run ended at 60 s
+    panels = {"bag_leak": {"breakout": {"supervisor": (ended, 0.1 * t, 10.0)},
+                           "mid_ascent": {"supervisor": (250.0 - t, 0.2 * t, 50.0)}},
+              "bag_tear": {"breakout": {"supervisor": (250.0 - t, -0.1 * t, None)}}}
+    limits = {"target_depth_m": 10.0, "water_depth_m": 250.0, "pitch_limit_deg": 15.0}
+    fig = fault_class_figure(t, panels, {"supervisor": ref}, limits, ["supervisor"], title="F1")
+    axes = fig.axes
+    assert len(axes) == 2 * 2  # depth and pitch rows for each of the two kinds, one controller column
+    depth_ax, pitch_ax = axes[0], axes[1]
+    bottom, top = depth_ax.get_ylim()
+    assert bottom > 250.0 and top < 0.0  # depth downward, seabed and surface in view
+    hlines = {round(line.get_ydata()[0], 6) for line in pitch_ax.lines if len(set(line.get_ydata())) == 1}
+    assert {15.0, -15.0} <= hlines
+    colours = [line.get_color() for line in depth_ax.lines if line.get_linestyle() == "-" and len(line.get_xdata()) == t.size]
+    assert colours[0] == "k" and MOMENT_COLOURS["breakout"] in colours and MOMENT_COLOURS["mid_ascent"] in colours
+    # the start of each fault (a dot) and the early end of a run (a cross) are marked
+    markers = [line.get_marker() for line in depth_ax.lines if len(line.get_xdata())]  # not the legend's probes
+    assert markers.count("o") == 2 and markers.count("X") == 1
