@@ -148,3 +148,17 @@ def test_paper_mode_refuses_a_study_with_faults_in_one_line(tmp_path):
     assert result.exit_code == 2
     assert "uncertainty.faults: paper mode has no faults" in result.output
     assert "Traceback" not in result.output and not (tmp_path / "x").exists()
+
+
+def test_a_sweep_over_a_fault_probability_draws_by_point():
+    # every point a study of its own: p = 0 draws no leak, p = 1 a leak on both bags of every run
+    from refloat.studies.plan import sweep_plan
+
+    plan = sweep_plan(_leaky_box(), {"uncertainty.faults.0.probability": [0.0, 1.0]}, runs_per_point=3, seed=2)
+    study = run_study(plan)
+    runs = study.runs
+    assert list(runs["point"]) == [0, 0, 0, 1, 1, 1]
+    assert list(runs["fault.bag_leak.count"]) == [0, 0, 0, 2, 2, 2]
+    assert list(runs["resank"]) == [False] * 3 + [True] * 3
+    points = study.risk["points"]
+    assert [p["failures"]["resank"]["count"] for p in points] == [0, 3]

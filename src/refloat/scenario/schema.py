@@ -26,7 +26,7 @@ from refloat.physics.seabed import SOILS, soil_kp
 from refloat.scenario.faults import Fault, fault_problems
 from refloat.scenario.paths import list_item_class, list_item_union, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
-from refloat.scenario.uncertain_faults import UncertainFault, check_uncertain_faults
+from refloat.scenario.uncertain_faults import UncertainFault, check_uncertain_faults, set_fault_entry
 from refloat.scenario.uncertainty import Distribution, check_uncertainty
 
 __all__ = [
@@ -237,10 +237,14 @@ class Scenario(_Section):
             if "uncertain_faults" in data:
                 raise ValueError("uncertain_faults: unknown key; write the entries as [[uncertainty.faults]]")
             table = data.get("uncertainty")
-            if isinstance(table, dict) and "faults" in table:
+            if isinstance(table, dict) and any(k == "faults" or str(k).startswith("faults.") for k in table):
                 data = dict(data)
                 table = dict(table)
-                data["uncertain_faults"] = table.pop("faults")
+                entries = table.pop("faults", [])
+                # a dotted path into an entry (Scenario.with_values({"uncertainty.faults.0.probability": p}))
+                for key in [k for k in table if str(k).startswith("faults.")]:
+                    entries = set_fault_entry(entries, key, table.pop(key))
+                data["uncertain_faults"] = entries
                 data["uncertainty"] = table
         return data
 

@@ -53,6 +53,7 @@ __all__ = [
     "entry_field_name",
     "kind_fields",
     "plan_counts",
+    "set_fault_entry",
     "check_uncertain_faults",
 ]
 
@@ -243,6 +244,46 @@ def _fault_error(err, kind):
     got = err.get("input")
     shown = f" (got {got!r})" if isinstance(got, int | float) else ""
     return f"{name} {text}{shown}" if err["loc"] else text
+
+
+def set_fault_entry(entries, key, value):
+    """``entries`` with ``value`` set at ``key``, a dotted path ``faults.<i>.<field>`` into one of them.
+
+    A dict laid over a dict (a distribution's keys) is merged into it, as
+    :meth:`refloat.scenario.schema.Scenario.with_values` merges tables.
+
+    Parameters
+    ----------
+    entries : list of dict or UncertainFault
+        The ``[[uncertainty.faults]]`` entries (file layout).
+    key : str
+        ``faults.<i>.<field>``, the entry counted from 0.
+    value : object
+        The value (validated with the entry).
+
+    Returns
+    -------
+    list
+        A new list; ``entries`` is unchanged.
+
+    Raises
+    ------
+    ValueError
+        For an index past the entries or a path that does not name one field.
+    """
+    entries = list(entries) if isinstance(entries, list | tuple) else []
+    index, _, name = str(key)[len("faults."):].partition(".")
+    if not index.isdigit() or not name or "." in name:
+        raise ValueError(f"uncertainty.{key}: name one field of one entry, e.g. uncertainty.faults.0.probability")
+    i = int(index)
+    if i >= len(entries):
+        have = f"entries 0 to {len(entries) - 1}" if entries else "no entries"
+        raise ValueError(f"uncertainty.{key}: [[uncertainty.faults]] has {have}; give the whole list to add entries")
+    entry = entries[i].model_dump(exclude_none=True) if isinstance(entries[i], BaseModel) else dict(entries[i])
+    old = entry.get(name)
+    entry[name] = {**old, **value} if isinstance(old, dict) and isinstance(value, dict) else value
+    entries[i] = entry
+    return entries
 
 
 def plan_counts(scenario):

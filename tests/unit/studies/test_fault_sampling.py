@@ -239,3 +239,19 @@ def test_a_study_that_could_draw_more_faults_than_a_run_holds_is_refused_before_
     with pytest.raises(RefloatError, match=r"point vessel.cg_x_m=0.0: uncertainty.faults: a run could draw"):
         sweep_plan(sc, {"vessel.cg_x_m": [0.0]}, runs_per_point=2)
     sweep_plan(sc, {"vessel.cg_x_m": [0.0]}, runs_per_point=0)  # nominal points draw nothing
+
+
+def test_a_dotted_path_sets_one_field_of_one_entry():
+    sc = _physical([LEAK, {"kind": "control_loss", "probability": 0.1, "at_s": 5.0}])
+    changed = sc.with_values({"uncertainty.faults.0.probability": 0.02, "uncertainty.faults.0.at_s": {"high": 900.0}})
+    assert changed.uncertain_faults[0].probability == 0.02
+    assert (changed.uncertain_faults[0].at_s.low, changed.uncertain_faults[0].at_s.high) == (0.0, 900.0)  # merged
+    assert changed.uncertain_faults[1] == sc.uncertain_faults[1] and changed.uncertainty == sc.uncertainty
+    for path, value, message in [
+        ("uncertainty.faults.5.probability", 0.1, "uncertainty.faults.5.probability: [[uncertainty.faults]] has entries 0 to 1"),
+        ("uncertainty.faults.0", 1, "uncertainty.faults.0: name one field of one entry"),
+        ("uncertainty.faults.1.probability", 3.0, "uncertainty.faults.1.probability: input should be less than or equal to 1"),
+    ]:
+        with pytest.raises(ScenarioError) as err:
+            sc.with_values({path: value})
+        assert err.value.problems[0].startswith(message), err.value.problems
