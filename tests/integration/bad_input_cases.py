@@ -257,6 +257,10 @@ CASES = [
          "but holds at most 8",
          edits=(TO_PHYSICAL, _uncertain_faults(LEAK_ENTRY, 'kind = "valve_stuck"\nprobability = 0.01\nper = "bag"\n'
                                                            'on = "breakout"'))),
+    Case("sweep-fault-field", "a sweep over a misspelt field of a fault entry",
+         ("sweep", "case.toml", "--set", "uncertainty.faults.0.probabilty=0,0.1", "--out", "sw"),
+         "--set uncertainty.faults.0.probabilty: unknown field of a [[uncertainty.faults]] entry; did you mean "
+         "'probability'?"),
     # --- fuzzy files ---------------------------------------------------------------------
     Case("fis-corrupt", "a .fis with an unknown membership function", ("fis", "show", "sup.fis"),
          "unknown membership function type 'foomf'", setup=("fis-corrupt",), subprocess=True),

@@ -162,3 +162,7 @@ def test_a_sweep_over_a_fault_probability_draws_by_point():
     assert list(runs["resank"]) == [False] * 3 + [True] * 3
     points = study.risk["points"]
     assert [p["failures"]["resank"]["count"] for p in points] == [0, 3]
+    # each point's own probability: the expected fraction 0 and 1 - (1 - 1)^2 = 1, 0.5 over the study
+    assert [p["faults"]["bag_leak"]["expected_fraction"] for p in points] == [0.0, 1.0]
+    assert [p["faults"]["bag_leak"]["probability"] for p in points] == [0.0, 1.0]
+    assert study.risk["faults"]["bag_leak"]["expected_fraction"] == 0.5

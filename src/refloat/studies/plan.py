@@ -30,6 +30,7 @@ import hashlib
 import importlib.metadata
 import itertools
 import json
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,7 @@ import numpy as np
 from refloat.errors import RefloatError
 from refloat.models.modes import ignored_reason, used_in
 from refloat.scenario import Scenario, leaf_paths, numeric_paths, scenario_hash, with_mode
+from refloat.scenario.uncertain_faults import UncertainFault
 from refloat.studies.fault_sampling import check_fault_slots, fault_labels
 from refloat.studies.sampling import active_table, sweep_design
 
@@ -232,14 +234,22 @@ def parse_set(spec):
     path, _, text = spec.partition("=")
     path = path.strip()
     valid = sorted(leaf_paths(Scenario) - {"uncertainty", "uncertain_faults"})
-    if path not in valid:
+    # a field of one [[uncertainty.faults]] entry (a fault's probability, say) can be swept too
+    entry = re.fullmatch(r"uncertainty\.faults\.\d+\.(\w+)", path)
+    if entry and entry.group(1) not in UncertainFault.model_fields:
+        close = difflib.get_close_matches(entry.group(1), list(UncertainFault.model_fields), n=1)
+        hint = f"did you mean '{close[0]}'?" if close else f"one of {', '.join(UncertainFault.model_fields)}"
+        raise RefloatError(f"--set {path}: unknown field of a [[uncertainty.faults]] entry; {hint}")
+    if path not in valid and not entry:
         close = difflib.get_close_matches(path, valid, n=1, cutoff=0.6)
         hint = f"did you mean '{close[0]}'?" if close else "see 'refloat scenarios show' for the field names"
         raise RefloatError(f"--set {path}: unknown path; {hint}")
     tokens = [t.strip() for t in text.split(",") if t.strip()]
     if not tokens:
         raise RefloatError(f"--set {path}: give at least one value after '='")
-    kind = _field_kind(path)
+    kind = _field_kind(path) if not entry else {"bag": "int", "charge": "int"}.get(entry.group(1), "float")
+    if entry and entry.group(1) in ("kind", "per", "on"):
+        kind = None  # a word
     values = []
     for tok in tokens:
         try:

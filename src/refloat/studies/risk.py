@@ -28,6 +28,7 @@ import numpy as np
 
 from refloat.models.physical.summary import LANDED_BACK
 from refloat.scenario.uncertain_faults import plan_counts
+from refloat.studies.fault_sampling import fault_labels
 from refloat.studies.plan import jsonable
 
 __all__ = [
@@ -319,51 +320,66 @@ def risk_summary(frame, plan):
             points.append({"point": gi, "values": jsonable(overrides), "n_runs": int(len(sub)),
                            "failures": risk_block(sub, plan.design(gi)),
                            "median": {k: _nan_none(sub[k].median()) for k in medians}})
+            if plan.uncertain_faults:
+                points[-1]["faults"] = fault_summary(sub, plan, [gi])
         doc["points"] = points
     return clean_json(doc)
 
 
-def fault_summary(frame, plan):
+def fault_summary(frame, plan, groups=None):
     """What a study's ``[[uncertainty.faults]]`` drew, and the failures of the runs that drew each.
 
     Parameters
     ----------
     frame : pandas.DataFrame
-        Run table (its ``fault.<label>.count`` columns).
+        Run table (its ``fault.<label>.count`` columns), the runs of ``groups``.
     plan : refloat.studies.plan.StudyPlan
         The study.
+    groups : sequence of int, optional
+        The plan's groups ``frame`` holds (a sweep point); default every group.
 
     Returns
     -------
     dict
-        ``{label: {...}}``: the entry (``kind``, ``per``, ``probability``), ``faults_drawn``
-        (total over the runs), ``runs_with`` (runs that drew at least one) with its
-        fraction and Wilson 95 % interval, ``expected_fraction`` = 1 - (1 - p)^slots (the
-        chance that a run draws at least one; slots = 1, the bags or the charges), and
-        ``failures_given_drawn``: count, probability and Wilson interval of each failure
-        that occurred, among the runs that drew the fault.
+        ``{label: {...}}``: the entry (``kind``, ``per``, ``probability``: the base
+        scenario's, or the point's for one sweep point), ``faults_drawn`` (total over the
+        runs), ``runs_with`` (runs that drew at least one) with its fraction and Wilson 95 %
+        interval, ``expected_fraction`` = 1 - (1 - p)^slots (the chance that a run draws at
+        least one; slots = 1, the bags or the charges; averaged over the groups by their
+        runs, each with its own design), and ``failures_given_drawn``: count, probability
+        and Wilson interval of each failure that occurred, among the runs that drew the fault.
     """
     n = len(frame)
+    groups = range(len(plan.groups)) if groups is None else list(groups)
+    sampling = [gi for gi in groups if plan.groups[gi][3]]
+    # each group's design has its own entries (a swept probability) and bags
+    designs = {gi: plan.design(gi) for gi in sampling}
+    labels = {gi: fault_labels(designs[gi]) for gi in sampling}
+    runs = sum(plan.groups[gi][1] - plan.groups[gi][0] for gi in sampling)
     flags = failure_flags(frame, plan.scenario)
     out = {}
     for label, entry in plan.uncertain_faults.items():
+        shown = labels[sampling[0]].get(label, entry) if len(sampling) == 1 else entry
         column = FAULT_COLUMN_PREFIX + label + ".count"
         count = frame[column].to_numpy(dtype=float) if column in frame.columns else np.zeros(n)
         drew = count > 0
         k = int(np.count_nonzero(drew))
         lo, hi = wilson_interval(k, n)
-        # a sweep point's bags can differ: the chance of each group, weighted by its runs
-        expected = sum((b - a) * (1.0 - (1.0 - entry.probability) ** entry.slots(*plan_counts(plan.design(gi))))
-                       for gi, (a, b, _, sample) in enumerate(plan.groups) if sample) / max(1, plan.n_runs)
+        expected = 0.0
+        for gi in sampling:
+            e = labels[gi].get(label)
+            if e is not None:
+                a, b = plan.groups[gi][:2]
+                expected += (b - a) * (1.0 - (1.0 - e.probability) ** e.slots(*plan_counts(designs[gi])))
         given = {}
         for name, flag in flags.items():
             kf = int(np.count_nonzero(flag & drew))
             if kf:
                 glo, ghi = wilson_interval(kf, k)
                 given[name] = {"count": kf, "probability": kf / k, "wilson95": [glo, ghi]}
-        out[label] = {"kind": entry.kind, "per": entry.per, "probability": entry.probability,
+        out[label] = {"kind": shown.kind, "per": shown.per, "probability": shown.probability,
                       "faults_drawn": int(count.sum()), "runs_with": k, "fraction": k / n if n else None,
-                      "wilson95": [lo, hi], "expected_fraction": expected,
+                      "wilson95": [lo, hi], "expected_fraction": expected / max(1, runs),
                       "failures_given_drawn": given}
     return out
 
