@@ -281,7 +281,7 @@ def _summary_text(sc, controller, s):
     def f(v, fmt):
         return "—" if v is None else format(v, fmt)
 
-    return "\n".join([
+    lines = [
         f"{sc.name}: {sc.mode} mode, {controller} controller, ended by {s['termination_reason']}"
         + (f" ({s['surfaced_part']} reached the surface)" if s.get("surfaced_part") else "")
         + f" at {f(s['end_time_s'], '.0f')} s",
@@ -290,7 +290,16 @@ def _summary_text(sc, controller, s):
         f"max |pitch| {f(s['max_abs_pitch_deg'], '.2f')} deg (limit {sc.simulation.pitch_limit_deg:g})",
         f"  time to target {f(s['time_to_target_s'], '.0f')} s, overshoot {f(s['overshoot_m'], '.3f')} m, "
         f"steady-state error {f(s['steady_state_error_m'], '.3f')} m",
-    ])
+    ]
+    for fault in s.get("faults", []):  # physical mode: what each fault did
+        what = "charge" if fault["kind"] == "charge_misfire" else "bag"
+        target = f", {what} {fault['target']}" if fault["target"] is not None else ""
+        when = "never started" if fault["started_s"] is None else f"from {fault['started_s']:.1f} s"
+        lost = f", {fault['gas_lost_kg']:.1f} kg of gas lost" if fault["gas_lost_kg"] > 0 else ""
+        lines.append(f"  fault {fault['kind']}{target}: {when}{lost}")
+    if s.get("sensor_dropouts"):
+        lines.append(f"  {s['sensor_dropouts']} depth samples lost (the controller held its command)")
+    return "\n".join(lines)
 
 
 @main.group(invoke_without_command=True)
