@@ -7,6 +7,7 @@ Figures quoted in comments were measured with these scenarios (refloat 0.x, 2026
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,9 +17,7 @@ from refloat.scenario import load_scenario
 from refloat.simulation import Simulation
 from refloat.solvers.trajectory import TERMINATION_REASONS
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
-
-EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[2] / "examples" / "lifts"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "lifts"
 
 
 @pytest.fixture(scope="module")
@@ -345,6 +344,22 @@ def test_control_loss_freezes_every_command(pontoon):
     assert np.ptp(res.gas_injected_kg[w]) == 0.0
     assert np.ptp(res.fill_rate_m3_s[w]) == 0.0
     _ended_cleanly(res)
+
+
+def test_runs_with_different_faults_share_a_batch(pontoon):
+    # the batch pads every run to its largest fault count; a run's numbers do not depend on its batch
+    from refloat.simulation import run_batch
+
+    sc = pontoon.with_values({"simulation.duration_s": 400.0})
+    two = sc.with_values({"faults": [{"kind": "bag_leak", "bag": 2, "on": "breakout", "area_m2": 2e-3},
+                                     {"kind": "depth_spikes", "at_s": 100.0, "spike_m": 1.0, "probability": 0.05}]})
+    plants = [two, sc, sc.with_values({"faults": [{"kind": "control_loss", "at_s": 250.0, "duration_s": 10.0}]})]
+    batch = run_batch(sc, plants, None, seeds=[3, 3, 3])
+    for plant, summary in zip(plants, batch.summaries):
+        alone = run_batch(plant, [plant], None, seeds=[3]).summaries[0]
+        for key in ("termination_reason", "final_depth_m", "gas_lost_faults_kg", "max_abs_pitch_deg", "faults"):
+            assert summary[key] == alone[key], key
+    assert batch.summaries[1]["faults"] == [] and len(batch.summaries[0]["faults"]) == 2
 
 
 # --- every kind ---------------------------------------------------------------------------------
