@@ -300,6 +300,14 @@ def _summary_text(sc, controller, s):
             "by capsized bags"
             + ("" if impact is None or impact != impact else
                f"; landed back at {impact:.2f} m/s (limit {sc.simulation.impact_speed_limit_m_s:g})"))
+    for fault in s.get("faults", []):  # physical mode: what each fault did
+        what = "charge" if fault["kind"] == "charge_misfire" else "bag"
+        target = f", {what} {fault['target']}" if fault["target"] is not None else ""
+        when = "never started" if fault["started_s"] is None else f"from {fault['started_s']:.1f} s"
+        lost = f", {fault['gas_lost_kg']:.1f} kg of gas lost" if fault["gas_lost_kg"] > 0 else ""
+        lines.append(f"  fault {fault['kind']}{target}: {when}{lost}")
+    if s.get("sensor_dropouts"):
+        lines.append(f"  {s['sensor_dropouts']} depth samples lost (the controller held its command)")
     return "\n".join(lines)
 
 

@@ -486,9 +486,8 @@ def _format_error(err, model_cls):
     if loc and loc[0] == "uncertain_faults":
         path = "uncertainty.faults" + path[len("uncertain_faults"):]
     kind = err["type"]
-    if kind in ("union_tag_invalid", "union_tag_not_found"):
-        # a tagged list's members, or the tags pydantic expected (a distribution's 'dist')
-        tags = _union_tags(model_cls, loc) or [t.strip(" '") for t in str(err.get("ctx", {}).get("expected_tags", "")).split(",") if t.strip(" '")]
+    tags = _union_tags(model_cls, loc) if kind in ("union_tag_invalid", "union_tag_not_found") else []
+    if tags:  # an entry of a tagged list ([[faults]]) with a missing or unknown tag
         key = str(err.get("ctx", {}).get("discriminator", "kind")).strip("'")
         got = err.get("ctx", {}).get("tag")
         if got is None:
