@@ -26,7 +26,7 @@ from refloat.physics.seabed import SOILS, soil_kp
 from refloat.scenario.faults import Fault, fault_problems
 from refloat.scenario.paths import list_item_class, list_item_union, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
-from refloat.scenario.uncertain_faults import UncertainFault, check_uncertain_faults
+from refloat.scenario.uncertain_faults import UncertainFault, check_uncertain_faults, set_fault_entry
 from refloat.scenario.uncertainty import Distribution, check_uncertainty
 
 __all__ = [
@@ -174,9 +174,7 @@ class SupervisorSettings(_Section):
 class Controller(_Section):
     """Which controller runs and how often."""
 
-    type: Literal["supervisor", "smc", "pid", "uncontrolled", "fault_aware"] = Field(
-        "supervisor", description="supervisor: [V18]'s; smc, pid, uncontrolled: baselines; fault_aware: the "
-                                  "supervisor with dropout, runaway and lost-bag responses (docs/fault-aware.md).")
+    type: Literal["supervisor", "smc", "pid", "uncontrolled"] = "supervisor"
     sample_time_s: float = Field(0.1, gt=0, le=10, description="Controller sample time (zero-order hold) [s].")
     smc: SmcSettings = Field(default_factory=SmcSettings)
     pid: PidSettings = Field(default_factory=PidSettings)
@@ -239,10 +237,14 @@ class Scenario(_Section):
             if "uncertain_faults" in data:
                 raise ValueError("uncertain_faults: unknown key; write the entries as [[uncertainty.faults]]")
             table = data.get("uncertainty")
-            if isinstance(table, dict) and "faults" in table:
+            if isinstance(table, dict) and any(k == "faults" or str(k).startswith("faults.") for k in table):
                 data = dict(data)
                 table = dict(table)
-                data["uncertain_faults"] = table.pop("faults")
+                entries = table.pop("faults", [])
+                # a dotted path into an entry (Scenario.with_values({"uncertainty.faults.0.probability": p}))
+                for key in [k for k in table if str(k).startswith("faults.")]:
+                    entries = set_fault_entry(entries, key, table.pop(key))
+                data["uncertain_faults"] = entries
                 data["uncertainty"] = table
         return data
 
@@ -484,9 +486,8 @@ def _format_error(err, model_cls):
     if loc and loc[0] == "uncertain_faults":
         path = "uncertainty.faults" + path[len("uncertain_faults"):]
     kind = err["type"]
-    if kind in ("union_tag_invalid", "union_tag_not_found"):
-        # a tagged list's members, or the tags pydantic expected (a distribution's 'dist')
-        tags = _union_tags(model_cls, loc) or [t.strip(" '") for t in str(err.get("ctx", {}).get("expected_tags", "")).split(",") if t.strip(" '")]
+    tags = _union_tags(model_cls, loc) if kind in ("union_tag_invalid", "union_tag_not_found") else []
+    if tags:  # an entry of a tagged list ([[faults]]) with a missing or unknown tag
         key = str(err.get("ctx", {}).get("discriminator", "kind")).strip("'")
         got = err.get("ctx", {}).get("tag")
         if got is None:
