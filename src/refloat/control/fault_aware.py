@@ -259,7 +259,9 @@ def response_thresholds(scenario, eta):
       fly at, and never above 2/3 of the limit, so that the response has a hysteresis;
     * ``pitch_alarm`` = :data:`PITCH_ALARM_FRACTION` x ``simulation.pitch_limit_deg`` (L2);
     * ``volume_drop`` = :data:`VOLUME_DROP_FRACTION` of one bag's share; ``n_bags`` from the bag
-      layout (physical mode) or ``bags.count``.
+      layout (physical mode) or ``bags.count``;
+    * paper mode (lumped bags, no trim actuator): ``pitch_alarm`` and ``volume_drop`` infinite,
+      no lost-bag response.
 
     Parameters
     ----------
@@ -282,8 +284,9 @@ def response_thresholds(scenario, eta):
         runaway_time=max(RUNAWAY_FILTER_MULTIPLE * rate_filter,
                          RUNAWAY_MIN_SAMPLES * scenario.controller.sample_time_s),
         release_rate=min(float(eta), ETA_FRACTION * limit),
-        pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg),
-        volume_drop=VOLUME_DROP_FRACTION,
+        # paper mode lumps the bags and ignores the trim: no bag to lose, nothing to trim with
+        pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg) if physical else math.inf,
+        volume_drop=VOLUME_DROP_FRACTION if physical else math.inf,
         n_bags=max(n_bags, 1),
     )
 

@@ -81,6 +81,11 @@ def test_thresholds_follow_the_plan(design):
     th2 = fa.response_thresholds(other, 1.0)
     assert (th2.rate_limit, th2.runaway_time, th2.release_rate) == pytest.approx((0.3, 6.0, 0.2))
     assert th2.pitch_alarm == pytest.approx(math.radians(4.0))
+    # paper mode: lumped bags and no trim, so no lost-bag response; its rate is unfiltered
+    paper = resolve(load_scenario("velayudhan2018-250m"))
+    th3 = fa.response_thresholds(paper, paper.controller.smc.eta_m_s)
+    assert th3.pitch_alarm == th3.volume_drop == math.inf
+    assert th3.runaway_time == pytest.approx(2 * paper.controller.sample_time_s)
 
 
 def test_no_response_gives_the_supervisors_command(design):

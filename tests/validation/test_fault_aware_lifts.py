@@ -95,3 +95,12 @@ def test_a_depth_dropout_is_no_runaway(name, fault):
     # the blind stretch starts at the trigger depth
     start = t[np.argmax(blind)]
     assert _series(aware, "depth")[np.searchsorted(t, start)] == pytest.approx(fault["at_depth_m"], abs=1.0)
+
+
+def test_in_paper_mode_it_flies_the_supervisors_lift():
+    """Paper mode (no faults, no bags to lose, no trim): the supervisor's trajectory, no response."""
+    sc = load_scenario(PONTOON)
+    sup, aware = (run_scenario(sc, controller=kind) for kind in ("supervisor", "fault_aware"))
+    np.testing.assert_array_equal(aware.simulation.states, sup.simulation.states)
+    for response in RESPONSES:
+        assert not np.any(aware.simulation.signals[response]), response
