@@ -104,3 +104,22 @@ def test_in_paper_mode_it_flies_the_supervisors_lift():
     np.testing.assert_array_equal(aware.simulation.states, sup.simulation.states)
     for response in RESPONSES:
         assert not np.any(aware.simulation.signals[response]), response
+
+
+def test_the_python_loop_gives_the_compiled_loops_trajectory_through_a_dropout():
+    """The controller object stepped from Python (it says handles_dropout, so the Python loop uses
+    its command on lost samples too) flies the compiled loop's trajectory to the last bit."""
+    from refloat.control.design import design_plant, resolve
+    from refloat.control.kinds import build_controller
+    from refloat.models import physical
+    from refloat.simulation import run_batch
+
+    sc = resolve(load_scenario(WORKBOAT, {"mode": "physical", "simulation": {"duration_s": 300.0}, "faults": [
+        {"kind": "depth_dropout", "at_depth_m": 20.0, "duration_s": 60.0}]}))
+    cd = physical.controller_scenario(sc)
+    obj = build_controller(cd, design_plant(cd, cd.physical.controller.design_model or "plant",
+                                            cd.controller.smc.eta_m_s), "fault_aware")
+    compiled = run_batch(sc, [sc], "fault_aware", force=True)
+    python = run_batch(sc, [sc], obj, force=True)
+    assert compiled.summary["sensor_dropouts"] > 0
+    np.testing.assert_array_equal(python.simulation.states, compiled.simulation.states)
