@@ -54,7 +54,7 @@ def test_a_parted_bow_sling_pitches_it_less():
     same for both (no gas moves within it); after it the trim fills the bow and purges the stern
     harder, so the peak is lower and the lasting pitch error well below the supervisor's (measured:
     peak 25.3 against 25.8 deg, mean error over the second half 9.5 against 19.0 deg; bound 60 %:
-    the proportional trim leaves an offset)."""
+    the trim saturates, and it moves gas only while the supervisor fills or purges)."""
     sc, sup, aware = _pair(PONTOON, [{"kind": "sling_parts", "bag": 5, "at_depth_m": 150.0}])
     assert aware.summary["max_abs_pitch_deg"] < sup.summary["max_abs_pitch_deg"]
     assert np.any(aware.simulation.signals["bag_lost"]) and np.any(aware.simulation.signals["trim"] > 0)
