@@ -54,7 +54,7 @@ def test_a_parted_bow_sling_pitches_it_less():
     same for both (no gas moves within it); after it the trim fills the bow and purges the stern
     harder, so the peak is lower and the lasting pitch error well below the supervisor's (measured:
     peak 25.3 against 25.8 deg, mean error over the second half 9.5 against 19.0 deg; bound 60 %:
-    the proportional trim leaves an offset)."""
+    the trim saturates, and it moves gas only while the supervisor fills or purges)."""
     sc, sup, aware = _pair(PONTOON, [{"kind": "sling_parts", "bag": 5, "at_depth_m": 150.0}])
     assert aware.summary["max_abs_pitch_deg"] < sup.summary["max_abs_pitch_deg"]
     assert np.any(aware.simulation.signals["bag_lost"]) and np.any(aware.simulation.signals["trim"] > 0)
@@ -95,3 +95,31 @@ def test_a_depth_dropout_is_no_runaway(name, fault):
     # the blind stretch starts at the trigger depth
     start = t[np.argmax(blind)]
     assert _series(aware, "depth")[np.searchsorted(t, start)] == pytest.approx(fault["at_depth_m"], abs=1.0)
+
+
+def test_in_paper_mode_it_flies_the_supervisors_lift():
+    """Paper mode (no faults, no bags to lose, no trim): the supervisor's trajectory, no response."""
+    sc = load_scenario(PONTOON)
+    sup, aware = (run_scenario(sc, controller=kind) for kind in ("supervisor", "fault_aware"))
+    np.testing.assert_array_equal(aware.simulation.states, sup.simulation.states)
+    for response in RESPONSES:
+        assert not np.any(aware.simulation.signals[response]), response
+
+
+def test_the_python_loop_gives_the_compiled_loops_trajectory_through_a_dropout():
+    """The controller object stepped from Python (it says handles_dropout, so the Python loop uses
+    its command on lost samples too) flies the compiled loop's trajectory to the last bit."""
+    from refloat.control.design import design_plant, resolve
+    from refloat.control.kinds import build_controller
+    from refloat.models import physical
+    from refloat.simulation import run_batch
+
+    sc = resolve(load_scenario(WORKBOAT, {"mode": "physical", "simulation": {"duration_s": 300.0}, "faults": [
+        {"kind": "depth_dropout", "at_depth_m": 20.0, "duration_s": 60.0}]}))
+    cd = physical.controller_scenario(sc)
+    obj = build_controller(cd, design_plant(cd, cd.physical.controller.design_model or "plant",
+                                            cd.controller.smc.eta_m_s), "fault_aware")
+    compiled = run_batch(sc, [sc], "fault_aware", force=True)
+    python = run_batch(sc, [sc], obj, force=True)
+    assert compiled.summary["sensor_dropouts"] > 0
+    np.testing.assert_array_equal(python.simulation.states, compiled.simulation.states)
