@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -274,6 +275,8 @@ class BatteryPlan:
         The scenario file was in paper mode and is run in physical mode.
     skipped : list of str
         Kinds of the selection that do not apply to this plan, with why.
+    plants : list of refloat.scenario.schema.Scenario
+        The validated scenario of each case, in the order of ``cases`` (empty: made when run).
     """
 
     scenario: object
@@ -282,6 +285,7 @@ class BatteryPlan:
     rules: dict
     converted_from_paper: bool = False
     skipped: list = field(default_factory=list)
+    plants: list = field(default_factory=list)
 
     @property
     def n_runs(self):
@@ -424,9 +428,9 @@ def battery_plan(scenario, controllers=None, kinds=None, moments=None):
     if not cases:
         raise RefloatError("kinds: " + "; ".join(skipped) + "; choose other kinds" if skipped
                            else "kinds: the selection leaves no fault to run; choose other kinds")
-    for case in cases:  # every fault is validated as a scenario file's [[faults]] entry would be
-        _with_fault(sc, case)
-    return BatteryPlan(sc, controllers, cases, rules, converted, skipped)
+    # every fault is validated as a scenario file's [[faults]] entry would be
+    plants = [_with_fault(sc, case) for case in cases]
+    return BatteryPlan(sc, controllers, cases, rules, converted, skipped, plants)
 
 
 def _with_fault(sc, case):
@@ -520,15 +524,13 @@ def run_battery(plan, progress=None, force=False):
     refloat.control.plancheck.PlanError
         When the plan check refuses the plan and ``force`` is False.
     """
-    import time as clock
-
     sc = plan.scenario
-    plants = [sc] + [_with_fault(sc, case) for case in plan.cases]
+    plants = [sc] + (list(plan.plants) or [_with_fault(sc, case) for case in plan.cases])
     seeds = [sc.simulation.seed] * len(plants)
     n_total = plan.n_runs
     rows, depth, pitch = [], {}, {}
     times = check = None
-    t0 = clock.perf_counter()
+    t0 = time.perf_counter()
     for i, kind in enumerate(plan.controllers):
         done = i * len(plants)
         label = f"faults {sc.name}: {kind}"
@@ -551,4 +553,4 @@ def run_battery(plan, progress=None, force=False):
             pitch[key] = np.where(after, np.nan, p[r])
     if progress is not None:
         progress(n_total, n_total, f"faults {sc.name}")
-    return BatteryResult(plan, rows, times, depth, pitch, clock.perf_counter() - t0, check)
+    return BatteryResult(plan, rows, times, depth, pitch, time.perf_counter() - t0, check)
