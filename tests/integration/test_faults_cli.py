@@ -63,7 +63,7 @@ def test_table_columns_and_rows(battery):
     folder, _ = battery
     md = (folder / "out" / "battery.md").read_text()
     header = ("| fault | moment | controller | termination | ascent [m/s] | pitch [deg] | overshoot [m] | broached | "
-              "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] | on target [s] |")
+              "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] | sank [m] | on target [s] |")
     assert header in md
     table = md[md.index(header):].splitlines()[2:]
     assert len([line for line in table if line.startswith("| ")]) == 10

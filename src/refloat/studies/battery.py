@@ -59,7 +59,7 @@ from refloat.studies.risk import OVERSHOOT_LIMIT_M
 
 __all__ = [
     "FAULT_CLASSES", "KINDS", "MOMENTS", "LIFTING_CONTROLLERS", "NOT_LIFTING", "BatteryCase", "BatteryPlan", "BatteryResult",
-    "battery_plan", "battery_rules", "run_battery", "end_bag", "leak_area", "select", "class_of",
+    "battery_plan", "battery_rules", "run_battery", "depth_lost", "end_bag", "leak_area", "select", "class_of",
     "LEAK_VENT_TIME_S", "DEPTH_BIAS_FRACTION", "DRIFT_TIME_S", "SPIKE_FRACTION", "SPIKE_PROBABILITY",
     "PITCH_BIAS_FRACTION", "VALVE_SLOW_FACTOR", "INJECTOR_FACTOR", "GUST_CURRENT_MULTIPLE", "GUST_RAMP_S",
     "GUST_DURATION_S", "DROPOUT_S", "CONTROL_LOSS_S", "NEAR_TARGET_FRACTION",
@@ -470,6 +470,32 @@ class BatteryResult:
     check: object = None
 
 
+def depth_lost(time_s, depth_m, started_s):
+    """How far the hull sank below its depth at the fault's start, at the output samples [m].
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        Output times [s].
+    depth_m : numpy.ndarray
+        Depth of the hull origin at those times, NaN after the run's end [m].
+    started_s : float or None
+        When the fault started [s]; None: it never did.
+
+    Returns
+    -------
+    float or None
+        max(depth after the start) - depth at the start, >= 0 [m]; None when the fault never started.
+    """
+    if started_s is None:
+        return None
+    i = min(int(np.searchsorted(time_s, started_s)), time_s.size - 1)
+    later = depth_m[i:][np.isfinite(depth_m[i:])]
+    if not later.size:
+        return None
+    return float(max(0.0, later.max() - later[0]))
+
+
 def _held(value, limit):
     return None if value is None else bool(value <= limit)
 
@@ -551,6 +577,7 @@ def run_battery(plan, progress=None, force=False):
             after = times > end[r] + 1e-9
             depth[key] = np.where(after, np.nan, d[r])
             pitch[key] = np.where(after, np.nan, p[r])
+            rows[-1]["depth_lost_m"] = depth_lost(times, depth[key], rows[-1]["started_s"])
     if progress is not None:
         progress(n_total, n_total, f"faults {sc.name}")
     return BatteryResult(plan, rows, times, depth, pitch, time.perf_counter() - t0, check)

@@ -47,6 +47,8 @@ COLUMNS = {
     "gas_vented_surface_kg": "gas vented by bags capsized at the surface [kg]",
     "sensor_dropouts": "depth samples lost to a dropout [-]",
     "final_depth_m": "depth of the hull origin at the end [m]",
+    "depth_lost_m": "how far the hull sank below its depth at the fault's start, at the output samples [m] "
+                    "(None: no fault, or it never started)",
 }
 
 #: One-letter outcome codes of the overview matrix (``ok`` when none applies).
@@ -152,8 +154,8 @@ def battery_markdown(result):
         lines.append(f"| {fault} | {moment} | " + " | ".join(cells) + " |")
     lines += ["", "## Table", "", "Broken limits in bold.", "",
               "| fault | moment | controller | termination | ascent [m/s] | pitch [deg] | overshoot [m] | broached | "
-              "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] | on target [s] |",
-              "|---|---|---|---|---:|---:|---:|---|---|---:|---:|---:|---:|---:|"]
+              "resank | impact [m/s] | at surface [s] | gas lost [kg] | started [s] | sank [m] | on target [s] |",
+              "|---|---|---|---|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|"]
     order = {m: i for i, m in enumerate(("—",) + MOMENTS + ("never",))}
     rows = sorted(result.rows, key=lambda r: (-1 if r["fault"] == "none" else KINDS.index(r["fault"]),
                                               order[r["moment"]], ctrls.index(r["controller"])))
@@ -165,7 +167,7 @@ def battery_markdown(result):
             f"| {_limit(r['overshoot_m'], r['overshoot_limit_held'], '.2f')} "
             f"| {_yes(r['broached'])} | {_yes(r['resank'])} | {_limit(r['impact_speed_m_s'], r['impact_limit_held'], '.2f')} "
             f"| {_num(r['time_at_surface_s'], '.0f')} | {_num(r['gas_lost_faults_kg'], '.1f')} "
-            f"| {_num(r['started_s'], '.1f')} | {_num(r['time_to_target_s'], '.0f')} |")
+            f"| {_num(r['started_s'], '.1f')} | {_num(r['depth_lost_m'], '.1f')} | {_num(r['time_to_target_s'], '.0f')} |")
     return "\n".join(lines) + "\n"
 
 

@@ -252,3 +252,14 @@ def test_fault_figure_draws_each_moment_over_the_reference_with_the_limits():
     # the start of each fault (a dot) and the early end of a run (a cross) are marked
     markers = [line.get_marker() for line in depth_ax.lines if len(line.get_xdata())]  # not the legend's probes
     assert markers.count("o") == 2 and markers.count("X") == 1
+
+
+def test_depth_lost_after_the_fault_start():
+    import numpy as np
+
+    t = np.arange(0.0, 10.0)
+    d = np.array([250.0, 240.0, 230.0, 235.0, 245.0, 220.0, 200.0, np.nan, np.nan, np.nan])
+    assert bt.depth_lost(t, d, 2.0) == 15.0  # from 230 m at t = 2 s down to 245 m
+    assert bt.depth_lost(t, d, 5.0) == 0.0  # only rising after 5 s
+    assert bt.depth_lost(t, d, None) is None
+    assert bt.depth_lost(t, d, 8.0) is None  # the run had ended
