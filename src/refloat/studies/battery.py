@@ -62,7 +62,7 @@ __all__ = [
     "battery_plan", "battery_rules", "run_battery", "depth_lost", "end_bag", "leak_area", "select", "class_of",
     "LEAK_VENT_TIME_S", "DEPTH_BIAS_FRACTION", "DRIFT_TIME_S", "SPIKE_FRACTION", "SPIKE_PROBABILITY",
     "PITCH_BIAS_FRACTION", "VALVE_SLOW_FACTOR", "INJECTOR_FACTOR", "GUST_CURRENT_MULTIPLE", "GUST_RAMP_S",
-    "GUST_DURATION_S", "DROPOUT_S", "CONTROL_LOSS_S", "NEAR_TARGET_FRACTION",
+    "GUST_DURATION_S", "DROPOUT_S", "CONTROL_LOSS_S", "NEAR_TARGET_FRACTION", "DEPTH_LOST_FRACTION",
 ]
 
 #: The fault classes of docs/PHYSICS.md section 18 in order: id -> (title, kinds).
@@ -120,6 +120,9 @@ DROPOUT_S = 60.0
 CONTROL_LOSS_S = 60.0
 #: The near-target moment is this fraction of the lift height below the target [-].
 NEAR_TARGET_FRACTION = 0.1
+#: A sink below the depth where the fault started counts in the overview beyond this fraction of the
+#: lift height [-] (ASSUMED: the same tenth as the near-target moment; the hull fell back a tenth of its trip).
+DEPTH_LOST_FRACTION = 0.1
 
 
 def class_of(kind):
@@ -340,6 +343,9 @@ def battery_rules(sc):
         "gust_duration_s": (GUST_DURATION_S, "s", "duration of the gust"),
         "control_loss_s": (CONTROL_LOSS_S, "s", "duration of the control loss (commands frozen, inflow stopped)"),
         "other_durations": ("to the end", "-", "every other fault lasts to the end of the run"),
+        "depth_lost_limit_m": (DEPTH_LOST_FRACTION * height, "m",
+                               f"a sink below the fault's start depth beyond {DEPTH_LOST_FRACTION:g} x the lift height "
+                               "is outcome L"),
     }
     if charges:
         k = max(range(len(charges)), key=lambda i: (charges[i].mass_kg, -i))
@@ -577,7 +583,9 @@ def run_battery(plan, progress=None, force=False):
             after = times > end[r] + 1e-9
             depth[key] = np.where(after, np.nan, d[r])
             pitch[key] = np.where(after, np.nan, p[r])
-            rows[-1]["depth_lost_m"] = depth_lost(times, depth[key], rows[-1]["started_s"])
+            lost = depth_lost(times, depth[key], rows[-1]["started_s"])
+            rows[-1]["depth_lost_m"] = lost
+            rows[-1]["depth_lost_held"] = _held(lost, plan.rules["depth_lost_limit_m"]["value"])
     if progress is not None:
         progress(n_total, n_total, f"faults {sc.name}")
     return BatteryResult(plan, rows, times, depth, pitch, time.perf_counter() - t0, check)

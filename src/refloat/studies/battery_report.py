@@ -49,6 +49,7 @@ COLUMNS = {
     "final_depth_m": "depth of the hull origin at the end [m]",
     "depth_lost_m": "how far the hull sank below its depth at the fault's start, at the output samples [m] "
                     "(None: no fault, or it never started)",
+    "depth_lost_held": "depth_lost_m <= the rule depth_lost_limit_m (a tenth of the lift height); None: no fault",
 }
 
 #: One-letter outcome codes of the overview matrix (``ok`` when none applies).
@@ -56,6 +57,7 @@ OUTCOMES = {
     "ok": "every limit held and the hull settled in the target band",
     "A": "ascent-rate limit broken", "P": "pitch limit broken", "O": f"rose more than {OVERSHOOT_LIMIT_M:g} m above the target",
     "B": "broached (reached the surface)", "R": "resank (back on the seabed after breakout)",
+    "L": "sank more than a tenth of the lift height below where the fault started (and rose again)",
     "I": "landed back faster than simulation.impact_speed_limit_m_s", "S": "ended supply_exhausted or supply_lost",
     "N": "no breakout", "D": "diverged",
     "T": "every limit held, but the hull never settled in the target band",
@@ -85,6 +87,8 @@ def outcome(row):
         codes += "B"
     if row["resank"]:
         codes += "R"
+    if row.get("depth_lost_held") is False and not row["resank"]:
+        codes += "L"
     if row["impact_limit_held"] is False:
         codes += "I"
     if row["termination_reason"] in ("supply_exhausted", "supply_lost"):

@@ -157,6 +157,7 @@ def test_sizes_scale_with_the_plan(name, request):
     assert rules["depth_drift_m_s"] * bt.DRIFT_TIME_S == pytest.approx(rules["depth_bias_m"])
     assert rules["depth_spike_m"] == pytest.approx(bt.SPIKE_FRACTION * target)
     assert rules["pitch_bias_deg"] == pytest.approx(bt.PITCH_BIAS_FRACTION * sim.pitch_limit_deg)
+    assert rules["depth_lost_limit_m"] == pytest.approx(bt.DEPTH_LOST_FRACTION * (sc.site.water_depth_m - target))
     assert rules["gust_delta_m_s"] == pytest.approx(max(bt.GUST_CURRENT_MULTIPLE * sc.physical.current.speed_m_s,
                                                         sim.ascent_rate_limit_m_s))
     plan = bt.battery_plan(sc, kinds=["depth_bias", "current_gust", "valve_slow", "injector_blocked"],
@@ -225,6 +226,8 @@ def test_outcome_codes():
     assert outcome(_row(resank=True, impact_limit_held=True, termination_reason="resettled")) == "R"
     assert outcome(_row(termination_reason="supply_lost", time_to_target_s=None)) == "S"
     assert outcome(_row(breakout_time_s=None, time_to_target_s=None)) == "N"
+    assert outcome(_row(depth_lost_held=False)) == "L"  # sank a tenth of the trip and came back
+    assert outcome(_row(depth_lost_held=False, resank=True, termination_reason="resettled")) == "R"
 
 
 def test_fault_figure_draws_each_moment_over_the_reference_with_the_limits():
