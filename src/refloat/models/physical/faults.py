@@ -172,6 +172,8 @@ def leak_share(t, x, p, n_b, k):
 @jitable
 def valve_rate(t, x, p, n_b, j, opening, command):
     """Opening rate of bag j's purge valve at ``t`` with its faults (F3) and a loss of control (F8) [1/s]."""
+    if p["n_faults"] == 0:  # the healthy actuator (V6), without the fault dispatch in the inner loop
+        return faulty_valve_rate(0, opening, command, p["tau_v"], p["valve_rate"], 1.0)
     kind = 0
     factor = 1.0
     lost = False
@@ -190,6 +192,8 @@ def valve_rate(t, x, p, n_b, j, opening, command):
 @jitable
 def fill_demand(t, x, p, n_b, fill):
     """The inflow demand at ``t``: the command, or 0 while control is lost (F8) [m^3/s]."""
+    if p["n_faults"] == 0:
+        return fill
     lost = False
     for k in range(p["n_faults"]):
         if p["fault_kind"][k] == CONTROL_LOSS and _active(t, x, p, n_b, k):
@@ -200,6 +204,8 @@ def fill_demand(t, x, p, n_b, fill):
 @jitable
 def injector_capacity(t, x, p, n_b, capacity):
     """Injector capacity at ``t`` with a tripped compressor or a blocked injector (F4) [kg/s]."""
+    if p["n_faults"] == 0:
+        return capacity
     tripped = False
     factor = 1.0
     for k in range(p["n_faults"]):

@@ -230,7 +230,7 @@ def gas_flows(t, x, u, p, b, ws):
             relief = relief_valve_mass_flow(p_up, p_dn, p["relief_area"], temp, molar, gamma, p["valve_cd"],
                                             p["relief_set"], p["relief_band"])
         leak = 0.0
-        area = tear_area(t, x, p, n_b, j)
+        area = tear_area(t, x, p, n_b, j) if p["n_faults"] != 0 else 0.0
         if area > 0.0:  # a tear or leak in the envelope at the top (F1)
             leak = tear_mass_flow(p_up, p_dn, area, temp, molar, gamma)
         ws[_row(R_LEAK, j, n_b)] = leak
@@ -499,11 +499,11 @@ def update(t, x, p, b, ws, key, ev):
         opening = _clip01(x[valve_index(j, n_b)])
         x[valve_index(j, n_b)] = 0.0 if opening < VALVE_SHUT else opening  # this close to its seat: shut
     x[SUPPLY] = max(x[SUPPLY], 0.0)
-    # faults (F1-F8): starts of those triggered by now, parted slings, closed bags torn open
-    resolve_triggers(t, x, p, n_b)
-    part_slings(t, x, p, n_b)
-    for j in range(n_b):
-        ws[_row(R_TORN, j, n_b)] = 1.0 if bag_torn(t, x, p, n_b, j) else 0.0
+    if p["n_faults"] != 0:  # faults (F1-F8): starts triggered by now, parted slings, closed bags torn open
+        resolve_triggers(t, x, p, n_b)
+        part_slings(t, x, p, n_b)
+        for j in range(n_b):
+            ws[_row(R_TORN, j, n_b)] = 1.0 if bag_torn(t, x, p, n_b, j) else 0.0
     # G5 projection: remove integration drift above the full mass of open bags
     bag_states(x, p, b, ws)
     projected = False
