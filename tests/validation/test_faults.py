@@ -318,6 +318,22 @@ def test_depth_bias_moves_the_settled_depth_by_the_bias(pontoon):
         _ended_cleanly(biased)
 
 
+def test_pitch_bias_moves_the_equilibrium_linearly(pontoon):
+    # the SMC's demand has a pitch term (k_theta e_theta and s_theta e_theta in sigma): at the hold
+    # the depth error balances it, so a pitch bias b moves the settled depth in proportion to b
+    # (measured: -0.367 m for +2 deg, -0.727 m for +4 deg, +0.365 m for -2 deg)
+    kw = {"simulation.duration_s": 2500.0}
+    settled = _run(pontoon, **kw).depth_m[-500:].mean()
+    shift = {}
+    for b in (2.0, 4.0, -2.0):
+        res = _run(pontoon, [{"kind": "pitch_bias", "at_s": 0.0, "bias_deg": b}], **kw)
+        shift[b] = res.depth_m[-500:].mean() - settled
+        _ended_cleanly(res)
+    assert abs(shift[2.0]) > 0.2
+    assert shift[4.0] == pytest.approx(2.0 * shift[2.0], rel=0.05)
+    assert shift[-2.0] == pytest.approx(-shift[2.0], rel=0.05)
+
+
 # --- F7, F8 ------------------------------------------------------------------------------------
 
 
