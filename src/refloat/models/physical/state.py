@@ -25,7 +25,8 @@ index      name              meaning                                            
 17         gas_relieved      cumulative mass vented by closed-bag relief valves   kg
 18         broached          1 once a bag top or the hull reached the surface     -
 19         time_at_surface   time with a part at or above the surface (W4)       s
-20         impact_speed      descent speed on landing back on the seabed (W3)    m/s
+20         impact_speed      descent speed on landing back on the seabed (W3;    m/s
+                             0 before leaving the seabed, -1 while off it)
 21         gas_vented_surface cumulative mass vented by capsized bags (W2)       kg
 22         sensor_dropouts   depth samples lost to a sensor dropout (F5)          -
 23..       mass_j            gas mass in bag j, j = 1..N                          kg
@@ -61,7 +62,7 @@ __all__ = [
     "fault_start_index", "n_states", "n_finite", "state_names", "WS_DEPTH", "WS_RATE", "WS_LAST", "WS_VALID_AT",
     "WS_VALID", "WS_THETA_HELD", "WS_Q_HELD",
     "WS_BAGS", "BAG_ROWS", "R_DTOP", "R_TEMP", "R_VOL", "R_PRES", "R_RHOG", "R_HEIGHT", "R_INFLOW", "R_PURGE",
-    "R_RELIEF", "R_SPILL", "R_LEAK", "R_TORN", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
+    "R_RELIEF", "R_SPILL", "R_LEAK", "R_TORN", "scratch_index", "workspace_size", "SIGNAL_NAMES", "WATCH_NAMES",
 ]
 
 (DEPTH, DRIFT, THETA, W, Q, VOLUME, ATTACHED, U, XI, SUPPLY, S_BREAK, INJECTED, PURGED, SPILLED, MAX_FILL,
@@ -135,6 +136,12 @@ WS_DEPTH, WS_RATE, WS_LAST, WS_VALID_AT, WS_VALID, WS_THETA_HELD, WS_Q_HELD = ra
 WS_BAGS = 7
 (R_DTOP, R_TEMP, R_VOL, R_PRES, R_RHOG, R_HEIGHT, R_INFLOW, R_PURGE, R_RELIEF, R_SPILL, R_LEAK, R_TORN) = range(12)
 BAG_ROWS = 12
+
+
+@jitable
+def scratch_index(k, j, n_bags):
+    """Workspace index of scratch row k (``R_*``), bag j (0-based)."""
+    return WS_BAGS + k * n_bags + j
 
 
 def workspace_size(n_bags):
