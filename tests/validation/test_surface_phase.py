@@ -15,9 +15,13 @@ import math
 import numpy as np
 import pytest
 
+from refloat.models import physical as ph
+from refloat.models.measurement import MEASUREMENT_NAMES, N_COMMANDS
 from refloat.models.physical import state as st
+from refloat.models.physical.surface import hull_displacement_fraction
 from refloat.scenario import load_scenario
 from refloat.simulation import run_scenario
+from refloat.solvers.closed_loop import Batch, make_closed_loop
 
 from conftest import assert_gas_balance
 
@@ -110,3 +114,43 @@ def test_closed_bag_plan_that_broaches_floats():
     assert relieved[-1] > relieved[np.searchsorted(sim.time, t_b)]
     assert s["final_depth_m"] < sc.site.target_depth_m  # it floats, above the 10 m target
     assert _finite_states(res)
+
+
+class _Shut:
+    """No inflow, purge valves shut (a controller written in Python)."""
+
+    sample_time = 0.1
+
+    def reset(self, n_runs):
+        pass
+
+    def step(self, t, measurement):
+        return np.zeros((measurement["depth"].shape[0], N_COMMANDS))
+
+
+def test_buoyant_hull_floats_at_the_waterline_of_its_displacement():
+    """A hull given 10 m^3 of displacement (more than its 9.09 m^3 of mass / rho) and no gas,
+    released at 5 m: it rises, emerges and floats where its submerged fraction carries its
+    weight, fraction = m / (rho V) (W1). Over the last 300 s of 600 the fraction's mean is
+    within 1e-3 of that (the heave oscillation about it is lightly damped: +-0.011 measured)."""
+    sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "site": {"water_depth_m": 30.0,
+                                                                            "target_depth_m": 10.0}})
+    run, b = ph.params_from_scenario(sc)
+    p = run[()].copy()
+    p["displacement"] = 10.0
+    n_b = b.shape[0]
+    x = ph.initial_state(p, b)
+    x[st.ATTACHED] = 0.0
+    x[st.breakout_index(n_b, 0)] = -1e9  # off the seabed long ago: no residual suction
+    x[st.DEPTH] = 5.0
+    batch = Batch(P=np.array([p]), B=b[None].copy(), WS=ph.initial_workspace(n_b)[None].copy(),
+                  keys=np.zeros(1, dtype=np.uint64), X=x[None].copy(), state_names=ph.state_names(n_b),
+                  signal_names=ph.SIGNAL_NAMES, measurement_names=MEASUREMENT_NAMES, n_finite=ph.n_finite(n_b),
+                  n_commands=N_COMMANDS, n_watch=len(ph.WATCH_NAMES), extrema=ph.extrema_from_watch,
+                  surfaced_part_name=ph.surfaced_part_name)
+    res = make_closed_loop(ph.PLANT).run_python(batch, _Shut(), 600.0, 0.1, 1.0)
+    states = res.states[0]
+    fraction = np.array([hull_displacement_fraction(states[i], p) for i in range(states.shape[0])])
+    assert res.termination_reason[0] == "end_time" and states[-1, st.BROACHED] == 1.0
+    assert fraction[-300:].mean() == pytest.approx(p["m_hull"] / (p["rho"] * p["displacement"]), abs=1e-3)
+    assert np.isfinite(states[:, :ph.n_finite(n_b)]).all()
