@@ -290,6 +290,11 @@ SERIES = {
     "volume_demand_m3": ("gas volume demanded [m$^3$]", _signal("volume_demand")),
     "valve_opening": ("purge valve opening [-]", _signal("valve_opening")),
     "sensor_dropouts": ("depth samples lost, cumulative [-]", _state("sensor_dropouts")),
+    # the fault-aware controller's (docs/fault-aware.md)
+    "trim": ("pitch trim command [-]", _signal("trim")),
+    "runaway_response": ("runaway response acting (1) [-]", _signal("runaway")),
+    "dropout_hold": ("dropout hold acting (1) [-]", _signal("dropout_hold")),
+    "bag_lost": ("lost bag detected (1) [-]", _signal("bag_lost")),
 }
 
 #: Per-bag (and per-fault) series: state-name prefix -> (name pattern, label pattern); j is 1-based.

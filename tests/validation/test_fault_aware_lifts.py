@@ -123,3 +123,15 @@ def test_the_python_loop_gives_the_compiled_loops_trajectory_through_a_dropout()
     python = run_batch(sc, [sc], obj, force=True)
     assert compiled.summary["sensor_dropouts"] > 0
     np.testing.assert_array_equal(python.simulation.states, compiled.simulation.states)
+
+
+def test_its_responses_are_named_series_of_the_result():
+    import refloat
+
+    sc = load_scenario(PONTOON, {"mode": "physical", "faults": [{"kind": "sling_parts", "bag": 5,
+                                                                 "at_depth_m": 150.0}]})
+    res = refloat.Simulation(sc, controller="fault_aware", force=True).run()
+    assert {"trim", "runaway_response", "dropout_hold", "bag_lost"} <= set(res.names)
+    assert res.series("bag_lost").max() == 1.0 and 0.0 < res.series("trim").max() <= 1.0
+    plain = refloat.Simulation(sc, controller="supervisor", force=True).run()
+    assert "trim" not in plain.names
