@@ -19,6 +19,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import os
 import platform
 import shutil
@@ -385,6 +386,8 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         summary = {k: result.summary[k] for k in SUMMARY_KEYS}
         summary.update({k: v for k, v in result.summary.items() if k not in summary})
         summary = {"scenario": result.scenario.name, "mode": result.scenario.mode, "controller": result.controller, **summary}
+        # JSON has no NaN: a value not defined for the run (an impact speed without a landing) is null
+        summary = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in summary.items()}
         (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         (stage / "scenario.toml").write_text(_scenario_toml(result.scenario), encoding="utf-8")
         if figures:
@@ -464,7 +467,7 @@ class Result:
     ``result["depth_m"]``. Per-run values drop the run axis when the result holds a single
     run, as python-control's responses do: ``result.depth_m`` has the shape of
     :attr:`time` for one run and ``(n_runs, len(time))`` for several. A run that ended
-    before the end time (surfaced, resettled, ...) holds its final state in the arrays;
+    before the end time (surfaced, resettled, resank, ...) holds its final state in the arrays;
     :meth:`to_pandas` and :meth:`save` keep its rows up to its end only.
 
     Parameters
@@ -585,8 +588,9 @@ class Result:
 
     @property
     def termination_reason(self):
-        """Why each run ended: ``end_time`` (truncated) or a terminal event (``surfaced``,
-        ``resettled``, ``supply_exhausted``, ``diverged``); a str for a single run, else a tuple."""
+        """Why each run ended: ``end_time`` (truncated) or a terminal event (``surfaced`` in paper
+        mode; ``resettled``, ``resank`` (landed back after a broach, physical mode), ``supply_exhausted``,
+        ``supply_lost``, ``diverged``); a str for a single run, else a tuple."""
         reasons = tuple(str(r) for r in self.run_result.simulation.termination_reason)
         return reasons[0] if self.n_runs == 1 else reasons
 
