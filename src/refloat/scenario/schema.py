@@ -174,7 +174,9 @@ class SupervisorSettings(_Section):
 class Controller(_Section):
     """Which controller runs and how often."""
 
-    type: Literal["supervisor", "smc", "pid", "uncontrolled"] = "supervisor"
+    type: Literal["supervisor", "smc", "pid", "uncontrolled", "fault_aware"] = Field(
+        "supervisor", description="supervisor: [V18]'s; smc, pid, uncontrolled: baselines; fault_aware: the "
+                                  "supervisor with dropout, runaway and lost-bag responses (docs/fault-aware.md).")
     sample_time_s: float = Field(0.1, gt=0, le=10, description="Controller sample time (zero-order hold) [s].")
     smc: SmcSettings = Field(default_factory=SmcSettings)
     pid: PidSettings = Field(default_factory=PidSettings)

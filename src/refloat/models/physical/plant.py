@@ -20,7 +20,11 @@ charges (A3). The hull is held by the seabed while a breakout progress variable 
 (S1-S3), lets go through a residual-suction transient (S4) and can land again on a unilateral
 keel contact (S6). Hydrodynamics: plate added mass (H1), quadratic cross-flow drag of hull
 and bags (H3), small linear damping (H4), optional surge with the Munk moment (R1), a
-horizontal Gauss-Markov current (E1).
+horizontal Gauss-Markov current (E1). Faults (F1-F8) act through
+:mod:`refloat.models.physical.faults`: tears and leaks in ``gas_flows`` and ``rhs``, parted slings,
+trigger times and torn closed bags in ``update``, valve, supply, gust and control faults where the
+healthy actuator or current would act, sensor faults in ``measure``
+(:mod:`refloat.models.physical.sensors`).
 
 Frames: NED body frame, x forward, z down, pitch bow-up positive (docs/PHYSICS.md section 2).
 
@@ -81,11 +85,11 @@ from refloat.models.physical.faults import (
 )
 from refloat.models.physical.sensors import measure
 from refloat.models.physical.state import (
-    ATTACHED, BAG_ROWS, BROACHED, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP,
-    R_HEIGHT, R_INFLOW, R_LEAK, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_TORN, R_VOL, RELIEVED, S_BREAK,
-    SPILLED, SUPPLY, THETA, U, VENTED_SURFACE, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_THETA_HELD,
-    WS_VALID, WS_VALID_AT, XI, breakout_index, capsized_index, fault_lost_index, fault_start_index, mass_index,
-    n_states, valve_index, workspace_size,
+    ATTACHED, BAG_ROWS, BROACHED, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
+    R_INFLOW, R_LEAK, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_TORN, R_VOL, RELIEVED, S_BREAK, SPILLED,
+    SUPPLY, THETA, U, VENTED_SURFACE, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_THETA_HELD, WS_VALID,
+    WS_VALID_AT, XI, breakout_index, capsized_index, fault_lost_index, fault_start_index, mass_index, n_states,
+    valve_index, workspace_size,
 )
 from refloat.models.physical.surface import (
     HULL, LANDED_M, attachment_depth_rate, bag_displacement, hull_displacement_fraction, surface_events,
