@@ -131,7 +131,9 @@ def test_the_example_study_runs_from_the_command_line(tmp_path):
     result = CliRunner().invoke(main, ["montecarlo", str(EXAMPLE), "--runs", "40", "--seed", "1", "--out", str(out),
                                        "--no-figures"])
     assert result.exit_code == 0, result.output
-    assert "fault bag_leak" in result.output and "resank" in result.output
+    assert "faults drawn: runs with at least one" in result.output and "resank" in result.output
+    line = next(text for text in result.output.splitlines() if text.strip().startswith("bag_leak "))
+    assert line.split()[1] == str(json.loads((out / "risk.json").read_text())["faults"]["bag_leak"]["runs_with"])
     risk = json.loads((out / "risk.json").read_text())
     assert set(risk["faults"]) == {"bag_leak", "valve_fail_closed", "depth_dropout"}
     assert sum(f["faults_drawn"] for f in risk["faults"].values()) > 0

@@ -116,10 +116,13 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
     for name, f in result.failures.items():
         lo, hi = f["wilson95"]
         click.echo(f"  {name:<20} {f['count']:>7}  {100 * f['probability']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %")
-    for label, f in (result.risk.get("faults") or {}).items():
+    faults = result.risk.get("faults") or {}
+    if faults:
+        click.echo("  faults drawn: runs with at least one, Wilson 95 %; expected 1 - (1 - p)^n")
+    for label, f in faults.items():
         lo, hi = f["wilson95"]
-        click.echo(f"  fault {label:<14} {f['runs_with']:>7}  {100 * f['fraction']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %"
-                   f"  runs that drew it ({f['faults_drawn']} faults; expected {100 * f['expected_fraction']:.2f} %)")
+        click.echo(f"  {label:<20} {f['runs_with']:>7}  {100 * f['fraction']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %"
+                   f"  {f['faults_drawn']} faults, expected {100 * f['expected_fraction']:.2f} %")
 
 
 def _fail(exc):
