@@ -35,7 +35,7 @@ within one sample, or the free hull's pitch is more than ``pitch_alarm`` away fr
 and still moving away from it: a hull that leaves the seabed level and swings to its trim is not
 alarmed): from then on (a lost bag does not come back), while the hull is free, the controller
 writes a pitch trim (C6, :mod:`refloat.models.physical.trim`) proportional to the pitch error,
-trim = clip(-(theta - theta_trim) / pitch_alarm, -1, 1), full authority at the alarm, so that the
+trim = clip(-(theta - theta_trim) / trim_full, -1, 1), full authority at ``trim_full``, so that the
 fill goes to the end that lost its lift and the purge to the other. Before any bag is lost the
 trim is 0 and, with no dropout and no runaway, the command is the supervisor's, bit for bit.
 """
@@ -63,7 +63,8 @@ from refloat.physics.numeric import clip
 
 __all__ = ["FaultAwareController", "ResponseThresholds", "response_thresholds", "fault_aware_step",
            "fault_aware_workspace", "FAULT_AWARE", "AWARE_RECORD", "SIGNAL_NAMES", "N_AWARE_STATE",
-           "RUNAWAY_FILTER_MULTIPLE", "RUNAWAY_MIN_SAMPLES", "PITCH_ALARM_FRACTION", "VOLUME_DROP_FRACTION"]
+           "RUNAWAY_FILTER_MULTIPLE", "RUNAWAY_MIN_SAMPLES", "PITCH_ALARM_FRACTION", "TRIM_FULL_FRACTION",
+           "VOLUME_DROP_FRACTION"]
 
 #: ASSUMED (docs/physical-mode.md). Runaway confirmation time as a multiple of the ascent-rate
 #: filter's time constant [-]: the
@@ -72,10 +73,17 @@ __all__ = ["FaultAwareController", "ResponseThresholds", "response_thresholds", 
 RUNAWAY_FILTER_MULTIPLE = 3.0
 #: ASSUMED: and at least this many samples above the limit (one sample is never a runaway) [-].
 RUNAWAY_MIN_SAMPLES = 2
-#: ASSUMED. Pitch excursion from the design trim that counts as a lost bag, as a fraction of the pitch
-#: limit [-]: half the limit leaves the other half for the trim to act in; the fault-free breakout
-#: jolt of the [V18] pontoon (physical mode) reaches 5 deg of its 15 deg (a third).
-PITCH_ALARM_FRACTION = 0.5
+#: ASSUMED. Pitch excursion from the design trim that counts as a lost bag, as a fraction of the
+#: pitch limit [-]: the whole limit (a hull past its pitch limit and still pitching away is in
+#: trouble whatever the cause). The volume drop is the lost bag's own signature and comes first (a
+#: parted sling is seen at the next sample); at half the limit the pitch alone raised false alarms
+#: whose trim made things worse: a stern valve failed closed (9.0 against 7.0 deg), a biased pitch
+#: sensor (19.8 against 11.1 deg), a broached hull floating level, away from its submerged trim
+#: (15.4 against 11.9 deg).
+PITCH_ALARM_FRACTION = 1.0
+#: ASSUMED. Pitch error of full trim, as a fraction of the pitch limit [-]: half the limit, so that the
+#: trim is at full authority well before the limit.
+TRIM_FULL_FRACTION = 0.5
 #: ASSUMED. Fall of the measured gas volume within one sample that counts as a lost bag, as a fraction of
 #: one bag's share of the gas [-]: half a bag. The purge valves are sized (D13) to pass twice the
 #: Boyle expansion at the ascent limit, about 1 % of the gas per 0.1 s sample even at the surface,
@@ -87,7 +95,7 @@ VOLUME_DROP_FRACTION = 0.5
 SIGNAL_NAMES = LIFT_SIGNALS + ("trim", "runaway", "dropout_hold", "bag_lost")
 
 
-_AWARE_FIELDS = ("rate_limit", "runaway_time", "release_rate", "pitch_alarm", "volume_drop", "n_bags")
+_AWARE_FIELDS = ("rate_limit", "runaway_time", "release_rate", "pitch_alarm", "trim_full", "volume_drop", "n_bags")
 #: One run's parameters: the lift controller's (:data:`refloat.control.supervisor.LIFT_RECORD`, with
 #: ``kind`` = supervisor, the kind :func:`lift_step` runs) followed by the responses' thresholds (SI).
 AWARE_RECORD = np.dtype({
@@ -146,7 +154,7 @@ def fault_aware_step(t, y, cp, cs, cd, cw, u, sig):
         cs[_LOST] = 1.0
     trim = 0.0
     if cs[_LOST] > 0.5 and not attached:
-        trim = clip(-pitch_error / cp["pitch_alarm"], -1.0, 1.0)
+        trim = clip(-pitch_error / cp["trim_full"], -1.0, 1.0)
     if valid:
         lift_step(t, y, cp, cs, cd, cw, u, sig)
         rate = y[M_ASCENT_RATE]
@@ -230,8 +238,9 @@ class ResponseThresholds:
     release_rate : float
         Measured ascent rate below which a runaway response ends [m/s].
     pitch_alarm : float
-        Pitch excursion from the design trim that counts as a lost bag [rad]; also the pitch
-        error of full trim.
+        Pitch excursion from the design trim that counts as a lost bag [rad].
+    trim_full : float
+        Pitch error of full trim [rad].
     volume_drop : float
         Fall of the gas volume within one sample, as a fraction of one bag's share, that counts
         as a lost bag [-].
@@ -243,6 +252,7 @@ class ResponseThresholds:
     runaway_time: float
     release_rate: float
     pitch_alarm: float
+    trim_full: float
     volume_drop: float
     n_bags: int
 
@@ -257,7 +267,8 @@ def response_thresholds(scenario, eta):
     * ``release_rate`` = min(eta, :data:`refloat.control.design.ETA_FRACTION` x limit): the SMC's
       cruise speed (D7: 2/3 of the limit unless given), the rate the supervisor is designed to
       fly at, and never above 2/3 of the limit, so that the response has a hysteresis;
-    * ``pitch_alarm`` = :data:`PITCH_ALARM_FRACTION` x ``simulation.pitch_limit_deg`` (L2);
+    * ``pitch_alarm`` = :data:`PITCH_ALARM_FRACTION` x ``simulation.pitch_limit_deg`` (L2), and
+      ``trim_full`` = :data:`TRIM_FULL_FRACTION` x the same;
     * ``volume_drop`` = :data:`VOLUME_DROP_FRACTION` of one bag's share; ``n_bags`` from the bag
       layout (physical mode) or ``bags.count``;
     * paper mode (lumped bags, no trim actuator): ``pitch_alarm`` and ``volume_drop`` infinite,
@@ -286,6 +297,7 @@ def response_thresholds(scenario, eta):
         release_rate=min(float(eta), ETA_FRACTION * limit),
         # paper mode lumps the bags and ignores the trim: no bag to lose, nothing to trim with
         pitch_alarm=PITCH_ALARM_FRACTION * math.radians(sim.pitch_limit_deg) if physical else math.inf,
+        trim_full=TRIM_FULL_FRACTION * math.radians(sim.pitch_limit_deg),
         volume_drop=VOLUME_DROP_FRACTION if physical else math.inf,
         n_bags=max(n_bags, 1),
     )

@@ -71,7 +71,8 @@ def test_thresholds_follow_the_plan(design):
                                                 2 * cd.controller.sample_time_s))
     assert th.release_rate == pytest.approx(min(cd.controller.smc.eta_m_s, ETA_FRACTION * limit))
     assert th.release_rate < th.rate_limit  # a hysteresis
-    assert th.pitch_alarm == pytest.approx(0.5 * math.radians(cd.simulation.pitch_limit_deg))
+    assert th.pitch_alarm == pytest.approx(math.radians(cd.simulation.pitch_limit_deg))
+    assert th.trim_full == pytest.approx(0.5 * math.radians(cd.simulation.pitch_limit_deg))
     assert th.n_bags == 6
     # a plan with a tighter limit and a slower filter gets proportionally other thresholds
     other = cd.model_copy(update={"simulation": cd.simulation.model_copy(update={"ascent_rate_limit_m_s": 0.3,
@@ -80,7 +81,7 @@ def test_thresholds_follow_the_plan(design):
         "sensors": cd.physical.sensors.model_copy(update={"rate_filter_s": 2.0})})})
     th2 = fa.response_thresholds(other, 1.0)
     assert (th2.rate_limit, th2.runaway_time, th2.release_rate) == pytest.approx((0.3, 6.0, 0.2))
-    assert th2.pitch_alarm == pytest.approx(math.radians(4.0))
+    assert (th2.pitch_alarm, th2.trim_full) == pytest.approx((math.radians(8.0), math.radians(4.0)))
     # paper mode: lumped bags and no trim, so no lost-bag response; its rate is unfiltered
     paper = resolve(load_scenario("velayudhan2018-250m"))
     th3 = fa.response_thresholds(paper, paper.controller.smc.eta_m_s)
@@ -202,7 +203,7 @@ def test_a_volume_drop_trims_toward_the_end_that_lost_its_lift(design, sign):
     aware, _ = _pair(design)
     th = aware.thresholds
     theta = _theta_trim(aware)
-    dip = 0.4 * th.pitch_alarm  # below the pitch alarm: only the volume tells
+    dip = 0.4 * th.trim_full  # well below the pitch alarm: only the volume tells
     v0 = 30.0
     aware.step(0.0, _y(volume=v0, theta=theta))
     # a fall the purge can make (below the rule) is no lost bag
@@ -212,9 +213,9 @@ def test_a_volume_drop_trims_toward_the_end_that_lost_its_lift(design, sign):
     v2 = v1 - 1.1 * th.volume_drop * v1 / th.n_bags
     u = aware.step(0.2, _y(volume=v2, theta=theta - sign * dip))
     assert aware.signals["bag_lost"][0] == 1.0
-    assert u[0, C_TRIM] == pytest.approx(sign * dip / th.pitch_alarm, rel=1e-12)
+    assert u[0, C_TRIM] == pytest.approx(sign * dip / th.trim_full, rel=1e-12)
     # latched: the volume steady again, the trim still follows the pitch
-    u = aware.step(0.3, _y(volume=v2, theta=theta - sign * 3.0 * th.pitch_alarm))
+    u = aware.step(0.3, _y(volume=v2, theta=theta - sign * 3.0 * th.trim_full))
     assert u[0, C_TRIM] == sign * 1.0
 
 
@@ -226,6 +227,9 @@ def test_the_pitch_alarm_needs_a_free_hull_moving_away_from_its_trim(design):
     # held on the seabed (level, a trim away): no alarm
     aware.step(0.0, _y(attached=1.0, ascent_rate=0.0, w=0.0, theta=far, q=-0.01))
     assert aware.signals["bag_lost"][0] == 0.0
+    # free, pitching away but within the alarm: no alarm
+    u = aware.step(0.05, _y(theta=theta - 0.9 * th.pitch_alarm, q=-0.01))
+    assert aware.signals["bag_lost"][0] == 0.0 and u[0, C_TRIM] == 0.0
     # free, swinging back toward the trim (q > 0): no alarm
     u = aware.step(0.1, _y(theta=far, q=0.01))
     assert aware.signals["bag_lost"][0] == 0.0 and u[0, C_TRIM] == 0.0
