@@ -49,24 +49,29 @@ def test_without_faults_it_flies_the_supervisors_lift(name):
     assert aware.controller == "fault_aware" and sup.controller == "supervisor"
 
 
-def test_a_parted_bow_sling_pitches_it_less():
-    """Bag 5 (bow, x = +1.32 m) parts at 150 m: the hull pitches bow down. The first swing is the
-    same for both (no gas moves within it); after it the trim fills the bow and purges the stern
-    harder, so the peak is lower and the lasting pitch error well below the supervisor's (measured:
-    peak 25.3 against 25.8 deg, mean error over the second half 9.5 against 19.0 deg; bound 60 %:
-    the trim saturates, and it moves gas only while the supervisor fills or purges)."""
-    sc, sup, aware = _pair(PONTOON, [{"kind": "sling_parts", "bag": 5, "at_depth_m": 150.0}])
-    assert aware.summary["max_abs_pitch_deg"] < sup.summary["max_abs_pitch_deg"]
+def _lasting_pitch_error(run):
+    """Mean |pitch - the pitch flown before the fault| over the second half of the run [deg]."""
+    t = run.simulation.time
+    theta = np.degrees(_series(run, "theta"))
+    before = (t > 300.0) & (_series(run, "depth") > 160.0)  # free, above the fault depth of 150 m
+    return float(np.mean(np.abs(theta[t >= 0.5 * t[-1]] - np.mean(theta[before]))))
+
+
+@pytest.mark.parametrize("fault, bound", [
+    ({"kind": "sling_parts", "bag": 5, "at_depth_m": 150.0}, 0.75),  # measured 12.3 against 19.0 deg
+    ({"kind": "bag_tear", "bag": 5, "at_depth_m": 150.0}, 0.6),  # measured 3.8 against 9.0 deg
+])
+def test_a_lost_bow_bag_pitches_it_less(fault, bound):
+    """Bag 5 (bow, x = +1.32 m) parts or tears at 150 m: the hull pitches bow down. The first swing
+    is the same for both (no gas moves within it: the peak is no higher); after it the trim purges
+    the stern harder, so the lasting pitch error is well below the supervisor's, and the lift still
+    ends at the target (no gas goes into the torn bag for the trim)."""
+    sc, sup, aware = _pair(PONTOON, [fault])
+    assert aware.summary["max_abs_pitch_deg"] <= sup.summary["max_abs_pitch_deg"] + 1e-9
     assert np.any(aware.simulation.signals["bag_lost"]) and np.any(aware.simulation.signals["trim"] > 0)
-    # the pitch error from the trim the hull flew at before the fault, over the second half of the run
-    t = sup.simulation.time
-    before = (t > 300.0) & (_series(sup, "depth") > 160.0)
-    late = t >= 0.5 * t[-1]
-    errors = []
-    for run in (sup, aware):
-        theta = np.degrees(_series(run, "theta"))
-        errors.append(np.mean(np.abs(theta[late] - np.mean(theta[before]))))
-    assert errors[1] < 0.6 * errors[0], errors
+    errors = [_lasting_pitch_error(run) for run in (sup, aware)]
+    assert errors[1] < bound * errors[0], errors
+    assert aware.summary["termination_reason"] == "end_time" and not aware.summary["resank"]
 
 
 @pytest.mark.parametrize("name, fault", [

@@ -33,10 +33,9 @@ M_DEPTH, M_ASCENT_RATE, M_THETA, M_Q, M_W, M_VOLUME, M_ATTACHED, M_VALID = range
 N_MEASUREMENTS = len(MEASUREMENT_NAMES)
 
 #: The lift command: inflow at local pressure [m^3/s], purge-valve opening [-] and pitch trim [-].
-#: The trim in [-1, 1] leans the physical plant's fill toward the bags at one end and its purge
-#: toward the other (:mod:`refloat.models.physical.trim`); 0 (what every controller but the
-#: fault-aware one writes) leaves the fill split and the openings as they are; the paper plant
-#: ignores it.
+#: The trim in [-1, 1] opens the physical plant's purge valves at one end of the hull wider
+#: (:mod:`refloat.models.physical.trim`); 0 (what every controller but the fault-aware one
+#: writes) leaves the openings as they are; the paper plant ignores it.
 COMMAND_NAMES = ("fill_rate", "purge_opening", "trim")
 C_FILL, C_PURGE, C_TRIM = range(len(COMMAND_NAMES))
 N_COMMANDS = len(COMMAND_NAMES)

@@ -1,5 +1,5 @@
-"""The pitch-trim command (C6) as the physical plant realises it: the lean law, the fill split it
-leans (same total), the valve commands it leans, and nothing at all at zero trim."""
+"""The pitch-trim command (C6) as the physical plant realises it: the lean law, the valve commands
+it leans (never below the controller's), the fill it leaves alone, and nothing at all at zero trim."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from refloat.models import physical as ph
 from refloat.models.measurement import C_FILL, C_PURGE, C_TRIM, N_COMMANDS
 from refloat.models.physical import state as st
 from refloat.models.physical.plant import bag_states, gas_flows
-from refloat.models.physical.trim import bag_lean, bag_span, fill_weight, purge_command
+from refloat.models.physical.trim import bag_lean, bag_span, purge_command
 from refloat.scenario import load_scenario
 
 
@@ -25,13 +25,12 @@ def test_the_lean_law():
     assert bag_lean(0.5, 2.0, 4.0) == 0.25
     assert bag_lean(3.0, -4.0, 4.0) == -1.0  # tau clipped to 1
     assert bag_lean(1.0, 1.0, 0.0) == 0.0
-    assert fill_weight(1.0, 4.0, 4.0) == 2.0 and fill_weight(1.0, -4.0, 4.0) == 0.0
     assert purge_command(0.6, 1.0, -4.0, 4.0) == 1.0  # 0.6 x 2 clipped
     assert purge_command(0.6, 1.0, 4.0, 4.0) == 0.6  # the end to come up keeps its command
     assert purge_command(0.6, -0.5, 2.0, 4.0) == pytest.approx(0.6 * 1.25)
     assert purge_command(0.6, -0.5, -2.0, 4.0) == 0.6
     # zero trim: the input itself, even outside [0, 1]
-    assert fill_weight(0.0, 3.0, 4.0) == 1.0 and purge_command(1.7, 0.0, 3.0, 4.0) == 1.7
+    assert purge_command(1.7, 0.0, 3.0, 4.0) == 1.7
 
 
 def _flows(p, b, u):
@@ -45,20 +44,14 @@ def _flows(p, b, u):
 
 
 @pytest.mark.parametrize("trim", [0.5, -1.0])
-def test_the_trim_leans_the_fill_and_keeps_its_total(pontoon, trim):
+def test_the_trim_leaves_the_fill_split_alone(pontoon, trim):
+    """The inflow goes where the fill split sends it, whatever the trim (no gas into a bag for the trim)."""
     p, b = pontoon
     u0 = np.zeros(N_COMMANDS)
     u0[C_FILL] = 0.01  # below every limit of the injector
-    plain = _flows(p, b, u0)
     u = u0.copy()
     u[C_TRIM] = trim
-    leaned = _flows(p, b, u)
-    assert leaned.sum() == pytest.approx(plain.sum(), rel=1e-12)
-    weight = 1.0 + trim * b["x"] / np.abs(b["x"]).max()
-    # the shares leaned by (1 + lambda_j), renormalised
-    np.testing.assert_allclose(leaned, plain * weight * plain.sum() / (plain * weight).sum(), rtol=1e-12)
-    bow, stern = b["x"].argmax(), b["x"].argmin()
-    assert (leaned[bow] - plain[bow]) * trim > 0 and (leaned[stern] - plain[stern]) * trim < 0
+    np.testing.assert_array_equal(_flows(p, b, u), _flows(p, b, u0))
 
 
 def test_zero_trim_leaves_the_plant_bit_for_bit(pontoon):
@@ -95,7 +88,7 @@ def test_the_trim_leans_the_valves(pontoon):
 
 
 class _Fill:
-    """Fill at a constant rate, purge shut, with or without a trim column (Python controller)."""
+    """Fill at a constant rate and purge a little, with or without a trim column (Python controller)."""
 
     sample_time = 0.1
 
@@ -107,24 +100,24 @@ class _Fill:
 
     def step(self, t, m):
         n = m["depth"].shape[0]
-        cols = [np.full(n, 0.02), np.zeros(n)] + ([] if self.trim is None else [np.full(n, self.trim)])
+        cols = [np.full(n, 0.05), np.full(n, 0.2)] + ([] if self.trim is None else [np.full(n, self.trim)])
         return np.column_stack(cols)
 
 
 def test_a_python_controller_trims_through_its_third_column():
-    """Two columns read as trim 0 (the same run to the bit as a zero third column); a trim of 0.5
-    puts more of the same total inflow into the bow bags than into the stern ones."""
+    """Two columns read as trim 0 (the same run to the bit as a zero third column); a trim of 0.5 with
+    the purge open vents the stern bags harder than the bow ones."""
     from refloat.simulation import run_batch
 
-    sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 60.0}})
+    sc = load_scenario("velayudhan2018-250m", {"mode": "physical", "simulation": {"duration_s": 40.0}})
     runs = [run_batch(sc, [sc], controller) for controller in (_Fill(), _Fill(0.0), _Fill(0.5))]
     np.testing.assert_array_equal(runs[0].simulation.states, runs[1].simulation.states)
     names = list(runs[0].simulation.state_names)
     _, bags = ph.params_from_scenario(sc)
     masses = [np.array([r.simulation.states[0, -1, names.index(f"mass_{j + 1}")] for j in range(bags.shape[0])])
               for r in (runs[0], runs[2])]
-    # the same volume at local pressure: the mass differs only by the gas density of fuller and emptier
-    # bags (their interface sits lower or higher by the gas column, G4): measured 5e-5 of it
-    assert masses[1].sum() == pytest.approx(masses[0].sum(), rel=1e-3)
     bow, stern = bags["x"].argmax(), bags["x"].argmin()
-    assert masses[1][bow] > masses[0][bow] and masses[1][stern] < masses[0][stern]
+    # the stern loses gas to its wider valves; the bow keeps its command (it changes only through the
+    # fill split by room, which the emptier stern bags now draw more of)
+    stern_loss = masses[0][stern] - masses[1][stern]
+    assert stern_loss > 0.0 and stern_loss > 5.0 * abs(masses[1][bow] - masses[0][bow]), (masses, stern_loss)

@@ -30,7 +30,7 @@ Frames: NED body frame, x forward, z down, pitch bow-up positive (docs/PHYSICS.m
 
 Input ``u`` (:data:`refloat.models.measurement.COMMAND_NAMES`): the controller's inflow demand
 at local pressure [m^3/s], its purge-valve opening command [-] (C3) and its pitch trim [-] (C6,
-:mod:`refloat.models.physical.trim`: it leans the fill split and the valve openings; 0 leaves them).
+:mod:`refloat.models.physical.trim`: it opens the purge valves at one end wider; 0 leaves them).
 
 Actuator realisation (C3). The fill demand times the gas density at each bag's pressure is a
 mass-flow demand, split over the bags in proportion to their remaining capacity
@@ -95,7 +95,7 @@ from refloat.models.physical.surface import (
     HULL, LANDED_M, attachment_depth_rate, bag_displacement, hull_displacement_fraction, surface_events,
     surface_venting,
 )
-from refloat.models.physical.trim import bag_span, fill_weight, purge_command
+from refloat.models.physical.trim import bag_span, purge_command
 from refloat.physics.bags import (
     bag_buoyancy,
     bag_gas_state,
@@ -255,9 +255,6 @@ def gas_flows(t, x, u, p, b, ws):
         taper = _clip01(total_room / ROOM_TAPER_M3)
         demand_total = 0.0
         p_max = -math.inf
-        span = bag_span(b)
-        plain = 0.0  # sum of the shares before the trim's lean (C6), and after it
-        leaned = 0.0
         for j in range(n_b):
             if bag_detached(t, x, p, n_b, j):
                 continue
@@ -267,17 +264,10 @@ def gas_flows(t, x, u, p, b, ws):
                 share = room / max(total_room, 1e-12) * taper
             else:
                 share = 1.0 / n_carried
-            plain += share
-            share *= fill_weight(u[C_TRIM], b[j]["x"], span)
-            leaned += share
             demand = fill * share * ws[_row(R_RHOG, j, n_b)]
             ws[_row(R_INFLOW, j, n_b)] = demand
             demand_total += demand
             p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
-        if leaned != plain and leaned > 0.0:  # the trim moves the fill between the bags, not its total
-            for j in range(n_b):
-                ws[_row(R_INFLOW, j, n_b)] *= plain / leaned
-            demand_total *= plain / leaned
         p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], molar, p["z_factor"])
         capacity = injector_mass_flow(p_s, p_max, 1.0, p["injector_area"], p["injector_cd"], p["supply_temperature"],
                                       molar, gamma, ms)

@@ -1,31 +1,33 @@
-"""Pitch trim of the lift command (C6): lean the fill toward one end of the hull and the purge toward the other.
+"""Pitch trim of the lift command (C6): purge harder at the end of the hull that is to come down.
 
 The controller's trim command tau in [-1, 1] (:data:`refloat.models.measurement.C_TRIM`) is
-realised (ASSUMED, docs/physical-mode.md) by the physical plant without new hardware, on the
-injector manifold and the purge valves it already has. Each bag j at the body-frame abscissa x_j
-(forward positive) leans by
+realised (ASSUMED, docs/physical-mode.md) by the physical plant without new hardware, on the purge
+valves it already has. Each bag j at the body-frame abscissa x_j (forward positive) leans by
 
     lambda_j = tau x_j / max_k |x_k|   in [-1, 1]  [-]
 
-toward the command: its share of the fill demand is weighted by (1 + lambda_j) and the weighted
-shares are renormalised to the same total (the trim moves the fill between the ends, it does not
-change how much is injected), and its purge-valve command is u_purge (1 + max(-lambda_j, 0)),
-clipped to [0, 1]: the valves at the end that is to come down open wider, and no valve is ever
-closed below the controller's command. tau > 0 thus fills the bow bags and purges the stern ones
-harder: a bow-up moment (NED, pitch bow-up positive: an upward force at x > 0 raises the bow).
-Taking purge from the low end instead (u_purge (1 - lambda_j)) would shut the only valves left
-when the others have failed closed, and turn a pitch correction into a runaway; the one-sided law
-cannot reduce the purge anywhere, so the trim alone never makes the vessel rise faster. tau = 0 leaves the split and the
-openings exactly as they were (the functions return their input unchanged), so a controller that
-writes no trim gives the same trajectory bit for bit. A hull whose bags all sit at x = 0 has no
-lever to trim with: the lean is 0.
+toward the command, and its purge-valve command is u_purge (1 + max(-lambda_j, 0)), clipped to
+[0, 1]: the valves at the end that is to come down open wider, and no valve is ever closed below
+the controller's command. tau > 0 thus purges the stern harder: a bow-up moment (NED, pitch bow-up
+positive: less lift at x < 0 raises the bow). tau = 0 leaves the openings exactly as they were (the
+function returns its input unchanged), so a controller that writes no trim gives the same
+trajectory bit for bit. A hull whose bags all sit at x = 0 has no lever to trim with: the lean is 0.
+
+Two other legs were tried and dropped (measured on the [V18] pontoon, docs/fault-aware.md):
+leaning the fill toward the low end as well (share x (1 + lambda_j), renormalised) sends the inflow
+into the bag that lost its lift, and a torn or leaking bag there vents it: the pontoon with a torn
+bow bag sank back onto the seabed (1.1 m/s) where the supervisor alone finished the lift; taking
+purge from the low end (u_purge (1 - lambda_j)) shuts the only valves left when the others have
+failed closed, and turned a pitch correction into a runaway. The one-sided purge lean cannot
+reduce the purge anywhere nor put gas into a bag, so the trim alone never makes the vessel rise
+faster nor feeds a leak.
 """
 
 from __future__ import annotations
 
 from refloat._jit import jitable
 
-__all__ = ["bag_span", "bag_lean", "fill_weight", "purge_command"]
+__all__ = ["bag_span", "bag_lean", "purge_command"]
 
 
 @jitable
@@ -60,14 +62,6 @@ def bag_lean(trim, x_j, span):
         return 0.0
     tau = min(max(trim, -1.0), 1.0)
     return tau * x_j / span
-
-
-@jitable
-def fill_weight(trim, x_j, span):
-    """Weight 1 + lambda_j of bag j's share of the fill (C6), in [0, 2] [-] (exactly 1 at zero trim)."""
-    if trim == 0.0:
-        return 1.0
-    return 1.0 + bag_lean(trim, x_j, span)
 
 
 @jitable
