@@ -36,7 +36,7 @@ and still moving away from it: a hull that leaves the seabed level and swings to
 alarmed): from then on (a lost bag does not come back), while the hull is free, the controller
 writes a pitch trim (C6, :mod:`refloat.models.physical.trim`) proportional to the pitch error,
 trim = clip(-(theta - theta_trim) / trim_full, -1, 1), full authority at ``trim_full``, so that the
-fill goes to the end that lost its lift and the purge to the other. Before any bag is lost the
+purge vents harder at the end that kept its lift. Before any bag is lost the
 trim is 0 and, with no dropout and no runaway, the command is the supervisor's, bit for bit.
 """
 

@@ -199,7 +199,8 @@ def test_a_short_excess_is_no_runaway(design):
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_a_volume_drop_trims_toward_the_end_that_lost_its_lift(design, sign):
     """Half a bag's share of the gas gone in one sample, the bow (sign +1) or the stern (-1) down by
-    a pitch below the alarm: a lost bag; the trim fills toward the low end (trim > 0: the bow)."""
+    a pitch below the alarm: a lost bag; the trim leans toward the low end (trim > 0 for a low bow:
+    the stern purges harder)."""
     aware, _ = _pair(design)
     th = aware.thresholds
     theta = _theta_trim(aware)
