@@ -361,6 +361,7 @@ def rhs(t, x, u, p, b, ws, dx):
     spilled = 0.0
     relieved = 0.0
     span = bag_span(b)
+    trim = u[C_TRIM] if u.shape[0] > C_TRIM else 0.0  # a [fill, purge] command (a caller of its own) trims 0
     for j in range(n_b):
         bj = b[j]
         inflow = ws[_row(R_INFLOW, j, n_b)]
@@ -375,7 +376,7 @@ def rhs(t, x, u, p, b, ws, dx):
                                         FULL_TOLERANCE, rho, g, p["p_atm"], bj["height"])
         ws[_row(R_SPILL, j, n_b)] = spill
         dx[mass_index(j)] = net - spill
-        command = purge_command(u[C_PURGE], u[C_TRIM], bj["x"], span)  # C6: the trim leans the purge
+        command = purge_command(u[C_PURGE], trim, bj["x"], span)  # C6: the trim leans the purge
         dx[valve_index(j, n_b)] = valve_rate(t, x, p, n_b, j, x[valve_index(j, n_b)], command)  # V6, F3, F8
         injected += inflow
         purged += purge
