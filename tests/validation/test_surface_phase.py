@@ -154,3 +154,31 @@ def test_buoyant_hull_floats_at_the_waterline_of_its_displacement():
     assert res.termination_reason[0] == "end_time" and states[-1, st.BROACHED] == 1.0
     assert fraction[-300:].mean() == pytest.approx(p["m_hull"] / (p["rho"] * p["displacement"]), abs=1e-3)
     assert np.isfinite(states[:, :ph.n_finite(n_b)]).all()
+
+
+BOX = CLOSED_BAGS.parent / "box-2t5-40m-sand.toml"
+
+
+def test_a_small_hull_landing_pitched_comes_to_rest_without_gaining_energy():
+    """A 2.5 t box that loses a bag's gas 135 s after breakout pitches over, sinks back and lands on
+    a keel corner. On the fixed S6 spring of docs/PHYSICS.md (2e6 N/m, 2e5 N s/m) this landing rang
+    at omega dt ~ 3 and diverged (depth -3.7e8 m at 368 s); the contact derived from the hull and
+    the step (physics.seabed.keel_contact_parameters) brings it to rest: it ends ``resettled``, every
+    state finite, and no bounce leaves the seabed faster than the hull arrived."""
+    sc = load_scenario(BOX, {"mode": "physical", "simulation": {"duration_s": 600.0, "seed": 9126787040540955706},
+                             "faults": [{"kind": "bag_leak", "bag": 1, "area_m2": 0.05, "on": "breakout",
+                                         "delay_s": 135.044416}]})
+    res = run_scenario(sc)
+    s = res.summary
+    assert s["termination_reason"] == "resettled" and s["resank"]
+    assert _finite_states(res)
+    assert 0.0 < s["impact_speed_m_s"] < 5.0
+    sim = res.simulation
+    k_depth = sim.state_names.index("depth")
+    depth = sim.states[0, :, k_depth]
+    t = sim.time
+    landed = np.flatnonzero(depth >= sc.site.water_depth_m - 0.05)
+    first = landed[0]
+    # after the first touch the hull never rises off the seabed faster than it came down
+    rise = -np.diff(depth[first:]) / np.diff(t[first:])
+    assert rise.max(initial=0.0) < s["impact_speed_m_s"]

@@ -7,6 +7,8 @@ and no Python loop runs over the batch.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from refloat._jit import jitable
@@ -21,6 +23,8 @@ __all__ = [
     "immediate_breakout",
     "residual_suction",
     "keel_contact_force",
+    "keel_contact_parameters",
+    "CONTACT_OMEGA_DT",
 ]
 
 #: Soil factor k_p ranges (low, high) [-]: breakout force F = (1 + k_p) G. The one soil table of
@@ -219,6 +223,55 @@ def residual_suction(time, breakout_time, uplift_at_breakout, tau_s=0.0):
     smooth = np.exp(-np.minimum(elapsed, 745.0 * where(positive, tau_s, 1.0)) / where(positive, tau_s, 1.0))
     step = where(time < breakout_time, 1.0, 0.0)
     return uplift_at_breakout * where(positive, smooth, step)
+
+
+#: The keel contact's natural frequency times the time step, omega_c dt [-]. RK4 is stable up to
+#: |lambda dt| ~ 2.8 on both axes; 1 keeps a critically damped contact well inside that, with the
+#: stiffest spring that allows (ASSUMED: refloat's choice, a departure from the fixed S6 spring of
+#: docs/PHYSICS.md).
+CONTACT_OMEGA_DT = 1.0
+
+
+def keel_contact_parameters(heave_mass, pitch_inertia, length, time_step, omega_dt=CONTACT_OMEGA_DT):
+    """Keel contact spring and damper per keel point, derived from the hull and the time step (S6).
+
+    The two keel points at x = +/-L/2 act in parallel in heave (stiffness 2k on the mass m_h)
+    and as a moment spring k L^2 / 2 on the pitch inertia I_p. The spring is the stiffest for
+    which neither mode rings faster than omega_c = ``omega_dt`` / dt, and the damper the
+    largest for which neither mode is over-damped (zeta <= 1, critical in the stiffer mode):
+
+    k = min(m_h omega_c^2 / 2, 2 I_p omega_c^2 / L^2),
+    c = min(sqrt(2 k m_h), 2 sqrt(2 k I_p) / L).
+
+    A fixed spring (docs/PHYSICS.md's 2e6 N/m and 2e5 N s/m) is stiff for a small hull: a 2.5 t
+    box on it rings at omega dt ~ 3 and its damper at c dt / m ~ 9, where RK4 gains energy at
+    every bounce and diverges; even the 250 m pontoon's pitch damper sat at c L^2 dt / (2 I_p)
+    ~ 2.9, on the edge of RK4's stability.
+
+    Parameters
+    ----------
+    heave_mass : float
+        Hull mass plus heave added mass m_h [kg].
+    pitch_inertia : float
+        Pitch inertia plus added inertia I_p [kg m^2].
+    length : float
+        Keel length L, the distance between the two contact points [m].
+    time_step : float
+        Integration step dt [s].
+    omega_dt : float
+        omega_c dt [-].
+
+    Returns
+    -------
+    stiffness : float
+        k per keel point [N/m].
+    damping : float
+        c per keel point [N s/m].
+    """
+    omega = omega_dt / time_step
+    k = min(heave_mass * omega ** 2 / 2.0, 2.0 * pitch_inertia * omega ** 2 / length ** 2)
+    c = min(math.sqrt(2.0 * k * heave_mass), 2.0 * math.sqrt(2.0 * k * pitch_inertia) / length)
+    return k, c
 
 
 @jitable

@@ -91,8 +91,11 @@ class PhysicalSeabed(_Section):
     reference_time_s: float | None = Field(None, gt=0, description="t_ref of S2 [s]; default seabed.breakout_time_s (100 s).")
     immediate_factor: float = Field(2.0, gt=1, description="S_imm / S_ref of S3 [-] (ASSUMED 2).")
     release_time_constant_s: float = Field(2.0, ge=0, le=60, description="tau_s of the residual-suction decay S4 [s] (ASSUMED; 0 = [V18] step).")
-    contact_stiffness_n_m: float = Field(2.0e6, ge=0, description="Keel contact spring k (S6) per keel point [N/m] (ASSUMED).")
-    contact_damping_n_s_m: float = Field(2.0e5, ge=0, description="Keel contact damper c (S6) per keel point [N s/m] (ASSUMED).")
+    contact_stiffness_n_m: float | None = Field(
+        None, ge=0, description="Keel contact spring k (S6) per keel point [N/m]; default derived from the hull and the "
+                                "time step (refloat.physics.seabed.keel_contact_parameters).")
+    contact_damping_n_s_m: float | None = Field(
+        None, ge=0, description="Keel contact damper c (S6) per keel point [N s/m]; default derived with the spring.")
 
 
 class CurrentSettings(_Section):

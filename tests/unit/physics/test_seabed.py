@@ -11,6 +11,8 @@ from refloat.physics.seabed import (
     breakout_time,
     immediate_breakout,
     keel_contact_force,
+    keel_contact_parameters,
+    CONTACT_OMEGA_DT,
     net_uplift,
     residual_suction,
     soil_kp,
@@ -104,3 +106,27 @@ def test_keel_contact_unilateral():
     # not touching -> 0; spring only; spring + damper; rebounding fast -> damper would pull -> 0
     assert_allclose(got, [0.0, 0.0, 2e3, 2e3 + 1e4, 0.0], rtol=1e-15)
     assert np.all(got >= 0.0)
+
+
+@pytest.mark.parametrize("heave_mass, pitch_inertia, length", [
+    (4.8e4, 1.24e5, 6.0),      # the 250 m pontoon (pitch sets the spring)
+    (4.5e3, 2.0e3, 2.5),       # a 2.5 t box
+    (2.0e6, 5.0e8, 60.0),      # a 2000 t wreck (heave sets the spring)
+])
+def test_keel_contact_parameters_keep_both_modes_inside_the_step(heave_mass, pitch_inertia, length):
+    """Both contact modes ring at most at omega_c = CONTACT_OMEGA_DT / dt and are at most
+    critically damped, one of them exactly (the stiffest spring and damper that allow it)."""
+    dt = 0.1
+    k, c = keel_contact_parameters(heave_mass, pitch_inertia, length, dt)
+    omega_c = CONTACT_OMEGA_DT / dt
+    # heave: m z'' + 2c z' + 2k z = 0; pitch: I th'' + c L^2/2 th' + k L^2/2 th = 0
+    w_heave = np.sqrt(2 * k / heave_mass)
+    w_pitch = np.sqrt(k * length ** 2 / 2 / pitch_inertia)
+    zeta_heave = 2 * c / (2 * np.sqrt(2 * k * heave_mass))
+    zeta_pitch = (c * length ** 2 / 2) / (2 * np.sqrt(k * length ** 2 / 2 * pitch_inertia))
+    assert max(w_heave, w_pitch) == pytest.approx(omega_c, rel=1e-12)
+    assert max(zeta_heave, zeta_pitch) == pytest.approx(1.0, rel=1e-12)
+    # every eigenvalue of both modes inside RK4's stability region with a margin: |lambda| dt <= 2 omega_c dt
+    for w, z in ((w_heave, zeta_heave), (w_pitch, zeta_pitch)):
+        lam = np.roots([1.0, 2 * z * w, w ** 2])
+        assert np.all(np.abs(lam) * dt <= 2 * CONTACT_OMEGA_DT + 1e-12)

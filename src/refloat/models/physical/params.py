@@ -28,6 +28,7 @@ from refloat.physics.drag import (
 )
 from refloat.physics.faults import FAULT_CODES, MAX_FAULTS, TRIGGER_CODES
 from refloat.physics.gas import ambient_pressure, gas_density, specific_gas_constant
+from refloat.physics.seabed import keel_contact_parameters
 from refloat.scenario.physical import shape_problem
 
 __all__ = ["RUN", "BAG", "MAX_CHARGES", "MAX_FAULTS", "params_from_scenario", "pack_faults", "batch_params",
@@ -136,6 +137,12 @@ def params_from_scenario(scenario):
                            "merge charges that fire together")
     s_ref = max(float(s.seabed.breakout_factor) * g_wet, 1.0)
 
+    # keel contact (S6) from the hull and the step unless given (a fixed spring rings a small hull unstable)
+    dt = ph.time_step_s or s.simulation.time_step_s
+    k_derived, c_derived = keel_contact_parameters(m_hull + m_az, hull.pitch_inertia_kg_m2 + i_ay, length, dt)
+    k_contact = k_derived if sb.contact_stiffness_n_m is None else sb.contact_stiffness_n_m
+    c_contact = c_derived if sb.contact_damping_n_s_m is None else sb.contact_damping_n_s_m
+
     run = np.zeros((), dtype=RUN)
     values = dict(
         rho=rho, gravity=g, p_atm=p_atm, temperature=temp, molar_mass=gas["molar_mass"], gamma=gas["gamma"],
@@ -161,7 +168,7 @@ def params_from_scenario(scenario):
         split_capacity=sup.distribution == "capacity", n_charges=len(charges),
         s_ref=s_ref, s0=sb.progress_threshold_fraction * s_ref, t_ref=sb.reference_time_s or s.seabed.breakout_time_s,
         n_exp=sb.breakout_exponent, imm_factor=sb.immediate_factor, tau_s=sb.release_time_constant_s,
-        k_contact=sb.contact_stiffness_n_m, c_contact=sb.contact_damping_n_s_m,
+        k_contact=k_contact, c_contact=c_contact,
         current_speed=cur.speed_m_s, current_dir=math.radians(cur.direction_deg),
         current_speed_sigma=cur.speed_sigma_m_s, current_dir_sigma=math.radians(cur.direction_sigma_deg),
         current_mu=cur.mu_1_s, current_interval=cur.update_interval_s,
