@@ -396,17 +396,28 @@ def test_every_numeric_field_refuses_nan_and_inf():
                     if isinstance(m, type) and issubclass(m, BaseModel):
                         yield from float_fields(m, (*prefix, (name, m if inner != (a,) else None)))
 
+    def required_value(field):
+        """A valid value for a required field: a tag's first choice, else a number."""
+        choices = typing.get_args(field.annotation) if typing.get_origin(field.annotation) is typing.Literal else ()
+        return choices[0] if choices else 0.5
+
+    # the [[uncertainty.faults]] entries are the model's uncertain_faults, written in a file under [uncertainty]
+    in_file = {"uncertain_faults": ("uncertainty", "faults")}
+
     def nest(path, value):
         for key, item_cls in reversed(path):
             if item_cls is not None:  # a list: one item with its required fields filled in
-                value = [{**{n: 0.5 for n, f in item_cls.model_fields.items() if f.is_required()}, **value}]
-            value = {key: value}
+                value = [{**{n: required_value(f) for n, f in item_cls.model_fields.items() if f.is_required()},
+                          **value}]
+            for part in reversed(in_file.get(key, (key,))):
+                value = {part: value}
         return value
 
     paths = list(float_fields(Scenario))
     assert len(paths) > 80  # the sections really were walked
     for path in paths:
-        dotted = ".".join(key if item_cls is None else f"{key}.0" for key, item_cls in path)  # a list entry by its index
+        dotted = ".".join(".".join(in_file.get(key, (key,))) + ("" if item_cls is None else ".0")
+                          for key, item_cls in path)  # a list entry by its index
         for bad in (float("nan"), float("inf"), float("-inf")):
             with pytest.raises(ScenarioError) as info:
                 load_scenario("velayudhan2018-250m", nest(path, bad))

@@ -147,7 +147,12 @@ def open_bag_volume(
     c = np.maximum(compressibility * mass * specific_gas_constant(molar_mass) * temperature, 0.0)
     a = rho_water * gravity / area
     b = ambient_pressure(depth_top, rho_water, gravity, p_atm)
-    return 2.0 * c / (b + np.sqrt(b * b + 4.0 * a * c))
+    # the positive root of a V^2 + b V - c = 0 in its cancellation-free form for each sign of b: a top
+    # more than p_atm / (rho g) above the surface makes b <= 0, where 2c / (b + sqrt) is 0 / 0 for an
+    # empty bag (the caller then takes the gas at p_atm, W1)
+    root = np.sqrt(b * b + 4.0 * a * c)
+    den = b + root
+    return where(b > 0.0, 2.0 * c / where(den > 0.0, den, 1.0), (root - b) / (2.0 * a))
 
 
 @jitable

@@ -97,7 +97,7 @@ def kind_fields(kind):
 class UncertainFault(BaseModel):
     """One ``[[uncertainty.faults]]`` entry: a fault that happens with a probability."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     kind: Literal[FAULT_KINDS] = Field(description="Fault kind, as in [[faults]].")
     probability: float = Field(ge=0.0, le=1.0, description="Chance that the fault happens (per run, bag or charge) [-].")

@@ -3,7 +3,7 @@ and gas conservation of a single closed bag through slack, full and relieving st
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.integrate import quad, solve_ivp
@@ -11,6 +11,7 @@ from scipy.integrate import quad, solve_ivp
 from refloat.constants import GRAVITY, MOLAR_MASS_AIR, RHO_SEA
 from refloat.physics import bags as bp
 from refloat.physics.gas import ambient_pressure, specific_gas_constant
+from refloat.physics.surface import surface_water_pressure
 
 T, M = 283.0, MOLAR_MASS_AIR
 R_S = specific_gas_constant(M)
@@ -96,7 +97,8 @@ def test_full_open_bag_excess_and_full_closed_bag_pressure():
 
 def _closed_bag_run(depth0, rate, mass_in, t_in, set_pa, shape, length):
     """One closed bag moving at a constant vertical rate [m/s, + up], fed at mass_in [kg/s] for t_in
-    seconds, venting through a top relief valve (V7); returns the ODE solution of (m, injected, relieved)."""
+    seconds, venting through a top relief valve (V7); returns the ODE solution of (m, injected, relieved).
+    A fast, shallow case carries the bag out of the water, through the surface phase's gas law."""
     area_r = np.pi / 4 * 0.05**2
 
     def f(t, y):
@@ -105,7 +107,8 @@ def _closed_bag_run(depth0, rate, mass_in, t_in, set_pa, shape, length):
         h, v, p, _ = bp.bag_gas_state(m, d_top, shape, D, length, T, M, closed=True)
         rho_g = p / (R_S * T)
         p_up = p - rho_g * GRAVITY * h
-        relief = float(bp.relief_valve_mass_flow(p_up, ambient_pressure(d_top), area_r, T, M, 1.4,
+        # the valve vents to the water at its depth, or to the air once the bag top is above the surface (W1)
+        relief = float(bp.relief_valve_mass_flow(p_up, surface_water_pressure(d_top), area_r, T, M, 1.4,
                                                  dp_set=set_pa))
         inflow = mass_in if t < t_in else 0.0
         return [inflow - relief, inflow, relief]
@@ -116,6 +119,9 @@ def _closed_bag_run(depth0, rate, mass_in, t_in, set_pa, shape, length):
 @settings(max_examples=15, deadline=None)
 @given(depth0=st.floats(20.0, 400.0), rate=st.floats(0.0, 0.8), fill=st.floats(0.2, 3.0),
        set_pa=st.floats(2_000.0, 40_000.0), horizontal=st.booleans())
+# out of the water: an empty top 10 m above the surface (the linear root was 0/0) and a bag venting in the air
+@example(depth0=20.0, rate=0.75, fill=1.0, set_pa=2000.0, horizontal=False)
+@example(depth0=20.0, rate=0.5, fill=1.0, set_pa=2000.0, horizontal=False)
 def test_closed_bag_conserves_gas_through_slack_full_and_relieving(depth0, rate, fill, set_pa, horizontal):
     """A closed bag filled from empty past full while rising at random depths: whatever the state
     (slack, full, relieving), m = injected - relieved to 1e-9 of the gas injected, an empty or slack
