@@ -97,10 +97,10 @@ def kind_fields(kind):
 class UncertainFault(BaseModel):
     """One ``[[uncertainty.faults]]`` entry: a fault that happens with a probability."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
     kind: Literal[FAULT_KINDS] = Field(description="Fault kind, as in [[faults]].")
-    probability: float = Field(ge=0.0, le=1.0, description="Chance that the fault happens (per run, bag or charge) [-].")
+    probability: float = Field(ge=0.0, le=1.0, allow_inf_nan=False, description="Chance that the fault happens (per run, bag or charge) [-].")
     per: Literal["run", "bag", "charge"] = Field("run", description="One draw per run, per bag or per charge.")
     bag: int | None = Field(None, ge=1, description="1-based bag (per = 'run'); omitted: a bag drawn uniformly (bag kinds) or every valve (valve kinds).")
     charge: int | None = Field(None, ge=1, description="1-based charge (charge_misfire, per = 'run').")
