@@ -32,8 +32,8 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.models.physical.state import (
-    ATTACHED, DEPTH, WS_Q_HELD, WS_THETA_HELD, breakout_index, fault_lost_index, fault_start_index,
-    mass_index,
+    ATTACHED, DEPTH, R_TORN, WS_Q_HELD, WS_THETA_HELD, breakout_index, fault_lost_index, fault_start_index,
+    mass_index, scratch_index,
 )
 from refloat.physics.faults import (
     BAG_LEAK, BAG_TEAR, CHARGE_MISFIRE, COMPRESSOR_TRIP, CONTROL_LOSS, CURRENT_GUST, DEPTH_BIAS, DEPTH_SPIKES,
@@ -44,7 +44,7 @@ from refloat.physics.faults import (
 from refloat.physics.random import STREAM_SPIKES, counter_uniform
 
 __all__ = [
-    "resolve_triggers", "part_slings", "bag_detached", "bag_torn", "tear_area", "leak_slot", "leak_share", "valve_rate",
+    "resolve_triggers", "part_slings", "bag_detached", "bag_torn", "bag_is_open", "tear_area", "leak_slot", "leak_share", "valve_rate",
     "fill_demand", "injector_capacity", "charge_fires", "supply_cut", "gust_speed", "depth_reading",
     "pitch_reading",
 ]
@@ -123,6 +123,13 @@ def bag_torn(t, x, p, n_b, j):
         if p["fault_kind"][k] == BAG_TEAR and p["fault_target"][k] == j and _active(t, x, p, n_b, k):
             return True
     return False
+
+
+@jitable
+def bag_is_open(b, ws, j):
+    """Whether bag j has an open mouth now: built open, or a closed bag torn open (F1), as
+    ``update`` last marked it in the workspace (:func:`bag_torn`)."""
+    return b[j]["open"] or ws[scratch_index(R_TORN, j, b.shape[0])] != 0.0
 
 
 @jitable

@@ -80,16 +80,16 @@ from refloat._jit import jitable
 from refloat.models.protocol import Plant
 from refloat.models.measurement import C_FILL, C_PURGE, C_TRIM
 from refloat.models.physical.faults import (
-    bag_detached, bag_torn, charge_fires, fill_demand, gust_speed, injector_capacity, leak_share, leak_slot,
-    part_slings, resolve_triggers, supply_cut, tear_area, valve_rate,
+    bag_detached, bag_is_open, bag_torn, charge_fires, fill_demand, gust_speed, injector_capacity, leak_share,
+    leak_slot, part_slings, resolve_triggers, supply_cut, tear_area, valve_rate,
 )
 from refloat.models.physical.sensors import measure
 from refloat.models.physical.state import (
     ATTACHED, BAG_ROWS, BROACHED, CUR_DIR, CUR_SPEED, DEPTH, DRIFT, INJECTED, MAX_FILL, PURGED, Q, R_DTOP, R_HEIGHT,
     R_INFLOW, R_LEAK, R_PRES, R_PURGE, R_RELIEF, R_RHOG, R_SPILL, R_TEMP, R_TORN, R_VOL, RELIEVED, S_BREAK, SPILLED,
-    SUPPLY, THETA, U, VENTED_SURFACE, VOLUME, W, WS_BAGS, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_THETA_HELD, WS_VALID,
+    SUPPLY, THETA, U, VENTED_SURFACE, VOLUME, W, WS_DEPTH, WS_LAST, WS_Q_HELD, WS_THETA_HELD, WS_VALID,
     WS_VALID_AT, XI, breakout_index, capsized_index, fault_lost_index, fault_start_index, mass_index, n_states,
-    valve_index, workspace_size,
+    scratch_index, valve_index, workspace_size,
 )
 from refloat.models.physical.surface import (
     HULL, LANDED_M, attachment_depth_rate, bag_displacement, hull_displacement_fraction, surface_events,
@@ -138,20 +138,8 @@ FULL_TOLERANCE = 1e-9
 
 
 @jitable
-def _row(k, j, n_bags):
-    """Workspace index of scratch row k, bag j."""
-    return WS_BAGS + k * n_bags + j
-
-
-@jitable
 def _clip01(v):
     return min(max(v, 0.0), 1.0)
-
-
-@jitable
-def _is_open(b, ws, j):
-    """Whether bag j has an open mouth now: built open, or a closed bag torn open (F1)."""
-    return b[j]["open"] or ws[_row(R_TORN, j, b.shape[0])] != 0.0
 
 
 @jitable
@@ -188,14 +176,14 @@ def bag_states(x, p, b, ws):
             temp = polytropic_temperature(surface_water_pressure(d_top, p["rho"], p["gravity"], p["p_atm"]), p_ref,
                                           p["temperature"], p["poly_n"])
         h, vol, pres, _ = bag_gas_state(x[mass_index(j)], d_top, bj["shape"], bj["diameter"], bj["length"], temp,
-                                        p["molar_mass"], not _is_open(b, ws, j), p["z_factor"], p["rho"], p["gravity"],
+                                        p["molar_mass"], not bag_is_open(b, ws, j), p["z_factor"], p["rho"], p["gravity"],
                                         p["p_atm"])
-        ws[_row(R_DTOP, j, n_b)] = d_top
-        ws[_row(R_TEMP, j, n_b)] = temp
-        ws[_row(R_VOL, j, n_b)] = vol
-        ws[_row(R_PRES, j, n_b)] = pres
-        ws[_row(R_RHOG, j, n_b)] = gas_density(pres, temp, p["molar_mass"], p["z_factor"])
-        ws[_row(R_HEIGHT, j, n_b)] = h
+        ws[scratch_index(R_DTOP, j, n_b)] = d_top
+        ws[scratch_index(R_TEMP, j, n_b)] = temp
+        ws[scratch_index(R_VOL, j, n_b)] = vol
+        ws[scratch_index(R_PRES, j, n_b)] = pres
+        ws[scratch_index(R_RHOG, j, n_b)] = gas_density(pres, temp, p["molar_mass"], p["z_factor"])
+        ws[scratch_index(R_HEIGHT, j, n_b)] = h
 
 
 @jitable
@@ -216,30 +204,30 @@ def gas_flows(t, x, u, p, b, ws):
     rho, g, p_atm = p["rho"], p["gravity"], p["p_atm"]
     molar, gamma = p["molar_mass"], p["gamma"]
     for j in range(n_b):
-        d_top = ws[_row(R_DTOP, j, n_b)]
-        temp = ws[_row(R_TEMP, j, n_b)]
+        d_top = ws[scratch_index(R_DTOP, j, n_b)]
+        temp = ws[scratch_index(R_TEMP, j, n_b)]
         # purge and relief valves on the bag tops (V1-V5, V7): gas pressure less its column weight
         # against the water at the top, for open and closed bags alike (a slack closed bag's gas
         # is at the interface pressure as an open bag's, so an empty bag has no overpressure)
-        p_up, p_dn = open_bag_valve_pressures(ws[_row(R_PRES, j, n_b)], ws[_row(R_RHOG, j, n_b)],
-                                              ws[_row(R_HEIGHT, j, n_b)], d_top, rho, g, p_atm)
+        p_up, p_dn = open_bag_valve_pressures(ws[scratch_index(R_PRES, j, n_b)], ws[scratch_index(R_RHOG, j, n_b)],
+                                              ws[scratch_index(R_HEIGHT, j, n_b)], d_top, rho, g, p_atm)
         opening = x[valve_index(j, n_b)]
         purge = 0.0
         if opening != 0.0:  # a shut valve passes nothing: skip the orifice
             purge = orifice_mass_flow(p_up, p_dn, _clip01(opening) * p["valve_area"], p["valve_cd"], temp, molar,
                                       gamma)
         relief = 0.0
-        if not _is_open(b, ws, j):
+        if not bag_is_open(b, ws, j):
             relief = relief_valve_mass_flow(p_up, p_dn, p["relief_area"], temp, molar, gamma, p["valve_cd"],
                                             p["relief_set"], p["relief_band"])
         leak = 0.0
         area = tear_area(t, x, p, n_b, j) if p["n_faults"] != 0 else 0.0
         if area > 0.0:  # a tear or leak in the envelope at the top (F1)
             leak = tear_mass_flow(p_up, p_dn, area, temp, molar, gamma)
-        ws[_row(R_LEAK, j, n_b)] = leak
-        ws[_row(R_PURGE, j, n_b)] = purge
-        ws[_row(R_RELIEF, j, n_b)] = relief
-        ws[_row(R_INFLOW, j, n_b)] = 0.0
+        ws[scratch_index(R_LEAK, j, n_b)] = leak
+        ws[scratch_index(R_PURGE, j, n_b)] = purge
+        ws[scratch_index(R_RELIEF, j, n_b)] = relief
+        ws[scratch_index(R_INFLOW, j, n_b)] = 0.0
     # inflow (C3, A1-A2, A4)
     fill = max(fill_demand(t, x, p, n_b, u[C_FILL]), 0.0)
     total = 0.0
@@ -251,7 +239,7 @@ def gas_flows(t, x, u, p, b, ws):
             if not bag_detached(t, x, p, n_b, j):  # a bag whose sling parted gets nothing (F2)
                 n_carried += 1
                 if p["split_capacity"]:
-                    total_room += max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
+                    total_room += max(b[j]["volume_max"] - ws[scratch_index(R_VOL, j, n_b)], 0.0)
         taper = _clip01(total_room / ROOM_TAPER_M3)
         demand_total = 0.0
         p_max = -math.inf
@@ -260,21 +248,21 @@ def gas_flows(t, x, u, p, b, ws):
                 continue
             if p["split_capacity"]:
                 # shares sum to 1 while there is room; the realisation stops injecting into full bags
-                room = max(b[j]["volume_max"] - ws[_row(R_VOL, j, n_b)], 0.0)
+                room = max(b[j]["volume_max"] - ws[scratch_index(R_VOL, j, n_b)], 0.0)
                 share = room / max(total_room, 1e-12) * taper
             else:
                 share = 1.0 / n_carried
-            demand = fill * share * ws[_row(R_RHOG, j, n_b)]
-            ws[_row(R_INFLOW, j, n_b)] = demand
+            demand = fill * share * ws[scratch_index(R_RHOG, j, n_b)]
+            ws[scratch_index(R_INFLOW, j, n_b)] = demand
             demand_total += demand
-            p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
+            p_max = max(p_max, ws[scratch_index(R_PRES, j, n_b)])
         p_s = reservoir_pressure(ms, p["supply_volume"], p["supply_temperature"], molar, p["z_factor"])
         capacity = injector_mass_flow(p_s, p_max, 1.0, p["injector_area"], p["injector_cd"], p["supply_temperature"],
                                       molar, gamma, ms)
         capacity = injector_capacity(t, x, p, n_b, capacity)  # a tripped compressor, a blocked injector (F4)
         total, scale = limit_total_flow(demand_total, min(capacity, p["max_inflow"]), _clip01(ms / SUPPLY_TAPER_KG))
         for j in range(n_b):
-            ws[_row(R_INFLOW, j, n_b)] *= scale
+            ws[scratch_index(R_INFLOW, j, n_b)] *= scale
     charges = 0.0
     for k in range(p["n_charges"]):
         if charge_fires(p, k):  # a charge that misfires releases nothing (F4)
@@ -364,17 +352,17 @@ def rhs(t, x, u, p, b, ws, dx):
     trim = u[C_TRIM] if u.shape[0] > C_TRIM else 0.0  # a [fill, purge] command (a caller of its own) trims 0
     for j in range(n_b):
         bj = b[j]
-        inflow = ws[_row(R_INFLOW, j, n_b)]
-        purge = ws[_row(R_PURGE, j, n_b)]
-        relief = ws[_row(R_RELIEF, j, n_b)]
-        net = inflow - purge - relief - ws[_row(R_LEAK, j, n_b)]
+        inflow = ws[scratch_index(R_INFLOW, j, n_b)]
+        purge = ws[scratch_index(R_PURGE, j, n_b)]
+        relief = ws[scratch_index(R_RELIEF, j, n_b)]
+        net = inflow - purge - relief - ws[scratch_index(R_LEAK, j, n_b)]
         spill = 0.0
-        if _is_open(b, ws, j):
+        if bag_is_open(b, ws, j):
             top_rate = attachment_depth_rate(z_rate, free * q, bj["x"], bj["z"], c, s)
-            spill = open_bag_spill_rate(x[mass_index(j)], net, ws[_row(R_DTOP, j, n_b)], top_rate, bj["plan_area"],
-                                        bj["volume_max"], ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"],
+            spill = open_bag_spill_rate(x[mass_index(j)], net, ws[scratch_index(R_DTOP, j, n_b)], top_rate, bj["plan_area"],
+                                        bj["volume_max"], ws[scratch_index(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"],
                                         FULL_TOLERANCE, rho, g, p["p_atm"], bj["height"])
-        ws[_row(R_SPILL, j, n_b)] = spill
+        ws[scratch_index(R_SPILL, j, n_b)] = spill
         dx[mass_index(j)] = net - spill
         command = purge_command(u[C_PURGE], trim, bj["x"], span)  # C6: the trim leans the purge
         dx[valve_index(j, n_b)] = valve_rate(t, x, p, n_b, j, x[valve_index(j, n_b)], command)  # V6, F3, F8
@@ -396,7 +384,7 @@ def rhs(t, x, u, p, b, ws, dx):
     for k in range(p["n_faults"]):  # gas lost through tears and leaks (F1)
         j, share = leak_share(t, x, p, n_b, k)
         if j >= 0:
-            dx[fault_lost_index(k, n_b)] = share * ws[_row(R_LEAK, j, n_b)]
+            dx[fault_lost_index(k, n_b)] = share * ws[scratch_index(R_LEAK, j, n_b)]
     if free != 0.0:
         # current and relative velocity (E1, R1)
         uc, wc = current_components(x[CUR_SPEED] + gust_speed(t, x, p, n_b), x[CUR_DIR], 0.0, 0.0)  # E1, F7
@@ -477,6 +465,13 @@ def rhs(t, x, u, p, b, ws, dx):
 
 
 @jitable
+def _breakout_out_of_reach(t, x, p, uplift):
+    """Whether a held hull at this uplift cannot complete its breakout progress (S2) by the end time."""
+    rate = breakout_progress_rate(uplift, p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
+    return rate <= 0.0 or (1.0 - x[XI]) > rate * (p["duration"] - t)
+
+
+@jitable
 def update(t, x, p, b, ws, key, ev):
     """Events and projections after a step ending at ``t`` (G5 spill, S2-S3 breakout, S6 re-landing, W1-W4, E1 current).
 
@@ -502,7 +497,7 @@ def update(t, x, p, b, ws, key, ev):
             leak = leak_slot(t, x, p, n_b, j)
             if leak >= 0:  # a tear is open: it took the overshoot (F1)
                 x[fault_lost_index(leak, n_b)] += m
-            elif (not _is_open(b, ws, j)) and x[valve_index(j, n_b)] <= 0.0:
+            elif (not bag_is_open(b, ws, j)) and x[valve_index(j, n_b)] <= 0.0:
                 x[RELIEVED] += m
             else:
                 x[PURGED] += m
@@ -514,14 +509,14 @@ def update(t, x, p, b, ws, key, ev):
         resolve_triggers(t, x, p, n_b)
         part_slings(t, x, p, n_b)
         for j in range(n_b):
-            ws[_row(R_TORN, j, n_b)] = 1.0 if bag_torn(t, x, p, n_b, j) else 0.0
+            ws[scratch_index(R_TORN, j, n_b)] = 1.0 if bag_torn(t, x, p, n_b, j) else 0.0
     # G5 projection: remove integration drift above the full mass of open bags
     bag_states(x, p, b, ws)
     projected = False
     for j in range(n_b):
-        if _is_open(b, ws, j):
-            m_full = open_bag_full_mass(ws[_row(R_DTOP, j, n_b)], b[j]["plan_area"], b[j]["volume_max"],
-                                        ws[_row(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"], rho, g, p_atm,
+        if bag_is_open(b, ws, j):
+            m_full = open_bag_full_mass(ws[scratch_index(R_DTOP, j, n_b)], b[j]["plan_area"], b[j]["volume_max"],
+                                        ws[scratch_index(R_TEMP, j, n_b)], p["molar_mass"], p["z_factor"], rho, g, p_atm,
                                         b[j]["height"])
             excess = x[mass_index(j)] - m_full
             if excess > 0.0:
@@ -534,10 +529,10 @@ def update(t, x, p, b, ws, key, ev):
     fill = -math.inf
     p_max = -math.inf
     for j in range(n_b):
-        vol = ws[_row(R_VOL, j, n_b)]
+        vol = ws[scratch_index(R_VOL, j, n_b)]
         total += vol
         fill = max(fill, vol / b[j]["volume_max"])
-        p_max = max(p_max, ws[_row(R_PRES, j, n_b)])
+        p_max = max(p_max, ws[scratch_index(R_PRES, j, n_b)])
     x[VOLUME] = total
     x[MAX_FILL] = max(x[MAX_FILL], fill) if fill == fill else fill  # NaN propagates, as numpy.maximum
     lift = net_lift(x, p, b, ws)
@@ -575,14 +570,11 @@ def update(t, x, p, b, ws, key, ev):
                 left += mass_k - generator_mass_released(t, p["charge_fire"][k], p["charge_burn"][k], mass_k)
         empty = empty and left <= 1e-9
         if empty:
-            rate = breakout_progress_rate(uplift, p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
-            hopeless = rate <= 0.0 or (1.0 - x[XI]) > rate * (p["duration"] - t)
-            exhausted = (not breakout) and hopeless
+            exhausted = (not breakout) and _breakout_out_of_reach(t, x, p, uplift)
     # the inflow cut by a fault for the rest of the run (F4 trip, F8), the hull held, the breakout out of reach
     supply_lost = False
     if attached and not exhausted and not breakout and supply_cut(t, x, p, n_b):
-        rate = breakout_progress_rate(uplift, p["s_ref"], p["t_ref"], p["s0"], p["n_exp"])
-        supply_lost = rate <= 0.0 or (1.0 - x[XI]) > rate * (p["duration"] - t)
+        supply_lost = _breakout_out_of_reach(t, x, p, uplift)
     # current (E1): the exact Gauss-Markov step every update interval
     if p["current_speed_sigma"] > 0.0 or p["current_dir_sigma"] > 0.0:
         interval = p["current_interval"]
@@ -614,9 +606,9 @@ def signals(t, x, u, p, b, ws, sig):
     fill = 0.0
     purge = 0.0
     for j in range(n_b):
-        rho_g = ws[_row(R_RHOG, j, n_b)]
-        fill += ws[_row(R_INFLOW, j, n_b)] / rho_g
-        purge += ws[_row(R_PURGE, j, n_b)] / rho_g
+        rho_g = ws[scratch_index(R_RHOG, j, n_b)]
+        fill += ws[scratch_index(R_INFLOW, j, n_b)] / rho_g
+        purge += ws[scratch_index(R_PURGE, j, n_b)] / rho_g
     sig[0] = fill
     sig[1] = purge
 
@@ -684,8 +676,8 @@ def initial_state(p, b, key=np.uint64(0)):
     v0 = float(p["initial_volume"])
     if v0 > 0.0 and n_b:
         bag_states(x, p, b, ws)
-        d_top = ws[_row(R_DTOP, 0, n_b):_row(R_DTOP, 0, n_b) + n_b]
-        temp = ws[_row(R_TEMP, 0, n_b):_row(R_TEMP, 0, n_b) + n_b]
+        d_top = ws[scratch_index(R_DTOP, 0, n_b):scratch_index(R_DTOP, 0, n_b) + n_b]
+        temp = ws[scratch_index(R_TEMP, 0, n_b):scratch_index(R_TEMP, 0, n_b) + n_b]
         v_j = np.minimum(v0 * b["volume_max"] / np.sum(b["volume_max"]), b["volume_max"])
         h_j = shape_column_height(v_j, b["shape"], b["diameter"], b["length"])
         pres = ambient_pressure(d_top + h_j, p["rho"], p["gravity"], p["p_atm"])

@@ -29,10 +29,10 @@ import math
 
 from refloat._jit import jitable
 from refloat.models.physical.state import (
-    ATTACHED, BROACHED, DEPTH, IMPACT, Q, R_DTOP, R_HEIGHT, R_INFLOW, R_TORN, R_VOL, T_SURFACE, THETA, U, W,
+    ATTACHED, BROACHED, DEPTH, IMPACT, Q, R_DTOP, R_HEIGHT, R_INFLOW, R_VOL, T_SURFACE, THETA, U, W,
     capsized_index, mass_index, scratch_index,
 )
-from refloat.models.physical.faults import bag_detached
+from refloat.models.physical.faults import bag_detached, bag_is_open
 from refloat.physics.surface import bag_capsizes, capsized_vent_rate, hull_submerged_fraction, submerged_gas_volume
 
 __all__ = [
@@ -146,8 +146,7 @@ def surface_events(t, x, p, b, ws, ev):
                 shallowest = d_top
             bj = b[j]
             k = capsized_index(j, n_b)
-            torn = ws[scratch_index(R_TORN, j, n_b)] != 0.0  # a closed bag torn open (F1) is an open one
-            if (bj["open"] or torn) and x[k] < 0.5:
+            if bag_is_open(b, ws, j) and x[k] < 0.5:  # a closed bag torn open (F1) is an open one
                 # the top moves with the attachment point: the bag hangs plumb above it
                 rise = -attachment_depth_rate(z_rate, q, bj["x"], bj["z"], c, s)
                 if bag_capsizes(d_top, rise, theta, p["capsize_speed"], p["capsize_tilt"]):
