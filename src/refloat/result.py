@@ -401,7 +401,7 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         plan = getattr(result, "plan", None)
         overridden = [e.message for e in plan.errors] if plan is not None else []
         data = manifest(result.scenario, files, stage, {
-            "controller": result.controller, "command": command,
+            "kind": "lift", "controller": result.controller, "command": command,
             # run although the plan check refused it (--force / force=True), and what it refused
             "forced": bool(overridden), "plan_errors_overridden": overridden,
             "plan_warnings": [w.message for w in plan.warnings] if plan is not None else [],

@@ -43,7 +43,7 @@ def battery(tmp_path_factory):
 def test_writes_the_table_json_figures_and_manifest(battery):
     folder, proc = battery
     out = folder / "out"
-    assert sorted(p.name for p in out.iterdir()) == ["battery.json", "battery.md", "figures", "manifest.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["battery.json", "battery.md", "figures", "manifest.json", "scenario.toml"]
     assert sorted(p.name for p in (out / "figures").iterdir()) == ["F1-bag-tear-or-leak.png", "F8-control-loss.png"]
     for png in (out / "figures").iterdir():
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

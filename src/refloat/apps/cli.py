@@ -412,7 +412,7 @@ def compare(scenario, mode, out_dir, overwrite, force):
     from refloat.apps.compare import BASELINES
 
     with Progress(f"{sc.name} ({sc.mode} mode)", len(BASELINES), "run") as bar:
-        text = run_compare(sc, out_dir, progress=bar, force=force)
+        text = run_compare(sc, out_dir, progress=bar, force=force, command=" ".join(["refloat", *sys.argv[1:]]))
     click.echo(text)
     click.echo(f"wrote {out_dir}/compare.json, compare.md and compare.png")
 

@@ -6,10 +6,12 @@ import json
 import math
 from pathlib import Path
 
+import tomli_w
+
 from refloat._io import save_figure
 from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.plotting.figures import controller_overlay, paper_figures
-from refloat.result import staged_output
+from refloat.result import manifest, staged_output, timeseries_table
 from refloat.simulation import run_scenario
 from refloat.studies.risk import OVERSHOOT_LIMIT_M
 
@@ -60,8 +62,12 @@ def verdict(summary, scenario):
     return "UNSAFE: " + "; ".join(problems) if problems else "safe"
 
 
-def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False):
+def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False, command=None):
     """Run several controllers on one scenario and write ``compare.json``, ``.md``, ``.png``.
+
+    Also ``timeseries/<controller>.csv`` (the columns of ``refloat run``'s timeseries.csv),
+    ``scenario.toml`` and ``manifest.json`` (written last), so that the folder is a result
+    that ``refloat report`` can read.
 
     Parameters
     ----------
@@ -75,6 +81,8 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
         ``progress(runs_done, n_runs, label)``, with fractions of the run in hand.
     force : bool
         Run even when the plan check refuses the scenario; every verdict is then UNSAFE.
+    command : str, optional
+        Command line recorded in the manifest.
 
     Returns
     -------
@@ -120,4 +128,13 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
             save_figure(fig, fig_dir / f"{name}.png", dpi=120)
         # depth, ascent rate and pitch side by side
         save_figure(controller_overlay(results, scenario), stage / "compare.png", dpi=120)
+        (stage / "timeseries").mkdir()
+        for kind, res in results.items():
+            (stage / "timeseries" / f"{kind}.csv").write_text(timeseries_table(res), encoding="utf-8")
+        (stage / "scenario.toml").write_text(tomli_w.dumps(scenario.to_toml_dict()), encoding="utf-8")
+        files = sorted(p for p in stage.rglob("*") if p.is_file())
+        data = manifest(scenario, files, stage, {
+            "kind": "compare", "command": command, "controllers": list(results),
+            "forced": any(row.get("plan_errors_overridden") for row in table.values())})
+        (stage / "manifest.json").write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     return text

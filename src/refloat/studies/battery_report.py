@@ -11,6 +11,8 @@ import json
 import math
 from pathlib import Path
 
+import tomli_w
+
 from refloat._io import save_figure
 from refloat.plotting.faults import fault_class_figure
 from refloat.result import check_output_dir, manifest, staged_output
@@ -237,7 +239,7 @@ def battery_figures(result):
 
 
 def write_battery(result, out_dir, figures=True, overwrite=False, command=None, option="--out"):
-    """Write ``battery.md``, ``battery.json``, ``figures/F*.png`` and ``manifest.json`` into ``out_dir``.
+    """Write ``battery.md``, ``battery.json``, ``figures/F*.png``, ``scenario.toml`` and ``manifest.json`` into ``out_dir``.
 
     Parameters
     ----------
@@ -277,9 +279,11 @@ def write_battery(result, out_dir, figures=True, overwrite=False, command=None, 
             (stage / "figures").mkdir()
             for name, fig in figs.items():
                 save_figure(fig, stage / "figures" / f"{name}.png", dpi=100)
+        # the plan as the battery ran it (in physical mode): the folder is then a result `refloat report` reads
+        (stage / "scenario.toml").write_text(tomli_w.dumps(plan.scenario.to_toml_dict()), encoding="utf-8")
         files = sorted(p for p in stage.rglob("*") if p.is_file())
         data = manifest(plan.scenario, files, stage, {
-            "command": command, "controllers": list(plan.controllers), "n_runs": plan.n_runs,
+            "kind": "faults", "command": command, "controllers": list(plan.controllers), "n_runs": plan.n_runs,
             "kinds": sorted({c.kind for c in plan.cases}), "moments": sorted({c.moment for c in plan.cases}),
             "converted_from_paper": plan.converted_from_paper,
             # run although the plan check refused it (--force / force=True), and what it refused

@@ -7,9 +7,11 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 from refloat._io import atomic_write, atomic_write_text, save_figure
 from refloat.errors import RefloatError
+from refloat.result import manifest
 from refloat.plotting.montecarlo import fan_chart, metric_histograms, sensitivity_chart
 from refloat.studies.store import require_tables
 
@@ -180,7 +182,8 @@ class StudyResult:
 
         ``study.json``, ``runs.parquet`` and ``runs.csv`` (one row per run), ``fan.csv``
         (depth quantiles), ``risk.json``, ``report.md`` and, with ``figures``,
-        ``fan.png``, ``histograms.png`` and ``sensitivity.png``.
+        ``fan.png``, ``histograms.png`` and ``sensitivity.png``; then ``scenario.toml`` (the plan as
+        run) and ``manifest.json`` (versions, scenario hash, seed, file hashes), written last.
 
         Parameters
         ----------
@@ -230,6 +233,14 @@ class StudyResult:
             for name, fig in self.figures().items():
                 written[name] = save_figure(fig, out / f"{name}.png", dpi=110)
         atomic_write_text(out / "report.md", self.report(written))
+        # the plan as run and a manifest, last: the folder is then a result that `refloat report` reads
+        atomic_write_text(out / "scenario.toml", tomli_w.dumps(self.plan.scenario.to_toml_dict()))
+        files = sorted(p for p in out.iterdir() if p.is_file() and p.name != "manifest.json")
+        data = manifest(self.plan.scenario, files, out, {
+            "kind": "montecarlo", "seed": int(self.plan.seed), "n_runs": int(self.n_runs),
+            "study_hash": description["study_hash"], "controller": description.get("controller"),
+            "forced": bool(description.get("forced"))})
+        atomic_write_text(out / "manifest.json", json.dumps(data, indent=2) + "\n")
         return out
 
 
