@@ -1,0 +1,1 @@
+"""The lift-plan dossier: a computed bundle read back, summarised and rendered as one HTML page."""
