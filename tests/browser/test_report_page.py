@@ -192,8 +192,10 @@ def test_a_time_series_zooms_and_hovers(browser, report_file):
         }""")
         page.mouse.move(point["x"] - 3, point["y"])
         page.mouse.move(point["x"], point["y"], steps=3)
-        page.wait_for_selector(".hoverlayer .hovertext", timeout=5_000)
-        hover = graph.locator(".hoverlayer .hovertext").first.text_content()
+        # the label is a .hovertext per trace, or one legend-like box in 'x unified' mode
+        page.wait_for_function("gd => gd.querySelector('.hoverlayer').textContent.trim() !== ''",
+                               arg=graph.element_handle(), timeout=5_000)
+        hover = graph.evaluate("gd => gd.querySelector('.hoverlayer').textContent")
         assert any(ch.isdigit() for ch in hover), hover
         # a double click restores the full range
         page.mouse.dblclick(box["x"] + box["width"] / 2, y)
