@@ -1,0 +1,268 @@
+"""Compute a report bundle: every part of a lift-plan dossier, by the code the single commands use.
+
+:func:`compute_bundle` runs one scenario as ``refloat run`` (the scenario's own controller),
+``refloat compare``, ``refloat faults`` and ``refloat montecarlo`` do, each part written by
+that command's own writer into a sub-folder of one staged folder
+(:func:`refloat.result.staged_output`), and the bundle's ``scenario.toml`` and
+``manifest.json`` beside them: the folder appears whole or not at all.
+
+A plan the check refuses (:func:`refloat.control.plancheck.check_plan`) is not simulated
+unless ``force``: the bundle then holds only ``scenario.toml`` and a manifest with no parts
+(``"refused": true`` and the errors), so that the dossier can still be written and say
+why the lift is refused. A part the plan cannot have (the fault battery of a plan with
+``[[faults]]`` of its own, or whose physical-mode twin the check refuses) is left out
+and the reason recorded in ``manifest["not_computed"]``, as a skipped part is.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+from pathlib import Path
+
+from refloat.errors import RefloatError
+
+__all__ = ["compute_bundle", "BUNDLE_KIND", "COMPUTED_PARTS", "SKIPPABLE_PARTS", "DEFAULT_RUNS",
+           "DEFAULT_ACCEPTABLE_RISK", "check_options"]
+
+logger = logging.getLogger(__name__)
+
+#: ``manifest["kind"]`` of a bundle folder.
+BUNDLE_KIND = "refloat-report-bundle"
+#: The parts of a bundle, in the order they are computed.
+COMPUTED_PARTS = ("lift", "compare", "faults", "montecarlo")
+#: The parts ``skip`` may leave out (the nominal lift is the dossier's core).
+SKIPPABLE_PARTS = ("compare", "faults", "montecarlo")
+#: Monte Carlo runs of a report [-].
+DEFAULT_RUNS = 200
+#: Probability of failure [-] up to which a plan is called safe.
+DEFAULT_ACCEPTABLE_RISK = 0.05
+
+
+def check_options(runs=DEFAULT_RUNS, seed=None, skip=(), acceptable_risk=DEFAULT_ACCEPTABLE_RISK):
+    """Refuse bad report options in one line naming the option and the fix.
+
+    Parameters
+    ----------
+    runs : int
+        Monte Carlo runs [-] (>= 1).
+    seed : int or None
+        Root seed [-] (>= 0), or None for the scenario's ``simulation.seed``.
+    skip : iterable of str
+        Parts to leave out, each one of :data:`SKIPPABLE_PARTS`.
+    acceptable_risk : float
+        Acceptable probability of failure [-], in (0, 1).
+
+    Returns
+    -------
+    tuple of str
+        ``skip`` as a sorted tuple without repeats.
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+    """
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise RefloatError(f"--runs: must be a whole number of at least 1 (got {runs}); give e.g. --runs {DEFAULT_RUNS}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise RefloatError(f"--seed: must be a whole number >= 0 (got {seed})")
+    skip = tuple(sorted(set(skip)))
+    unknown = [name for name in skip if name not in SKIPPABLE_PARTS]
+    if unknown:
+        raise RefloatError(f"--skip: unknown part '{unknown[0]}'; choose from {', '.join(SKIPPABLE_PARTS)} "
+                           "(comma-separated; the nominal lift is always computed)")
+    try:
+        risk = float(acceptable_risk)
+    except (TypeError, ValueError):
+        risk = float("nan")
+    if not 0.0 < risk < 1.0:
+        raise RefloatError(f"--acceptable-risk: must be a probability between 0 and 1, exclusive (got {acceptable_risk}); "
+                           f"give e.g. {DEFAULT_ACCEPTABLE_RISK}")
+    return skip
+
+
+def compute_bundle(scenario, out_dir, *, runs=DEFAULT_RUNS, seed=None, skip=(), force=False,
+                   acceptable_risk=DEFAULT_ACCEPTABLE_RISK, command=None, progress=None, overwrite=False):
+    """Compute every part of a dossier into one bundle folder.
+
+    Parameters
+    ----------
+    scenario : refloat.scenario.schema.Scenario or str or pathlib.Path
+        The lift plan (a validated scenario, a packaged name or a ``.toml`` file).
+    out_dir : str or pathlib.Path
+        The bundle folder (created; nothing in it until every part is done).
+    runs : int
+        Monte Carlo runs [-].
+    seed : int, optional
+        Seed [-] of the whole bundle: it replaces ``simulation.seed`` of the plan (so the
+        nominal runs' random streams and the study's root seed follow it, and the
+        bundle's ``scenario.toml`` holds it); None keeps the scenario's.
+    skip : iterable of str
+        Parts to leave out (:data:`SKIPPABLE_PARTS`).
+    force : bool
+        Simulate even when the plan check refuses the plan (recorded in every manifest).
+    acceptable_risk : float
+        Acceptable probability of failure [-], recorded in the options for the dossier.
+    command : str, optional
+        The command line, recorded in the manifests.
+    progress : callable, optional
+        ``progress(runs_done, n_runs, label)`` over the whole bundle (the lift counts as
+        one run; fractions of a run as it advances).
+    overwrite : bool
+        Accept an existing, non-empty ``out_dir`` (its files of the same names are replaced).
+
+    Returns
+    -------
+    pathlib.Path
+        The bundle folder.
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+        Bad options, an unusable ``out_dir``, a scenario that does not load; nothing is
+        written then.
+    KeyboardInterrupt
+        On Ctrl-C (nothing is written).
+    """
+    from refloat.control.plancheck import check_plan
+    from refloat.result import check_output_dir
+    from refloat.scenario import load_scenario
+    from refloat.scenario.schema import Scenario
+
+    skip = check_options(runs, seed, skip, acceptable_risk)
+    out_dir = Path(out_dir)
+    check_output_dir(out_dir, overwrite)
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if seed is not None and seed != sc.simulation.seed:
+        sc = sc.with_values({"simulation.seed": int(seed)})
+    report = check_plan(sc)
+    refused = bool(report.errors) and not force
+    not_computed = {name: f"skipped (--skip {name})" for name in skip}
+    jobs = [] if refused else _jobs(sc, skip, runs, force, report, not_computed)
+    options = {"runs": int(runs), "seed": int(sc.simulation.seed), "skip": list(skip), "force": bool(force),
+               "acceptable_risk": float(acceptable_risk)}
+    total = sum(job.n_runs for job in jobs)
+    done = 0.0
+    from refloat.result import manifest, staged_output
+
+    with staged_output(out_dir) as stage:
+        (stage / "scenario.toml").write_text(_scenario_toml(sc), encoding="utf-8")
+        for job in jobs:
+            logger.info("computing the %s part of %s (%d runs)", job.kind, sc.name, job.n_runs)
+            step = None
+            if progress is not None:
+                label = f"report {sc.name}: {job.kind}"
+                progress(done, total, label)
+                step = lambda d, n=None, lab=None, off=done, job=job, label=label: progress(  # noqa: E731
+                    off + min(float(d), job.n_runs), total, label + (f" ({lab})" if lab else ""))
+            job.run(stage / job.kind, step, command)
+            done += job.n_runs
+        if progress is not None and jobs:
+            progress(total, total, f"report {sc.name}")
+        files = sorted(p for p in stage.rglob("*") if p.is_file())
+        data = manifest(sc, files, stage, {
+            "kind": BUNDLE_KIND, "command": command, "parts": [job.kind for job in jobs], "options": options,
+            "not_computed": not_computed if not refused else {name: "the plan check refused the lift"
+                                                              for name in COMPUTED_PARTS},
+            "refused": refused, "forced": bool(report.errors) and bool(force),
+            "plan_errors": [e.message for e in report.errors], "plan_warnings": [w.message for w in report.warnings]})
+        (stage / "manifest.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return out_dir
+
+
+class _Job:
+    """One part: its kind, its size in runs, and how it writes its folder."""
+
+    def __init__(self, kind, n_runs, run):
+        self.kind = kind
+        self.n_runs = n_runs
+        self._run = run
+
+    def run(self, folder, progress, command):
+        self._run(folder, progress, command)
+
+
+def _jobs(sc, skip, runs, force, report, not_computed):
+    """The parts to compute, each planned (and so validated) before the first one runs."""
+    jobs = [_Job("lift", 1, lambda folder, progress, command: _lift(sc, folder, progress, command, force))]
+    if "compare" not in skip:
+        from refloat.apps.compare import BASELINES
+
+        controllers = BASELINES + (() if sc.controller.type in BASELINES else (sc.controller.type,))
+        jobs.append(_Job("compare", len(controllers),
+                         lambda folder, progress, command: _compare(sc, controllers, folder, progress, command, force)))
+    if "faults" not in skip:
+        plan, reason = _battery_plan(sc, force)
+        if plan is None:
+            not_computed["faults"] = reason
+        else:
+            jobs.append(_Job("faults", plan.n_runs,
+                             lambda folder, progress, command: _faults(plan, folder, progress, command, force)))
+    if "montecarlo" not in skip:
+        from refloat.studies.plan import montecarlo_plan
+
+        plan = montecarlo_plan(sc, runs, sc.simulation.seed)
+        # one design (no sweep points): the check of the plan itself, recorded in study.json as the command does
+        plan.force = bool(force)
+        plan.plan_errors_overridden = [e.message for e in report.errors] if force else []
+        jobs.append(_Job("montecarlo", plan.n_runs, lambda folder, progress, command: _montecarlo(plan, folder, progress)))
+    return jobs
+
+
+def _lift(sc, folder, progress, command, force):
+    """``refloat run``: the scenario's own controller, written by :meth:`refloat.result.Result.save`."""
+    from refloat.simulation import Simulation
+
+    result = Simulation(sc, None, force=force).run(progress=None if progress is None else (lambda f: progress(f)))
+    result.save(folder, figures=True, command=command)
+
+
+def _compare(sc, controllers, folder, progress, command, force):
+    """``refloat compare`` with the scenario's controller among the baselines."""
+    from refloat.apps.compare import compare
+
+    compare(sc, folder, controllers=controllers, progress=progress, force=force)
+
+
+def _battery_plan(sc, force):
+    """The standard fault battery of the plan, or None and why it cannot be run."""
+    from refloat.control.plancheck import check_plan
+    from refloat.studies.battery import battery_plan
+
+    if getattr(sc, "faults", None):
+        return None, (f"the plan has {len(sc.faults)} [[faults]] of its own; the battery adds one fault at a time "
+                      "to a fault-free plan")
+    plan = battery_plan(sc)
+    if plan.converted_from_paper and not force:
+        errors = check_plan(plan.scenario).errors
+        if errors:
+            return None, f"the plan check refuses the plan in physical mode, where faults exist: {errors[0].message}"
+    return plan, None
+
+
+def _faults(plan, folder, progress, command, force):
+    """``refloat faults``: :func:`refloat.studies.battery.run_battery`, written by ``write_battery``."""
+    from refloat.studies.battery import run_battery
+    from refloat.studies.battery_report import write_battery
+
+    result = run_battery(plan, progress=progress, force=force)
+    write_battery(result, folder, figures=True, command=command)
+
+
+def _montecarlo(plan, folder, progress):
+    """``refloat montecarlo``: :func:`refloat.studies.runner.run_study` with its study folder."""
+    from refloat.studies.runner import StudyInterrupted, run_study
+
+    try:
+        run_study(plan, out_dir=folder, progress=progress, figures=True)
+    except StudyInterrupted:
+        raise KeyboardInterrupt from None  # a bundle is not resumed: nothing of it is kept
+    # the chunks let an interrupted study resume; a finished bundle has its tables
+    shutil.rmtree(folder / "chunks", ignore_errors=True)
+
+
+def _scenario_toml(sc):
+    import tomli_w
+
+    return tomli_w.dumps(sc.to_toml_dict())
