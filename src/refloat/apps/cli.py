@@ -514,5 +514,9 @@ from refloat.apps.cli_faults import make_faults_command  # noqa: E402  (refloat 
 
 main.add_command(make_faults_command(handle_errors, _load), "faults")
 
+from refloat.apps.cli_report import make_report_command  # noqa: E402  (refloat report, docs/report.md)
+
+main.add_command(make_report_command(handle_errors, _load), "report")
+
 if __name__ == "__main__":  # pragma: no cover
     main()
