@@ -22,16 +22,15 @@ import shutil
 from pathlib import Path
 
 from refloat.errors import RefloatError
+from refloat.report.bundle import BUNDLE_KIND, PART_KINDS
 
-__all__ = ["compute_bundle", "BUNDLE_KIND", "COMPUTED_PARTS", "SKIPPABLE_PARTS", "DEFAULT_RUNS",
+__all__ = ["compute_bundle", "COMPUTED_PARTS", "SKIPPABLE_PARTS", "DEFAULT_RUNS",
            "DEFAULT_ACCEPTABLE_RISK", "check_options"]
 
 logger = logging.getLogger(__name__)
 
-#: ``manifest["kind"]`` of a bundle folder.
-BUNDLE_KIND = "refloat-report-bundle"
 #: The parts of a bundle, in the order they are computed.
-COMPUTED_PARTS = ("lift", "compare", "faults", "montecarlo")
+COMPUTED_PARTS = PART_KINDS
 #: The parts ``skip`` may leave out (the nominal lift is the dossier's core).
 SKIPPABLE_PARTS = ("compare", "faults", "montecarlo")
 #: Monte Carlo runs of a report [-].
@@ -222,7 +221,7 @@ def _compare(sc, controllers, folder, progress, command, force):
     """``refloat compare`` with the scenario's controller among the baselines."""
     from refloat.apps.compare import compare
 
-    compare(sc, folder, controllers=controllers, progress=progress, force=force)
+    compare(sc, folder, controllers=controllers, progress=progress, force=force, command=command)
 
 
 def _battery_plan(sc, force):

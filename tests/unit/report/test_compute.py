@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from refloat.errors import RefloatError
-from refloat.report.compute import BUNDLE_KIND, compute_bundle
+from refloat.report.bundle import BUNDLE_KIND, load_bundle
+from refloat.report.compute import compute_bundle
 from refloat.scenario import load_scenario, scenario_hash
 
 BOX = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "box-2t5-40m-sand.toml"
@@ -54,6 +55,21 @@ def test_the_bundle_holds_each_part_as_its_command_writes_it(bundle):
     assert _leftovers(out.parent) == []
 
 
+def test_load_bundle_reads_what_compute_bundle_wrote(bundle):
+    out, _ = bundle
+    b = load_bundle(out)
+    assert sorted(b.parts) == ["compare", "lift", "montecarlo"] and b.part("faults") is None
+    assert b.options["runs"] == 4 and b.command == "refloat report box.toml"
+    assert b.scenario.name == "box-2t5-40m-sand"
+    # the series is written every output interval, the summary's peak is taken at every step
+    peak = b.part("lift").data["summary"]["max_ascent_rate_m_s"]
+    assert 0.9 * peak < float(max(b.part("lift").data["series"]["ascent_rate_m_s"])) <= peak
+    assert set(b.part("compare").data["series"]) == {"uncontrolled", "smc", "pid", "supervisor"}
+    assert b.part("compare").manifest["command"] == "refloat report box.toml"
+    assert b.part("montecarlo").data["risk"]["n_runs"] == 4
+    assert len(b.part("montecarlo").data["fan"]["time_s"]) > 10
+
+
 def test_the_bundle_scenario_reloads_to_the_plan_that_ran(bundle):
     out, _ = bundle
     again = load_scenario(out / "scenario.toml")
@@ -87,6 +103,8 @@ def test_a_refused_plan_gives_a_bundle_without_parts(tmp_path):
     assert set(manifest["not_computed"]) == {"lift", "compare", "faults", "montecarlo"}
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "scenario.toml"]
     assert scenario_hash(load_scenario(out / "scenario.toml")) == scenario_hash(sc)
+    b = load_bundle(out)
+    assert b.parts == {} and b.manifest["refused"] is True
 
 
 @pytest.mark.parametrize("kwargs, message", [
