@@ -29,7 +29,9 @@ class Case:
     edits : (old, new) text replacements making ``case.toml`` from the packaged scenario.
     setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``,
         ``"old-result"`` (a non-empty ``old/``), ``"a-file"`` (a plain file ``afile``),
-        ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``.
+        ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``, ``"not-a-result"``
+        (``notres/``, a folder of other files), ``"old-version-result"`` (``run/``, a run result whose
+        manifest names refloat 0.0.1), ``"unmanifested-result"`` (``run/`` without a manifest), ``"report-html"`` (an earlier ``r.html``).
     subprocess : also run through the installed ``refloat`` executable.
     """
 
@@ -289,6 +291,37 @@ CASES = [
          setup=("fis-txt",)),
     Case("fis-convert-missing", "convert a file that does not exist", ("fis", "convert", "nope.fis", "out.fll"),
          "nope.fis: cannot read file"),
+    # --- the dossier (refloat report) ------------------------------------------------------
+    Case("report-not-a-result", "report of a folder that is not a refloat result", ("report", "notres", "--out", "r.html"),
+         "notres: not a refloat result", setup=("not-a-result",), subprocess=True),
+    Case("report-old-version", "report of a result written by an older refloat", ("report", "run", "--out", "r.html"),
+         "run: written by refloat 0.0.1", setup=("old-version-result",), subprocess=True),
+    Case("report-no-manifest", "report of a result folder written before manifests", ("report", "run", "--out", "r.html"),
+         "run: holds refloat run's files but no manifest.json", setup=("unmanifested-result",)),
+    Case("report-out-under-file", "report --out under a plain file", ("report", "case.toml", "--out", "afile/r.html"),
+         "--out afile/r.html: afile is a file, not a folder", setup=("a-file",)),
+    Case("report-out-no-folder", "report --out in a folder that does not exist", ("report", "case.toml", "--out", "nodir/r.html"),
+         "--out nodir/r.html: folder nodir does not exist", subprocess=True),
+    Case("report-out-exists", "report --out of an existing file, no --overwrite", ("report", "case.toml", "--out", "r.html"),
+         "--out r.html: file exists; choose another --out or add --overwrite", setup=("report-html",)),
+    Case("report-out-folder", "report --out naming a folder", ("report", "case.toml", "--out", "old"),
+         "--out old: is a folder", setup=("old-result",)),
+    Case("report-keep-file", "report --keep naming a plain file", ("report", "case.toml", "--out", "r.html", "--keep", "afile"),
+         "--keep afile: is a file", setup=("a-file",)),
+    Case("report-runs-zero", "report --runs 0", ("report", "case.toml", "--runs", "0", "--out", "r.html"),
+         "--runs: must be a whole number of at least 1 (got 0)"),
+    Case("report-skip-unknown", "report --skip with an unknown part", ("report", "case.toml", "--skip", "faults,risk", "--out", "r.html"),
+         "--skip: unknown part 'risk'; choose from compare, faults, montecarlo"),
+    Case("report-risk-range", "report --acceptable-risk 5 (a percentage)",
+         ("report", "case.toml", "--acceptable-risk", "5", "--out", "r.html"), "--acceptable-risk: must be a probability"),
+    Case("report-dir-runs", "report of a computed folder with --runs", ("report", "old", "--runs", "10", "--out", "r.html"),
+         "--runs: old is a folder of computed results", setup=("old-result",)),
+    Case("rerun-not-a-report", "report --rerun of a file that is not a refloat report", ("report", "--rerun", "afile"),
+         "--rerun afile: not a refloat report", setup=("a-file",)),
+    Case("rerun-with-scenario", "report --rerun with a SCENARIO too", ("report", "case.toml", "--rerun", "r.html"),
+         "--rerun: also given case.toml", setup=("report-html",)),
+    Case("rerun-with-runs", "report --rerun with --runs", ("report", "--rerun", "r.html", "--runs", "5"),
+         "--runs: --rerun takes the report's own options", setup=("report-html",)),
 ]
 
 
@@ -332,6 +365,18 @@ def prepare(case, folder):
         elif item == "old-result":
             (folder / "old").mkdir()
             (folder / "old" / "summary.json").write_text('{"earlier": true}\n', encoding="utf-8")
+        elif item == "not-a-result":
+            (folder / "notres").mkdir()
+            (folder / "notres" / "notes.txt").write_text("a folder of something else\n", encoding="utf-8")
+        elif item in ("old-version-result", "unmanifested-result"):  # a `refloat run` folder of an older refloat
+            (folder / "run").mkdir()
+            (folder / "run" / "summary.json").write_text('{"earlier": true}\n', encoding="utf-8")
+            (folder / "run" / "timeseries.csv").write_text("time_s,depth_m\n0.0,250.0\n", encoding="utf-8")
+            if item == "old-version-result":
+                (folder / "run" / "manifest.json").write_text(
+                    json.dumps({"refloat_version": "0.0.1", "files": {}}) + "\n", encoding="utf-8")
+        elif item == "report-html":
+            (folder / "r.html").write_text("<!doctype html><title>an earlier report</title>\n", encoding="utf-8")
         elif item == "a-file":
             (folder / "afile").write_text("not a folder\n", encoding="utf-8")
         elif item == "other-study":
