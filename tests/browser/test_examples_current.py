@@ -15,6 +15,7 @@ import pytest
 from report_pages import SECTION_IDS, open_report
 
 from refloat import __version__
+from refloat.report.rerun import DOSSIER_FORMAT, read_report
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -39,8 +40,8 @@ def test_the_packaged_case_and_an_own_lift_are_examples():
 def test_the_example_page_is_current(name):
     path = SCRIPT.example_path(name)
     assert path.is_file(), f"{path.relative_to(ROOT)} is missing: python scripts/report_examples.py {name}"
-    dossier = SCRIPT.embedded_dossier(path)
-    assert dossier["format"] == SCRIPT.FORMAT, f"{name}: regenerate it (python scripts/report_examples.py {name})"
+    dossier = read_report(path)  # refuses a page of another dossier format
+    assert dossier["format"] == DOSSIER_FORMAT
     assert dossier["meta"]["refloat_version"] == __version__, (
         f"{name} was written by refloat {dossier['meta']['refloat_version']}, this is {__version__}: "
         f"python scripts/report_examples.py {name}")
