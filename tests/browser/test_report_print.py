@@ -10,11 +10,9 @@ from __future__ import annotations
 import io
 
 import numpy as np
-import pytest
+import pypdf
 from matplotlib import image as mpimg
 from report_pages import screenshot_first_screen, screenshot_section
-
-pypdf = pytest.importorskip("pypdf", reason="pypdf is not installed (pip install '.[test]')")
 
 
 def _png_is_a_picture(path):
