@@ -109,7 +109,8 @@ def compute_bundle(scenario, out_dir, *, runs=DEFAULT_RUNS, seed=None, skip=(), 
         ``progress(runs_done, n_runs, label)`` over the whole bundle (the lift counts as
         one run; fractions of a run as it advances).
     overwrite : bool
-        Accept an existing, non-empty ``out_dir`` (its files of the same names are replaced).
+        Accept an existing, non-empty ``out_dir``: its files of the same names are replaced,
+        and the part folders of an earlier bundle that this one does not have are removed.
 
     Returns
     -------
@@ -167,7 +168,24 @@ def compute_bundle(scenario, out_dir, *, runs=DEFAULT_RUNS, seed=None, skip=(), 
             "refused": refused, "forced": bool(report.errors) and bool(force),
             "plan_errors": [e.message for e in report.errors], "plan_warnings": [w.message for w in report.warnings]})
         (stage / "manifest.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    if overwrite:
+        _drop_stale_parts(out_dir, data["parts"])
     return out_dir
+
+
+def _drop_stale_parts(out_dir, parts):
+    """Remove the part folders an earlier bundle in ``out_dir`` had and this one has not.
+
+    ``overwrite`` replaces files by name; a part left from the earlier bundle (computed then,
+    skipped now) would be taken for one of this bundle's.
+    """
+    from refloat.report.bundle import part_kind
+
+    for kind in PART_KINDS:
+        folder = out_dir / kind
+        if kind not in parts and folder.is_dir() and part_kind(folder) == kind:
+            logger.info("removing %s, a part of the earlier bundle in %s", folder, out_dir)
+            shutil.rmtree(folder)
 
 
 class _Job:

@@ -126,6 +126,15 @@ def test_an_occupied_folder_is_refused_unless_overwrite(tmp_path):
     assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["x.txt"]
 
 
+def test_overwrite_replaces_an_earlier_bundle_and_drops_its_extra_parts(tmp_path):
+    out = compute_bundle(BOX, tmp_path / "b", runs=2, skip=("compare", "faults"))
+    assert (out / "montecarlo" / "risk.json").is_file()
+    (out / "notes.txt").write_text("the user's own file\n")
+    compute_bundle(BOX, out, skip=("compare", "faults", "montecarlo"), overwrite=True)
+    assert not (out / "montecarlo").exists() and (out / "notes.txt").is_file()
+    assert sorted(load_bundle(out).parts) == ["lift"]
+
+
 def test_an_interrupt_leaves_nothing(tmp_path):
     def interrupt(done, total, label):
         if "compare" in label and done >= 2:
