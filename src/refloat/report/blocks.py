@@ -1,0 +1,148 @@
+"""The building blocks of a dossier: sections, tables, figures, text and code, as plain JSON-able data.
+
+Every value that goes into a block passes :func:`plain`: numpy numbers become Python numbers,
+non-finite floats become ``None`` (a dossier is JSON, and JSON has no NaN), so the renderer and
+the rerun comparison see one kind of data. The layout of each block is the contract of
+``docs/report.md`` (section 4 of the dossier format).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["MAX_POINTS", "plain", "column", "table", "figure", "text", "code", "section", "decimate",
+           "put_number"]
+
+#: Most points of one trace in a time-series figure [-]; longer series are decimated (extrema kept).
+MAX_POINTS = 2000
+
+
+def plain(value):
+    """A JSON-able copy of ``value``: numpy scalars as Python numbers, non-finite floats as None.
+
+    Parameters
+    ----------
+    value : object
+        Number, string, bool, None, or nested lists / tuples / dicts / numpy arrays of them.
+
+    Returns
+    -------
+    object
+    """
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return [plain(v) for v in value.tolist()]
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def column(key, label, unit=""):
+    """A table column: ``key`` of the rows, ``label`` shown, ``unit`` (``""`` for none)."""
+    return {"key": key, "label": label, "unit": unit}
+
+
+def table(ident, caption, columns, rows, status_key=None):
+    """A table block; every row gets every declared column (``None`` where it has no value).
+
+    Parameters
+    ----------
+    ident : str
+        Block id (``"plan-bags"``).
+    caption : str
+        One line.
+    columns : list of dict
+        :func:`column` entries.
+    rows : list of dict
+        Values by column key: number, str, bool or None.
+    status_key : str, optional
+        Key of a column of status words (``ok``, ``warning``, ``error``, ``safe``, ``unsafe``).
+
+    Returns
+    -------
+    dict
+    """
+    keys = [c["key"] for c in columns]
+    if status_key is not None and status_key not in keys:
+        raise ValueError(f"status_key: '{status_key}' is not one of the columns {keys}")
+    return {"type": "table", "id": ident, "caption": caption, "columns": list(columns),
+            "rows": [{k: plain(r.get(k)) for k in keys} for r in rows], "status_key": status_key}
+
+
+def figure(ident, caption, kind, data, interactive=True):
+    """A figure block of ``kind`` (``timeseries``, ``fan``, ``bars``, ``layout``) with its data."""
+    return {"type": "figure", "id": ident, "caption": caption, "kind": kind, "interactive": bool(interactive),
+            "data": plain(data)}
+
+
+def text(paragraph):
+    """A paragraph of plain text."""
+    return {"type": "text", "text": paragraph}
+
+
+def code(ident, language, body):
+    """A preformatted block (the scenario TOML)."""
+    return {"type": "code", "id": ident, "language": language, "text": body}
+
+
+def section(ident, title, intro, blocks=(), missing=None):
+    """A dossier section; ``missing`` (why it is not computed and how to compute it) makes it not computed."""
+    return {"id": ident, "title": title, "computed": missing is None, "missing": missing, "intro": intro,
+            "blocks": list(blocks) if missing is None else []}
+
+
+def decimate(x, ys, max_points=MAX_POINTS):
+    """Indices of at most ``max_points`` samples that keep the shape and every extremum of the series.
+
+    The samples are cut into equal buckets; each keeps its first sample and the samples of the
+    least and the largest value of every series in it, and the last sample is kept. The global
+    extrema are thus always kept (a limit broken by a peak stays visible).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Abscissa, shape (n,).
+    ys : sequence of numpy.ndarray
+        Series, each shape (n,).
+    max_points : int
+        Largest number of indices [-].
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted unique indices into ``x``.
+    """
+    n = len(x)
+    if n <= max_points:
+        return np.arange(n)
+    per_bucket = 1 + 2 * len(ys)
+    buckets = max(1, (max_points - 1) // per_bucket)
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    keep = [n - 1]
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b <= a:
+            continue
+        keep.append(a)
+        for y in ys:
+            part = np.asarray(y[a:b], dtype=float)
+            if np.isfinite(part).any():
+                keep.append(a + int(np.nanargmin(part)))
+                keep.append(a + int(np.nanargmax(part)))
+    return np.unique(np.asarray(keep))
+
+
+def put_number(numbers, key, value):
+    """Add ``value`` to the flat ``numbers`` dict under ``key`` if it is a finite number (bools are not)."""
+    if isinstance(value, bool) or value is None:
+        return
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, int | float) and math.isfinite(value):
+        numbers[key] = value

@@ -1,0 +1,223 @@
+"""The dossier of a lift plan: a bundle of results turned into sections, a verdict and its numbers.
+
+:func:`build_dossier` reads a :class:`refloat.report.bundle.Bundle` (what ``refloat report``
+computed, or one result folder) and returns plain JSON-able data, format
+``refloat-dossier/1``::
+
+    {"format", "meta", "verdict": {"status", "sentence", "reasons"},
+     "sections": [plan, design, checks, lift, compare, faults, risk, assumptions, manifest],
+     "numbers": {"lift.max_ascent_rate_m_s": 0.398, ...}}
+
+which :func:`refloat.report.html.render_html` renders. ``numbers`` is every reproducible number
+the dossier shows, flat (no timings, dates, paths or versions): ``refloat report --rerun``
+recomputes the bundle and compares them key by key.
+
+The verdict (:func:`dossier_verdict`), one sentence at the top:
+
+* **refused**: the plan check found errors and the run was not forced; the sentence is the
+  first error's message;
+* **safe**: only if the plan check passed, the nominal lift was computed and
+  :func:`refloat.apps.compare.verdict` calls it safe, and the Monte Carlo study was computed with
+  the Wilson 95 % upper bound of ``any_failure`` at most the acceptable risk;
+* **unsafe** otherwise, with every reason: a limit broken in the nominal lift, P(failure) with
+  its interval above the acceptable risk, a part not computed ("not shown safe"), a run forced
+  past the plan check.
+
+The fault battery informs and does not decide: some faults no controller survives (a purge
+valve failed closed breaks the ascent limit whatever the controller does).
+"""
+
+from __future__ import annotations
+
+import math
+
+from refloat.apps.compare import verdict as run_verdict
+from refloat.control.plancheck import check_plan
+from refloat.report.blocks import section
+from refloat.report.sections_plan import assumptions_section, checks_section, design_section, plan_section
+from refloat.report.sections_results import (
+    FAILURE_MARGINS,
+    compare_section,
+    faults_section,
+    lift_section,
+    manifest_section,
+    missing_text,
+    risk_section,
+)
+from refloat.scenario import scenario_hash
+
+__all__ = ["FORMAT", "SECTION_IDS", "SECTION_TITLES", "DEFAULT_ACCEPTABLE_RISK", "build_dossier", "dossier_verdict"]
+
+#: Format tag of the dossier data.
+FORMAT = "refloat-dossier/1"
+#: The sections, in order.
+SECTION_IDS = ("plan", "design", "checks", "lift", "compare", "faults", "risk", "assumptions", "manifest")
+#: Their titles.
+SECTION_TITLES = {"plan": "The plan", "design": "The design", "checks": "The plan checks",
+                  "lift": "The nominal lift", "compare": "The controllers compared", "faults": "The fault battery",
+                  "risk": "The Monte Carlo risk", "assumptions": "The assumptions", "manifest": "The manifest"}
+#: Upper bound of the Wilson 95 % interval of P(any failure) a safe plan may have [-].
+DEFAULT_ACCEPTABLE_RISK = 0.05
+#: Section id -> part kind it is made from.
+_PART_OF = {"lift": "lift", "compare": "compare", "faults": "faults", "risk": "montecarlo"}
+_INTROS = {"lift": "One run of the plan under its own controller.",
+           "compare": "The plan under the baselines and the [V18] supervisor.",
+           "faults": "The standard fault battery: each fault kind at three moments under each controller. It informs "
+                     "and does not decide the verdict.",
+           "risk": "The Monte Carlo risk of the plan over its [uncertainty] table."}
+
+
+def _forced(bundle):
+    """True when the results were computed past a plan check that refused them."""
+    if bundle.options.get("force"):
+        return True
+    return any(p.manifest.get("forced") for p in bundle.parts.values())
+
+
+def _why_missing(bundle, kind, refused):
+    if refused:
+        return "the plan check refused the plan, so nothing was simulated"
+    skipped = bundle.options.get("skip") or []
+    if kind in skipped:
+        return f"skipped (--skip {kind})"
+    if not bundle.options and bundle.parts:
+        only = next(iter(bundle.parts))
+        return f"the folder reported holds one result ({only}) only"
+    return "not in the results reported"
+
+
+def dossier_verdict(bundle, report, acceptable_risk):
+    """The verdict of a bundle (module docstring).
+
+    Parameters
+    ----------
+    bundle : refloat.report.bundle.Bundle
+    report : refloat.control.plancheck.PlanReport
+        The plan check of ``bundle.scenario``.
+    acceptable_risk : float
+        Largest acceptable Wilson 95 % upper bound of P(any failure) [-].
+
+    Returns
+    -------
+    dict
+        ``status`` (``safe``, ``unsafe``, ``refused``), ``sentence`` (one sentence), ``reasons`` (list of str).
+    """
+    scenario = bundle.scenario
+    forced = _forced(bundle)
+    if report.errors and not forced:
+        reasons = [e.message for e in report.errors]
+        more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
+        return {"status": "refused", "sentence": f"Refused by the plan check: {reasons[0]}{more}.",
+                "reasons": reasons}
+    reasons = []
+    if report.errors:
+        reasons.append(f"forced past the plan check, which refused it: {report.errors[0].message}")
+    lift = bundle.part("lift")
+    if lift is None:
+        reasons.append("not shown safe: the nominal lift was not computed")
+    else:
+        said = run_verdict(lift.data["summary"], scenario)
+        if said != "safe":
+            reasons.append(f"the nominal lift broke a limit ({said.removeprefix('UNSAFE: ')})")
+    mc = bundle.part("montecarlo")
+    shown = ""
+    if mc is None:
+        reasons.append("not shown safe: the Monte Carlo study was not computed")
+    else:
+        risk = mc.data["risk"]
+        f = risk["failures"]["any_failure"]
+        lo, hi = f["wilson95"]
+        interval = (f"P(failure) = {100 * f['probability']:.1f} % ({f['count']} of {risk['n_runs']} runs, Wilson 95 % "
+                    f"{100 * lo:.1f}-{100 * hi:.1f} %)")
+        if not (hi <= acceptable_risk):
+            reasons.append(f"{interval}, above the acceptable risk {100 * acceptable_risk:g} %{_dominant(risk)}")
+        shown = interval
+    if reasons:
+        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(reasons) + ".", "reasons": reasons}
+    return {"status": "safe",
+            "sentence": (f"Safe: the plan check passed, the nominal lift held every limit and {shown} is within the "
+                         f"acceptable risk {100 * acceptable_risk:g} %."),
+            "reasons": []}
+
+
+def _dominant(risk):
+    """``", mostly <failure> (p %), most sensitive to <input> (Spearman rho with <margin>)"`` or ``""``."""
+    failures = {k: v for k, v in risk["failures"].items() if k != "any_failure" and v["count"] > 0}
+    if not failures:
+        return ""
+    name = max(failures, key=lambda k: failures[k]["count"])
+    out = f", mostly {name} ({100 * failures[name]['probability']:.1f} %)"
+    margin = FAILURE_MARGINS.get(name)
+    sens = {inp: by.get(margin) for inp, by in (risk.get("sensitivity") or {}).items()}
+    sens = {inp: rho for inp, rho in sens.items() if rho is not None}
+    if sens:
+        top = max(sens, key=lambda k: abs(sens[k]))
+        out += f", most sensitive to {top} (Spearman ρ = {sens[top]:+.2f} with {margin})"
+    return out
+
+
+def _meta(bundle, acceptable_risk):
+    s = bundle.scenario
+    m = bundle.manifest
+    options = dict(bundle.options)
+    options["acceptable_risk"] = acceptable_risk
+    return {"title": f"Lift-plan dossier: {s.name}", "scenario_name": s.name, "mode": s.mode,
+            "controller": s.controller.type, "refloat_version": m.get("refloat_version"),
+            "created_utc": m.get("created_utc"), "command": bundle.command, "scenario_toml": bundle.scenario_toml,
+            "scenario_hash": m.get("scenario_hash_sha256") or scenario_hash(s),
+            "seed": m.get("seed", s.simulation.seed), "options": options, "bundle_manifest": m}
+
+
+def build_dossier(bundle, *, acceptable_risk=None):
+    """The dossier of a bundle: meta, verdict, the sections in order, the numbers.
+
+    Parameters
+    ----------
+    bundle : refloat.report.bundle.Bundle
+        From :func:`refloat.report.bundle.load_bundle`.
+    acceptable_risk : float, optional
+        Largest acceptable Wilson 95 % upper bound of P(any failure) [-]; default the bundle's
+        ``options.acceptable_risk``, else :data:`DEFAULT_ACCEPTABLE_RISK`.
+
+    Returns
+    -------
+    dict
+        JSON-able (every float finite or None), format :data:`FORMAT`.
+
+    Raises
+    ------
+    ValueError
+        When ``acceptable_risk`` is not a number in [0, 1].
+    """
+    if acceptable_risk is None:
+        acceptable_risk = bundle.options.get("acceptable_risk", DEFAULT_ACCEPTABLE_RISK)
+    if isinstance(acceptable_risk, bool) or not isinstance(acceptable_risk, int | float) or not (
+            math.isfinite(acceptable_risk) and 0.0 <= acceptable_risk <= 1.0):
+        raise ValueError(f"acceptable_risk: {acceptable_risk!r} is not a probability; give a number in [0, 1], e.g. 0.05")
+    acceptable_risk = float(acceptable_risk)
+    scenario = bundle.scenario
+    report = check_plan(scenario)
+    status = dossier_verdict(bundle, report, acceptable_risk)
+    meta = _meta(bundle, acceptable_risk)
+    refused = status["status"] == "refused"
+    numbers = {}
+    built = {}
+    for ident, (sec, nums) in (("plan", plan_section(scenario)), ("design", design_section(scenario)),
+                               ("checks", checks_section(scenario, report))):
+        built[ident] = sec
+        numbers.update(nums)
+    results = {"lift": lambda p: lift_section(p, scenario), "compare": lambda p: compare_section(p, scenario),
+               "faults": lambda p: faults_section(p, scenario),
+               "risk": lambda p: risk_section(p, scenario, acceptable_risk)}
+    for ident, make in results.items():
+        kind = _PART_OF[ident]
+        sec, nums = make(bundle.part(kind))
+        if sec is None:
+            sec = section(ident, SECTION_TITLES[ident], _INTROS[ident],
+                          missing=missing_text(kind, _why_missing(bundle, kind, refused)))
+        built[ident] = sec
+        numbers.update(nums)
+    built["assumptions"], _ = assumptions_section(scenario)
+    built["manifest"], _ = manifest_section(bundle, meta)
+    return {"format": FORMAT, "meta": meta, "verdict": status, "sections": [built[i] for i in SECTION_IDS],
+            "numbers": dict(sorted(numbers.items()))}

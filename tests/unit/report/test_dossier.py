@@ -1,0 +1,212 @@
+"""The dossier built from real result folders: its sections, tables, numbers and verdict."""
+
+import json
+import math
+import shutil
+
+import pytest
+
+from refloat._io import atomic_write_text
+from refloat.apps.compare import compare
+from refloat.report.bundle import BUNDLE_KIND, load_bundle
+from refloat.report.dossier import FORMAT, SECTION_IDS, build_dossier
+from refloat.result import manifest, write_run
+from refloat.scenario import load_scenario
+from refloat.simulation import run_scenario
+from refloat.studies.battery import battery_plan, run_battery
+from refloat.studies.battery_report import write_battery
+from refloat.studies.runner import run_study
+
+LIFT = "examples/lifts/box-2t5-40m-sand.toml"
+
+
+def _bundle(root, scenario, parts, options=None):
+    """A report bundle folder around result folders already written into ``root/<part>``."""
+    import tomli_w
+
+    atomic_write_text(root / "scenario.toml", tomli_w.dumps(scenario.to_toml_dict()))
+    opts = {"runs": 4, "seed": 0, "skip": [], "force": False, "acceptable_risk": 0.05, **(options or {})}
+    data = manifest(scenario, [root / "scenario.toml"], root,
+                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml"})
+    atomic_write_text(root / "manifest.json", json.dumps(data))
+    return load_bundle(root)
+
+
+@pytest.fixture(scope="module")
+def box():
+    return load_scenario(LIFT)
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory, box):
+    """The box lift with all four parts, written by the writers of the single commands."""
+    root = tmp_path_factory.mktemp("full")
+    write_run(run_scenario(box), root / "lift", figures=False, command="refloat run box")
+    compare(box, root / "compare", controllers=("uncontrolled", "supervisor"))
+    plan = battery_plan(box, controllers=["supervisor"], kinds=["bag_leak", "valve_fail_closed"], moments=["breakout"])
+    write_battery(run_battery(plan), root / "faults", figures=False)
+    run_study(box, 4, out_dir=root / "montecarlo", figures=False)
+    return root
+
+
+def _walk_numbers(obj):
+    if isinstance(obj, dict):
+        for v in obj.values():
+            yield from _walk_numbers(v)
+    elif isinstance(obj, list):
+        for v in obj:
+            yield from _walk_numbers(v)
+    elif isinstance(obj, float):
+        yield obj
+
+
+def _check_structure(d):
+    assert d["format"] == FORMAT
+    assert [s["id"] for s in d["sections"]] == list(SECTION_IDS)
+    json.dumps(d, allow_nan=False)  # JSON-able, no NaN anywhere
+    assert all(math.isfinite(v) for v in _walk_numbers(d))
+    for s in d["sections"]:
+        assert s["computed"] is (s["missing"] is None)
+        assert s["title"] and s["intro"]
+        if not s["computed"]:
+            assert s["blocks"] == [] and "refloat report SCENARIO" in s["missing"]
+        for b in s["blocks"]:
+            if b["type"] == "table":
+                keys = [c["key"] for c in b["columns"]]
+                assert b["rows"], b["id"]
+                for row in b["rows"]:
+                    assert list(row) == keys, b["id"]
+                if b["status_key"]:
+                    assert {r[b["status_key"]] for r in b["rows"]} <= {
+                        "ok", "warning", "error", "note", "safe", "unsafe", None}
+            elif b["type"] == "figure":
+                assert b["kind"] in ("timeseries", "fan", "bars", "layout")
+    for key, value in d["numbers"].items():
+        assert isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value), key
+    assert not any(k.endswith(("elapsed_s", "created_utc")) or "timing" in k for k in d["numbers"])
+
+
+def _section(d, ident):
+    return next(s for s in d["sections"] if s["id"] == ident)
+
+
+def _block(section, ident):
+    return next(b for b in section["blocks"] if b.get("id") == ident)
+
+
+def test_a_full_bundle_gives_every_section_with_its_tables_and_numbers(full, box, tmp_path):
+    for name in ("lift", "compare", "faults", "montecarlo"):
+        shutil.copytree(full / name, tmp_path / name)
+    bundle = _bundle(tmp_path, box, ["lift", "compare", "faults", "montecarlo"], {"acceptable_risk": 0.6})
+    d = build_dossier(bundle)
+    _check_structure(d)
+    assert all(s["computed"] for s in d["sections"])
+    summary = bundle.part("lift").data["summary"]
+    assert d["numbers"]["lift.max_ascent_rate_m_s"] == summary["max_ascent_rate_m_s"]
+    # four runs without a failure: the Wilson upper bound is 0.49, below the 0.6 asked for
+    assert d["numbers"]["risk.any_failure.count"] == 0
+    assert d["verdict"]["status"] == "safe", d["verdict"]
+    assert d["verdict"]["sentence"].startswith("Safe:") and d["verdict"]["sentence"].count(". ") == 0
+    # one bag row per bag of the layout, and the layout figure draws the same bags
+    plan = _section(d, "plan")
+    bags = _block(plan, "plan-bags")["rows"]
+    assert len(bags) == box.bags.count == len(_block(plan, "plan-layout")["data"]["bags"])
+    assert {r["kind"] for r in bags} == {box.bags.kind}
+    # every designed value of a paper-mode plan, no physical-only ones
+    design = _block(_section(d, "design"), "design-items")["rows"]
+    assert design and not any(r["quantity"].startswith("physical.") for r in design)
+    assert all(r["rule"] for r in design)
+    # time series: four panels, decimated to at most 2000 points, the limit drawn
+    fig = _block(_section(d, "lift"), "lift-timeseries")["data"]
+    assert [p["label"] for p in fig["panels"]] == ["depth", "ascent rate", "pitch", "gas volume"]
+    rate = fig["panels"][1]
+    assert rate["limits"][0]["value"] == box.simulation.ascent_rate_limit_m_s
+    assert 0 < len(rate["traces"][0]["x"]) <= 2000
+    assert max(rate["traces"][0]["y"]) == pytest.approx(max(bundle.part("lift").data["series"]["ascent_rate_m_s"]))
+    cmp = _block(_section(d, "compare"), "compare-table")["rows"]
+    assert [r["controller"] for r in cmp] == ["uncontrolled", "supervisor"]
+    assert len(_block(_section(d, "compare"), "compare-timeseries")["data"]["panels"][0]["traces"]) == 2
+    faults = _section(d, "faults")
+    assert "does not decide the verdict" in faults["intro"]
+    assert {r["class"] for r in _block(faults, "faults-overview")["rows"]} == {"F1", "F3"}
+    assert "faults.valve_fail_closed@breakout.supervisor.max_ascent_rate_m_s" in d["numbers"]
+    risk = _section(d, "risk")
+    assert {b["id"] for b in risk["blocks"]} >= {"risk-table", "risk-bars", "risk-fan"}
+    manifest_blocks = _section(d, "manifest")["blocks"]
+    assert _block(_section(d, "manifest"), "scenario-toml")["text"] == bundle.scenario_toml
+    assert any(r["value"] == "refloat report box.toml" for r in manifest_blocks[0]["rows"])
+    assert d["meta"]["command"] == "refloat report box.toml" and d["meta"]["options"]["acceptable_risk"] == 0.6
+    # the same bundle gives the same numbers (the rerun compares them)
+    assert build_dossier(bundle)["numbers"] == d["numbers"]
+
+
+def test_the_acceptable_risk_decides_on_the_wilson_upper_bound(full, box, tmp_path):
+    for name in ("lift", "montecarlo"):
+        shutil.copytree(full / name, tmp_path / name)
+    bundle = _bundle(tmp_path, box, ["lift", "montecarlo"], {"skip": ["compare", "faults"]})
+    d = build_dossier(bundle)  # the options' 0.05: four clean runs do not show it
+    _check_structure(d)
+    assert d["verdict"]["status"] == "unsafe"
+    assert any("above the acceptable risk 5 %" in r for r in d["verdict"]["reasons"])
+    assert "skipped (--skip compare)" in _section(d, "compare")["missing"]
+    assert build_dossier(bundle, acceptable_risk=0.6)["verdict"]["status"] == "safe"
+    with pytest.raises(ValueError, match="acceptable_risk"):
+        build_dossier(bundle, acceptable_risk=1.5)
+
+
+def test_a_single_result_folder_is_not_shown_safe(full):
+    d = build_dossier(load_bundle(full / "lift"))
+    _check_structure(d)
+    assert [s["id"] for s in d["sections"] if s["computed"]] == ["plan", "design", "checks", "lift", "assumptions",
+                                                                 "manifest"]
+    assert d["verdict"]["status"] == "unsafe"
+    assert "not shown safe: the Monte Carlo study was not computed" in d["verdict"]["reasons"]
+    assert "`refloat montecarlo SCENARIO`" in _section(d, "risk")["missing"]
+
+
+def test_a_nominal_lift_that_breaks_a_limit_is_unsafe(tmp_path):
+    # the box pitches 0.34 deg: a 0.2 deg limit is broken, and nothing in the plan check looks at it
+    sc = load_scenario(LIFT, {"simulation": {"pitch_limit_deg": 0.2}})
+    write_run(run_scenario(sc), tmp_path / "lift", figures=False)
+    d = build_dossier(_bundle(tmp_path, sc, ["lift"]))
+    _check_structure(d)
+    assert d["verdict"]["status"] == "unsafe"
+    assert any(r.startswith("the nominal lift broke a limit (pitch") for r in d["verdict"]["reasons"]), d["verdict"]
+    row = next(r for r in _block(_section(d, "lift"), "lift-summary")["rows"] if r["key"] == "max_abs_pitch_deg")
+    assert row["status"] == "error" and row["limit"] == 0.2
+
+
+def test_a_plan_the_check_refuses_is_refused_and_a_forced_one_unsafe(tmp_path):
+    sc = load_scenario(LIFT, {"bags": {"count": 1}})  # one bag cannot give the breakout lift
+    (tmp_path / "refused").mkdir()
+    d = build_dossier(_bundle(tmp_path / "refused", sc, []))
+    _check_structure(d)
+    assert d["verdict"]["status"] == "refused"
+    assert d["verdict"]["sentence"].startswith("Refused by the plan check: bags.count:")
+    assert [s["id"] for s in d["sections"] if not s["computed"]] == ["lift", "compare", "faults", "risk"]
+    assert "the plan check refused the plan" in _section(d, "lift")["missing"]
+    checks = _block(_section(d, "checks"), "checks-summary")["rows"]
+    lift = next(r for r in checks if r["check"] == "lift")
+    assert lift["status"] == "error" and lift["margin"] < 0
+    # the same plan run with --force: not refused, never safe
+    forced = tmp_path / "forced"
+    forced.mkdir()
+    write_run(run_scenario(sc, force=True), forced / "lift", figures=False)
+    d = build_dossier(_bundle(forced, sc, ["lift"], {"force": True}))
+    assert d["verdict"]["status"] == "unsafe"
+    assert d["verdict"]["reasons"][0].startswith("forced past the plan check")
+
+
+@pytest.mark.slow
+def test_the_250m_pontoon_is_unsafe_by_its_monte_carlo_risk(tmp_path):
+    sc = load_scenario("velayudhan2018-250m")
+    write_run(run_scenario(sc), tmp_path / "lift", figures=False)
+    run_study(sc, 40, out_dir=tmp_path / "montecarlo", figures=False)
+    d = build_dossier(_bundle(tmp_path, sc, ["lift", "montecarlo"]))
+    _check_structure(d)
+    assert d["verdict"]["status"] == "unsafe"
+    reasons = d["verdict"]["reasons"]
+    assert not any("nominal lift" in r for r in reasons), reasons  # the nominal lift holds the limits
+    risk = next(r for r in reasons if r.startswith("P(failure)"))
+    assert "mostly pitch_above_limit" in risk and "most sensitive to" in risk
+    assert d["numbers"]["risk.any_failure.probability"] > 0.1
