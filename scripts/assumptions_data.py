@@ -80,7 +80,7 @@ RULE = ("modes: a statement naming one mode has that mode; else V, A, S, E, W, F
 
 
 def build(markdown):
-    """The assumptions document of a PHYSICS.md text.
+    """The assumptions document of a docs/PHYSICS.md text.
 
     Parameters
     ----------

@@ -73,7 +73,7 @@ def _sentences(text):
 
 
 def parse_assumptions(markdown):
-    """The ASSUMED statements of a PHYSICS.md text, each with the equation id it belongs to.
+    """The ASSUMED statements of a docs/PHYSICS.md text, each with the equation id it belongs to.
 
     Parameters
     ----------

@@ -252,7 +252,7 @@ def _margin(check, value, limit):
 
 
 def assumptions_section(scenario):
-    """The PHYSICS.md assumptions of the plan's mode, with the value the plan gives each where it is a field.
+    """The docs/PHYSICS.md assumptions of the plan's mode, with the value the plan gives each where it is a field.
 
     Returns
     -------
@@ -261,7 +261,7 @@ def assumptions_section(scenario):
     """
     rows = [{"id": r["id"], "topic": r["topic"], "assumption": r["assumption"], "value": r["value"]}
             for r in assumption_rows(scenario)]
-    cols = [column("id", "PHYSICS.md id"), column("topic", "topic"), column("assumption", "assumption"),
+    cols = [column("id", "docs/PHYSICS.md id"), column("topic", "topic"), column("assumption", "assumption"),
             column("value", "in this plan")]
     intro = (f"The modelling choices of docs/PHYSICS.md marked ASSUMED that {scenario.mode} mode rests on: neither "
              "[V18] nor its sources support them, so they are stated with the equation they belong to and, where a "

@@ -197,7 +197,6 @@ def test_a_plan_the_check_refuses_is_refused_and_a_forced_one_unsafe(tmp_path):
     assert d["verdict"]["reasons"][0].startswith("forced past the plan check")
 
 
-@pytest.mark.slow
 def test_the_250m_pontoon_is_unsafe_by_its_monte_carlo_risk(tmp_path):
     sc = load_scenario("velayudhan2018-250m")
     write_run(run_scenario(sc), tmp_path / "lift", figures=False)
