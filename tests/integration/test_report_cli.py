@@ -59,7 +59,8 @@ def test_a_scenario_report_writes_one_file_and_says_the_verdict(box_report):
     doc = read_report(folder / "box.html")
     status = doc["verdict"]["status"]
     assert status in ("safe", "unsafe")
-    assert lines == [f"{status}: {doc['verdict']['sentence']}", "wrote box.html", "kept the bundle in bundle/"]
+    assert lines[1:] == ["wrote box.html", "kept the bundle in bundle/"]
+    assert lines[0].startswith("verdict: ") and status in lines[0].lower() and doc["verdict"]["sentence"] in lines[0]
     assert "report box-2t5-40m-sand" in proc.stderr  # progress goes to stderr
     assert doc["meta"]["options"] == {"runs": 8, "seed": 0, "skip": ["faults"], "force": False, "acceptable_risk": 0.05}
     assert doc["meta"]["command"].startswith("refloat report ") and "--skip faults" in doc["meta"]["command"]
@@ -115,7 +116,8 @@ def test_a_refused_plan_gets_a_refused_report_without_a_simulation(tmp_path):
     lines = proc.stdout.strip().splitlines()
     doc = read_report(out)
     assert doc["verdict"]["status"] == "refused"
-    assert lines == [f"refused: {doc['verdict']['sentence']}", f"wrote {out.relative_to(tmp_path)}"]
+    assert lines[1:] == [f"wrote {out.relative_to(tmp_path)}"]
+    assert lines[0].startswith("verdict: ") and "refused" in lines[0].lower() and doc["verdict"]["sentence"] in lines[0]
     assert "refused: bags.count:" in proc.stderr  # the plan check's reason, one line
     assert 'data-status="refused"' in out.read_text(encoding="utf-8")
     assert "compiling" not in proc.stderr and "report box-2t5-40m-sand: lift" not in proc.stderr

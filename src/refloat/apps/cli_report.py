@@ -24,7 +24,7 @@ import click
 from refloat.apps.console import Progress
 from refloat.errors import RefloatError
 
-__all__ = ["make_report_command", "check_out_file"]
+__all__ = ["make_report_command", "check_out_file", "verdict_line"]
 
 _DEFAULT_SCENARIO = "velayudhan2018-250m"
 
@@ -86,9 +86,14 @@ def _write_html(bundle, out, acceptable_risk):
     return dossier
 
 
+def verdict_line(verdict):
+    """``verdict: <sentence>``, the status named first unless the sentence begins with it."""
+    status, sentence = verdict["status"], verdict["sentence"]
+    return f"verdict: {sentence}" if sentence.lower().startswith(status) else f"verdict: {status}: {sentence}"
+
+
 def _say_verdict(dossier, out):
-    verdict = dossier["verdict"]
-    click.echo(f"{verdict['status']}: {verdict['sentence']}")
+    click.echo(verdict_line(dossier["verdict"]))
     click.echo(f"wrote {out}")
 
 
