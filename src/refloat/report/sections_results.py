@@ -44,7 +44,10 @@ _SUMMARY_ROWS = (
     ("broached", "broached", "", None),
     ("resank", "resank", "", None),
     ("impact_speed_m_s", "landing speed", "m/s", "impact_speed_limit_m_s"),
-    ("gas_used_kg", "gas used", "kg", None),
+    ("time_at_surface_s", "time at the surface", "s", None),
+    ("gas_injected_kg", "gas injected", "kg", None),
+    ("gas_vented_kg", "gas vented", "kg", None),
+    ("horizontal_drift_m", "horizontal drift", "m", None),
 )
 
 
@@ -125,6 +128,10 @@ def lift_section(part, scenario):
             status = "ok" if value is None or value <= lim else "error"
         elif key in ("broached", "resank"):
             status = "error" if value else "ok"
+        elif key == "breakout_time_s":  # a hull that never leaves the seabed is not lifted
+            status = "error" if value is None else "ok"
+        elif key == "time_to_target_s":  # every limit may hold while the hull never settles
+            status = "warning" if value is None else "ok"
         rows.append({"quantity": label, "key": key, "value": value, "unit": unit, "limit": lim, "status": status})
     for key, value in summary.items():
         put_number(numbers, f"lift.{key}", value)
