@@ -89,6 +89,11 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
         label = bag.get("label")
         if label:
             ax.text(x, z + h / 2, str(label), ha="center", va="center", fontsize=7, color="black", zorder=5)
+    tallest = max([float(b["z_m"]) + float(b["height_m"]) for b in bags] + [top])
+    reach = max([abs(float(b["x_m"])) + float(b["diameter_m"]) / 2 for b in bags] + [length / 2])
+    margin = 0.05 * max(2 * reach, tallest)
+    floor = -0.12 * tallest - margin
+    ax.axhspan(floor, 0.0, facecolor="#efe6d6", edgecolor=_SEABED, hatch="///", lw=0, zorder=0)
     ax.axhline(0.0, color=_SEABED, lw=2.0, zorder=1,
                label="seabed" if seabed_depth_m is None else f"seabed ({float(seabed_depth_m):g} m deep)")
     if lift_point_x_m is not None:
@@ -98,11 +103,8 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
         ax.plot([float(cg_x_m)], [height / 2], marker="o", ms=9, mfc="white", mec="black", mew=1.5, ls="none",
                 zorder=6, label=f"centre of gravity (x = {float(cg_x_m):.2f} m)")
         ax.plot([float(cg_x_m)], [height / 2], marker="+", ms=9, color="black", ls="none", zorder=7)
-    tallest = max([float(b["z_m"]) + float(b["height_m"]) for b in bags] + [top])
-    reach = max([abs(float(b["x_m"])) + float(b["diameter_m"]) / 2 for b in bags] + [length / 2])
-    margin = 0.05 * max(2 * reach, tallest)
     ax.set_xlim(-reach - margin, reach + margin)
-    ax.set_ylim(-0.12 * tallest - margin, tallest + margin)
+    ax.set_ylim(floor, tallest + margin)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x forward of midships [m]")
     ax.set_ylabel("height above keel [m]")

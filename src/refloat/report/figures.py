@@ -49,12 +49,13 @@ def _check_kind(kind):
 def _base_layout(height):
     return {
         "height": height,
-        "margin": {"l": 70, "r": 20, "t": 30, "b": 50},
+        "margin": {"l": 70, "r": 20, "t": 40, "b": 50},
         "font": {"family": _FONT, "size": 12, "color": "#1d2733"},
         "paper_bgcolor": "white",
         "plot_bgcolor": "white",
         "colorway": list(PALETTE),
-        "legend": {"orientation": "h", "x": 0, "y": 1.0, "yanchor": "bottom", "font": {"size": 11}},
+        "legend": {"orientation": "h", "x": 0, "y": 1.01, "yanchor": "bottom", "font": {"size": 11},
+                   "bgcolor": "rgba(0,0,0,0)"},
         "hoverlabel": {"namelength": -1},
     }
 

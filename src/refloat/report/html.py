@@ -122,6 +122,14 @@ def script_json(obj):
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
+def _inline(markup, text):
+    """Plain text made safe for HTML, with `backtick` spans shown as code (commands in prose)."""
+    if text is None:
+        return None
+    escaped = markup.escape(str(text))
+    return markup(re.sub(r"`([^`]+)`", r"<code>\1</code>", str(escaped)))
+
+
 def _require(mapping, key, where):
     if not isinstance(mapping, dict) or key not in mapping:
         raise ValueError(f"dossier {where} has no {key!r}")
@@ -186,7 +194,7 @@ def _blocks(section, markup):
         elif kind == "figure":
             out.append(_figure(block, where, markup))
         elif kind == "text":
-            out.append({"type": "text", "text": _require(block, "text", where)})
+            out.append({"type": "text", "text": _inline(markup, _require(block, "text", where))})
         elif kind == "code":
             out.append({"type": "code", "id": _require(block, "id", where), "language": block.get("language", "text"),
                         "text": _require(block, "text", where)})
@@ -233,11 +241,16 @@ def render_html(dossier):
         raise ValueError(f"dossier verdict status {status!r} is not one of {', '.join(_STATUS_LABELS)}")
     markup = markupsafe.Markup
     sections = []
-    for section in _require(dossier, "sections", "top level"):
+    for index, section in enumerate(_require(dossier, "sections", "top level")):
         sid = _require(section, "id", "section")
+        blocks = _blocks(section, markup)
         sections.append({"id": sid, "title": _require(section, "title", f"section {sid!r}"),
-                         "computed": bool(section.get("computed", True)), "missing": section.get("missing"),
-                         "intro": section.get("intro"), "blocks": _blocks(section, markup)})
+                         "computed": bool(section.get("computed", True)),
+                         "missing": _inline(markup, section.get("missing")),
+                         "intro": _inline(markup, section.get("intro")), "blocks": blocks,
+                         # printed, a section with a figure (and the manifest, an appendix) starts a page;
+                         # the first shares the page with the verdict
+                         "page_break": index > 0 and (sid == "manifest" or any(b["type"] == "figure" for b in blocks))})
     code_ids = {block["id"] for section in sections for block in section["blocks"] if block["type"] == "code"}
     has_plots = any(block["type"] == "figure" and block["plot_id"] for s in sections for block in s["blocks"])
     name = meta.get("scenario_name") or "scenario"
@@ -248,7 +261,8 @@ def render_html(dossier):
     return env.get_template("dossier.html.j2").render(
         meta={**meta, "title": title},
         page_title=title if name in title else f"{title} — {name}",
-        verdict=verdict,
+        verdict={**verdict, "sentence": _inline(markup, verdict.get("sentence", "")),
+                 "reasons": [_inline(markup, r) for r in verdict.get("reasons", [])]},
         verdict_label=_STATUS_LABELS[status],
         header_facts=_header_facts(meta),
         sections=sections,

@@ -258,12 +258,15 @@ def test_head_and_verdict(page, dom, dossier):
 def test_sections_in_contract_order(page, dom):
     sections = dom.find("section")
     assert [s["id"] for s in sections] == list(SECTION_IDS)
-    assert all(s["class"] == "dossier-section" for s in sections)
+    assert all("dossier-section" in s["class"].split() for s in sections)
+    # printed, the sections with figures start a page (not the first: it shares one with the verdict)
+    assert [s["id"] for s in sections if "page-break" in s["class"].split()] == ["lift", "compare", "risk", "manifest"]
     assert {s["id"]: s["data-computed"] for s in sections}["faults"] == "false"
     assert [s["data-computed"] for s in sections].count("true") == len(SECTION_IDS) - 1
     assert "skipped with --skip faults" in dom.text["faults"]
     faults = page[page.index('id="faults"'):page.index('id="risk"')]
     assert '<p class="not-computed">' in faults and "<h2>" in faults
+    assert "compute it with <code>refloat report SCENARIO</code>" in faults
     # each section has its heading, and the contents link to every section
     assert page.count("<h2>") == len(SECTION_IDS)
     assert [a["href"] for a in dom.find("a") if a.get("href", "").startswith("#")] == [f"#{s}" for s in SECTION_IDS]
