@@ -261,8 +261,8 @@ def render_html(dossier):
     return env.get_template("dossier.html.j2").render(
         meta={**meta, "title": title},
         page_title=title if name in title else f"{title} — {name}",
-        verdict={**verdict, "sentence": _inline(markup, verdict.get("sentence", "")),
-                 "reasons": [_inline(markup, r) for r in verdict.get("reasons", [])]},
+        # the verdict stays verbatim (its text is compared with the JSON copy); prose gets code spans
+        verdict=verdict,
         verdict_label=_STATUS_LABELS[status],
         header_facts=_header_facts(meta),
         sections=sections,
