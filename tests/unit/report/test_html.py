@@ -404,3 +404,29 @@ def test_script_json_escapes_and_refuses_nan():
     assert json.loads(text) == {"a": "</script><!-- & >"}
     with pytest.raises(ValueError):
         script_json({"a": float("nan")})
+
+
+def test_interactive_layout_is_to_scale(runs):
+    from refloat.report.figures import plotly_figure
+
+    scenario, _ = runs
+    data = _layout(scenario)
+    spec = plotly_figure("layout", data)
+    # hull, seabed and one outline per bag; equal scales on both axes
+    assert len(spec["layout"]["shapes"]) == 2 + len(data["bags"])
+    assert spec["layout"]["yaxis"]["scaleanchor"] == "x" and spec["layout"]["yaxis"]["scaleratio"] == 1
+    hull = spec["layout"]["shapes"][0]
+    assert hull["x1"] - hull["x0"] == pytest.approx(scenario.vessel.length_m)
+    assert {t["name"] for t in spec["data"]} == {"bags", "lift point", "centre of gravity"}
+
+
+def test_static_twins_are_reproducible_pngs(dossier):
+    from refloat.report.figures import static_png
+
+    for section in dossier["sections"]:
+        for block in section["blocks"]:
+            if block["type"] == "figure":
+                png = static_png(block["kind"], block["data"])
+                assert png == static_png(block["kind"], block["data"]) and png.startswith(b"\x89PNG")
+    with pytest.raises(ValueError, match="unknown figure kind"):
+        static_png("pie", {})
