@@ -244,6 +244,11 @@ def render_html(dossier):
     for index, section in enumerate(_require(dossier, "sections", "top level")):
         sid = _require(section, "id", "section")
         blocks = _blocks(section, markup)
+        if sid == "manifest":
+            # how to reproduce, just above the plan it reproduces (or last)
+            at = next((i for i, b in enumerate(blocks) if b["type"] == "code" and b["id"] == "scenario-toml"),
+                      len(blocks))
+            blocks.insert(at, {"type": "reproduce"})
         sections.append({"id": sid, "title": _require(section, "title", f"section {sid!r}"),
                          "computed": bool(section.get("computed", True)),
                          "missing": _inline(markup, section.get("missing")),
@@ -252,6 +257,8 @@ def render_html(dossier):
                          # the first shares the page with the verdict
                          "page_break": index > 0 and (sid == "manifest" or any(b["type"] == "figure" for b in blocks))})
     code_ids = {block["id"] for section in sections for block in section["blocks"] if block["type"] == "code"}
+    if "manifest" not in [section["id"] for section in sections]:
+        raise ValueError("dossier has no 'manifest' section (the scenario and the command go there)")
     has_plots = any(block["type"] == "figure" and block["plot_id"] for s in sections for block in s["blocks"])
     name = meta.get("scenario_name") or "scenario"
     title = meta.get("title") or f"Lift plan: {name}"
