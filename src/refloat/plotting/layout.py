@@ -35,7 +35,8 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
     bags : sequence of dict
         Each with ``x_m`` (centre, forward of the origin) [m], ``z_m`` (attachment height
         above the keel) [m], ``diameter_m`` [m], ``height_m`` (inflated height) [m], and
-        optionally ``label`` (str) and ``open`` (bool, open-bottomed bag; default True).
+        optionally ``sling_m`` (from the attachment to the bag's mouth, default 0) [m],
+        ``label`` (str) and ``open`` (bool, open-bottomed bag; default True).
     lift_point_x_m : float, optional
         x of the centre of lift [m]; drawn as a marker on the deck.
     cg_x_m : float, optional
@@ -74,6 +75,12 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
         if not (d > 0 and h > 0):
             raise ValueError(f"bag {bag.get('label', '?')}: diameter_m and height_m must be positive, got {d}, {h}")
         x, z = float(bag["x_m"]), float(bag["z_m"])
+        sling = float(bag.get("sling_m") or 0.0)
+        if sling > 0:
+            # the bag rides its sling above the attachment point
+            ax.plot([x, x], [z, z + sling], color="#333333", lw=1.0, zorder=3)
+            ax.plot([x], [z], marker="o", ms=3, color="#333333", zorder=4)
+            z += sling
         is_open = bool(bag.get("open", True))
         colour = _OPEN_BAG if is_open else _CLOSED_BAG
         kind = "open bag" if is_open else "closed bag"
@@ -89,7 +96,7 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
         label = bag.get("label")
         if label:
             ax.text(x, z + h / 2, str(label), ha="center", va="center", fontsize=7, color="black", zorder=5)
-    tallest = max([float(b["z_m"]) + float(b["height_m"]) for b in bags] + [top])
+    tallest = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in bags] + [top])
     reach = max([abs(float(b["x_m"])) + float(b["diameter_m"]) / 2 for b in bags] + [length / 2])
     margin = 0.05 * max(2 * reach, tallest)
     floor = -0.12 * tallest - margin

@@ -191,6 +191,11 @@ def _layout_plotly(data):
     hover_x, hover_y, hover_text = [], [], []
     for bag in data["bags"]:
         d, h, x, z = float(bag["diameter_m"]), float(bag["height_m"]), float(bag["x_m"]), float(bag["z_m"])
+        sling = float(bag.get("sling_m") or 0.0)
+        if sling > 0:
+            shapes.append({"type": "line", "x0": x, "x1": x, "y0": z, "y1": z + sling,
+                           "line": {"color": "#333333", "width": 1}})
+            z += sling
         colour = "#e8793a" if bag.get("open", True) else "#c9a227"
         shapes.append({"type": "path", "path": _rounded_rect_path(x - d / 2, z, x + d / 2, z + h, 0.3 * min(d, h)),
                        "fillcolor": colour, "opacity": 0.85, "line": {"color": "#6b3b12", "width": 1}})
@@ -209,7 +214,8 @@ def _layout_plotly(data):
                        "name": "centre of gravity",
                        "marker": {"symbol": "circle-cross-open", "size": 13, "color": "black", "line": {"width": 2}},
                        "hovertemplate": "centre of gravity x = %{x:.3g} m<extra></extra>"})
-    tallest = max([float(b["z_m"]) + float(b["height_m"]) for b in data["bags"]] + [height])
+    tallest = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in data["bags"]]
+                  + [height])
     layout = _base_layout(360)
     layout["shapes"] = shapes
     layout["xaxis"] = _axis("x forward of midships [m]")

@@ -81,3 +81,15 @@ def test_draws_into_given_axes_and_returns_its_figure(case):
 def test_bad_sizes_are_refused(length, height, bag):
     with pytest.raises(ValueError, match="must be positive"):
         plot_bag_layout(length, height, [] if bag is None else [bag])
+
+
+def test_a_bag_rides_its_sling_above_the_attachment(case):
+    scenario, bags = case
+    slung = [dict(bags[0], sling_m=1.5)]
+    fig = plot_bag_layout(scenario.vessel.length_m, scenario.vessel.height_m, slung)
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    (patch,) = [p for p in ax.patches if isinstance(p, mpatches.FancyBboxPatch)]
+    extent = patch.get_window_extent().transformed(ax.transData.inverted())
+    assert extent.y0 == pytest.approx(slung[0]["z_m"] + 1.5, abs=1e-6)
+    assert ax.get_ylim()[1] > slung[0]["z_m"] + 1.5 + slung[0]["height_m"]
