@@ -258,12 +258,15 @@ def test_head_and_verdict(page, dom, dossier):
 def test_sections_in_contract_order(page, dom):
     sections = dom.find("section")
     assert [s["id"] for s in sections] == list(SECTION_IDS)
-    assert all(s["class"] == "dossier-section" for s in sections)
+    assert all("dossier-section" in s["class"].split() for s in sections)
+    # printed, the sections with figures start a page (not the first: it shares one with the verdict)
+    assert [s["id"] for s in sections if "page-break" in s["class"].split()] == ["lift", "compare", "risk", "manifest"]
     assert {s["id"]: s["data-computed"] for s in sections}["faults"] == "false"
     assert [s["data-computed"] for s in sections].count("true") == len(SECTION_IDS) - 1
     assert "skipped with --skip faults" in dom.text["faults"]
     faults = page[page.index('id="faults"'):page.index('id="risk"')]
     assert '<p class="not-computed">' in faults and "<h2>" in faults
+    assert "compute it with <code>refloat report SCENARIO</code>" in faults
     # each section has its heading, and the contents link to every section
     assert page.count("<h2>") == len(SECTION_IDS)
     assert [a["href"] for a in dom.find("a") if a.get("href", "").startswith("#")] == [f"#{s}" for s in SECTION_IDS]
@@ -401,3 +404,29 @@ def test_script_json_escapes_and_refuses_nan():
     assert json.loads(text) == {"a": "</script><!-- & >"}
     with pytest.raises(ValueError):
         script_json({"a": float("nan")})
+
+
+def test_interactive_layout_is_to_scale(runs):
+    from refloat.report.figures import plotly_figure
+
+    scenario, _ = runs
+    data = _layout(scenario)
+    spec = plotly_figure("layout", data)
+    # hull, seabed and one outline per bag; equal scales on both axes
+    assert len(spec["layout"]["shapes"]) == 2 + len(data["bags"])
+    assert spec["layout"]["yaxis"]["scaleanchor"] == "x" and spec["layout"]["yaxis"]["scaleratio"] == 1
+    hull = spec["layout"]["shapes"][0]
+    assert hull["x1"] - hull["x0"] == pytest.approx(scenario.vessel.length_m)
+    assert {t["name"] for t in spec["data"]} == {"bags", "lift point", "centre of gravity"}
+
+
+def test_static_twins_are_reproducible_pngs(dossier):
+    from refloat.report.figures import static_png
+
+    for section in dossier["sections"]:
+        for block in section["blocks"]:
+            if block["type"] == "figure":
+                png = static_png(block["kind"], block["data"])
+                assert png == static_png(block["kind"], block["data"]) and png.startswith(b"\x89PNG")
+    with pytest.raises(ValueError, match="unknown figure kind"):
+        static_png("pie", {})
