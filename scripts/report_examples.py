@@ -8,6 +8,7 @@ screen (``NAME-first-screen.png``) and the Monte Carlo risk section (``NAME-risk
     python scripts/report_examples.py                 # regenerate every example and its screenshots
     python scripts/report_examples.py fishing-40t-120m-clay   # one of them
     python scripts/report_examples.py --list          # print the commands
+    python scripts/report_examples.py --screenshots-only   # retake the screenshots of the pages as they are
     python scripts/report_examples.py --check         # rerun each page: exit 1 if a number changed
 
 ``--check`` runs ``refloat report --rerun`` on each page, which recomputes the dossier from the
@@ -60,6 +61,7 @@ def _report_pages():
     """tests/browser/report_pages.py: the one place that knows how to open a report in Chromium."""
     spec = importlib.util.spec_from_file_location("report_pages", ROOT / "tests" / "browser" / "report_pages.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -137,6 +139,7 @@ def main(argv=None):
     parser.add_argument("--check", action="store_true", help="rerun each page and compare its numbers; exit 1 on a change")
     parser.add_argument("--list", action="store_true", help="print the commands and exit")
     parser.add_argument("--no-screenshots", action="store_true", help="write the pages only")
+    parser.add_argument("--screenshots-only", action="store_true", help="retake the screenshots of the pages as they are")
     args = parser.parse_args(argv)
     unknown = [name for name in args.names if name not in EXAMPLES]
     if unknown:
@@ -151,7 +154,7 @@ def main(argv=None):
         print(f"{len(names) - bad} of {len(names)} example pages reproduce")
         return 1 if bad else 0
     EXAMPLES_DIR.mkdir(parents=True, exist_ok=True)
-    for name in names:
+    for name in [] if args.screenshots_only else names:
         generate(name)
     if not args.no_screenshots:
         screenshots(names)

@@ -40,7 +40,8 @@ def _print(page):
     return page.pdf(format="A4", print_background=True)
 
 
-def test_the_printed_pdf_has_every_section_its_images_and_a_stable_page_count(report_page, artifacts_dir):
+def test_the_printed_pdf_has_every_section_its_images_and_a_stable_page_count(report_page, artifacts_dir,
+                                                                              record_property):
     page = report_page.page
     titles = page.evaluate("() => Array.from(document.querySelectorAll('section.dossier-section > h2, "
                            "section.dossier-section h2:first-of-type')).map(h => h.textContent.trim())")
@@ -53,6 +54,7 @@ def test_the_printed_pdf_has_every_section_its_images_and_a_stable_page_count(re
     pages = len(pdf.pages)
     assert pages == len(pypdf.PdfReader(io.BytesIO(second)).pages), "two prints of one page differ in length"
     (artifacts_dir / "print-pages.txt").write_text(f"{pages}\n", encoding="utf-8")
+    record_property("pdf_pages", pages)
     assert pages > 1
     text = " ".join(" ".join((p.extract_text() or "").split()) for p in pdf.pages)
     missing = [title for title in titles if " ".join(title.split()) not in text]
