@@ -215,7 +215,7 @@ def _jobs(sc, skip, runs, force, report, not_computed):
             not_computed["faults"] = reason
         else:
             jobs.append(_Job("faults", plan.n_runs,
-                             lambda folder, progress, command, plan=plan: _faults(plan, folder, progress, command, force)))
+                             lambda folder, progress, command: _faults(plan, folder, progress, command, force)))
     if "montecarlo" not in skip:
         from refloat.studies.plan import montecarlo_plan
 
