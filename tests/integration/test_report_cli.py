@@ -120,7 +120,8 @@ def test_a_refused_plan_gets_a_refused_report_without_a_simulation(tmp_path):
     assert lines[0].startswith("verdict: ") and "refused" in lines[0].lower() and doc["verdict"]["sentence"] in lines[0]
     assert "refused: bags.count:" in proc.stderr  # the plan check's reason, one line
     assert 'data-status="refused"' in out.read_text(encoding="utf-8")
-    assert "compiling" not in proc.stderr and "report box-2t5-40m-sand: lift" not in proc.stderr
+    # nothing simulated, so no progress bar: only the plan check's lines
+    assert all(line.startswith(("warning: ", "refused: ")) for line in proc.stderr.strip().splitlines()), proc.stderr
 
 
 def test_a_read_only_output_folder_is_refused_with_nothing_written(tmp_path):

@@ -14,6 +14,7 @@ plan: the report is the answer, the verdict line says which it is. 2 for bad inp
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -173,6 +174,21 @@ def make_report_command(handle_errors, load):
     return report
 
 
+@contextlib.contextmanager
+def _progress():
+    """A ``progress(done, total, label)`` that opens its bar on the first call: a refused plan
+    (nothing simulated, never called) shows none."""
+    with contextlib.ExitStack() as stack:
+        bars = []
+
+        def bar(done, total, label):
+            if not bars:
+                bars.append(stack.enter_context(Progress(label, total, "run")))
+            bars[0](done, total, label)
+
+        yield bar
+
+
 def _given(options):
     """The names of the options given on the command line (a value other than None, False or ())."""
     return [name for name, value in options.items() if value is not None and value is not False and value != ()]
@@ -202,7 +218,7 @@ def _from_scenario(sc, out, keep, overwrite, command, options):
         check_output_dir(keep, overwrite, option="--keep")
     with tempfile.TemporaryDirectory(prefix="refloat-report-") as tmp:
         folder = keep if keep is not None else Path(tmp) / "bundle"
-        with Progress(f"report {sc.name}", 1, "run") as bar:
+        with _progress() as bar:
             compute_bundle(sc, folder, command=command, progress=bar, overwrite=overwrite, **options)
         bundle = load_bundle(folder)
         _plan_lines(bundle.manifest)
@@ -223,7 +239,7 @@ def _rerun(path, source, keep, overwrite, command, others):
         raise RefloatError(f"{given[0]}: --rerun takes the report's own options; give --rerun FILE.html alone (or with --keep DIR)")
     doc = read_report(path)
     report_options(doc, path)  # refused before anything runs
-    with Progress(f"rerun {path.name}", 1, "run") as bar:
+    with _progress() as bar:
         result = rerun_report(path, keep=keep, progress=bar, command=command, overwrite=overwrite)
     click.echo(result.text())
     if keep is not None:
