@@ -142,12 +142,14 @@ def test_a_read_only_output_folder_is_refused_with_nothing_written(tmp_path):
 
 @pytest.mark.slow
 def test_a_report_with_the_fault_battery(tmp_path):
-    proc = _report(BOX, "--skip", "compare,montecarlo", "--out", "faults.html", "--keep", "bundle", cwd=tmp_path)
+    proc = _report(BOX, "--skip", "compare", "--runs", "4", "--out", "faults.html", "--keep", "bundle", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     manifest = json.loads((tmp_path / "bundle" / "manifest.json").read_text())
-    assert manifest["parts"] == ["lift", "faults"]
+    assert manifest["parts"] == ["lift", "faults", "montecarlo"]
     battery = json.loads((tmp_path / "bundle" / "faults" / "battery.json").read_text())
     assert battery["converted_from_paper"] is True and len(battery["rows"]) > 50
+    # each part ran its own plan: the battery's runs, then the 4-run study
+    assert json.loads((tmp_path / "bundle" / "montecarlo" / "risk.json").read_text())["n_runs"] == 4
     doc = read_report(tmp_path / "faults.html")
     assert any(k.startswith("faults.") for k in doc["numbers"])
     assert 'id="faults" data-computed="true"' in (tmp_path / "faults.html").read_text(encoding="utf-8")

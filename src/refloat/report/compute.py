@@ -16,9 +16,11 @@ and the reason recorded in ``manifest["not_computed"]``, as a skipped part is.
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from refloat.errors import RefloatError
@@ -156,7 +158,7 @@ def compute_bundle(scenario, out_dir, *, runs=DEFAULT_RUNS, seed=None, skip=(), 
                 progress(done, total, label)
                 step = lambda d, n=None, lab=None, off=done, job=job, label=label: progress(  # noqa: E731
                     off + min(float(d), job.n_runs), total, label + (f" ({lab})" if lab else ""))
-            job.run(stage / job.kind, step, command)
+            job.write(stage / job.kind, step, command)
             done += job.n_runs
         if progress is not None and jobs:
             progress(total, total, f"report {sc.name}")
@@ -188,54 +190,49 @@ def _drop_stale_parts(out_dir, parts):
             shutil.rmtree(folder)
 
 
+@dataclass(frozen=True)
 class _Job:
-    """One part: its kind, its size in runs, and how it writes its folder."""
+    """One part: its kind, its size in runs, and ``write(folder, progress, command)`` computing and writing it."""
 
-    def __init__(self, kind, n_runs, run):
-        self.kind = kind
-        self.n_runs = n_runs
-        self._run = run
-
-    def run(self, folder, progress, command):
-        self._run(folder, progress, command)
+    kind: str
+    n_runs: int
+    write: object
 
 
 def _jobs(sc, skip, runs, force, report, not_computed):
     """The parts to compute, each planned (and so validated) before the first one runs."""
-    jobs = [_Job("lift", 1, lambda folder, progress, command: _lift(sc, folder, progress, command, force))]
+    jobs = [_Job("lift", 1, functools.partial(_lift, sc, force=force))]
     if "compare" not in skip:
         from refloat.apps.compare import BASELINES
 
         controllers = BASELINES + (() if sc.controller.type in BASELINES else (sc.controller.type,))
-        jobs.append(_Job("compare", len(controllers),
-                         lambda folder, progress, command: _compare(sc, controllers, folder, progress, command, force)))
+        jobs.append(_Job("compare", len(controllers), functools.partial(_compare, sc, controllers, force=force)))
     if "faults" not in skip:
-        plan, reason = _battery_plan(sc, force)
-        if plan is None:
+        battery, reason = _battery_plan(sc, force)
+        if battery is None:
             not_computed["faults"] = reason
         else:
-            jobs.append(_Job("faults", plan.n_runs,
-                             lambda folder, progress, command: _faults(plan, folder, progress, command, force)))
+            jobs.append(_Job("faults", battery.n_runs, functools.partial(_faults, battery, force=force)))
     if "montecarlo" not in skip:
         from refloat.studies.plan import montecarlo_plan
 
-        plan = montecarlo_plan(sc, runs, sc.simulation.seed)
+        study = montecarlo_plan(sc, runs, sc.simulation.seed)
         # one design (no sweep points): the check of the plan itself, recorded in study.json as the command does
-        plan.force = bool(force)
-        plan.plan_errors_overridden = [e.message for e in report.errors] if force else []
-        jobs.append(_Job("montecarlo", plan.n_runs, lambda folder, progress, command: _montecarlo(plan, folder, progress)))
+        study.force = bool(force)
+        study.plan_errors_overridden = [e.message for e in report.errors] if force else []
+        jobs.append(_Job("montecarlo", study.n_runs, functools.partial(_montecarlo, study)))
     return jobs
 
 
-def _lift(sc, folder, progress, command, force):
+def _lift(sc, folder, progress, command, *, force):
     """``refloat run``: the scenario's own controller, written by :meth:`refloat.result.Result.save`."""
     from refloat.simulation import Simulation
 
-    result = Simulation(sc, None, force=force).run(progress=None if progress is None else (lambda f: progress(f)))
+    result = Simulation(sc, None, force=force).run(progress=progress)
     result.save(folder, figures=True, command=command)
 
 
-def _compare(sc, controllers, folder, progress, command, force):
+def _compare(sc, controllers, folder, progress, command, *, force):
     """``refloat compare`` with the scenario's controller among the baselines."""
     from refloat.apps.compare import compare
 
@@ -258,7 +255,7 @@ def _battery_plan(sc, force):
     return plan, None
 
 
-def _faults(plan, folder, progress, command, force):
+def _faults(plan, folder, progress, command, *, force):
     """``refloat faults``: :func:`refloat.studies.battery.run_battery`, written by ``write_battery``."""
     from refloat.studies.battery import run_battery
     from refloat.studies.battery_report import write_battery
@@ -267,8 +264,9 @@ def _faults(plan, folder, progress, command, force):
     write_battery(result, folder, figures=True, command=command)
 
 
-def _montecarlo(plan, folder, progress):
-    """``refloat montecarlo``: :func:`refloat.studies.runner.run_study` with its study folder."""
+def _montecarlo(plan, folder, progress, command):
+    """``refloat montecarlo``: :func:`refloat.studies.runner.run_study` with its study folder
+    (whose manifest has no command: the bundle's records it)."""
     from refloat.studies.runner import StudyInterrupted, run_study
 
     try:
