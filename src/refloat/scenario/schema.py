@@ -335,7 +335,9 @@ class Scenario(_Section):
 
     def to_toml_dict(self):
         """Plain dict in file layout (units in keys), for writing as TOML."""
-        return self.model_dump(mode="json", exclude_none=True)
+        # JSON has no infinity, so the JSON dump turns a fault's duration_s = inf ("to the end of
+        # the run") into null, which TOML cannot write; TOML has inf: take it from the plain dump
+        return _non_finite_back(self.model_dump(mode="json", exclude_none=True), self.model_dump(exclude_none=True))
 
     @classmethod
     def from_dict(cls, data, source="scenario"):
@@ -533,3 +535,14 @@ def validation_problems(exc, model_cls=Scenario):
     # unknown keys first: a typo'd key is the cause of the 'missing' report that follows it
     errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
     return [_format_error(e, model_cls) for e in errors]
+
+
+def _non_finite_back(data, plain):
+    """``data`` (a JSON-mode dump) with the infinities and NaNs of ``plain`` (the same dump, Python mode) put back."""
+    if isinstance(data, dict) and isinstance(plain, dict):
+        return {k: _non_finite_back(v, plain.get(k)) for k, v in data.items()}
+    if isinstance(data, list) and isinstance(plain, (list, tuple)) and len(data) == len(plain):
+        return [_non_finite_back(a, b) for a, b in zip(data, plain)]
+    if data is None and isinstance(plain, float) and not math.isfinite(plain):
+        return plain
+    return data

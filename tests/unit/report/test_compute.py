@@ -107,6 +107,20 @@ def test_a_refused_plan_gives_a_bundle_without_parts(tmp_path):
     assert b.parts == {} and b.manifest["refused"] is True
 
 
+def test_a_plan_with_faults_of_its_own_has_no_battery_and_says_why(tmp_path):
+    from refloat.scenario.io import with_mode
+
+    sc = with_mode(load_scenario(BOX), "physical").with_values({"faults": [{"kind": "compressor_trip", "at_s": 100.0}]})
+    out = compute_bundle(sc, tmp_path / "b", skip=("compare", "montecarlo"))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["parts"] == ["lift"]
+    assert "1 [[faults]] of its own" in manifest["not_computed"]["faults"]
+    assert json.loads((out / "lift" / "summary.json").read_text())["faults"][0]["kind"] == "compressor_trip"
+    # the fault lasts to the end of the run (duration_s = inf), which JSON cannot say and TOML can
+    again = load_scenario(out / "scenario.toml")
+    assert again.faults[0].duration_s == float("inf") and scenario_hash(again) == scenario_hash(sc)
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"runs": 0}, "--runs"), ({"runs": 2.5}, "--runs"), ({"seed": -1}, "--seed"),
     ({"skip": ("lift",)}, "--skip: unknown part 'lift'"), ({"skip": ("faults", "risk")}, "--skip: unknown part 'risk'"),
