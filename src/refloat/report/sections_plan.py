@@ -72,18 +72,22 @@ def plan_section(scenario):
         code = SHAPES[shape]
         height = float(shape_height(code, b.diameter_m, b.length_m))
         volume = float(shape_volume(code, b.diameter_m, b.length_m))
-        row = {"bag": i, "x_m": b.x_m, "z_m": b.z_m, "diameter_m": b.diameter_m, "length_m": b.length_m,
+        # the origin is at mid-height (the deck at z = -H/2), so the attachment stands H/2 - z above the keel
+        above_keel = 0.5 * v.height_m - b.z_m
+        row = {"bag": i, "x_m": b.x_m, "z_m": b.z_m, "above_keel_m": above_keel, "diameter_m": b.diameter_m,
+               "length_m": b.length_m,
                "height_m": height, "volume_m3": volume, "shape": shape.replace("_", " "),
                "kind": b.kind, "sling_m": b.sling_m}
         bag_rows.append(row)
-        drawn.append({"label": f"bag {i}", "x_m": b.x_m, "z_m": b.z_m, "diameter_m": b.diameter_m,
+        drawn.append({"label": f"bag {i}", "x_m": b.x_m, "z_m": above_keel, "diameter_m": b.diameter_m,
                       "height_m": height, "length_m": b.length_m, "shape": shape, "sling_m": b.sling_m,
                       "open": b.kind == "open"})
-        for key in ("x_m", "z_m", "diameter_m", "length_m", "height_m", "volume_m3", "sling_m"):
+        for key in ("x_m", "z_m", "above_keel_m", "diameter_m", "length_m", "height_m", "volume_m3", "sling_m"):
             put_number(numbers, f"plan.bags.{i}.{key}", row[key])
     total = sum(r["volume_m3"] for r in bag_rows)
     put_number(numbers, "plan.bags.capacity_m3", total)
-    bag_cols = [column("bag", "bag"), column("x_m", "x", "m"), column("z_m", "z (below origin)", "m"),
+    bag_cols = [column("bag", "bag"), column("x_m", "x", "m"), column("z_m", "z (below the origin)", "m"),
+                column("above_keel_m", "attached above the keel", "m"),
                 column("diameter_m", "diameter", "m"), column("length_m", "length", "m"),
                 column("height_m", "height", "m"), column("volume_m3", "volume", "m³"), column("shape", "shape"),
                 column("kind", "open / closed"), column("sling_m", "sling", "m")]
@@ -118,7 +122,8 @@ def plan_section(scenario):
         table("plan-vessel", "The vessel", _QUANTITY, vessel),
         table("plan-site", "Site and soil", _QUANTITY, site),
         table("plan-bags", f"The bags ({source}), {total:.3g} m³ in all", bag_cols, bag_rows),
-        figure("plan-layout", "Side view of the hull and its bags, to scale (x forward, bags above the deck)",
+        figure("plan-layout", "Side view of the hull and its bags, to scale (x forward of the origin, height above "
+               "the keel)",
                "layout", layout_data, interactive=False),
         table("plan-gas", "Gas and supply", _QUANTITY, gas),
         table("plan-valves", valve_caption, _QUANTITY, valves),

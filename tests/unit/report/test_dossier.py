@@ -112,6 +112,10 @@ def test_a_full_bundle_gives_every_section_with_its_tables_and_numbers(full, box
     bags = _block(plan, "plan-bags")["rows"]
     assert len(bags) == box.bags.count == len(_block(plan, "plan-layout")["data"]["bags"])
     assert {r["kind"] for r in bags} == {box.bags.kind}
+    # drawn by their height above the keel: bags on the deck stand the hull's height above it
+    drawn = _block(plan, "plan-layout")["data"]
+    assert [b["z_m"] for b in drawn["bags"]] == pytest.approx([box.vessel.height_m] * box.bags.count)
+    assert drawn["hull"]["height_m"] == box.vessel.height_m
     # every designed value of a paper-mode plan, no physical-only ones
     design = _block(_section(d, "design"), "design-items")["rows"]
     assert design and not any(r["quantity"].startswith("physical.") for r in design)
