@@ -130,7 +130,11 @@ def dossier_verdict(bundle, report, acceptable_risk):
         interval = (f"P(failure) = {100 * f['probability']:.1f} % ({f['count']} of {risk['n_runs']} runs, Wilson 95 % "
                     f"{100 * lo:.1f}-{100 * hi:.1f} %)")
         if not (hi <= acceptable_risk):
-            reasons.append(f"{interval}, above the acceptable risk {100 * acceptable_risk:g} %{_dominant(risk)}")
+            said = (f"{interval}, whose upper bound is above the acceptable risk {100 * acceptable_risk:g} %"
+                    f"{_dominant(risk)}")
+            if f["count"] == 0 and acceptable_risk > 0:
+                said += f"; with no failure, {_runs_to_show(acceptable_risk)} runs would show it"
+            reasons.append(said)
         shown = interval
     if reasons:
         return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(reasons) + ".", "reasons": reasons}
@@ -138,6 +142,11 @@ def dossier_verdict(bundle, report, acceptable_risk):
             "sentence": (f"Safe: the plan check passed, the nominal lift held every limit and {shown} is within the "
                          f"acceptable risk {100 * acceptable_risk:g} %."),
             "reasons": []}
+
+
+def _runs_to_show(acceptable_risk, z=1.959963984540054):
+    """Runs without a failure whose Wilson 95 % upper bound z^2 / (n + z^2) is at most ``acceptable_risk`` [-]."""
+    return math.ceil(z * z * (1.0 - acceptable_risk) / acceptable_risk - 1e-9)
 
 
 def _dominant(risk):

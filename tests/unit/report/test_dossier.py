@@ -151,7 +151,9 @@ def test_the_acceptable_risk_decides_on_the_wilson_upper_bound(full, box, tmp_pa
     d = build_dossier(bundle)  # the options' 0.05: four clean runs do not show it
     _check_structure(d)
     assert d["verdict"]["status"] == "unsafe"
-    assert any("above the acceptable risk 5 %" in r for r in d["verdict"]["reasons"])
+    risk = next(r for r in d["verdict"]["reasons"] if r.startswith("P(failure)"))
+    assert "upper bound is above the acceptable risk 5 %" in risk
+    assert risk.endswith("with no failure, 73 runs would show it")  # z^2 (1 - a) / a
     assert "skipped (--skip compare)" in _section(d, "compare")["missing"]
     assert build_dossier(bundle, acceptable_risk=0.6)["verdict"]["status"] == "safe"
     with pytest.raises(ValueError, match="acceptable_risk"):
