@@ -203,7 +203,11 @@ def faults_section(part, scenario):
     b = part.data["battery"]
     rows, controllers = b["rows"], list(b["controllers"])
     numbers = {}
-    overview = []
+    reference = {"class": "—", "title": "none (the fault-free reference)"}
+    for k in controllers:
+        runs = [r for r in rows if r["fault"] == "none" and r["controller"] == k]
+        reference[k] = f"{sum(held_every_limit(r) for r in runs)} / {len(runs)}"
+    overview = [reference]
     for cls, (title, kinds) in FAULT_CLASSES.items():
         mine = [r for r in rows if r["fault"] in kinds]
         if not mine:
@@ -228,11 +232,11 @@ def faults_section(part, scenario):
         for key in keys:
             put_number(numbers, f"faults.{label}.{r['controller']}.{key}", r.get(key))
     over_cols = [column("class", "class"), column("title", "fault")] + [column(k, k) for k in controllers]
-    full_cols = [column("fault", "fault"), column("fault_class", "class"), column("moment", "moment"),
+    # broached / resank are in the outcome's letters (B, R); the fault class is the overview's
+    full_cols = [column("fault", "fault"), column("moment", "moment"),
                  column("controller", "controller"), column("termination_reason", "ended"),
                  column("max_ascent_rate_m_s", "ascent", "m/s"), column("max_abs_pitch_deg", "|pitch|", "deg"),
-                 column("overshoot_m", "overshoot", "m"), column("broached", "broached"), column("resank", "resank"),
-                 column("impact_speed_m_s", "landing", "m/s"), column("time_at_surface_s", "at surface", "s"),
+                 column("overshoot_m", "overshoot", "m"), column("impact_speed_m_s", "landing", "m/s"),
                  column("gas_lost_faults_kg", "gas lost", "kg"), column("started_s", "fault at", "s"),
                  column("depth_lost_m", "sank", "m"), column("time_to_target_s", "on target", "s"),
                  column("outcome", "outcome"), column("status", "status")]
@@ -243,7 +247,7 @@ def faults_section(part, scenario):
              "controller that lifts, as 'refloat faults' runs it. The battery informs; it does not decide the verdict: "
              "some faults no controller survives (a purge that fails closed always breaks a limit), so a plan is "
              f"judged on its nominal lift and its Monte Carlo risk.{converted}")
-    blocks = [table("faults-overview", "Cases that held every limit (outcome ok or T), per fault class and controller",
+    blocks = [table("faults-overview", "Runs that held every limit (outcome ok or T), per fault class and controller",
                     over_cols, overview),
               table("faults-table", f"The full battery ({len(rows)} runs)", full_cols, full, "status"),
               text(f"Outcome codes: {outcomes}.")]

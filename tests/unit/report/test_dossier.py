@@ -132,7 +132,14 @@ def test_a_full_bundle_gives_every_section_with_its_tables_and_numbers(full, box
     assert len(_block(_section(d, "compare"), "compare-timeseries")["data"]["panels"][0]["traces"]) == 2
     faults = _section(d, "faults")
     assert "does not decide the verdict" in faults["intro"]
-    assert {r["class"] for r in _block(faults, "faults-overview")["rows"]} == {"F1", "F3"}
+    overview = {r["class"]: r for r in _block(faults, "faults-overview")["rows"]}
+    assert list(overview) == ["—", "F1", "F3"]
+    battery = bundle.part("faults").data["battery"]["rows"]
+    for cls, row in overview.items():
+        runs = [r for r in battery if (r["fault_class"] == cls)]
+        held = sum(r["outcome"] in ("ok", "T") for r in runs)
+        assert row["supervisor"] == f"{held} / {len(runs)}"
+    assert overview["F3"]["supervisor"] == "0 / 1"  # a purge failed closed at breakout breaks a limit
     assert "faults.valve_fail_closed@breakout.supervisor.max_ascent_rate_m_s" in d["numbers"]
     risk = _section(d, "risk")
     assert {b["id"] for b in risk["blocks"]} >= {"risk-table", "risk-bars", "risk-fan"}
