@@ -75,6 +75,9 @@ def _forced(bundle):
 
 
 def _why_missing(bundle, kind, refused):
+    said = bundle.manifest.get("not_computed")
+    if isinstance(said, dict) and isinstance(said.get(kind), str):  # compute_bundle records why
+        return said[kind]
     if refused:
         return "the plan check refused the plan, so nothing was simulated"
     skipped = bundle.options.get("skip") or []

@@ -26,8 +26,10 @@ def _bundle(root, scenario, parts, options=None):
 
     atomic_write_text(root / "scenario.toml", tomli_w.dumps(scenario.to_toml_dict()))
     opts = {"runs": 4, "seed": 0, "skip": [], "force": False, "acceptable_risk": 0.05, **(options or {})}
+    skipped = {name: f"skipped (--skip {name})" for name in opts["skip"]}
     data = manifest(scenario, [root / "scenario.toml"], root,
-                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml"})
+                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml",
+                     "not_computed": skipped})
     atomic_write_text(root / "manifest.json", json.dumps(data))
     return load_bundle(root)
 
@@ -162,6 +164,9 @@ def test_the_acceptable_risk_decides_on_the_wilson_upper_bound(full, box, tmp_pa
     assert "upper bound is above the acceptable risk 5 %" in risk
     assert risk.endswith("with no failure, 73 runs would show it")  # z^2 (1 - a) / a
     assert "skipped (--skip compare)" in _section(d, "compare")["missing"]
+    # a reason the bundle records is the one said
+    bundle.manifest["not_computed"]["faults"] = "the battery needs a plan without [[faults]] of its own"
+    assert "not computed: the battery needs a plan" in build_dossier(bundle)["sections"][5]["missing"]
     assert build_dossier(bundle, acceptable_risk=0.6)["verdict"]["status"] == "safe"
     with pytest.raises(ValueError, match="acceptable_risk"):
         build_dossier(bundle, acceptable_risk=1.5)
