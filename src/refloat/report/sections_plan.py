@@ -124,7 +124,7 @@ def plan_section(scenario):
         table("plan-bags", f"The bags ({source}), {total:.3g} m³ in all", bag_cols, bag_rows),
         figure("plan-layout", "Side view of the hull and its bags, to scale (x forward of the origin, height above "
                "the keel)",
-               "layout", layout_data, interactive=False),
+               "layout", layout_data),  # interactive: hover gives each bag's place and size
         table("plan-gas", "Gas and supply", _QUANTITY, gas),
         table("plan-valves", valve_caption, _QUANTITY, valves),
     ]
