@@ -264,7 +264,8 @@ def _limit_line(ax, limit):
 
 def _timeseries_static(data):
     panels = data["panels"]
-    fig = new_figure(figsize=(7.6, 1.75 * len(panels) + 0.7), layout="constrained")
+    # short panels: four of them and a table fit one printed A4 page
+    fig = new_figure(figsize=(7.6, 1.3 * len(panels) + 0.6), layout="constrained")
     axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
     colours = {}
     for ax, panel in zip(axes, panels):

@@ -45,6 +45,8 @@ PLOTLY_CONFIG = {
 }
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
+#: A text cell longer than this may wrap inside words [characters].
+_LONG_TEXT = 20
 _STATUS_LABELS = {"safe": "SAFE", "unsafe": "UNSAFE", "refused": "REFUSED"}
 _BOOT_JS = """(function () {
   "use strict";
@@ -160,6 +162,8 @@ def _table(block, where):
         for key in keys:
             value = row.get(key)
             classes = ["num"] if numeric[key] else []
+            if isinstance(value, str) and len(value) > _LONG_TEXT:
+                classes.append("long")  # may break inside a word (field names), short words never
             if key == status_key and _status_class(value):
                 classes.append(_status_class(value))
             cells.append({"text": format_value(value), "cls": " ".join(classes)})
