@@ -62,7 +62,10 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
     if not (length > 0 and height > 0):
         raise ValueError(f"hull_length_m and hull_height_m must be positive, got {hull_length_m}, {hull_height_m}")
     if ax is None:
-        fig = new_figure(figsize=(8.0, 3.6), layout="constrained")
+        # the figure takes the drawing's proportions, so equal scales leave no empty band
+        high = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in bags] + [height])
+        wide = max([abs(float(b["x_m"])) + float(b["diameter_m"]) / 2 for b in bags] + [length / 2]) * 2
+        fig = new_figure(figsize=(8.0, min(6.0, max(2.4, 5.4 * 1.25 * high / wide + 1.0))), layout="constrained")
         ax = fig.subplots()
     else:
         fig = ax.figure
@@ -70,6 +73,7 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
     ax.add_patch(Rectangle((-length / 2, 0.0), length, height, facecolor="#d6dde2", edgecolor=_HULL, lw=1.6,
                            label="hull", zorder=2))
     legend_done = set()
+    labels = {}
     for bag in bags:
         d, h = float(bag["diameter_m"]), float(bag["height_m"])
         if not (d > 0 and h > 0):
@@ -95,7 +99,11 @@ def plot_bag_layout(hull_length_m, hull_height_m, bags, lift_point_x_m=None, cg_
             ax.plot([x - 0.25 * d, x + 0.25 * d], [z, z], color="white", lw=2.0, zorder=4)
         label = bag.get("label")
         if label:
-            ax.text(x, z + h / 2, str(label), ha="center", va="center", fontsize=7, color="black", zorder=5)
+            # bags side by side across the breadth share one outline in a side view: one label lists them
+            key = (round(x, 6), round(z, 6))
+            labels.setdefault(key, [x, z + h / 2, []])[2].append(str(label))
+    for x, y, names in labels.values():
+        ax.text(x, y, "\n".join(names), ha="center", va="center", fontsize=7, color="black", zorder=5)
     tallest = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in bags] + [top])
     reach = max([abs(float(b["x_m"])) + float(b["diameter_m"]) / 2 for b in bags] + [length / 2])
     margin = 0.05 * max(2 * reach, tallest)

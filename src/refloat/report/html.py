@@ -272,8 +272,10 @@ def render_html(dossier):
     return env.get_template("dossier.html.j2").render(
         meta={**meta, "title": title},
         page_title=title if name in title else f"{title} — {name}",
-        # the verdict stays verbatim (its text is compared with the JSON copy); prose gets code spans
-        verdict=verdict,
+        # the verdict stays verbatim (its text is compared with the JSON copy); a reason the
+        # sentence already says in full is not listed twice
+        verdict={**verdict, "reasons": [r for r in verdict.get("reasons", [])
+                                        if r.strip().rstrip(".") not in verdict.get("sentence", "")]},
         verdict_label=_STATUS_LABELS[status],
         header_facts=_header_facts(meta),
         sections=sections,

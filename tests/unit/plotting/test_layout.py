@@ -93,3 +93,11 @@ def test_a_bag_rides_its_sling_above_the_attachment(case):
     extent = patch.get_window_extent().transformed(ax.transData.inverted())
     assert extent.y0 == pytest.approx(slung[0]["z_m"] + 1.5, abs=1e-6)
     assert ax.get_ylim()[1] > slung[0]["z_m"] + 1.5 + slung[0]["height_m"]
+
+
+def test_bags_side_by_side_share_one_label(case):
+    scenario, bags = case
+    pair = [dict(bags[0], label="bag 1"), dict(bags[0], label="bag 2")]
+    fig = plot_bag_layout(scenario.vessel.length_m, scenario.vessel.height_m, pair)
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert texts == ["bag 1\nbag 2"]

@@ -65,7 +65,8 @@ def _panels(series_by_name, limits):
 
 def _layout(scenario):
     v = scenario.vessel
-    bags = [{"label": f"B{i + 1}", "x_m": b.x_m, "z_m": 0.5 * v.height_m - b.z_m, "diameter_m": b.diameter_m,
+    # z as models.layout gives it: the attachment below the origin (the deck at -H/2)
+    bags = [{"label": f"B{i + 1}", "x_m": b.x_m, "z_m": b.z_m, "diameter_m": b.diameter_m,
              "height_m": float(shape_height(SHAPES[b.shape], b.diameter_m, b.length_m)), "open": b.kind == "open"}
             for i, b in enumerate(bag_layout(scenario))]
     return {"hull": {"length_m": v.length_m, "height_m": v.height_m, "breadth_m": v.breadth_m},
@@ -418,6 +419,12 @@ def test_interactive_layout_is_to_scale(runs):
     hull = spec["layout"]["shapes"][0]
     assert hull["x1"] - hull["x0"] == pytest.approx(scenario.vessel.length_m)
     assert {t["name"] for t in spec["data"]} == {"bags", "lift point", "centre of gravity"}
+    # drawn from the keel up: a bag rigged at the deck (z = -H/2) sits on the deck
+    deck = [b for b in data["bags"] if b["z_m"] == pytest.approx(-0.5 * scenario.vessel.height_m)]
+    assert deck, "the box's bags are rigged at the deck"
+    centres = dict(zip(spec["data"][0]["x"], spec["data"][0]["y"]))
+    for bag in deck:
+        assert centres[bag["x_m"]] == pytest.approx(scenario.vessel.height_m + bag["height_m"] / 2)
 
 
 def test_static_twins_are_reproducible_pngs(dossier):
@@ -430,3 +437,13 @@ def test_static_twins_are_reproducible_pngs(dossier):
                 assert png == static_png(block["kind"], block["data"]) and png.startswith(b"\x89PNG")
     with pytest.raises(ValueError, match="unknown figure kind"):
         static_png("pie", {})
+
+
+def test_a_reason_the_sentence_already_says_is_not_repeated(runs):
+    d = make_dossier(*runs)
+    d["verdict"]["sentence"] = "Unsafe: P(failure) = 60 % above the acceptable risk 5 %."
+    d["verdict"]["reasons"] = ["P(failure) = 60 % above the acceptable risk 5 %", "pitch 20 deg above the limit"]
+    dom = Dom()
+    dom.feed(render_html(d))
+    assert dom.text["verdict"].count("P(failure) = 60 %") == 1
+    assert "pitch 20 deg above the limit" in dom.text["verdict"]
