@@ -281,7 +281,7 @@ def render_html(dossier):
         sections=sections,
         has_command_block="refloat-command" in code_ids,
         has_toml_block="scenario-toml" in code_ids,
-        rerun_name="THIS_FILE.html",
+        rerun_name="FILE.html",  # the page's script puts its own file name here
         css=markup(css),
         dossier_json=markup(script_json({"format": dossier["format"], "meta": meta, "verdict": verdict,
                                          "numbers": numbers})),

@@ -447,3 +447,21 @@ def test_a_reason_the_sentence_already_says_is_not_repeated(runs):
     dom.feed(render_html(d))
     assert dom.text["verdict"].count("P(failure) = 60 %") == 1
     assert "pitch 20 deg above the limit" in dom.text["verdict"]
+
+
+def test_a_refused_plan_renders_without_figures(runs):
+    d = make_dossier(*runs)
+    d["verdict"] = {"status": "refused", "sentence": "Refused: the bags cannot lift the hull.", "reasons": []}
+    for section in d["sections"]:
+        if section["id"] not in ("plan", "checks", "manifest"):
+            section.update(computed=False, blocks=[], missing=f"not computed: the plan was refused; fix it ({section['id']})")
+    d["sections"][0]["blocks"] = [b for b in d["sections"][0]["blocks"] if b["type"] != "figure"]
+    out = render_html(d)
+    dom = Dom()
+    dom.feed(out)
+    assert [s["id"] for s in dom.find("section")] == list(SECTION_IDS)
+    assert out.count('<p class="not-computed">') == len(SECTION_IDS) - 3
+    # no figure: no plotly.js either, and the page is small
+    assert "Plotly.newPlot" not in out and len(out) < 200_000
+    assert dom.find("header", id="verdict")[0]["data-status"] == "refused"
+    assert dom.find("pre", id="scenario-toml") and dom.find("code", id="refloat-command")
