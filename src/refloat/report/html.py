@@ -132,6 +132,14 @@ def _inline(markup, text):
     return markup(re.sub(r"`([^`]+)`", r"<code>\1</code>", str(escaped)))
 
 
+def _inline_script(source):
+    """JavaScript safe inside an inline ``<script>``: no ``</script`` can end it early.
+
+    In JavaScript strings and regular expressions ``<\\/`` is the same text as ``</``.
+    """
+    return re.sub(r"</(script)", r"<\\/\1", source, flags=re.IGNORECASE)
+
+
 def _require(mapping, key, where):
     if not isinstance(mapping, dict) or key not in mapping:
         raise ValueError(f"dossier {where} has no {key!r}")
@@ -286,6 +294,6 @@ def render_html(dossier):
         dossier_json=markup(script_json({"format": dossier["format"], "meta": meta, "verdict": verdict,
                                          "numbers": numbers})),
         has_plots=has_plots,
-        plotly_js=markup(get_plotlyjs()) if has_plots else "",
+        plotly_js=markup(_inline_script(get_plotlyjs())) if has_plots else "",
         boot_js=markup(_BOOT_JS % json.dumps(PLOTLY_CONFIG)),
     )

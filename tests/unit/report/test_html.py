@@ -465,3 +465,13 @@ def test_a_refused_plan_renders_without_figures(runs):
     assert "Plotly.newPlot" not in out and len(out) < 200_000
     assert dom.find("header", id="verdict")[0]["data-status"] == "refused"
     assert dom.find("pre", id="scenario-toml") and dom.find("code", id="refloat-command")
+
+
+
+def test_an_embedded_script_cannot_end_early(monkeypatch, dossier):
+    import plotly.offline
+
+    monkeypatch.setattr(plotly.offline, "get_plotlyjs", lambda: 'window.Plotly = {}; var a = "</script><p>";')
+    out = render_html(dossier)
+    assert 'var a = "<\\/script><p>";' in out
+    assert out.count("</script>") == out.count("<script")
