@@ -174,6 +174,13 @@ def make_dossier(scenario, runs, scenario_toml=None):
     }
 
 
+def without_figures(d):
+    """The dossier with its figures left out (a faster page, for tests about the rest)."""
+    for section in d["sections"]:
+        section["blocks"] = [b for b in section["blocks"] if b["type"] != "figure"]
+    return d
+
+
 @pytest.fixture(scope="module")
 def dossier(runs):
     return make_dossier(*runs)
@@ -360,7 +367,7 @@ def test_not_interactive_figures_show_the_image(runs):
 
 @pytest.mark.parametrize("status", ["unsafe", "refused"])
 def test_verdict_status_is_rendered(runs, status):
-    d = make_dossier(*runs)
+    d = without_figures(make_dossier(*runs))
     d["verdict"]["status"] = status
     assert f'data-status="{status}"' in render_html(d)
 
@@ -440,7 +447,7 @@ def test_static_twins_are_reproducible_pngs(dossier):
 
 
 def test_a_reason_the_sentence_already_says_is_not_repeated(runs):
-    d = make_dossier(*runs)
+    d = without_figures(make_dossier(*runs))
     d["verdict"]["sentence"] = "Unsafe: P(failure) = 60 % above the acceptable risk 5 %."
     d["verdict"]["reasons"] = ["P(failure) = 60 % above the acceptable risk 5 %", "pitch 20 deg above the limit"]
     dom = Dom()
@@ -468,10 +475,12 @@ def test_a_refused_plan_renders_without_figures(runs):
 
 
 
-def test_an_embedded_script_cannot_end_early(monkeypatch, dossier):
+def test_an_embedded_script_cannot_end_early(monkeypatch, runs):
     import plotly.offline
 
+    d = make_dossier(*runs)
+    d["sections"] = [dict(s, blocks=[b for b in s["blocks"] if b.get("kind") != "timeseries"]) for s in d["sections"]]
     monkeypatch.setattr(plotly.offline, "get_plotlyjs", lambda: 'window.Plotly = {}; var a = "</script><p>";')
-    out = render_html(dossier)
+    out = render_html(d)
     assert 'var a = "<\\/script><p>";' in out
     assert out.count("</script>") == out.count("<script")
