@@ -36,8 +36,6 @@ BLOCK_TYPES = ("table", "figure", "text", "code")
 PLOTLY_CONFIG = {
     "displaylogo": False,
     "responsive": True,
-    "showLink": False,
-    "showEditInChartStudio": False,
     "showSendToCloud": False,
     "typesetMath": False,
     "modeBarButtonsToRemove": ["select2d", "lasso2d"],
