@@ -49,12 +49,13 @@ def _check_kind(kind):
 def _base_layout(height):
     return {
         "height": height,
-        "margin": {"l": 70, "r": 20, "t": 30, "b": 50},
+        "margin": {"l": 70, "r": 20, "t": 40, "b": 50},
         "font": {"family": _FONT, "size": 12, "color": "#1d2733"},
         "paper_bgcolor": "white",
         "plot_bgcolor": "white",
         "colorway": list(PALETTE),
-        "legend": {"orientation": "h", "x": 0, "y": 1.0, "yanchor": "bottom", "font": {"size": 11}},
+        "legend": {"orientation": "h", "x": 0, "y": 1.01, "yanchor": "bottom", "font": {"size": 11},
+                   "bgcolor": "rgba(0,0,0,0)"},
         "hoverlabel": {"namelength": -1},
     }
 
@@ -180,9 +181,21 @@ def _rounded_rect_path(x0, y0, x1, y1, r):
             f"L {x0 + r},{y1} Q {x0},{y1} {x0},{y1 - r} L {x0},{y0 + r} Q {x0},{y0} {x0 + r},{y0} Z")
 
 
+def _keel_bags(data):
+    """The layout's bags with z as height above the keel [m] (the drawing's frame).
+
+    A dossier gives each bag's attachment z as :func:`refloat.models.layout.bag_layout` does:
+    below the vessel origin at mid-height, negative above it (the deck is at -H/2). The side
+    view stands the hull on the seabed, so it measures up from the keel: z_keel = H/2 - z.
+    """
+    half = 0.5 * float(data["hull"]["height_m"])
+    return [{**bag, "z_m": half - float(bag["z_m"])} for bag in data["bags"]]
+
+
 def _layout_plotly(data):
     hull = data["hull"]
     length, height = float(hull["length_m"]), float(hull["height_m"])
+    data = {**data, "bags": _keel_bags(data)}
     shapes = [{"type": "rect", "x0": -length / 2, "x1": length / 2, "y0": 0, "y1": height,
                "fillcolor": "#d6dde2", "line": {"color": "#5b6770", "width": 2}, "layer": "below"},
               {"type": "line", "xref": "paper", "x0": 0, "x1": 1, "y0": 0, "y1": 0,
@@ -190,6 +203,11 @@ def _layout_plotly(data):
     hover_x, hover_y, hover_text = [], [], []
     for bag in data["bags"]:
         d, h, x, z = float(bag["diameter_m"]), float(bag["height_m"]), float(bag["x_m"]), float(bag["z_m"])
+        sling = float(bag.get("sling_m") or 0.0)
+        if sling > 0:
+            shapes.append({"type": "line", "x0": x, "x1": x, "y0": z, "y1": z + sling,
+                           "line": {"color": "#333333", "width": 1}})
+            z += sling
         colour = "#e8793a" if bag.get("open", True) else "#c9a227"
         shapes.append({"type": "path", "path": _rounded_rect_path(x - d / 2, z, x + d / 2, z + h, 0.3 * min(d, h)),
                        "fillcolor": colour, "opacity": 0.85, "line": {"color": "#6b3b12", "width": 1}})
@@ -208,7 +226,8 @@ def _layout_plotly(data):
                        "name": "centre of gravity",
                        "marker": {"symbol": "circle-cross-open", "size": 13, "color": "black", "line": {"width": 2}},
                        "hovertemplate": "centre of gravity x = %{x:.3g} m<extra></extra>"})
-    tallest = max([float(b["z_m"]) + float(b["height_m"]) for b in data["bags"]] + [height])
+    tallest = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in data["bags"]]
+                  + [height])
     layout = _base_layout(360)
     layout["shapes"] = shapes
     layout["xaxis"] = _axis("x forward of midships [m]")
@@ -257,7 +276,8 @@ def _limit_line(ax, limit):
 
 def _timeseries_static(data):
     panels = data["panels"]
-    fig = new_figure(figsize=(7.6, 1.75 * len(panels) + 0.7), layout="constrained")
+    # short panels: four of them and a table fit one printed A4 page
+    fig = new_figure(figsize=(7.6, 1.3 * len(panels) + 0.6), layout="constrained")
     axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
     colours = {}
     for ax, panel in zip(axes, panels):
@@ -323,7 +343,7 @@ def _bars_static(data):
 
 def _layout_static(data):
     hull = data["hull"]
-    return plot_bag_layout(hull["length_m"], hull["height_m"], data["bags"], lift_point_x_m=data.get("lift_point_x_m"),
+    return plot_bag_layout(hull["length_m"], hull["height_m"], _keel_bags(data), lift_point_x_m=data.get("lift_point_x_m"),
                            cg_x_m=data.get("cg_x_m"), seabed_depth_m=data.get("seabed_depth_m"))
 
 

@@ -36,8 +36,6 @@ BLOCK_TYPES = ("table", "figure", "text", "code")
 PLOTLY_CONFIG = {
     "displaylogo": False,
     "responsive": True,
-    "showLink": False,
-    "showEditInChartStudio": False,
     "showSendToCloud": False,
     "typesetMath": False,
     "modeBarButtonsToRemove": ["select2d", "lasso2d"],
@@ -45,6 +43,8 @@ PLOTLY_CONFIG = {
 }
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
+#: A text cell longer than this may wrap inside words [characters].
+_LONG_TEXT = 20
 _STATUS_LABELS = {"safe": "SAFE", "unsafe": "UNSAFE", "refused": "REFUSED"}
 _BOOT_JS = """(function () {
   "use strict";
@@ -122,6 +122,22 @@ def script_json(obj):
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
+def _inline(markup, text):
+    """Plain text made safe for HTML, with `backtick` spans shown as code (commands in prose)."""
+    if text is None:
+        return None
+    escaped = markup.escape(str(text))
+    return markup(re.sub(r"`([^`]+)`", r"<code>\1</code>", str(escaped)))
+
+
+def _inline_script(source):
+    """JavaScript safe inside an inline ``<script>``: no ``</script`` can end it early.
+
+    In JavaScript strings and regular expressions ``<\\/`` is the same text as ``</``.
+    """
+    return re.sub(r"</(script)", r"<\\/\1", source, flags=re.IGNORECASE)
+
+
 def _require(mapping, key, where):
     if not isinstance(mapping, dict) or key not in mapping:
         raise ValueError(f"dossier {where} has no {key!r}")
@@ -152,6 +168,8 @@ def _table(block, where):
         for key in keys:
             value = row.get(key)
             classes = ["num"] if numeric[key] else []
+            if isinstance(value, str) and len(value) > _LONG_TEXT:
+                classes.append("long")  # may break inside a word (field names), short words never
             if key == status_key and _status_class(value):
                 classes.append(_status_class(value))
             cells.append({"text": format_value(value), "cls": " ".join(classes)})
@@ -186,7 +204,7 @@ def _blocks(section, markup):
         elif kind == "figure":
             out.append(_figure(block, where, markup))
         elif kind == "text":
-            out.append({"type": "text", "text": _require(block, "text", where)})
+            out.append({"type": "text", "text": _inline(markup, _require(block, "text", where))})
         elif kind == "code":
             out.append({"type": "code", "id": _require(block, "id", where), "language": block.get("language", "text"),
                         "text": _require(block, "text", where)})
@@ -233,12 +251,24 @@ def render_html(dossier):
         raise ValueError(f"dossier verdict status {status!r} is not one of {', '.join(_STATUS_LABELS)}")
     markup = markupsafe.Markup
     sections = []
-    for section in _require(dossier, "sections", "top level"):
+    for index, section in enumerate(_require(dossier, "sections", "top level")):
         sid = _require(section, "id", "section")
+        blocks = _blocks(section, markup)
+        if sid == "manifest":
+            # how to reproduce, just above the plan it reproduces (or last)
+            at = next((i for i, b in enumerate(blocks) if b["type"] == "code" and b["id"] == "scenario-toml"),
+                      len(blocks))
+            blocks.insert(at, {"type": "reproduce"})
         sections.append({"id": sid, "title": _require(section, "title", f"section {sid!r}"),
-                         "computed": bool(section.get("computed", True)), "missing": section.get("missing"),
-                         "intro": section.get("intro"), "blocks": _blocks(section, markup)})
+                         "computed": bool(section.get("computed", True)),
+                         "missing": _inline(markup, section.get("missing")),
+                         "intro": _inline(markup, section.get("intro")), "blocks": blocks,
+                         # printed, a section with a figure (and the manifest, an appendix) starts a page;
+                         # the first shares the page with the verdict
+                         "page_break": index > 0 and (sid == "manifest" or any(b["type"] == "figure" for b in blocks))})
     code_ids = {block["id"] for section in sections for block in section["blocks"] if block["type"] == "code"}
+    if "manifest" not in [section["id"] for section in sections]:
+        raise ValueError("dossier has no 'manifest' section (the scenario and the command go there)")
     has_plots = any(block["type"] == "figure" and block["plot_id"] for s in sections for block in s["blocks"])
     name = meta.get("scenario_name") or "scenario"
     title = meta.get("title") or f"Lift plan: {name}"
@@ -248,17 +278,20 @@ def render_html(dossier):
     return env.get_template("dossier.html.j2").render(
         meta={**meta, "title": title},
         page_title=title if name in title else f"{title} — {name}",
-        verdict=verdict,
+        # the verdict stays verbatim (its text is compared with the JSON copy); a reason the
+        # sentence already says in full is not listed twice
+        verdict={**verdict, "reasons": [r for r in verdict.get("reasons", [])
+                                        if r.strip().rstrip(".") not in verdict.get("sentence", "")]},
         verdict_label=_STATUS_LABELS[status],
         header_facts=_header_facts(meta),
         sections=sections,
         has_command_block="refloat-command" in code_ids,
         has_toml_block="scenario-toml" in code_ids,
-        rerun_name="THIS_FILE.html",
+        rerun_name="FILE.html",  # the page's script puts its own file name here
         css=markup(css),
         dossier_json=markup(script_json({"format": dossier["format"], "meta": meta, "verdict": verdict,
                                          "numbers": numbers})),
         has_plots=has_plots,
-        plotly_js=markup(get_plotlyjs()) if has_plots else "",
+        plotly_js=markup(_inline_script(get_plotlyjs())) if has_plots else "",
         boot_js=markup(_BOOT_JS % json.dumps(PLOTLY_CONFIG)),
     )

@@ -26,8 +26,10 @@ def _bundle(root, scenario, parts, options=None):
 
     atomic_write_text(root / "scenario.toml", tomli_w.dumps(scenario.to_toml_dict()))
     opts = {"runs": 4, "seed": 0, "skip": [], "force": False, "acceptable_risk": 0.05, **(options or {})}
+    skipped = {name: f"skipped (--skip {name})" for name in opts["skip"]}
     data = manifest(scenario, [root / "scenario.toml"], root,
-                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml"})
+                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml",
+                     "not_computed": skipped})
     atomic_write_text(root / "manifest.json", json.dumps(data))
     return load_bundle(root)
 
@@ -112,6 +114,10 @@ def test_a_full_bundle_gives_every_section_with_its_tables_and_numbers(full, box
     bags = _block(plan, "plan-bags")["rows"]
     assert len(bags) == box.bags.count == len(_block(plan, "plan-layout")["data"]["bags"])
     assert {r["kind"] for r in bags} == {box.bags.kind}
+    # drawn by their height above the keel: bags on the deck stand the hull's height above it
+    drawn = _block(plan, "plan-layout")["data"]
+    assert [b["z_m"] for b in drawn["bags"]] == pytest.approx([box.vessel.height_m] * box.bags.count)
+    assert drawn["hull"]["height_m"] == box.vessel.height_m
     # every designed value of a paper-mode plan, no physical-only ones
     design = _block(_section(d, "design"), "design-items")["rows"]
     assert design and not any(r["quantity"].startswith("physical.") for r in design)
@@ -128,7 +134,14 @@ def test_a_full_bundle_gives_every_section_with_its_tables_and_numbers(full, box
     assert len(_block(_section(d, "compare"), "compare-timeseries")["data"]["panels"][0]["traces"]) == 2
     faults = _section(d, "faults")
     assert "does not decide the verdict" in faults["intro"]
-    assert {r["class"] for r in _block(faults, "faults-overview")["rows"]} == {"F1", "F3"}
+    overview = {r["class"]: r for r in _block(faults, "faults-overview")["rows"]}
+    assert list(overview) == ["—", "F1", "F3"]
+    battery = bundle.part("faults").data["battery"]["rows"]
+    for cls, row in overview.items():
+        runs = [r for r in battery if (r["fault_class"] == cls)]
+        held = sum(r["outcome"] in ("ok", "T") for r in runs)
+        assert row["supervisor"] == f"{held} / {len(runs)}"
+    assert overview["F3"]["supervisor"] == "0 / 1"  # a purge failed closed at breakout breaks a limit
     assert "faults.valve_fail_closed@breakout.supervisor.max_ascent_rate_m_s" in d["numbers"]
     risk = _section(d, "risk")
     assert {b["id"] for b in risk["blocks"]} >= {"risk-table", "risk-bars", "risk-fan"}
@@ -147,8 +160,13 @@ def test_the_acceptable_risk_decides_on_the_wilson_upper_bound(full, box, tmp_pa
     d = build_dossier(bundle)  # the options' 0.05: four clean runs do not show it
     _check_structure(d)
     assert d["verdict"]["status"] == "unsafe"
-    assert any("above the acceptable risk 5 %" in r for r in d["verdict"]["reasons"])
+    risk = next(r for r in d["verdict"]["reasons"] if r.startswith("P(failure)"))
+    assert "upper bound is above the acceptable risk 5 %" in risk
+    assert risk.endswith("with no failure, 73 runs would show it")  # z^2 (1 - a) / a
     assert "skipped (--skip compare)" in _section(d, "compare")["missing"]
+    # a reason the bundle records is the one said
+    bundle.manifest["not_computed"]["faults"] = "the battery needs a plan without [[faults]] of its own"
+    assert "not computed: the battery needs a plan" in build_dossier(bundle)["sections"][5]["missing"]
     assert build_dossier(bundle, acceptable_risk=0.6)["verdict"]["status"] == "safe"
     with pytest.raises(ValueError, match="acceptable_risk"):
         build_dossier(bundle, acceptable_risk=1.5)

@@ -65,7 +65,8 @@ def _panels(series_by_name, limits):
 
 def _layout(scenario):
     v = scenario.vessel
-    bags = [{"label": f"B{i + 1}", "x_m": b.x_m, "z_m": 0.5 * v.height_m - b.z_m, "diameter_m": b.diameter_m,
+    # z as models.layout gives it: the attachment below the origin (the deck at -H/2)
+    bags = [{"label": f"B{i + 1}", "x_m": b.x_m, "z_m": b.z_m, "diameter_m": b.diameter_m,
              "height_m": float(shape_height(SHAPES[b.shape], b.diameter_m, b.length_m)), "open": b.kind == "open"}
             for i, b in enumerate(bag_layout(scenario))]
     return {"hull": {"length_m": v.length_m, "height_m": v.height_m, "breadth_m": v.breadth_m},
@@ -173,6 +174,13 @@ def make_dossier(scenario, runs, scenario_toml=None):
     }
 
 
+def without_figures(d):
+    """The dossier with its figures left out (a faster page, for tests about the rest)."""
+    for section in d["sections"]:
+        section["blocks"] = [b for b in section["blocks"] if b["type"] != "figure"]
+    return d
+
+
 @pytest.fixture(scope="module")
 def dossier(runs):
     return make_dossier(*runs)
@@ -258,12 +266,15 @@ def test_head_and_verdict(page, dom, dossier):
 def test_sections_in_contract_order(page, dom):
     sections = dom.find("section")
     assert [s["id"] for s in sections] == list(SECTION_IDS)
-    assert all(s["class"] == "dossier-section" for s in sections)
+    assert all("dossier-section" in s["class"].split() for s in sections)
+    # printed, the sections with figures start a page (not the first: it shares one with the verdict)
+    assert [s["id"] for s in sections if "page-break" in s["class"].split()] == ["lift", "compare", "risk", "manifest"]
     assert {s["id"]: s["data-computed"] for s in sections}["faults"] == "false"
     assert [s["data-computed"] for s in sections].count("true") == len(SECTION_IDS) - 1
     assert "skipped with --skip faults" in dom.text["faults"]
     faults = page[page.index('id="faults"'):page.index('id="risk"')]
     assert '<p class="not-computed">' in faults and "<h2>" in faults
+    assert "compute it with <code>refloat report SCENARIO</code>" in faults
     # each section has its heading, and the contents link to every section
     assert page.count("<h2>") == len(SECTION_IDS)
     assert [a["href"] for a in dom.find("a") if a.get("href", "").startswith("#")] == [f"#{s}" for s in SECTION_IDS]
@@ -356,7 +367,7 @@ def test_not_interactive_figures_show_the_image(runs):
 
 @pytest.mark.parametrize("status", ["unsafe", "refused"])
 def test_verdict_status_is_rendered(runs, status):
-    d = make_dossier(*runs)
+    d = without_figures(make_dossier(*runs))
     d["verdict"]["status"] = status
     assert f'data-status="{status}"' in render_html(d)
 
@@ -401,3 +412,75 @@ def test_script_json_escapes_and_refuses_nan():
     assert json.loads(text) == {"a": "</script><!-- & >"}
     with pytest.raises(ValueError):
         script_json({"a": float("nan")})
+
+
+def test_interactive_layout_is_to_scale(runs):
+    from refloat.report.figures import plotly_figure
+
+    scenario, _ = runs
+    data = _layout(scenario)
+    spec = plotly_figure("layout", data)
+    # hull, seabed and one outline per bag; equal scales on both axes
+    assert len(spec["layout"]["shapes"]) == 2 + len(data["bags"])
+    assert spec["layout"]["yaxis"]["scaleanchor"] == "x" and spec["layout"]["yaxis"]["scaleratio"] == 1
+    hull = spec["layout"]["shapes"][0]
+    assert hull["x1"] - hull["x0"] == pytest.approx(scenario.vessel.length_m)
+    assert {t["name"] for t in spec["data"]} == {"bags", "lift point", "centre of gravity"}
+    # drawn from the keel up: a bag rigged at the deck (z = -H/2) sits on the deck
+    deck = [b for b in data["bags"] if b["z_m"] == pytest.approx(-0.5 * scenario.vessel.height_m)]
+    assert deck, "the box's bags are rigged at the deck"
+    centres = dict(zip(spec["data"][0]["x"], spec["data"][0]["y"]))
+    for bag in deck:
+        assert centres[bag["x_m"]] == pytest.approx(scenario.vessel.height_m + bag["height_m"] / 2)
+
+
+def test_static_twins_are_reproducible_pngs(dossier):
+    from refloat.report.figures import static_png
+
+    for section in dossier["sections"]:
+        for block in section["blocks"]:
+            if block["type"] == "figure":
+                png = static_png(block["kind"], block["data"])
+                assert png == static_png(block["kind"], block["data"]) and png.startswith(b"\x89PNG")
+    with pytest.raises(ValueError, match="unknown figure kind"):
+        static_png("pie", {})
+
+
+def test_a_reason_the_sentence_already_says_is_not_repeated(runs):
+    d = without_figures(make_dossier(*runs))
+    d["verdict"]["sentence"] = "Unsafe: P(failure) = 60 % above the acceptable risk 5 %."
+    d["verdict"]["reasons"] = ["P(failure) = 60 % above the acceptable risk 5 %", "pitch 20 deg above the limit"]
+    dom = Dom()
+    dom.feed(render_html(d))
+    assert dom.text["verdict"].count("P(failure) = 60 %") == 1
+    assert "pitch 20 deg above the limit" in dom.text["verdict"]
+
+
+def test_a_refused_plan_renders_without_figures(runs):
+    d = make_dossier(*runs)
+    d["verdict"] = {"status": "refused", "sentence": "Refused: the bags cannot lift the hull.", "reasons": []}
+    for section in d["sections"]:
+        if section["id"] not in ("plan", "checks", "manifest"):
+            section.update(computed=False, blocks=[], missing=f"not computed: the plan was refused; fix it ({section['id']})")
+    d["sections"][0]["blocks"] = [b for b in d["sections"][0]["blocks"] if b["type"] != "figure"]
+    out = render_html(d)
+    dom = Dom()
+    dom.feed(out)
+    assert [s["id"] for s in dom.find("section")] == list(SECTION_IDS)
+    assert out.count('<p class="not-computed">') == len(SECTION_IDS) - 3
+    # no figure: no plotly.js either, and the page is small
+    assert "Plotly.newPlot" not in out and len(out) < 200_000
+    assert dom.find("header", id="verdict")[0]["data-status"] == "refused"
+    assert dom.find("pre", id="scenario-toml") and dom.find("code", id="refloat-command")
+
+
+
+def test_an_embedded_script_cannot_end_early(monkeypatch, runs):
+    import plotly.offline
+
+    d = make_dossier(*runs)
+    d["sections"] = [dict(s, blocks=[b for b in s["blocks"] if b.get("kind") != "timeseries"]) for s in d["sections"]]
+    monkeypatch.setattr(plotly.offline, "get_plotlyjs", lambda: 'window.Plotly = {}; var a = "</script><p>";')
+    out = render_html(d)
+    assert 'var a = "<\\/script><p>";' in out
+    assert out.count("</script>") == out.count("<script")
