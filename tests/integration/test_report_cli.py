@@ -120,7 +120,8 @@ def test_a_refused_plan_gets_a_refused_report_without_a_simulation(tmp_path):
     assert lines[0].startswith("verdict: ") and "refused" in lines[0].lower() and doc["verdict"]["sentence"] in lines[0]
     assert "refused: bags.count:" in proc.stderr  # the plan check's reason, one line
     assert 'data-status="refused"' in out.read_text(encoding="utf-8")
-    assert "compiling" not in proc.stderr and "report box-2t5-40m-sand: lift" not in proc.stderr
+    # nothing simulated, so no progress bar: only the plan check's lines
+    assert all(line.startswith(("warning: ", "refused: ")) for line in proc.stderr.strip().splitlines()), proc.stderr
 
 
 def test_a_read_only_output_folder_is_refused_with_nothing_written(tmp_path):
@@ -141,12 +142,14 @@ def test_a_read_only_output_folder_is_refused_with_nothing_written(tmp_path):
 
 @pytest.mark.slow
 def test_a_report_with_the_fault_battery(tmp_path):
-    proc = _report(BOX, "--skip", "compare,montecarlo", "--out", "faults.html", "--keep", "bundle", cwd=tmp_path)
+    proc = _report(BOX, "--skip", "compare", "--runs", "4", "--out", "faults.html", "--keep", "bundle", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     manifest = json.loads((tmp_path / "bundle" / "manifest.json").read_text())
-    assert manifest["parts"] == ["lift", "faults"]
+    assert manifest["parts"] == ["lift", "faults", "montecarlo"]
     battery = json.loads((tmp_path / "bundle" / "faults" / "battery.json").read_text())
     assert battery["converted_from_paper"] is True and len(battery["rows"]) > 50
+    # each part ran its own plan: the battery's runs, then the 4-run study
+    assert json.loads((tmp_path / "bundle" / "montecarlo" / "risk.json").read_text())["n_runs"] == 4
     doc = read_report(tmp_path / "faults.html")
     assert any(k.startswith("faults.") for k in doc["numbers"])
     assert 'id="faults" data-computed="true"' in (tmp_path / "faults.html").read_text(encoding="utf-8")

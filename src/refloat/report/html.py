@@ -36,8 +36,6 @@ BLOCK_TYPES = ("table", "figure", "text", "code")
 PLOTLY_CONFIG = {
     "displaylogo": False,
     "responsive": True,
-    "showLink": False,
-    "showEditInChartStudio": False,
     "showSendToCloud": False,
     "typesetMath": False,
     "modeBarButtonsToRemove": ["select2d", "lasso2d"],
@@ -45,6 +43,8 @@ PLOTLY_CONFIG = {
 }
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
+#: A text cell longer than this may wrap inside words [characters].
+_LONG_TEXT = 20
 _STATUS_LABELS = {"safe": "SAFE", "unsafe": "UNSAFE", "refused": "REFUSED"}
 _BOOT_JS = """(function () {
   "use strict";
@@ -130,6 +130,14 @@ def _inline(markup, text):
     return markup(re.sub(r"`([^`]+)`", r"<code>\1</code>", str(escaped)))
 
 
+def _inline_script(source):
+    """JavaScript safe inside an inline ``<script>``: no ``</script`` can end it early.
+
+    In JavaScript strings and regular expressions ``<\\/`` is the same text as ``</``.
+    """
+    return re.sub(r"</(script)", r"<\\/\1", source, flags=re.IGNORECASE)
+
+
 def _require(mapping, key, where):
     if not isinstance(mapping, dict) or key not in mapping:
         raise ValueError(f"dossier {where} has no {key!r}")
@@ -160,6 +168,8 @@ def _table(block, where):
         for key in keys:
             value = row.get(key)
             classes = ["num"] if numeric[key] else []
+            if isinstance(value, str) and len(value) > _LONG_TEXT:
+                classes.append("long")  # may break inside a word (field names), short words never
             if key == status_key and _status_class(value):
                 classes.append(_status_class(value))
             cells.append({"text": format_value(value), "cls": " ".join(classes)})
@@ -268,18 +278,20 @@ def render_html(dossier):
     return env.get_template("dossier.html.j2").render(
         meta={**meta, "title": title},
         page_title=title if name in title else f"{title} — {name}",
-        # the verdict stays verbatim (its text is compared with the JSON copy); prose gets code spans
-        verdict=verdict,
+        # the verdict stays verbatim (its text is compared with the JSON copy); a reason the
+        # sentence already says in full is not listed twice
+        verdict={**verdict, "reasons": [r for r in verdict.get("reasons", [])
+                                        if r.strip().rstrip(".") not in verdict.get("sentence", "")]},
         verdict_label=_STATUS_LABELS[status],
         header_facts=_header_facts(meta),
         sections=sections,
         has_command_block="refloat-command" in code_ids,
         has_toml_block="scenario-toml" in code_ids,
-        rerun_name="THIS_FILE.html",
+        rerun_name="FILE.html",  # the page's script puts its own file name here
         css=markup(css),
         dossier_json=markup(script_json({"format": dossier["format"], "meta": meta, "verdict": verdict,
                                          "numbers": numbers})),
         has_plots=has_plots,
-        plotly_js=markup(get_plotlyjs()) if has_plots else "",
+        plotly_js=markup(_inline_script(get_plotlyjs())) if has_plots else "",
         boot_js=markup(_BOOT_JS % json.dumps(PLOTLY_CONFIG)),
     )
