@@ -226,7 +226,7 @@ def build_dossier(bundle, *, acceptable_risk=None):
         sec, nums = make(bundle.part(kind))
         if sec is None:
             sec = section(ident, SECTION_TITLES[ident], _INTROS[ident],
-                          missing=missing_text(kind, _why_missing(bundle, kind, refused)))
+                          missing=missing_text(kind, _why_missing(bundle, kind, refused), refused))
         built[ident] = sec
         numbers.update(nums)
     built["assumptions"], _ = assumptions_section(scenario)

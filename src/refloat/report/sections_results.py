@@ -51,7 +51,7 @@ _SUMMARY_ROWS = (
 )
 
 
-def missing_text(kind, why):
+def missing_text(kind, why, refused=False):
     """The ``missing`` line of a section whose part was not computed.
 
     Parameters
@@ -60,11 +60,16 @@ def missing_text(kind, why):
         Part kind (``lift``, ``compare``, ``faults``, ``montecarlo``).
     why : str
         Why it is missing (skipped, refused, a single result folder).
+    refused : bool
+        The plan check refused the plan: the part is computed only past it.
 
     Returns
     -------
     str
     """
+    if refused:
+        return (f"not computed: {why}; change the plan as the plan checks say, or compute it anyway with "
+                "`refloat report SCENARIO --force`")
     return (f"not computed: {why}; compute it with `refloat report SCENARIO` "
             f"(or this part alone with `{_COMMANDS[kind]} SCENARIO`)")
 

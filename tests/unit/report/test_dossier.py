@@ -203,6 +203,7 @@ def test_a_plan_the_check_refuses_is_refused_and_a_forced_one_unsafe(tmp_path):
     assert d["verdict"]["sentence"].startswith("Refused by the plan check: bags.count:")
     assert [s["id"] for s in d["sections"] if not s["computed"]] == ["lift", "compare", "faults", "risk"]
     assert "the plan check refused the plan" in _section(d, "lift")["missing"]
+    assert _section(d, "risk")["missing"].endswith("`refloat report SCENARIO --force`")
     checks = _block(_section(d, "checks"), "checks-summary")["rows"]
     lift = next(r for r in checks if r["check"] == "lift")
     assert lift["status"] == "error" and lift["margin"] < 0
