@@ -110,7 +110,7 @@ def dossier_verdict(bundle, report, acceptable_risk):
     if report.errors and not forced:
         reasons = [e.message for e in report.errors]
         more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
-        return {"status": "refused", "sentence": f"Refused by the plan check: {reasons[0]}{more}.",
+        return {"status": "refused", "sentence": f"Refused by the plan check: {reasons[0].rstrip('.')}{more}.",
                 "reasons": reasons}
     reasons = []
     if report.errors:
@@ -121,7 +121,7 @@ def dossier_verdict(bundle, report, acceptable_risk):
     else:
         said = run_verdict(lift.data["summary"], scenario)
         if said != "safe":
-            reasons.append(f"the nominal lift broke a limit ({said.removeprefix('UNSAFE: ')})")
+            reasons.append(f"the nominal lift is unsafe ({said.removeprefix('UNSAFE: ')})")
     mc = bundle.part("montecarlo")
     shown = ""
     if mc is None:
@@ -140,7 +140,8 @@ def dossier_verdict(bundle, report, acceptable_risk):
             reasons.append(said)
         shown = interval
     if reasons:
-        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(reasons) + ".", "reasons": reasons}
+        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(r.rstrip(".") for r in reasons) + ".",
+                "reasons": reasons}
     return {"status": "safe",
             "sentence": (f"Safe: the plan check passed, the nominal lift held every limit and {shown} is within the "
                          f"acceptable risk {100 * acceptable_risk:g} %."),

@@ -189,7 +189,7 @@ def test_a_nominal_lift_that_breaks_a_limit_is_unsafe(tmp_path):
     d = build_dossier(_bundle(tmp_path, sc, ["lift"]))
     _check_structure(d)
     assert d["verdict"]["status"] == "unsafe"
-    assert any(r.startswith("the nominal lift broke a limit (pitch") for r in d["verdict"]["reasons"]), d["verdict"]
+    assert any(r.startswith("the nominal lift is unsafe (pitch 0.3") for r in d["verdict"]["reasons"]), d["verdict"]
     row = next(r for r in _block(_section(d, "lift"), "lift-summary")["rows"] if r["key"] == "max_abs_pitch_deg")
     assert row["status"] == "error" and row["limit"] == 0.2
 
