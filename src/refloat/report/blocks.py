@@ -2,8 +2,9 @@
 
 Every value that goes into a block passes :func:`plain`: numpy numbers become Python numbers,
 non-finite floats become ``None`` (a dossier is JSON, and JSON has no NaN), so the renderer and
-the rerun comparison see one kind of data. The layout of each block is the contract of
-``docs/report.md`` (section 4 of the dossier format).
+the rerun comparison see one kind of data. The fields of each block are those
+:func:`refloat.report.html.render_html` reads (format ``refloat-dossier/1``,
+:mod:`refloat.report.dossier`).
 """
 
 from __future__ import annotations
