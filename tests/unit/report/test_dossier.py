@@ -189,7 +189,7 @@ def test_a_nominal_lift_that_breaks_a_limit_is_unsafe(tmp_path):
     d = build_dossier(_bundle(tmp_path, sc, ["lift"]))
     _check_structure(d)
     assert d["verdict"]["status"] == "unsafe"
-    assert any(r.startswith("the nominal lift broke a limit (pitch") for r in d["verdict"]["reasons"]), d["verdict"]
+    assert any(r.startswith("the nominal lift is unsafe (pitch 0.3") for r in d["verdict"]["reasons"]), d["verdict"]
     row = next(r for r in _block(_section(d, "lift"), "lift-summary")["rows"] if r["key"] == "max_abs_pitch_deg")
     assert row["status"] == "error" and row["limit"] == 0.2
 
@@ -203,6 +203,7 @@ def test_a_plan_the_check_refuses_is_refused_and_a_forced_one_unsafe(tmp_path):
     assert d["verdict"]["sentence"].startswith("Refused by the plan check: bags.count:")
     assert [s["id"] for s in d["sections"] if not s["computed"]] == ["lift", "compare", "faults", "risk"]
     assert "the plan check refused the plan" in _section(d, "lift")["missing"]
+    assert _section(d, "risk")["missing"].endswith("`refloat report SCENARIO --force`")
     checks = _block(_section(d, "checks"), "checks-summary")["rows"]
     lift = next(r for r in checks if r["check"] == "lift")
     assert lift["status"] == "error" and lift["margin"] < 0
