@@ -43,6 +43,8 @@ PLOTLY_CONFIG = {
 }
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
+#: A table with more rows scrolls inside its own box on screen, header held [rows].
+_TALL_TABLE = 30
 #: A text cell longer than this may wrap inside words [characters].
 _LONG_TEXT = 20
 _STATUS_LABELS = {"safe": "SAFE", "unsafe": "UNSAFE", "refused": "REFUSED"}
@@ -175,6 +177,7 @@ def _table(block, where):
             cells.append({"text": format_value(value), "cls": " ".join(classes)})
         view_rows.append(cells)
     return {"type": "table", "id": _require(block, "id", where), "caption": block.get("caption", ""),
+            "tall": len(rows) > _TALL_TABLE,
             "columns": [{"label": column.get("label", column["key"]), "unit": column.get("unit", ""),
                          "numeric": numeric[column["key"]]} for column in columns],
             "rows": view_rows}
