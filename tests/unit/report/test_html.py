@@ -484,3 +484,12 @@ def test_an_embedded_script_cannot_end_early(monkeypatch, runs):
     out = render_html(d)
     assert 'var a = "<\\/script><p>";' in out
     assert out.count("</script>") == out.count("<script")
+
+
+def test_a_long_table_scrolls_in_its_own_box(runs):
+    d = without_figures(make_dossier(*runs))
+    table = d["sections"][7]["blocks"][0]
+    table["rows"] = [{"id": f"A{i}", "text": "an assumption"} for i in range(31)]
+    out = render_html(d)
+    assert '<div class="table-wrap tall">\n  <table class="dossier-table" id="tbl-assumptions">' in out
+    assert out.count('<div class="table-wrap tall">') == 1
