@@ -181,21 +181,9 @@ def _rounded_rect_path(x0, y0, x1, y1, r):
             f"L {x0 + r},{y1} Q {x0},{y1} {x0},{y1 - r} L {x0},{y0 + r} Q {x0},{y0} {x0 + r},{y0} Z")
 
 
-def _keel_bags(data):
-    """The layout's bags with z as height above the keel [m] (the drawing's frame).
-
-    A dossier gives each bag's attachment z as :func:`refloat.models.layout.bag_layout` does:
-    below the vessel origin at mid-height, negative above it (the deck is at -H/2). The side
-    view stands the hull on the seabed, so it measures up from the keel: z_keel = H/2 - z.
-    """
-    half = 0.5 * float(data["hull"]["height_m"])
-    return [{**bag, "z_m": half - float(bag["z_m"])} for bag in data["bags"]]
-
-
 def _layout_plotly(data):
     hull = data["hull"]
     length, height = float(hull["length_m"]), float(hull["height_m"])
-    data = {**data, "bags": _keel_bags(data)}
     shapes = [{"type": "rect", "x0": -length / 2, "x1": length / 2, "y0": 0, "y1": height,
                "fillcolor": "#d6dde2", "line": {"color": "#5b6770", "width": 2}, "layer": "below"},
               {"type": "line", "xref": "paper", "x0": 0, "x1": 1, "y0": 0, "y1": 0,
@@ -343,7 +331,7 @@ def _bars_static(data):
 
 def _layout_static(data):
     hull = data["hull"]
-    return plot_bag_layout(hull["length_m"], hull["height_m"], _keel_bags(data), lift_point_x_m=data.get("lift_point_x_m"),
+    return plot_bag_layout(hull["length_m"], hull["height_m"], data["bags"], lift_point_x_m=data.get("lift_point_x_m"),
                            cg_x_m=data.get("cg_x_m"), seabed_depth_m=data.get("seabed_depth_m"))
 
 

@@ -65,8 +65,9 @@ def _panels(series_by_name, limits):
 
 def _layout(scenario):
     v = scenario.vessel
-    # z as models.layout gives it: the attachment below the origin (the deck at -H/2)
-    bags = [{"label": f"B{i + 1}", "x_m": b.x_m, "z_m": b.z_m, "diameter_m": b.diameter_m,
+    # z of the contract: the attachment's height above the keel (models.layout's z is below the
+    # origin at mid-height, the deck at -H/2)
+    bags = [{"label": f"B{i + 1}", "x_m": b.x_m, "z_m": 0.5 * v.height_m - b.z_m, "diameter_m": b.diameter_m,
              "height_m": float(shape_height(SHAPES[b.shape], b.diameter_m, b.length_m)), "open": b.kind == "open"}
             for i, b in enumerate(bag_layout(scenario))]
     return {"hull": {"length_m": v.length_m, "height_m": v.height_m, "breadth_m": v.breadth_m},
@@ -426,8 +427,8 @@ def test_interactive_layout_is_to_scale(runs):
     hull = spec["layout"]["shapes"][0]
     assert hull["x1"] - hull["x0"] == pytest.approx(scenario.vessel.length_m)
     assert {t["name"] for t in spec["data"]} == {"bags", "lift point", "centre of gravity"}
-    # drawn from the keel up: a bag rigged at the deck (z = -H/2) sits on the deck
-    deck = [b for b in data["bags"] if b["z_m"] == pytest.approx(-0.5 * scenario.vessel.height_m)]
+    # drawn from the keel up: a bag rigged at the deck (z = H above the keel) sits on the deck
+    deck = [b for b in data["bags"] if b["z_m"] == pytest.approx(scenario.vessel.height_m)]
     assert deck, "the box's bags are rigged at the deck"
     centres = dict(zip(spec["data"][0]["x"], spec["data"][0]["y"]))
     for bag in deck:
