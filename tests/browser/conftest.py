@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from report_pages import CHROMIUM_ARGS, chromium_path, open_report
+from browser.report_pages import CHROMIUM_ARGS, chromium_path, open_report
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,7 +12,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-from report_pages import SECTION_IDS, open_report
+from browser.report_pages import SECTION_IDS, open_report
 
 from refloat import __version__
 from refloat.report.rerun import DOSSIER_FORMAT, read_report

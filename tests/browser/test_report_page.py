@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 
-from report_pages import FIGURE_KINDS, GRAPH, SECTION_IDS, VERDICTS, open_report
+from browser.report_pages import FIGURE_KINDS, GRAPH, SECTION_IDS, VERDICTS, open_report
 
 def test_the_page_loads_offline_without_errors(report_page):
     assert report_page.problems() == []

@@ -12,7 +12,7 @@ import io
 import numpy as np
 import pypdf
 from matplotlib import image as mpimg
-from report_pages import screenshot_first_screen, screenshot_section
+from browser.report_pages import screenshot_first_screen, screenshot_section
 
 
 def _png_is_a_picture(path):
