@@ -13,13 +13,10 @@ without having looked at the page. Screenshots and PDFs go to ``$REFLOAT_ARTIFAC
 from __future__ import annotations
 
 import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-from browser.report_pages import CHROMIUM_ARGS, chromium_path, open_report
+from browser.report_pages import CHROMIUM_ARGS, chromium_path, open_report, refloat_report
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -51,14 +48,8 @@ def report_file(tmp_path_factory):
         path = Path(given)
         assert path.is_file(), f"REFLOAT_REPORT_HTML={given}: no such file"
         return path.resolve()
-    exe = shutil.which("refloat", path=str(Path(sys.executable).parent)) or shutil.which("refloat")
-    assert exe, "the refloat command is not installed (pip install -e '.[test]')"
     out = tmp_path_factory.mktemp("report") / f"{REPORT_SCENARIO.stem}.html"
-    args = [exe, "report", str(REPORT_SCENARIO), *REPORT_ARGS, "--out", str(out)]
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, f"{' '.join(args)} failed ({proc.returncode}): {proc.stderr[-2000:]}"
-    assert out.is_file(), f"{' '.join(args)} wrote no {out}"
-    return out
+    return refloat_report(REPORT_SCENARIO, *REPORT_ARGS, out=out)
 
 
 @pytest.fixture(scope="session")

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +29,17 @@ VERDICTS = ("safe", "unsafe", "refused")
 
 # the graph div of a figure: div.interactive itself once plotted, or plotly's div inside it
 GRAPH = "div.interactive.js-plotly-plot, div.interactive .js-plotly-plot"
+
+
+def refloat_report(*args, out):
+    """Run the installed ``refloat report *args --out out``; fail with its stderr if it fails [path]."""
+    exe = shutil.which("refloat", path=str(Path(sys.executable).parent)) or shutil.which("refloat")
+    assert exe, "the refloat command is not installed (pip install -e '.[test]')"
+    command = [exe, "report", *map(str, args), "--out", str(out)]
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"{' '.join(command)} failed ({proc.returncode}): {proc.stderr[-2000:]}"
+    assert Path(out).is_file(), f"{' '.join(command)} wrote no {out}"
+    return Path(out)
 
 
 def chromium_path():
