@@ -1,4 +1,4 @@
-"""Opening a refloat HTML report in the system Chromium, and what the contract says it holds.
+"""Making a refloat HTML report, opening it in the system Chromium, and what the contract says it holds.
 
 Shared by the browser tests (conftest.py) and scripts/report_examples.py (the screenshots of
 docs/examples). Chromium is driven by Playwright with the system browser (``/usr/bin/chromium``, or
