@@ -184,27 +184,42 @@ def _rounded_rect_path(x0, y0, x1, y1, r):
 def _layout_plotly(data):
     hull = data["hull"]
     length, height = float(hull["length_m"]), float(hull["height_m"])
-    shapes = [{"type": "rect", "x0": -length / 2, "x1": length / 2, "y0": 0, "y1": height,
+    tallest = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in data["bags"]]
+                  + [height])
+    floor = -0.15 * tallest
+    # every shape below the traces: the lift point and the centre of gravity stay visible on top
+    shapes = [{"type": "rect", "xref": "paper", "x0": 0, "x1": 1, "y0": floor, "y1": 0, "fillcolor": "#efe6d6",
+               "line": {"width": 0}, "layer": "below"},
+              {"type": "rect", "x0": -length / 2, "x1": length / 2, "y0": 0, "y1": height,
                "fillcolor": "#d6dde2", "line": {"color": "#5b6770", "width": 2}, "layer": "below"},
               {"type": "line", "xref": "paper", "x0": 0, "x1": 1, "y0": 0, "y1": 0,
-               "line": {"color": "#a08a6a", "width": 3}}]
-    hover_x, hover_y, hover_text = [], [], []
+               "line": {"color": "#a08a6a", "width": 3}, "layer": "below"}]
+    # bags abreast share one outline in a side view: one label and one hover text list them
+    spots = {}
     for bag in data["bags"]:
         d, h, x, z = float(bag["diameter_m"]), float(bag["height_m"]), float(bag["x_m"]), float(bag["z_m"])
         sling = float(bag.get("sling_m") or 0.0)
+        is_open = bool(bag.get("open", True))
         if sling > 0:
             shapes.append({"type": "line", "x0": x, "x1": x, "y0": z, "y1": z + sling,
-                           "line": {"color": "#333333", "width": 1}})
-            z += sling
-        colour = "#e8793a" if bag.get("open", True) else "#c9a227"
-        shapes.append({"type": "path", "path": _rounded_rect_path(x - d / 2, z, x + d / 2, z + h, 0.3 * min(d, h)),
-                       "fillcolor": colour, "opacity": 0.85, "line": {"color": "#6b3b12", "width": 1}})
-        hover_x.append(x)
-        hover_y.append(z + h / 2)
-        hover_text.append(f"{bag.get('label', 'bag')}: x = {x:.3g} m, z = {z:.3g} m, "
-                          f"{d:.3g} m × {h:.3g} m, {'open' if bag.get('open', True) else 'closed'}")
-    traces = [{"type": "scatter", "mode": "markers", "x": hover_x, "y": hover_y, "text": hover_text, "name": "bags",
-               "marker": {"size": 6, "color": "#6b3b12"}, "hovertemplate": "%{text}<extra></extra>"}]
+                           "line": {"color": "#333333", "width": 1}, "layer": "below"})
+        bottom = z + sling
+        shapes.append({"type": "path", "layer": "below",
+                       "path": _rounded_rect_path(x - d / 2, bottom, x + d / 2, bottom + h, 0.3 * min(d, h)),
+                       "fillcolor": "#e8793a" if is_open else "#c9a227", "opacity": 0.85,
+                       "line": {"color": "#6b3b12", "width": 1}})
+        label = str(bag.get("label", "bag"))
+        spot = spots.setdefault((round(x, 6), round(bottom, 6)), {"x": x, "y": bottom + h / 2, "labels": [],
+                                                                  "hover": []})
+        spot["labels"].append(label)
+        spot["hover"].append(f"{label}: x = {x:.3g} m, attached {z:.3g} m above the keel"
+                             + (f", sling {sling:.3g} m" if sling > 0 else "")
+                             + f", {d:.3g} m × {h:.3g} m, {'open' if is_open else 'closed'}")
+    places = list(spots.values())
+    traces = [{"type": "scatter", "mode": "text", "x": [p["x"] for p in places], "y": [p["y"] for p in places],
+               "text": ["<br>".join(p["labels"]) for p in places],
+               "hovertext": ["<br>".join(p["hover"]) for p in places], "name": "bags", "showlegend": False,
+               "textfont": {"size": 10, "color": "#1d2733"}, "hovertemplate": "%{hovertext}<extra></extra>"}]
     if data.get("lift_point_x_m") is not None:
         traces.append({"type": "scatter", "mode": "markers", "x": [data["lift_point_x_m"]], "y": [height],
                        "name": "lift point", "marker": {"symbol": "triangle-down", "size": 13, "color": "#1f5fa8"},
@@ -214,13 +229,10 @@ def _layout_plotly(data):
                        "name": "centre of gravity",
                        "marker": {"symbol": "circle-cross-open", "size": 13, "color": "black", "line": {"width": 2}},
                        "hovertemplate": "centre of gravity x = %{x:.3g} m<extra></extra>"})
-    tallest = max([float(b["z_m"]) + float(b.get("sling_m") or 0.0) + float(b["height_m"]) for b in data["bags"]]
-                  + [height])
     layout = _base_layout(360)
     layout["shapes"] = shapes
     layout["xaxis"] = _axis("x forward of midships [m]")
-    layout["yaxis"] = _axis("height above keel [m]", scaleanchor="x", scaleratio=1,
-                            range=[-0.15 * tallest, 1.1 * tallest])
+    layout["yaxis"] = _axis("height above keel [m]", scaleanchor="x", scaleratio=1, range=[floor, 1.1 * tallest])
     return {"data": traces, "layout": layout}
 
 

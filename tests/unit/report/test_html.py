@@ -421,16 +421,18 @@ def test_interactive_layout_is_to_scale(runs):
     scenario, _ = runs
     data = _layout(scenario)
     spec = plotly_figure("layout", data)
-    # hull, seabed and one outline per bag; equal scales on both axes
-    assert len(spec["layout"]["shapes"]) == 2 + len(data["bags"])
+    # sediment, hull, seabed line and one outline per bag, all under the markers; equal scales on both axes
+    assert len(spec["layout"]["shapes"]) == 3 + len(data["bags"])
+    assert all(shape["layer"] == "below" for shape in spec["layout"]["shapes"])
     assert spec["layout"]["yaxis"]["scaleanchor"] == "x" and spec["layout"]["yaxis"]["scaleratio"] == 1
-    hull = spec["layout"]["shapes"][0]
+    hull = spec["layout"]["shapes"][1]
     assert hull["x1"] - hull["x0"] == pytest.approx(scenario.vessel.length_m)
     assert {t["name"] for t in spec["data"]} == {"bags", "lift point", "centre of gravity"}
     # drawn from the keel up: a bag rigged at the deck (z = H above the keel) sits on the deck
     deck = [b for b in data["bags"] if b["z_m"] == pytest.approx(scenario.vessel.height_m)]
     assert deck, "the box's bags are rigged at the deck"
     centres = dict(zip(spec["data"][0]["x"], spec["data"][0]["y"]))
+    assert spec["data"][0]["text"] == [b["label"] for b in data["bags"]]  # the box's two bags stand apart
     for bag in deck:
         assert centres[bag["x_m"]] == pytest.approx(scenario.vessel.height_m + bag["height_m"] / 2)
 
