@@ -75,6 +75,9 @@ def _forced(bundle):
 
 
 def _why_missing(bundle, kind, refused):
+    said = bundle.manifest.get("not_computed")
+    if isinstance(said, dict) and isinstance(said.get(kind), str):  # compute_bundle records why
+        return said[kind]
     if refused:
         return "the plan check refused the plan, so nothing was simulated"
     skipped = bundle.options.get("skip") or []
@@ -107,7 +110,7 @@ def dossier_verdict(bundle, report, acceptable_risk):
     if report.errors and not forced:
         reasons = [e.message for e in report.errors]
         more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
-        return {"status": "refused", "sentence": f"Refused by the plan check: {reasons[0]}{more}.",
+        return {"status": "refused", "sentence": f"Refused by the plan check: {reasons[0].rstrip('.')}{more}.",
                 "reasons": reasons}
     reasons = []
     if report.errors:
@@ -118,7 +121,7 @@ def dossier_verdict(bundle, report, acceptable_risk):
     else:
         said = run_verdict(lift.data["summary"], scenario)
         if said != "safe":
-            reasons.append(f"the nominal lift broke a limit ({said.removeprefix('UNSAFE: ')})")
+            reasons.append(f"the nominal lift is unsafe ({said.removeprefix('UNSAFE: ')})")
     mc = bundle.part("montecarlo")
     shown = ""
     if mc is None:
@@ -130,14 +133,24 @@ def dossier_verdict(bundle, report, acceptable_risk):
         interval = (f"P(failure) = {100 * f['probability']:.1f} % ({f['count']} of {risk['n_runs']} runs, Wilson 95 % "
                     f"{100 * lo:.1f}-{100 * hi:.1f} %)")
         if not (hi <= acceptable_risk):
-            reasons.append(f"{interval}, above the acceptable risk {100 * acceptable_risk:g} %{_dominant(risk)}")
+            said = (f"{interval}, whose upper bound is above the acceptable risk {100 * acceptable_risk:g} %"
+                    f"{_dominant(risk)}")
+            if f["count"] == 0 and acceptable_risk > 0:
+                said += f"; with no failure, {_runs_to_show(acceptable_risk)} runs would show it"
+            reasons.append(said)
         shown = interval
     if reasons:
-        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(reasons) + ".", "reasons": reasons}
+        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(r.rstrip(".") for r in reasons) + ".",
+                "reasons": reasons}
     return {"status": "safe",
             "sentence": (f"Safe: the plan check passed, the nominal lift held every limit and {shown} is within the "
                          f"acceptable risk {100 * acceptable_risk:g} %."),
             "reasons": []}
+
+
+def _runs_to_show(acceptable_risk, z=1.959963984540054):
+    """Runs without a failure whose Wilson 95 % upper bound z^2 / (n + z^2) is at most ``acceptable_risk`` [-]."""
+    return math.ceil(z * z * (1.0 - acceptable_risk) / acceptable_risk - 1e-9)
 
 
 def _dominant(risk):
@@ -214,7 +227,7 @@ def build_dossier(bundle, *, acceptable_risk=None):
         sec, nums = make(bundle.part(kind))
         if sec is None:
             sec = section(ident, SECTION_TITLES[ident], _INTROS[ident],
-                          missing=missing_text(kind, _why_missing(bundle, kind, refused)))
+                          missing=missing_text(kind, _why_missing(bundle, kind, refused), refused))
         built[ident] = sec
         numbers.update(nums)
     built["assumptions"], _ = assumptions_section(scenario)

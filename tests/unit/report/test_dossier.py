@@ -26,8 +26,10 @@ def _bundle(root, scenario, parts, options=None):
 
     atomic_write_text(root / "scenario.toml", tomli_w.dumps(scenario.to_toml_dict()))
     opts = {"runs": 4, "seed": 0, "skip": [], "force": False, "acceptable_risk": 0.05, **(options or {})}
+    skipped = {name: f"skipped (--skip {name})" for name in opts["skip"]}
     data = manifest(scenario, [root / "scenario.toml"], root,
-                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml"})
+                    {"kind": BUNDLE_KIND, "parts": list(parts), "options": opts, "command": "refloat report box.toml",
+                     "not_computed": skipped})
     atomic_write_text(root / "manifest.json", json.dumps(data))
     return load_bundle(root)
 
@@ -132,7 +134,14 @@ def test_a_full_bundle_gives_every_section_with_its_tables_and_numbers(full, box
     assert len(_block(_section(d, "compare"), "compare-timeseries")["data"]["panels"][0]["traces"]) == 2
     faults = _section(d, "faults")
     assert "does not decide the verdict" in faults["intro"]
-    assert {r["class"] for r in _block(faults, "faults-overview")["rows"]} == {"F1", "F3"}
+    overview = {r["class"]: r for r in _block(faults, "faults-overview")["rows"]}
+    assert list(overview) == ["—", "F1", "F3"]
+    battery = bundle.part("faults").data["battery"]["rows"]
+    for cls, row in overview.items():
+        runs = [r for r in battery if (r["fault_class"] == cls)]
+        held = sum(r["outcome"] in ("ok", "T") for r in runs)
+        assert row["supervisor"] == f"{held} / {len(runs)}"
+    assert overview["F3"]["supervisor"] == "0 / 1"  # a purge failed closed at breakout breaks a limit
     assert "faults.valve_fail_closed@breakout.supervisor.max_ascent_rate_m_s" in d["numbers"]
     risk = _section(d, "risk")
     assert {b["id"] for b in risk["blocks"]} >= {"risk-table", "risk-bars", "risk-fan"}
@@ -151,8 +160,13 @@ def test_the_acceptable_risk_decides_on_the_wilson_upper_bound(full, box, tmp_pa
     d = build_dossier(bundle)  # the options' 0.05: four clean runs do not show it
     _check_structure(d)
     assert d["verdict"]["status"] == "unsafe"
-    assert any("above the acceptable risk 5 %" in r for r in d["verdict"]["reasons"])
+    risk = next(r for r in d["verdict"]["reasons"] if r.startswith("P(failure)"))
+    assert "upper bound is above the acceptable risk 5 %" in risk
+    assert risk.endswith("with no failure, 73 runs would show it")  # z^2 (1 - a) / a
     assert "skipped (--skip compare)" in _section(d, "compare")["missing"]
+    # a reason the bundle records is the one said
+    bundle.manifest["not_computed"]["faults"] = "the battery needs a plan without [[faults]] of its own"
+    assert "not computed: the battery needs a plan" in build_dossier(bundle)["sections"][5]["missing"]
     assert build_dossier(bundle, acceptable_risk=0.6)["verdict"]["status"] == "safe"
     with pytest.raises(ValueError, match="acceptable_risk"):
         build_dossier(bundle, acceptable_risk=1.5)
@@ -175,7 +189,7 @@ def test_a_nominal_lift_that_breaks_a_limit_is_unsafe(tmp_path):
     d = build_dossier(_bundle(tmp_path, sc, ["lift"]))
     _check_structure(d)
     assert d["verdict"]["status"] == "unsafe"
-    assert any(r.startswith("the nominal lift broke a limit (pitch") for r in d["verdict"]["reasons"]), d["verdict"]
+    assert any(r.startswith("the nominal lift is unsafe (pitch 0.3") for r in d["verdict"]["reasons"]), d["verdict"]
     row = next(r for r in _block(_section(d, "lift"), "lift-summary")["rows"] if r["key"] == "max_abs_pitch_deg")
     assert row["status"] == "error" and row["limit"] == 0.2
 
@@ -189,6 +203,7 @@ def test_a_plan_the_check_refuses_is_refused_and_a_forced_one_unsafe(tmp_path):
     assert d["verdict"]["sentence"].startswith("Refused by the plan check: bags.count:")
     assert [s["id"] for s in d["sections"] if not s["computed"]] == ["lift", "compare", "faults", "risk"]
     assert "the plan check refused the plan" in _section(d, "lift")["missing"]
+    assert _section(d, "risk")["missing"].endswith("`refloat report SCENARIO --force`")
     checks = _block(_section(d, "checks"), "checks-summary")["rows"]
     lift = next(r for r in checks if r["check"] == "lift")
     assert lift["status"] == "error" and lift["margin"] < 0
