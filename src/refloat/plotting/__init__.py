@@ -7,5 +7,6 @@ matplotlib figure; none writes a file (the callers save them).
 * :mod:`~refloat.plotting.fuzzy` -- membership functions and control surfaces of any
   fuzzy system;
 * :mod:`~refloat.plotting.tuning` -- the convergence of a controller search;
+* :mod:`~refloat.plotting.layout` -- the bag layout seen from the side, to scale;
 * :mod:`~refloat.plotting.canvas` -- new figures outside pyplot.
 """
