@@ -10,7 +10,7 @@ import matplotlib.figure  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from refloat.apps.compare import compare  # noqa: E402
+from refloat.studies.compare import compare  # noqa: E402
 from refloat.scenario import load_scenario  # noqa: E402
 
 DURATION = 300.0  # the uncontrolled pontoon surfaces at ~120 s, the controlled ones are still rising

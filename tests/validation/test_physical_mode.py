@@ -343,7 +343,7 @@ def test_neutral_buoyancy_is_an_equilibrium():
 
 def test_uncontrolled_baseline_is_unsafe():
     """Inflate to breakout and hold: the ascent exceeds 0.6 m/s or it broaches."""
-    from refloat.apps.compare import verdict
+    from refloat.studies.compare import verdict
     from refloat.simulation import run_scenario
 
     sc = _scenario(simulation={"duration_s": 700.0})

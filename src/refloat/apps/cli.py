@@ -403,13 +403,13 @@ def reproduce(paper, mode, out_dir, overwrite):
 @handle_errors
 def compare(scenario, mode, out_dir, overwrite, force):
     """Run the baselines (uncontrolled, smc, pid) and the supervisor on one scenario."""
-    from refloat.apps.compare import compare as run_compare
+    from refloat.studies.compare import compare as run_compare
 
     sc = _load(scenario, mode)
     out_dir = out_dir or Path("results") / f"compare-{sc.name}-{sc.mode}"
     _check_out(out_dir, overwrite)
     plan_gate(sc, force)
-    from refloat.apps.compare import BASELINES
+    from refloat.studies.compare import BASELINES
 
     with Progress(f"{sc.name} ({sc.mode} mode)", len(BASELINES), "run") as bar:
         text = run_compare(sc, out_dir, progress=bar, force=force, command=" ".join(["refloat", *sys.argv[1:]]))

@@ -203,7 +203,7 @@ def _jobs(sc, skip, runs, force, report, not_computed):
     """The parts to compute, each planned (and so validated) before the first one runs."""
     jobs = [_Job("lift", 1, functools.partial(_lift, sc, force=force))]
     if "compare" not in skip:
-        from refloat.apps.compare import BASELINES
+        from refloat.studies.compare import BASELINES
 
         controllers = BASELINES + (() if sc.controller.type in BASELINES else (sc.controller.type,))
         jobs.append(_Job("compare", len(controllers), functools.partial(_compare, sc, controllers, force=force)))
@@ -234,7 +234,7 @@ def _lift(sc, folder, progress, command, *, force):
 
 def _compare(sc, controllers, folder, progress, command, *, force):
     """``refloat compare`` with the scenario's controller among the baselines."""
-    from refloat.apps.compare import compare
+    from refloat.studies.compare import compare
 
     compare(sc, folder, controllers=controllers, progress=progress, force=force, command=command)
 

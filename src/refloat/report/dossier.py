@@ -17,7 +17,7 @@ The verdict (:func:`dossier_verdict`), one sentence at the top:
 * **refused**: the plan check found errors and the run was not forced; the sentence is the
   first error's message;
 * **safe**: only if the plan check passed, the nominal lift was computed and
-  :func:`refloat.apps.compare.verdict` calls it safe, and the Monte Carlo study was computed with
+  :func:`refloat.studies.compare.verdict` calls it safe, and the Monte Carlo study was computed with
   the Wilson 95 % upper bound of ``any_failure`` at most the acceptable risk;
 * **unsafe** otherwise, with every reason: a limit broken in the nominal lift, P(failure) with
   its interval above the acceptable risk, a part not computed ("not shown safe"), a run forced
@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 
-from refloat.apps.compare import verdict as run_verdict
+from refloat.studies.compare import verdict as run_verdict
 from refloat.control.plancheck import check_plan
 from refloat.report.blocks import section
 from refloat.report.sections_plan import assumptions_section, checks_section, design_section, plan_section

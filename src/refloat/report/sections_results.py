@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from refloat.apps.compare import verdict
+from refloat.studies.compare import verdict
 from refloat.report.blocks import code, column, decimate, figure, put_number, section, table, text
 from refloat.studies.battery import FAULT_CLASSES
 from refloat.studies.risk import FAILURES, OVERSHOOT_LIMIT_M

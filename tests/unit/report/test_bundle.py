@@ -8,7 +8,7 @@ import pytest
 
 from refloat import __version__
 from refloat._io import atomic_write_text
-from refloat.apps.compare import compare
+from refloat.studies.compare import compare
 from refloat.report.bundle import BUNDLE_KIND, BundleError, load_bundle, part_kind
 from refloat.result import Result, manifest, write_run
 from refloat.scenario import load_scenario

@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from refloat._io import atomic_write_text
-from refloat.apps.compare import compare
+from refloat.studies.compare import compare
 from refloat.report.bundle import BUNDLE_KIND, load_bundle
 from refloat.report.dossier import FORMAT, SECTION_IDS, build_dossier
 from refloat.result import manifest, write_run
