@@ -159,7 +159,8 @@ def _dominant(risk):
     if not failures:
         return ""
     name = max(failures, key=lambda k: failures[k]["count"])
-    out = f", mostly {name} ({100 * failures[name]['probability']:.1f} %)"
+    # the risk table's name read as words ("pitch above limit"): the verdict is read before the table
+    out = f", mostly {name.replace('_', ' ')} ({100 * failures[name]['probability']:.1f} %)"
     margin = FAILURE_MARGINS.get(name)
     sens = {inp: by.get(margin) for inp, by in (risk.get("sensitivity") or {}).items()}
     sens = {inp: rho for inp, rho in sens.items() if rho is not None}

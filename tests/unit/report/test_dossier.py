@@ -226,5 +226,5 @@ def test_the_250m_pontoon_is_unsafe_by_its_monte_carlo_risk(tmp_path):
     reasons = d["verdict"]["reasons"]
     assert not any("nominal lift" in r for r in reasons), reasons  # the nominal lift holds the limits
     risk = next(r for r in reasons if r.startswith("P(failure)"))
-    assert "mostly pitch_above_limit" in risk and "most sensitive to" in risk
+    assert "mostly pitch above limit" in risk and "most sensitive to" in risk
     assert d["numbers"]["risk.any_failure.probability"] > 0.1
