@@ -17,7 +17,7 @@ The verdict (:func:`dossier_verdict`), one sentence at the top:
 * **refused**: the plan check found errors and the run was not forced; the sentence is the
   first error's message;
 * **safe**: only if the plan check passed, the nominal lift was computed and
-  :func:`refloat.apps.compare.verdict` calls it safe, and the Monte Carlo study was computed with
+  :func:`refloat.studies.compare.verdict` calls it safe, and the Monte Carlo study was computed with
   the Wilson 95 % upper bound of ``any_failure`` at most the acceptable risk;
 * **unsafe** otherwise, with every reason: a limit broken in the nominal lift, P(failure) with
   its interval above the acceptable risk, a part not computed ("not shown safe"), a run forced
@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 
-from refloat.apps.compare import verdict as run_verdict
+from refloat.studies.compare import verdict as run_verdict
 from refloat.control.plancheck import check_plan
 from refloat.report.blocks import section
 from refloat.report.sections_plan import assumptions_section, checks_section, design_section, plan_section
@@ -159,7 +159,8 @@ def _dominant(risk):
     if not failures:
         return ""
     name = max(failures, key=lambda k: failures[k]["count"])
-    out = f", mostly {name} ({100 * failures[name]['probability']:.1f} %)"
+    # the risk table's name read as words ("pitch above limit"): the verdict is read before the table
+    out = f", mostly {name.replace('_', ' ')} ({100 * failures[name]['probability']:.1f} %)"
     margin = FAILURE_MARGINS.get(name)
     sens = {inp: by.get(margin) for inp, by in (risk.get("sensitivity") or {}).items()}
     sens = {inp: rho for inp, rho in sens.items() if rho is not None}

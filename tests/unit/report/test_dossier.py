@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from refloat._io import atomic_write_text
-from refloat.apps.compare import compare
+from refloat.studies.compare import compare
 from refloat.report.bundle import BUNDLE_KIND, load_bundle
 from refloat.report.dossier import FORMAT, SECTION_IDS, build_dossier
 from refloat.result import manifest, write_run
@@ -226,5 +226,5 @@ def test_the_250m_pontoon_is_unsafe_by_its_monte_carlo_risk(tmp_path):
     reasons = d["verdict"]["reasons"]
     assert not any("nominal lift" in r for r in reasons), reasons  # the nominal lift holds the limits
     risk = next(r for r in reasons if r.startswith("P(failure)"))
-    assert "mostly pitch_above_limit" in risk and "most sensitive to" in risk
+    assert "mostly pitch above limit" in risk and "most sensitive to" in risk
     assert d["numbers"]["risk.any_failure.probability"] > 0.1
