@@ -335,8 +335,12 @@ def risk_section(part, scenario, acceptable_risk):
             column("expected_fraction", "expected fraction")], frows))
     reasons = ", ".join(f"{k} {v}" for k, v in risk.get("termination_reasons", {}).items())
     uncertain = part.data.get("study", {}).get("uncertain") or list(sens)
-    intro = (f"{n} runs of the plan with its uncertain inputs drawn from the scenario's [uncertainty] table "
-             f"({', '.join(uncertain) if uncertain else 'none'}), as 'refloat montecarlo' runs them. A failure's "
+    drawn = (f"with its uncertain inputs drawn from the scenario's [uncertainty] table ({', '.join(uncertain)})"
+             if uncertain else "with no [uncertainty] table: "
+             + ("the runs differ only in their seeds (sensor noise, current turbulence), so this study shows the "
+                "spread of the nominal plan, not what is unknown of it" if scenario.mode == "physical" else
+                "paper mode has no noise, so every run is the nominal lift; give the plan an [uncertainty] table"))
+    intro = (f"{n} runs of the plan {drawn}, as 'refloat montecarlo' runs them. A failure's "
              f"probability is judged by the upper end of its Wilson 95 % interval. Runs ended: {reasons}.")
     return section("risk", "The Monte Carlo risk", intro, blocks), numbers
 
