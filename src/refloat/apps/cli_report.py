@@ -148,13 +148,18 @@ def make_report_command(handle_errors, load):
         'refloat report --rerun FILE.html' recomputes the numbers of a report from the
         scenario and options it embeds: exit 0 when all match, 1 when some differ.
         """
+        from refloat.report.html import require_libraries
+
         command = " ".join(["refloat", *sys.argv[1:]])
+        # a missing extra is said before minutes of simulation, not after
+        parts = _names(skip)
+        computes = rerun is not None or source is None or not Path(source).is_dir()
+        require_libraries(tables=computes and "montecarlo" not in (parts or ()))
         if rerun is not None:
             _rerun(rerun, source, keep, overwrite, command,
                    {"--out": out, "--runs": runs, "--seed": seed, "--skip": skip, "--set": sets, "--mode": mode,
                     "--acceptable-risk": acceptable_risk, "--force": force})
             return
-        parts = _names(skip)
         from refloat.report.compute import DEFAULT_ACCEPTABLE_RISK, DEFAULT_RUNS, check_options
 
         check_options(DEFAULT_RUNS if runs is None else runs, seed, parts,

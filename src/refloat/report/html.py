@@ -23,7 +23,7 @@ import re
 from refloat.errors import RefloatError
 from refloat.report.figures import FIGURE_KINDS, plotly_figure, static_data_uri
 
-__all__ = ["render_html", "format_value", "script_json", "REPORT_HINT", "DOSSIER_FORMAT", "BLOCK_TYPES",
+__all__ = ["render_html", "require_libraries", "format_value", "script_json", "REPORT_HINT", "DOSSIER_FORMAT", "BLOCK_TYPES",
            "PLOTLY_CONFIG"]
 
 #: Install hint of the report's dependencies.
@@ -66,8 +66,32 @@ def _libraries():
         import markupsafe
         from plotly.offline import get_plotlyjs
     except ImportError as exc:
-        raise RefloatError(f"the HTML report needs jinja2 and plotly ({exc.name} is missing); {REPORT_HINT}") from None
+        raise RefloatError(f"the HTML report needs jinja2 and plotly ({exc.name.split('.')[0]} is missing); "
+                           f"{REPORT_HINT}") from None
     return jinja2, markupsafe, get_plotlyjs
+
+
+def require_libraries(tables=False):
+    """Check that the report's extra is installed, before anything is computed.
+
+    Parameters
+    ----------
+    tables : bool
+        Also pandas and pyarrow, which the Monte Carlo part of a computed report needs.
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+        One line naming the missing package and :data:`REPORT_HINT`.
+    """
+    _libraries()
+    if tables:
+        try:
+            import pandas  # noqa: F401
+            import pyarrow.parquet  # noqa: F401
+        except ImportError as exc:
+            raise RefloatError(f"the report's Monte Carlo study needs pandas and pyarrow "
+                               f"({exc.name.split('.')[0]} is missing); {REPORT_HINT}") from None
 
 
 def format_value(value, significant=SIGNIFICANT):
