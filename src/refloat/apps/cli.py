@@ -37,26 +37,43 @@ def np_linalg_error():
 
 
 def handle_errors(func):
-    """Turn refloat's user errors into one line on stderr and exit code 2."""
+    """Turn refloat's user errors into one line on stderr and exit code 2 (a Ctrl-C: 130)."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
-        except RefloatError as exc:
-            _fail(str(exc))
-        except np_linalg_error() as exc:  # a degenerate plan reaches numpy's solvers
-            _fail(f"the plan's equations of motion cannot be solved ({exc}); check vessel.mass_kg, "
-                  "vessel.pitch_inertia_kg_m2, vessel.cg_x_m, bags.lift_x_m and [hydrodynamics] for a singular "
-                  "or degenerate combination")
-        except ValueError as exc:  # e.g. refloat.fuzzy.FisFormatError, bad numbers
-            _fail(str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__)
-        except OSError as exc:
-            _fail(f"{exc.filename or ''}: {exc.strerror or exc}; check the path and permissions")
         except KeyboardInterrupt:
             _fail("interrupted", 130)
+        except Exception as exc:
+            # a Ctrl-C raised inside a library callback comes back wrapped (pydantic turns it into
+            # a PydanticSerializationError with the KeyboardInterrupt as its cause): still an interrupt
+            if _interrupted(exc):
+                _fail("interrupted", 130)
+            if isinstance(exc, RefloatError):
+                _fail(str(exc))
+            if isinstance(exc, np_linalg_error()):  # a degenerate plan reaches numpy's solvers
+                _fail(f"the plan's equations of motion cannot be solved ({exc}); check vessel.mass_kg, "
+                      "vessel.pitch_inertia_kg_m2, vessel.cg_x_m, bags.lift_x_m and [hydrodynamics] for a singular "
+                      "or degenerate combination")
+            if isinstance(exc, ValueError):  # e.g. refloat.fuzzy.FisFormatError, bad numbers
+                _fail(str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__)
+            if isinstance(exc, OSError):
+                _fail(f"{exc.filename or ''}: {exc.strerror or exc}; check the path and permissions")
+            raise
 
     return wrapper
+
+
+def _interrupted(exc):
+    """Whether a KeyboardInterrupt is among the causes of ``exc``."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _parse_sets(pairs):

@@ -10,21 +10,27 @@ from refloat.errors import RefloatError
 from refloat.report.html import REPORT_HINT, require_libraries
 
 
+def _block(monkeypatch, package):
+    """Make ``import package`` (and of any of its modules already imported) raise ImportError."""
+    for name in [n for n in sys.modules if n == package or n.startswith(package + ".")] + [package]:
+        monkeypatch.setitem(sys.modules, name, None)
+
+
 @pytest.mark.parametrize("missing, tables", [("plotly", False), ("jinja2", False), ("pandas", True), ("pyarrow", True)])
 def test_a_missing_library_is_named_with_the_install_hint(monkeypatch, missing, tables):
-    monkeypatch.setitem(sys.modules, missing, None)  # `import missing` now raises ImportError
+    _block(monkeypatch, missing)
     with pytest.raises(RefloatError) as exc:
         require_libraries(tables=tables)
     assert f"({missing} is missing)" in str(exc.value) and REPORT_HINT in str(exc.value)
 
 
 def test_the_tables_are_not_needed_without_the_monte_carlo_part(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pandas", None)
+    _block(monkeypatch, "pandas")
     require_libraries(tables=False)
 
 
 def test_the_command_stops_before_simulating(monkeypatch, tmp_path):
-    monkeypatch.setitem(sys.modules, "pandas", None)
+    _block(monkeypatch, "pandas")
     monkeypatch.chdir(tmp_path)
     calls = []
     monkeypatch.setattr("refloat.report.compute.compute_bundle", lambda *a, **k: calls.append(a))
