@@ -389,7 +389,7 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         # JSON has no NaN: a value not defined for the run (an impact speed without a landing) is null
         summary = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in summary.items()}
         (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-        (stage / "scenario.toml").write_text(_scenario_toml(result.scenario), encoding="utf-8")
+        (stage / "scenario.toml").write_text(result.scenario.to_toml(), encoding="utf-8")
         if figures:
             from refloat.plotting import figures as plots
 
@@ -419,12 +419,6 @@ def _supervisor_of(result):
 
     settings = c.supervisor.model_copy(update={"lookup_table_points": 0})
     return load_supervisor_system(settings), (c.supervisor.depth_error_scale_m, c.supervisor.rate_scale_m_s)
-
-
-def _scenario_toml(scenario):
-    import tomli_w
-
-    return tomli_w.dumps(scenario.to_toml_dict())
 
 
 def _version():

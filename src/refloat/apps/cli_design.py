@@ -67,11 +67,9 @@ def make_design_command(handle_errors, load):
         click.echo("plan check: " + ("ok" if report.ok else f"REFUSED ({len(report.errors)} error(s)); "
                                      "'refloat run' will not simulate it without --force"))
         if out_file is not None:
-            import tomli_w
-
             from refloat._io import atomic_write_text
 
-            atomic_write_text(out_file, tomli_w.dumps(resolved.to_toml_dict()))
+            atomic_write_text(out_file, resolved.to_toml())
             click.echo(f"wrote {out_file}")
 
     return design

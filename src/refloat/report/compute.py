@@ -149,7 +149,7 @@ def compute_bundle(scenario, out_dir, *, runs=DEFAULT_RUNS, seed=None, skip=(), 
     from refloat.result import manifest, staged_output
 
     with staged_output(out_dir) as stage:
-        (stage / "scenario.toml").write_text(_scenario_toml(sc), encoding="utf-8")
+        (stage / "scenario.toml").write_text(sc.to_toml(), encoding="utf-8")
         for job in jobs:
             logger.info("computing the %s part of %s (%d runs)", job.kind, sc.name, job.n_runs)
             step = None
@@ -275,9 +275,3 @@ def _montecarlo(plan, folder, progress, command):
         raise KeyboardInterrupt from None  # a bundle is not resumed: nothing of it is kept
     # the chunks let an interrupted study resume; a finished bundle has its tables
     shutil.rmtree(folder / "chunks", ignore_errors=True)
-
-
-def _scenario_toml(sc):
-    import tomli_w
-
-    return tomli_w.dumps(sc.to_toml_dict())

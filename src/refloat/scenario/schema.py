@@ -19,6 +19,7 @@ import math
 from typing import Literal
 
 import numpy as np
+import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_serializer, model_validator
 
 from refloat.errors import ScenarioError
@@ -338,6 +339,10 @@ class Scenario(_Section):
         # JSON has no infinity, so the JSON dump turns a fault's duration_s = inf ("to the end of
         # the run") into null, which TOML cannot write; TOML has inf: take it from the plain dump
         return _non_finite_back(self.model_dump(mode="json", exclude_none=True), self.model_dump(exclude_none=True))
+
+    def to_toml(self):
+        """The scenario as the text of a TOML file, which :func:`refloat.scenario.load_scenario` reads back."""
+        return tomli_w.dumps(self.to_toml_dict())
 
     @classmethod
     def from_dict(cls, data, source="scenario"):

@@ -11,8 +11,6 @@ import json
 import math
 from pathlib import Path
 
-import tomli_w
-
 from refloat._io import save_figure
 from refloat.plotting.faults import fault_class_figure
 from refloat.result import check_output_dir, manifest, staged_output
@@ -280,7 +278,7 @@ def write_battery(result, out_dir, figures=True, overwrite=False, command=None, 
             for name, fig in figs.items():
                 save_figure(fig, stage / "figures" / f"{name}.png", dpi=100)
         # the plan as the battery ran it (in physical mode): the folder is then a result `refloat report` reads
-        (stage / "scenario.toml").write_text(tomli_w.dumps(plan.scenario.to_toml_dict()), encoding="utf-8")
+        (stage / "scenario.toml").write_text(plan.scenario.to_toml(), encoding="utf-8")
         files = sorted(p for p in stage.rglob("*") if p.is_file())
         data = manifest(plan.scenario, files, stage, {
             "kind": "faults", "command": command, "controllers": list(plan.controllers), "n_runs": plan.n_runs,

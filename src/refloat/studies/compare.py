@@ -6,8 +6,6 @@ import json
 import math
 from pathlib import Path
 
-import tomli_w
-
 from refloat._io import save_figure
 from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.plotting.figures import controller_overlay, paper_figures
@@ -131,7 +129,7 @@ def compare(scenario, out_dir, controllers=BASELINES, progress=None, force=False
         (stage / "timeseries").mkdir()
         for kind, res in results.items():
             (stage / "timeseries" / f"{kind}.csv").write_text(timeseries_table(res), encoding="utf-8")
-        (stage / "scenario.toml").write_text(tomli_w.dumps(scenario.to_toml_dict()), encoding="utf-8")
+        (stage / "scenario.toml").write_text(scenario.to_toml(), encoding="utf-8")
         files = sorted(p for p in stage.rglob("*") if p.is_file())
         data = manifest(scenario, files, stage, {
             "kind": "compare", "command": command, "controllers": list(results),

@@ -7,12 +7,11 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import tomli_w
 
 from refloat._io import atomic_write, atomic_write_text, save_figure
 from refloat.errors import RefloatError
-from refloat.result import manifest
 from refloat.plotting.montecarlo import fan_chart, metric_histograms, sensitivity_chart
+from refloat.result import manifest
 from refloat.studies.store import require_tables
 
 __all__ = ["StudyResult", "report_markdown", "fault_lines", "fan_quantiles", "PLOTS"]
@@ -234,7 +233,7 @@ class StudyResult:
                 written[name] = save_figure(fig, out / f"{name}.png", dpi=110)
         atomic_write_text(out / "report.md", self.report(written))
         # the plan as run and a manifest, last: the folder is then a result that `refloat report` reads
-        atomic_write_text(out / "scenario.toml", tomli_w.dumps(self.plan.scenario.to_toml_dict()))
+        atomic_write_text(out / "scenario.toml", self.plan.scenario.to_toml())
         files = sorted(p for p in out.iterdir() if p.is_file() and p.name != "manifest.json")
         data = manifest(self.plan.scenario, files, out, {
             "kind": "montecarlo", "seed": int(self.plan.seed), "n_runs": int(self.n_runs),

@@ -15,8 +15,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import tomli_w
-
 from refloat._io import atomic_write_text, save_figure
 from refloat.errors import RefloatError
 from refloat.plotting.tuning import convergence_figure
@@ -110,7 +108,7 @@ def write_outputs(result, out, command=None):
                  "convergence_png": "convergence.png", "convergence_csv": "convergence.csv", "manifest": "manifest.json"}
         header = (f"# {result.tuned.name}: written by refloat tune {version}; tuned fields are explicit\n"
                   + "".join(f"# {p} = {result.best[p]:.6g} (was {result.initial[p]:.6g})\n" for p in result.best))
-        atomic_write_text(tmp / names["scenario"], header + tomli_w.dumps(result.tuned.to_toml_dict()))
+        atomic_write_text(tmp / names["scenario"], header + result.tuned.to_toml())
         reloaded = load_scenario(tmp / names["scenario"])  # complete and valid, or this raises
         if resolved_values(reloaded, result.best) != {p: float(v) for p, v in result.best.items()}:
             raise RefloatError(f"{names['scenario']}: the written scenario does not resolve to the tuned values")
