@@ -34,7 +34,8 @@ from refloat._io import atomic_write_text, save_figure
 from refloat.control.metrics import SUMMARY_KEYS
 from refloat.scenario import scenario_hash
 
-__all__ = ["Result", "SERIES", "CSV_COLUMNS", "atomic_write_text", "check_output_dir", "staged_output", "write_run", "timeseries_table", "manifest"]
+__all__ = ["Result", "SERIES", "CSV_COLUMNS", "atomic_write_text", "check_output_dir", "staged_output", "write_run",
+           "timeseries_table", "manifest", "file_sha256"]
 
 
 def _dir_mode():
@@ -182,7 +183,8 @@ def staged_output(out_dir, option="--out"):
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def _sha256(path):
+def file_sha256(path):
+    """SHA-256 of a file's bytes, as a manifest lists it (64 hexadecimal digits)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
@@ -215,7 +217,7 @@ def manifest(scenario, files, stage, extra=None):
         "scenario_hash_sha256": scenario_hash(scenario),
         "mode": scenario.mode,
         "seed": scenario.simulation.seed,
-        "files": {str(Path(f).relative_to(stage)): _sha256(f) for f in files},
+        "files": {str(Path(f).relative_to(stage)): file_sha256(f) for f in files},
     }
     if extra:
         data.update(extra)

@@ -20,7 +20,6 @@ reproduce, and every file the manifest lists must still have its SHA-256.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 
 from refloat import __version__
 from refloat.errors import RefloatError, ScenarioError
+from refloat.result import file_sha256
 from refloat.scenario import load_scenario
 
 __all__ = ["PART_KINDS", "BUNDLE_KIND", "Part", "Bundle", "BundleError", "load_bundle", "part_kind", "read_table"]
@@ -172,10 +172,6 @@ def read_table(path):
     return {name: values[:, j].copy() for j, name in enumerate(header)}
 
 
-def _sha256(path):
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _checked_manifest(folder, kind):
     """The manifest of ``folder``, with its version and file hashes checked."""
     path = folder / "manifest.json"
@@ -197,7 +193,7 @@ def _checked_manifest(folder, kind):
         f = folder / name
         if not f.is_file():
             raise BundleError(f"{f}: listed in {path.name} but missing; recompute the result")
-        if _sha256(f) != digest:
+        if file_sha256(f) != digest:
             raise BundleError(f"{f}: changed since refloat wrote it (its SHA-256 is not the manifest's); "
                               "recompute the result")
     return data
