@@ -35,7 +35,7 @@ from refloat.control.metrics import SUMMARY_KEYS
 from refloat.scenario import scenario_hash
 
 __all__ = ["Result", "SERIES", "CSV_COLUMNS", "atomic_write_text", "check_output_dir", "staged_output", "write_run",
-           "timeseries_table", "manifest", "file_sha256"]
+           "timeseries_table", "manifest", "file_sha256", "check_output_file"]
 
 
 def _dir_mode():
@@ -93,12 +93,56 @@ def check_output_dir(out_dir, overwrite=False, option="--out", overwrite_option=
         if not parent.is_dir():
             raise RefloatError(f"{option} {out_dir}: {parent} is a file, so the folder cannot be created; "
                                "give a path under a folder")
+    _check_writable(parent, f"{option} {out_dir}", f"choose a writable {option} folder")
+
+
+def _check_writable(folder, what, fix):
+    """Refuse a folder nothing can be created in, naming ``what`` the user gave and the ``fix``."""
+    from refloat.errors import RefloatError
+
     # a real probe: access() says yes to root on read-only mounts and pseudo file systems
     try:
-        os.rmdir(tempfile.mkdtemp(prefix=".refloat-probe-", dir=parent))
+        os.rmdir(tempfile.mkdtemp(prefix=".refloat-probe-", dir=folder))
     except OSError as exc:
-        raise RefloatError(f"{option} {out_dir}: cannot write in {parent} ({exc.strerror or exc}); "
-                           f"choose a writable {option} folder") from None
+        raise RefloatError(f"{what}: cannot write in {folder} ({exc.strerror or exc}); {fix}") from None
+
+
+def check_output_file(out, overwrite=False, must_exist_parent=True, option="--out", kind="file"):
+    """Refuse an output file that cannot be written or would replace a file, before any work.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The file to write (atomically, later).
+    overwrite : bool
+        Accept an existing file (replaced atomically).
+    must_exist_parent : bool
+        Refuse a missing parent folder (a path the user gave); False lets it be created (a
+        default path), checking the nearest folder that exists.
+    option : str
+        Name of the option, for the messages.
+    kind : str
+        What the file is, for the messages (``"HTML file"``).
+
+    Raises
+    ------
+    refloat.errors.RefloatError
+        One line naming the path and the fix.
+    """
+    from refloat.errors import RefloatError
+
+    out = Path(out)
+    if out.is_dir():
+        raise RefloatError(f"{option} {out}: is a folder; give the path of the {kind} to write, e.g. {out / 'report.html'}")
+    if out.exists() and not overwrite:
+        raise RefloatError(f"{option} {out}: file exists; choose another {option} or add --overwrite to replace it")
+    parent = out.parent
+    probe = parent if must_exist_parent else _nearest_existing(parent)
+    if probe.exists() and not probe.is_dir():
+        raise RefloatError(f"{option} {out}: {probe} is a file, not a folder; give a path under a folder")
+    if not probe.exists():
+        raise RefloatError(f"{option} {out}: folder {parent} does not exist; create it first or give another {option}")
+    _check_writable(probe, f"{option} {out}", f"choose a writable {option}")
 
 
 class _DeferInterrupt:

@@ -15,7 +15,6 @@ plan: the report is the answer, the verdict line says which it is. 2 for bad inp
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
 import tempfile
 from pathlib import Path
@@ -25,7 +24,7 @@ import click
 from refloat.apps.console import Progress
 from refloat.errors import RefloatError
 
-__all__ = ["make_report_command", "check_out_file", "verdict_line"]
+__all__ = ["make_report_command", "verdict_line"]
 
 _DEFAULT_SCENARIO = "velayudhan2018-250m"
 
@@ -33,47 +32,6 @@ _DEFAULT_SCENARIO = "velayudhan2018-250m"
 def _names(text):
     """``"a,b, c"`` -> ``("a", "b", "c")``; None -> ()."""
     return () if text is None else tuple(name.strip() for name in text.split(",") if name.strip())
-
-
-def check_out_file(out, overwrite, must_exist_parent=True, option="--out"):
-    """Refuse an output file that cannot be written or would replace a file, before any work.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        The HTML file to write.
-    overwrite : bool
-        Accept an existing file (replaced atomically).
-    must_exist_parent : bool
-        Refuse a missing parent folder (a path the user gave); False creates it (the default path).
-    option : str
-        Name of the option, for the messages.
-
-    Raises
-    ------
-    refloat.errors.RefloatError
-        One line naming the path and the fix.
-    """
-    out = Path(out)
-    if out.is_dir():
-        raise RefloatError(f"{option} {out}: is a folder; give the path of the HTML file to write, e.g. {out / 'report.html'}")
-    if out.exists() and not overwrite:
-        raise RefloatError(f"{option} {out}: file exists; choose another {option} or add --overwrite to replace it")
-    parent = out.parent
-    probe = parent
-    while not must_exist_parent and not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    if probe.exists() and not probe.is_dir():
-        raise RefloatError(f"{option} {out}: {probe} is a file, not a folder; give a path under a folder")
-    if not probe.exists():
-        raise RefloatError(f"{option} {out}: folder {parent} does not exist; create it first or give another {option}")
-    # a real probe: access() says yes to root on read-only mounts
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".refloat-probe-", dir=probe)
-        os.close(fd)
-        os.unlink(tmp)
-    except OSError as exc:
-        raise RefloatError(f"{option} {out}: cannot write in {probe} ({exc.strerror or exc}); choose a writable {option}") from None
 
 
 def _write_html(bundle, out, acceptable_risk):
@@ -205,20 +163,21 @@ def _default_out(name):
 
 def _from_folder(folder, out, acceptable_risk, overwrite):
     from refloat.report.bundle import load_bundle
+    from refloat.result import check_output_file
 
     bundle = load_bundle(folder)
     path = out or _default_out(bundle.scenario.name)
-    check_out_file(path, overwrite, must_exist_parent=out is not None)
+    check_output_file(path, overwrite, must_exist_parent=out is not None, kind="HTML file")
     _say_verdict(_write_html(bundle, path, acceptable_risk), path)
 
 
 def _from_scenario(sc, out, keep, overwrite, command, options):
     from refloat.report.bundle import load_bundle
     from refloat.report.compute import compute_bundle
-    from refloat.result import check_output_dir
+    from refloat.result import check_output_dir, check_output_file
 
     path = out or _default_out(sc.name)
-    check_out_file(path, overwrite, must_exist_parent=out is not None)
+    check_output_file(path, overwrite, must_exist_parent=out is not None, kind="HTML file")
     if keep is not None:
         check_output_dir(keep, overwrite, option="--keep")
     with tempfile.TemporaryDirectory(prefix="refloat-report-") as tmp:
