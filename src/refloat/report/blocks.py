@@ -1,8 +1,8 @@
 """The building blocks of a dossier: sections, tables, figures, text and code, as plain JSON-able data.
 
-Every value that goes into a block passes :func:`plain`: numpy numbers become Python numbers,
-non-finite floats become ``None`` (a dossier is JSON, and JSON has no NaN), so the renderer and
-the rerun comparison see one kind of data. The fields of each block are those
+Every value that goes into a block passes :func:`refloat.studies.risk.clean_json`: numpy numbers
+become Python numbers, non-finite floats become ``None`` (a dossier is JSON, and JSON has no NaN),
+so the renderer and the rerun comparison see one kind of data. The fields of each block are those
 :func:`refloat.report.html.render_html` reads (format ``refloat-dossier/1``,
 :mod:`refloat.report.dossier`).
 """
@@ -13,36 +13,13 @@ import math
 
 import numpy as np
 
-__all__ = ["MAX_POINTS", "plain", "column", "table", "figure", "text", "code", "section", "decimate",
+from refloat.studies.risk import clean_json
+
+__all__ = ["MAX_POINTS", "column", "table", "figure", "text", "code", "section", "decimate",
            "put_number"]
 
 #: Most points of one trace in a time-series figure [-]; longer series are decimated (extrema kept).
 MAX_POINTS = 2000
-
-
-def plain(value):
-    """A JSON-able copy of ``value``: numpy scalars as Python numbers, non-finite floats as None.
-
-    Parameters
-    ----------
-    value : object
-        Number, string, bool, None, or nested lists / tuples / dicts / numpy arrays of them.
-
-    Returns
-    -------
-    object
-    """
-    if isinstance(value, dict):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray):
-        return [plain(v) for v in value.tolist()]
-    if isinstance(value, list | tuple):
-        return [plain(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def column(key, label, unit=""):
@@ -74,13 +51,13 @@ def table(ident, caption, columns, rows, status_key=None):
     if status_key is not None and status_key not in keys:
         raise ValueError(f"status_key: '{status_key}' is not one of the columns {keys}")
     return {"type": "table", "id": ident, "caption": caption, "columns": list(columns),
-            "rows": [{k: plain(r.get(k)) for k in keys} for r in rows], "status_key": status_key}
+            "rows": [{k: clean_json(r.get(k)) for k in keys} for r in rows], "status_key": status_key}
 
 
 def figure(ident, caption, kind, data, interactive=True):
     """A figure block of ``kind`` (``timeseries``, ``fan``, ``bars``, ``layout``) with its data."""
     return {"type": "figure", "id": ident, "caption": caption, "kind": kind, "interactive": bool(interactive),
-            "data": plain(data)}
+            "data": clean_json(data)}
 
 
 def text(paragraph):

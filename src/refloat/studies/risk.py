@@ -390,7 +390,7 @@ def clean_json(obj):
     Parameters
     ----------
     obj : object
-        Nested dicts, lists, tuples, numbers and strings.
+        Nested dicts, lists, tuples, numpy arrays, numbers and strings.
 
     Returns
     -------
@@ -398,6 +398,8 @@ def clean_json(obj):
     """
     if isinstance(obj, dict):
         return {str(k): clean_json(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return [clean_json(v) for v in obj.tolist()]
     if isinstance(obj, list | tuple):
         return [clean_json(v) for v in obj]
     if isinstance(obj, float) and not math.isfinite(obj):
