@@ -15,7 +15,8 @@ import pytest
 from browser.report_pages import SECTION_IDS, open_report
 
 from refloat import __version__
-from refloat.report.rerun import DOSSIER_FORMAT, read_report
+from refloat.report.blocks import DOSSIER_FORMAT
+from refloat.report.rerun import read_report
 
 ROOT = Path(__file__).resolve().parents[2]
 

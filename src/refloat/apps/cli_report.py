@@ -118,7 +118,8 @@ def make_report_command(handle_errors, load):
                    {"--out": out, "--runs": runs, "--seed": seed, "--skip": skip, "--set": sets, "--mode": mode,
                     "--acceptable-risk": acceptable_risk, "--force": force})
             return
-        from refloat.report.compute import DEFAULT_ACCEPTABLE_RISK, DEFAULT_RUNS, check_options
+        from refloat.report.compute import DEFAULT_RUNS, check_options
+        from refloat.report.dossier import DEFAULT_ACCEPTABLE_RISK
 
         check_options(DEFAULT_RUNS if runs is None else runs, seed, parts,
                       DEFAULT_ACCEPTABLE_RISK if acceptable_risk is None else acceptable_risk)

@@ -15,9 +15,11 @@ import numpy as np
 
 from refloat.studies.risk import clean_json
 
-__all__ = ["MAX_POINTS", "column", "table", "figure", "text", "code", "section", "decimate",
+__all__ = ["DOSSIER_FORMAT", "MAX_POINTS", "column", "table", "figure", "text", "code", "section", "decimate",
            "put_number"]
 
+#: Format tag of the dossier data (``format`` at its top level), which the renderer and a rerun check.
+DOSSIER_FORMAT = "refloat-dossier/1"
 #: Most points of one trace in a time-series figure [-]; longer series are decimated (extrema kept).
 MAX_POINTS = 2000
 

@@ -25,9 +25,9 @@ from pathlib import Path
 
 from refloat.errors import RefloatError
 from refloat.report.bundle import BUNDLE_KIND, PART_KINDS
+from refloat.report.dossier import DEFAULT_ACCEPTABLE_RISK
 
-__all__ = ["compute_bundle", "COMPUTED_PARTS", "SKIPPABLE_PARTS", "DEFAULT_RUNS",
-           "DEFAULT_ACCEPTABLE_RISK", "check_options"]
+__all__ = ["compute_bundle", "COMPUTED_PARTS", "SKIPPABLE_PARTS", "DEFAULT_RUNS", "check_options"]
 
 logger = logging.getLogger(__name__)
 
@@ -37,8 +37,6 @@ COMPUTED_PARTS = PART_KINDS
 SKIPPABLE_PARTS = ("compare", "faults", "montecarlo")
 #: Monte Carlo runs of a report [-].
 DEFAULT_RUNS = 200
-#: Probability of failure [-] up to which a plan is called safe.
-DEFAULT_ACCEPTABLE_RISK = 0.05
 
 
 def check_options(runs=DEFAULT_RUNS, seed=None, skip=(), acceptable_risk=DEFAULT_ACCEPTABLE_RISK):

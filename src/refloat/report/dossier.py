@@ -31,9 +31,8 @@ from __future__ import annotations
 
 import math
 
-from refloat.studies.compare import verdict as run_verdict
 from refloat.control.plancheck import check_plan
-from refloat.report.blocks import section
+from refloat.report.blocks import DOSSIER_FORMAT, section
 from refloat.report.sections_plan import assumptions_section, checks_section, design_section, plan_section
 from refloat.report.sections_results import (
     FAILURE_MARGINS,
@@ -45,11 +44,10 @@ from refloat.report.sections_results import (
     risk_section,
 )
 from refloat.scenario import scenario_hash
+from refloat.studies.compare import verdict as run_verdict
 
-__all__ = ["FORMAT", "SECTION_IDS", "SECTION_TITLES", "DEFAULT_ACCEPTABLE_RISK", "build_dossier", "dossier_verdict"]
+__all__ = ["SECTION_IDS", "SECTION_TITLES", "DEFAULT_ACCEPTABLE_RISK", "build_dossier", "dossier_verdict"]
 
-#: Format tag of the dossier data.
-FORMAT = "refloat-dossier/1"
 #: The sections, in order.
 SECTION_IDS = ("plan", "design", "checks", "lift", "compare", "faults", "risk", "assumptions", "manifest")
 #: Their titles.
@@ -196,7 +194,7 @@ def build_dossier(bundle, *, acceptable_risk=None):
     Returns
     -------
     dict
-        JSON-able (every float finite or None), format :data:`FORMAT`.
+        JSON-able (every float finite or None), format :data:`refloat.report.blocks.DOSSIER_FORMAT`.
 
     Raises
     ------
@@ -233,5 +231,5 @@ def build_dossier(bundle, *, acceptable_risk=None):
         numbers.update(nums)
     built["assumptions"], _ = assumptions_section(scenario)
     built["manifest"], _ = manifest_section(bundle, meta)
-    return {"format": FORMAT, "meta": meta, "verdict": status, "sections": [built[i] for i in SECTION_IDS],
+    return {"format": DOSSIER_FORMAT, "meta": meta, "verdict": status, "sections": [built[i] for i in SECTION_IDS],
             "numbers": dict(sorted(numbers.items()))}

@@ -21,15 +21,15 @@ import math
 import re
 
 from refloat.errors import RefloatError
+from refloat.report.blocks import DOSSIER_FORMAT
 from refloat.report.figures import FIGURE_KINDS, plotly_figure, static_data_uri
 
-__all__ = ["render_html", "require_libraries", "format_value", "script_json", "REPORT_HINT", "DOSSIER_FORMAT", "BLOCK_TYPES",
+__all__ = ["render_html", "require_libraries", "format_value", "script_json", "REPORT_HINT", "BLOCK_TYPES",
            "PLOTLY_CONFIG"]
 
 #: Install hint of the report's dependencies.
 REPORT_HINT = "pip install 'refloat[report]'"
 #: The dossier format this renderer reads.
-DOSSIER_FORMAT = "refloat-dossier/1"
 #: Block types of a section.
 BLOCK_TYPES = ("table", "figure", "text", "code")
 #: plotly.js configuration of every interactive figure: no logo, no cloud links, no MathJax.

@@ -23,15 +23,15 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 from refloat.errors import RefloatError
+from refloat.report.blocks import DOSSIER_FORMAT
 
-__all__ = ["RerunResult", "compare_numbers", "read_report", "report_options", "rerun_report", "REL_TOL", "ABS_TOL", "DOSSIER_FORMAT"]
+__all__ = ["RerunResult", "compare_numbers", "read_report", "report_options", "rerun_report", "REL_TOL", "ABS_TOL"]
 
 #: Relative tolerance [-] of two numbers that match.
 REL_TOL = 1e-9
 #: Absolute tolerance [in the number's unit] of two numbers that match (numbers near zero).
 ABS_TOL = 1e-12
 #: ``format`` of the dossier JSON a rerun reads.
-DOSSIER_FORMAT = "refloat-dossier/1"
 _SCRIPT_ID = "refloat-dossier"
 _OPTION_KEYS = ("runs", "seed", "skip", "force", "acceptable_risk")
 

@@ -9,7 +9,8 @@ import pytest
 from refloat._io import atomic_write_text
 from refloat.studies.compare import compare
 from refloat.report.bundle import BUNDLE_KIND, load_bundle
-from refloat.report.dossier import FORMAT, SECTION_IDS, build_dossier
+from refloat.report.blocks import DOSSIER_FORMAT
+from refloat.report.dossier import SECTION_IDS, build_dossier
 from refloat.result import manifest, write_run
 from refloat.scenario import load_scenario
 from refloat.simulation import run_scenario
@@ -63,7 +64,7 @@ def _walk_numbers(obj):
 
 
 def _check_structure(d):
-    assert d["format"] == FORMAT
+    assert d["format"] == DOSSIER_FORMAT
     assert [s["id"] for s in d["sections"]] == list(SECTION_IDS)
     json.dumps(d, allow_nan=False)  # JSON-able, no NaN anywhere
     assert all(math.isfinite(v) for v in _walk_numbers(d))
