@@ -6,8 +6,7 @@ target band and stay in it to the end (``time_to_target_s`` is the time after wh
 in the band), with the peak ascent under ``simulation.ascent_rate_limit_m_s``, the pitch under
 ``simulation.pitch_limit_deg``, no broach and no resettle. The cases that do not yet hold are listed
 in :data:`KNOWN` with the reason measured (docs/design.md, "Unweighed wrecks"); every other case must
-pass. In every listed case the hull still reaches and holds the band, with no resettle; the barge at
--0.5 % (physical) broaches once.
+pass, and so must a listed case that comes to hold (the table is then out of date).
 """
 
 from __future__ import annotations
@@ -29,25 +28,19 @@ MASS_ERRORS = (-10.0, -5.0, -2.0, -0.5, 0.5, 2.0, 5.0, 10.0)
 ON = {"controller": {"estimator": "observer", "breakout": "stepped"}}
 
 #: (lift, mode) -> {mass error [%]: what fails}: measured, not yet held (docs/design.md "Unweighed wrecks").
-SURGE = ("peak ascent 0.60-0.73 m/s, over the 0.6 m/s limit, in the breakout surge: the physical seabed lets go of the "
-         "allowance the steps reached faster than the purge vents it")
-LIGHT_TO_HEAVY = (-10.0, -5.0, -2.0, -0.5, 0.5, 2.0, 5.0)
-
-
-def _surge(*masses):
-    return dict.fromkeys(masses, SURGE)
-
+LIGHT_SURGE = ("peak ascent 0.60-0.65 m/s in the breakout surge of a hull lighter than planned: the residual suction "
+               "lets go of its excess in tau_s = 2 s, and the observer needs about as long to learn the lighter weight")
+HEAVY_RESETTLE = ("resettles at release: the seabed held the hull at the stepped fill's cap k_p + c, so its excess at "
+                  "release was k_p G, not the allowance; the demand vents the allowance as the residual suction decays "
+                  "and the hull, 1 cm off the seabed, sinks back before the observer has learnt the weight")
 
 KNOWN: dict = {
-    ("examples/lifts/box-2t5-40m-sand.toml", "paper"): {-0.5: "hangs 1.1 m deep of the target at the end (not diagnosed)"},
-    ("velayudhan2018-250m", "physical"): _surge(10.0),
-    ("examples/lifts/barge-150t-80m-sand.toml", "physical"): {
-        **_surge(*LIGHT_TO_HEAVY), -0.5: SURGE + "; and it broaches (surface phase) before it settles"},
-    ("examples/lifts/box-2t5-40m-sand.toml", "physical"): _surge(-10.0, -5.0, -2.0, -0.5, 0.5, 2.0),
-    ("examples/lifts/pontoon-600m.toml", "physical"): _surge(*LIGHT_TO_HEAVY),
-    ("examples/lifts/section-80t-200m-finesand.toml", "physical"): _surge(-10.0, -5.0, -2.0, -0.5, 0.5, 2.0),
-    ("examples/lifts/closed-bags-10t-60m-sand.toml", "physical"): _surge(-10.0),
-    ("examples/lifts/workboat-12t-30m-shallow.toml", "physical"): _surge(*LIGHT_TO_HEAVY),
+    ("examples/lifts/box-2t5-40m-sand.toml", "paper"): {
+        -0.5: "sinks 1.1 m out of the band 500 s after reaching it and climbs back by the end (the supervisor's fill "
+              "authority near zero error is small)"},
+    ("examples/lifts/barge-150t-80m-sand.toml", "physical"): {10.0: HEAVY_RESETTLE},
+    ("examples/lifts/pontoon-600m.toml", "physical"): dict.fromkeys((-10.0, -5.0, -2.0), LIGHT_SURGE),
+    ("examples/lifts/section-80t-200m-finesand.toml", "physical"): {-10.0: LIGHT_SURGE},
 }
 
 
@@ -78,12 +71,15 @@ def test_the_lift_holds_its_target_whatever_the_wreck_weighs(lift, mode):
     plants = [design.with_values({"vessel.mass_kg": mass * (1.0 + x / 100.0)}) for x in MASS_ERRORS]
     result = run_batch(design, plants, force=True)
     known = KNOWN.get((lift, mode), {})
-    unexpected = {}
+    unexpected, stale = {}, []
     for x, summary in zip(MASS_ERRORS, result.summaries):
         failures = _failures(summary, design)
         if failures and x not in known:
             unexpected[x] = failures
+        elif not failures and x in known:
+            stale.append(x)
     assert not unexpected, f"{lift} {mode}: {unexpected}"
+    assert not stale, f"{lift} {mode}: listed in KNOWN but now holds at {stale} %: update the table"
 
 
 @pytest.mark.parametrize("mode", ["paper", "physical"])

@@ -50,7 +50,7 @@ from refloat._jit import jitable
 from refloat.models.paper import neutral_gas_volume
 
 __all__ = ["OBSERVER_FIELDS", "N_OBSERVER_STATE", "INITIAL_STATE", "OFF_VALUES", "observer_update",
-           "estimated_load", "suction_allowance", "mark_saturation", "lift_per_m3", "EST_F", "EST_STAGE"]
+           "estimated_load", "suction_allowance", "releasing", "mark_saturation", "lift_per_m3", "EST_F", "EST_STAGE"]
 
 #: The observer's and the stepped breakout's record fields (appended to the lift controller's record).
 OBSERVER_FIELDS = [
@@ -71,6 +71,7 @@ OBSERVER_FIELDS = [
     ("est_integral", "f8"),  # integral gain on the depth error in the hold window [N/(m s)]
     ("est_window", "f8"),  # the hold window: |depth - target| below this [m]
     ("est_decay", "f8"),  # 1: the allowance decays as e^(-t / est_ramp) after release (S4); 0: linear ramp
+    ("est_dump", "f8"),  # 1: after release the purge vents the gas above the demand whichever way the supervisor points (D18)
 ]
 
 #: The per-run state: h^ [m], v^ [m/s], F^ [N], release time [s] (NaN while held), last update
@@ -88,7 +89,7 @@ INITIAL_STATE = np.array([np.nan, 0.0, 0.0, np.nan, np.nan, 0.0, np.nan, np.nan,
 #: The record values of an observer and a stepped breakout that are off.
 OFF_VALUES = dict(est_on=0.0, est_mass=1.0, est_damping=0.0, est_quadratic=0.0, est_w_fast=0.0, est_w_slow=0.0,
                   est_t_fast=0.0, est_ramp=0.0, est_limit=0.0, brk_on=0.0, brk_start=0.0, brk_step=0.0,
-                  brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0)
+                  brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0, est_dump=0.0)
 
 
 @jitable
@@ -149,6 +150,31 @@ def suction_allowance(t, attached, volume, wet, cp, cs, i0):
             if left > 0.0:
                 return cs[i0 + EST_A_RELEASE] * wet * left
     return 0.0
+
+
+#: The dump after release lasts while the residual suction the plan expects is above this fraction
+#: of the allowance at release (e^-x = 1 %: x = ln 100) [-].
+_DUMP_RESIDUAL = 0.01
+
+
+@jitable
+def releasing(t, attached, cp, cs, i0):
+    """Whether the hull has just let go and its breakout gas is being vented (D18; False when off).
+
+    From the first free sample while the seabed's residual suction the plan expects (a e^(-t / ramp),
+    or the linear ramp) is above 1 % of the allowance at release. In that window the purge vents
+    whatever gas is above the demand, whichever way the supervisor points: the residual suction lets
+    go of the excess lift at 1/tau_s, faster than the supervisor, which purges only once the ascent
+    rate has built up, would open the valves.
+    """
+    if attached or cp["est_dump"] < 0.5:
+        return False
+    released = cs[i0 + EST_T_RELEASE]
+    if released != released:
+        return True  # the first free sample (the allowance sets the release time at this sample)
+    ramp = cp["est_ramp"]
+    window = ramp * math.log(1.0 / _DUMP_RESIDUAL) if cp["est_decay"] > 0.5 else ramp
+    return t - released < window
 
 
 @jitable

@@ -28,7 +28,8 @@ from refloat import fuzzy
 from refloat._jit import compiled, jitable
 from refloat.control import kinds
 from refloat.control.observer import (
-    INITIAL_STATE, N_OBSERVER_STATE, OBSERVER_FIELDS, OFF_VALUES, mark_saturation, observer_update, suction_allowance,
+    INITIAL_STATE, N_OBSERVER_STATE, OBSERVER_FIELDS, OFF_VALUES, mark_saturation, observer_update, releasing,
+    suction_allowance,
 )
 from refloat.control.pid import N_PID_STATE, PurgePID, pid_step
 from refloat.control.protocol import ControllerFunctions, RecordController
@@ -131,6 +132,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
     depth = y[M_DEPTH]
     attached = y[M_ATTACHED] > 0.5
     volume = y[M_VOLUME]
+    dump = False
     # design-state error [q, theta, w, z] in [V18]'s frame (bow-down, up positive) against the
     # target [0, trim, 0, water depth - target depth]
     e0 = -y[M_Q]
@@ -142,6 +144,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
     if cp["est_on"] > 0.5 or cp["brk_on"] > 0.5:
         # the estimated buoyancy error joins the load the neutral volume carries; the suction
         # allowance steps up with hold points while held and ramps out after release (D17, D18)
+        dump = releasing(t, attached, cp, cs, OBSERVER_OFFSET)
         allowance = suction_allowance(t, attached, volume, wet_weight(cp["mass"], cp["displacement"], rho, g), cp, cs,
                                       OBSERVER_OFFSET)
         f_hat = observer_update(t, depth, volume, attached, allowance, cp, cs, OBSERVER_OFFSET) \
@@ -173,9 +176,10 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         gain = cp["authority_gain"] * abs(fuzzy_u)
         authority = gain if (gain != gain or gain < 1.0) else 1.0  # numpy.minimum(1, .) (NaN propagates)
         purging = fuzzy_u < 0
-        opening = _pid(cp, excess, purging, cs)
+        dumping = dump and excess > 0.0  # the breakout gas goes as the residual suction lets go of it
+        opening = _pid(cp, excess, purging or dumping, cs)
         fill = authority * gap_fill if fuzzy_u > 0 else 0.0
-        purge = authority * opening if purging else 0.0
+        purge = opening if dumping else (authority * opening if purging else 0.0)
     elif kind == SMC:
         fill = gap_fill
     elif kind == PID:

@@ -71,6 +71,7 @@ class ObserverGains:
     integral: float = 0.0
     window: float = 0.0
     decay: bool = False
+    dump: bool = False
 
     def record_values(self, estimate=True):
         """The record's observer fields (:data:`refloat.control.observer.OBSERVER_FIELDS`)."""
@@ -79,7 +80,8 @@ class ObserverGains:
                     est_t_fast=self.t_fast, est_ramp=self.ramp if estimate else 0.0, est_limit=self.limit,
                     brk_on=1.0 if self.stepped else 0.0, brk_start=self.start, brk_step=self.step,
                     brk_hold=self.hold, brk_cap=self.cap, est_integral=self.integral if estimate else 0.0,
-                    est_window=self.window, est_decay=1.0 if self.decay else 0.0)
+                    est_window=self.window, est_decay=1.0 if self.decay else 0.0,
+                    est_dump=1.0 if self.dump else 0.0)
 
 
 def depth_noise_m(scenario):
@@ -175,4 +177,5 @@ def observer_gains(scenario, plant, a_w, b_w, rho_g, heave_pole, eta, boundary_l
     window = WINDOW_BANDS * float(scenario.simulation.target_band_m)
     return ObserverGains(effective_mass=m_e, damping=damping, quadratic=quadratic, w_fast=w_fast, w_slow=w_slow,
                          t_fast=t_fast, ramp=ramp, limit=g_wet, stepped=stepped, start=start, step=step,
-                         hold=hold, cap=cap, integral=integral, window=window, decay=decay)
+                         hold=hold, cap=cap, integral=integral, window=window, decay=decay,
+                         dump=decay)
