@@ -147,7 +147,10 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         dump = releasing(t, attached, cp, cs, OBSERVER_OFFSET)
         allowance = suction_allowance(t, attached, volume, wet_weight(cp["mass"], cp["displacement"], rho, g), cp, cs,
                                       OBSERVER_OFFSET)
-        f_hat = observer_update(t, depth, volume, attached, allowance, cp, cs, OBSERVER_OFFSET) \
+        # the load the observer knows of besides the plan's weight: the residual suction that decays after
+        # release (physical S4); paper mode's seabed lets go at once (S5) and only the demand ramps
+        known = allowance if (attached or cp["est_decay"] > 0.5) else 0.0
+        f_hat = observer_update(t, depth, volume, attached, known, cp, cs, OBSERVER_OFFSET) \
             if cp["est_on"] > 0.5 else 0.0
         suction = allowance + f_hat
     else:  # the plan taken as the truth ([V18]; bit for bit as before the observer)
