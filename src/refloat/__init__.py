@@ -17,12 +17,7 @@ The names are imported on first use (PEP 562), so that ``import refloat`` and th
 command line start without loading numpy, numba and the models.
 """
 
-from importlib import metadata as _metadata
-
-try:
-    __version__ = _metadata.version("refloat")
-except _metadata.PackageNotFoundError:  # a source tree on sys.path without an install
-    __version__ = "0+unknown"
+from refloat._version import __version__
 
 __all__ = ["__version__", "load_scenario", "Scenario", "Simulation", "Result", "run_study", "StudyResult", "fuzzy"]
 

@@ -31,11 +31,11 @@ import sys
 import tempfile
 import threading
 from datetime import datetime, timezone
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
 
+from refloat._version import __version__
 from refloat.errors import RefloatError
 from refloat.scenario import scenario_hash
 
@@ -333,7 +333,7 @@ def manifest(scenario, files, stage, kind, command=None, extra=None):
         JSON-serialisable manifest.
     """
     data = {
-        "refloat_version": _version(),
+        "refloat_version": __version__,
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "python": sys.version.split()[0],
         "numpy": np.__version__,
@@ -404,10 +404,3 @@ def markdown_table(header, rows, align=None):
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
-
-def _version():
-    """refloat's version, from the installed distribution's metadata (pyproject.toml)."""
-    try:
-        return version("refloat")
-    except PackageNotFoundError:  # a source tree on sys.path without an install
-        return "0+unknown"
