@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import difflib
 import hashlib
-import importlib.metadata
 import itertools
 import json
 import re
@@ -35,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from refloat._version import __version__
 from refloat.errors import RefloatError
 from refloat.models.modes import ignored_reason, used_in
 from refloat.scenario import Scenario, leaf_paths, numeric_paths, scenario_hash, with_mode
@@ -121,7 +121,7 @@ class StudyPlan:
     def study_hash(self):
         """SHA-256 of everything that determines the results (not the batch size)."""
         doc = {
-            "format": STUDY_FORMAT, "refloat": importlib.metadata.version("refloat"), "kind": self.kind,
+            "format": STUDY_FORMAT, "refloat": __version__, "kind": self.kind,
             "scenario": scenario_hash(self.scenario), "n_runs": self.n_runs, "seed": self.seed,
             "controller": self.controller, "groups": [[a, b, jsonable(o), s] for a, b, o, s in self.groups],
         }

@@ -8,10 +8,10 @@ renamed into place at the end).
 from __future__ import annotations
 
 import json
-from importlib.metadata import version
 from pathlib import Path
 
 from refloat._io import atomic_write_text, markdown_table, save_figure, staged_output, write_manifest
+from refloat._version import __version__
 from refloat.errors import RefloatError
 from refloat.plotting.tuning import convergence_figure
 from refloat.scenario import load_scenario, scenario_hash
@@ -101,7 +101,7 @@ def write_outputs(result, out, command=None):
     names = {"scenario": "tuned.toml", "risk_md": "risk.md", "risk_json": "risk.json",
              "convergence_png": "convergence.png", "convergence_csv": "convergence.csv", "manifest": "manifest.json"}
     with staged_output(out) as stage:
-        header = (f"# {result.tuned.name}: written by refloat tune {version('refloat')}; tuned fields are explicit\n"
+        header = (f"# {result.tuned.name}: written by refloat tune {__version__}; tuned fields are explicit\n"
                   + "".join(f"# {p} = {result.best[p]:.6g} (was {result.initial[p]:.6g})\n" for p in result.best))
         atomic_write_text(stage / names["scenario"], header + result.tuned.to_toml())
         reloaded = load_scenario(stage / names["scenario"])  # complete and valid, or this raises
