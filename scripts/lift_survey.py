@@ -41,7 +41,7 @@ from refloat.scenario import load_scenario
 
 STEEL = 7850.0  # [kg/m^3]
 RHO, G = 1025.0, 9.81
-#: The soils drawn from: the [V18] eq. (10) presets of the one soil table, refloat.physics.seabed.SOILS (not mud).
+#: The soils drawn from: the [V18] eq. (10) presets of the one soil table, refloat.physics.soils.SOILS (not mud).
 SURVEYED_SOILS = ("coarse_sand", "fine_sand", "clay")
 
 

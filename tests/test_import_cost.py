@@ -1,7 +1,8 @@
 """What ``import refloat`` and the command line's start load, each in a fresh interpreter.
 
 ``import refloat`` and ``refloat --help`` must start without numba, numpy, the physics and
-``importlib.metadata`` (the version is a constant of ``refloat._version``). Modules are checked,
+``importlib.metadata`` (the version is a constant of ``refloat._version``). The scenario schema
+must validate a scenario without numba (its tables are plain Python). Modules are checked,
 never times: a timing threshold would fail on a loaded machine.
 """
 
@@ -38,3 +39,9 @@ def test_cli_help_loads_no_numerics():
     assert "refloat.apps.cli" in loaded
     assert not _heavy(loaded), f"refloat --help loaded {_heavy(loaded)}"
 
+
+
+def test_scenario_loads_without_numba():
+    loaded = _loaded_after("from refloat.scenario import load_scenario\nload_scenario('velayudhan2018-250m')")
+    compiled = _heavy(loaded, ("numba", "llvmlite"))
+    assert not compiled, f"loading a scenario loaded {compiled}"

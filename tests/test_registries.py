@@ -1,7 +1,7 @@
 """Each kind name is typed once, in its registry: an ``ast`` scan of ``src/refloat``.
 
 The registered names (controller kinds of :mod:`refloat.control.kinds`, bag shapes of
-:mod:`refloat.physics.shapes`, fault kinds of :mod:`refloat.physics.faults`) may appear as a
+:mod:`refloat.physics.shape_table`, fault kinds of :mod:`refloat.physics.fault_table`) may appear as a
 string literal only in the module that registers them; everywhere else in the package they
 are read from the registry. Docstrings are prose and are not scanned; longer strings that
 merely contain a name (a message, a dotted path) are not the name.
@@ -15,16 +15,16 @@ from pathlib import Path
 import pytest
 
 from refloat.control import kinds
-from refloat.physics.faults import FAULT_KINDS
-from refloat.physics.shapes import SHAPES
+from refloat.physics.fault_table import FAULT_KINDS
+from refloat.physics.shape_table import SHAPES
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "refloat"
 
 #: registry -> (the names it registers, the one module that may type them)
 REGISTRIES = {
     "controller kinds": (kinds.names(), "control/kinds.py"),
-    "bag shapes": (tuple(SHAPES), "physics/shapes.py"),
-    "fault kinds": (FAULT_KINDS, "physics/faults.py"),
+    "bag shapes": (tuple(SHAPES), "physics/shape_table.py"),
+    "fault kinds": (FAULT_KINDS, "physics/fault_table.py"),
 }
 
 
@@ -39,10 +39,20 @@ def _docstrings(tree):
     return out
 
 
+def _exported(tree):
+    """The ids of the strings of a module's ``__all__``: names of its functions, not registered names."""
+    out = set()
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets):
+            out.update(id(c) for c in ast.walk(node.value) if isinstance(c, ast.Constant))
+    return out
+
+
 def literals(source, names):
-    """``(line, name)`` of every string literal of ``source`` that is one of ``names`` (docstrings left out)."""
+    """``(line, name)`` of every string literal of ``source`` that is one of ``names`` (docstrings and
+    ``__all__``, where the equation ``current_gust`` of the fault ``current_gust`` is listed, left out)."""
     tree = ast.parse(source)
-    skip = _docstrings(tree)
+    skip = _docstrings(tree) | _exported(tree)
     wanted = set(names)
     return [(node.lineno, node.value) for node in ast.walk(tree)
             if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in wanted
@@ -65,6 +75,7 @@ def test_the_scan_finds_a_retyped_name_and_skips_docstrings():
               'def f():\n    """fault_aware"""\n    return click.Choice(["supervisor", "fault_aware"])\n'
               'MESSAGE = "controller.type = \'fault_aware\' runs the supervisor"\n')
     assert sorted(literals(source, kinds.names())) == [(4, "fault_aware"), (4, "supervisor")]
+    assert literals('__all__ = ["fault_aware"]\n', kinds.names()) == []
 
 
 def test_the_scan_finds_a_name_retyped_in_the_command_line(tmp_path):

@@ -13,6 +13,7 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.physics.numeric import where
+from refloat.physics.soils import SOILS, soil_kp  # re-exported: the one soil table
 
 __all__ = [
     "SOILS",
@@ -26,54 +27,6 @@ __all__ = [
     "keel_contact_parameters",
     "CONTACT_OMEGA_DT",
 ]
-
-#: Soil factor k_p ranges (low, high) [-]: breakout force F = (1 + k_p) G. The one soil table of
-#: refloat (``seabed.soil`` presets resolve here).
-#:
-#: * coarse_sand, fine_sand, clay: [V18] eq. (10), after Sawicki & Mierczynski (2003).
-#: * mud (very soft cohesive seafloor clay/silt): k_p 1.0-1.5, the range of the U.S. Naval Civil
-#:   Engineering Laboratory breakout programme for objects partially embedded in soft cohesive
-#:   sediments - Muga, B. J. (1968) "Ocean bottom breakout forces", NCEL Technical Report R-591;
-#:   Lee, H. J. (1973) "Unaided breakout of partially embedded objects from cohesive seafloor
-#:   soils", NCEL Technical Report R-755 (its force prediction holds to about +/-50 %, its
-#:   breakout-time prediction to about +/-100 %); Liu, C. L. (1969) NCEL R-635 gives the
-#:   time dependence F ~ T^-0.07 for cohesive soils (docs/PHYSICS.md S2: exponent n ~ 14). The
-#:   reports give no single breakout time: it depends on the object, the embedment time and
-#:   the lift; set ``seabed.breakout_time_s`` (t_ref of S2) for the case (docs/physical-mode.md).
-SOILS = {"coarse_sand": (0.05, 0.10), "fine_sand": (0.15, 0.20), "clay": (0.25, 0.45), "mud": (1.0, 1.5)}
-
-_WHICH = {"low": 0, "high": 1}
-
-
-def soil_kp(name, which="mid"):
-    """Soil factor k_p for a named soil ([V18] eq. 10).
-
-    Parameters
-    ----------
-    name : str
-        One of ``"coarse_sand"``, ``"fine_sand"``, ``"clay"``, ``"mud"`` [-].
-    which : str
-        ``"low"``, ``"mid"`` (midpoint of the range) or ``"high"`` [-].
-
-    Returns
-    -------
-    float
-        Soil factor k_p [-].
-
-    Raises
-    ------
-    ValueError
-        For an unknown soil name or range selector.
-    """
-    if name not in SOILS:
-        raise ValueError(f"unknown soil {name!r}; choose one of {', '.join(SOILS)}")
-    low, high = SOILS[name]
-    if which == "mid":
-        return 0.5 * (low + high)
-    if which not in _WHICH:
-        raise ValueError(f"unknown range selector {which!r}; choose one of low, mid, high")
-    return (low, high)[_WHICH[which]]
-
 
 def net_uplift(buoyancy, weight):
     """Net uplift pulling an attached object off the seabed, S = max(0, B - W) (S1).

@@ -1,6 +1,6 @@
 """The ``[[faults]]`` of a scenario (docs/PHYSICS.md section 18, F1-F8): one model per fault kind.
 
-Each entry names its ``kind`` (the names of :data:`refloat.physics.faults.FAULT_KINDS`) and
+Each entry names its ``kind`` (the names of :data:`refloat.physics.fault_table.FAULT_KINDS`) and
 carries only the keys that kind uses; any other key is rejected. A fault starts at a time
 (``at_s``), at the first upward crossing of a depth of the hull's origin (``at_depth_m``) or at
 the breakout (``on = "breakout"``) — exactly one of them — plus ``delay_s``, and lasts
@@ -23,7 +23,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
-from refloat.physics.faults import BAG_KINDS, CHARGE_KINDS, FAULT_SPECS, MAX_FAULTS, TRIGGERS, VALVE_KINDS
+from refloat.physics.fault_table import BAG_KINDS, CHARGE_KINDS, FAULT_SPECS, MAX_FAULTS, TRIGGERS, VALVE_KINDS
 
 __all__ = [
     "Fault", "FAULT_MODELS", "BagLeak", "BagTear", "SlingParts", "ValveStuck", "ValveFailOpen", "ValveFailClosed",
@@ -82,7 +82,7 @@ class _OnCharge(_Fault):
     charge: int = Field(ge=1, description="The charge (1-based, in the order of physical.supply.charges).")
 
 
-#: The base of each timing and each target of the fault table (refloat.physics.faults.FaultSpec).
+#: The base of each timing and each target of the fault table (refloat.physics.fault_table.FaultSpec).
 _TIMING_BASES = {"lasting": _Lasting, "triggered": _Triggered, "none": _Fault}
 _TARGET_BASES = {"bag": _OnBag, "valve": _OnValve, "charge": _OnCharge, None: None}
 
@@ -97,7 +97,7 @@ def _model(spec):
                         kind=(Literal[spec.name], ...), **sizes)
 
 
-#: The model of each kind, in the order of FAULT_KINDS (made from the fault table, refloat.physics.faults).
+#: The model of each kind, in the order of FAULT_KINDS (made from the fault table, refloat.physics.fault_table).
 FAULT_MODELS = tuple(_model(spec) for spec in FAULT_SPECS)
 (BagLeak, BagTear, SlingParts, ValveStuck, ValveFailOpen, ValveFailClosed, ValveSlow, CompressorTrip,
  InjectorBlocked, ChargeMisfire, DepthBias, DepthDrift, DepthDropout, DepthSpikes, PitchFrozen,

@@ -14,7 +14,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from refloat.physics.shapes import SHAPES, shape_problem
+from refloat.physics.shape_table import SHAPES, shape_problem
 
 __all__ = [
     "PhysicalSettings",

@@ -24,8 +24,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from refloat.control.kinds import CONTROLLER_TYPES, DEFAULT_KIND
 from refloat.errors import ScenarioError
-from refloat.physics.seabed import SOILS, soil_kp
-from refloat.physics.shapes import DEFAULT_SHAPE, SHAPES
+from refloat.physics.soils import SOILS, soil_kp
+from refloat.physics.shape_table import DEFAULT_SHAPE, SHAPES
 from refloat.scenario.faults import Fault, fault_problems
 from refloat.scenario.paths import list_item_class, list_item_union, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
@@ -157,8 +157,8 @@ class Hydrodynamics(_Section):
 class Seabed(_Section):
     """Suction breakout (paper mode: eq. 9-12 with S5)."""
 
-    # the soil names are the keys of the one soil table (refloat.physics.seabed.SOILS)
-    soil: Literal[(*SOILS, "custom")] = Field("custom", description="Soil preset of k_p (the table refloat.physics.seabed.SOILS): eq. (10) sands and clay, or mud (very soft clay, k_p 1.0-1.5, NCEL R-591/R-755); 'custom' uses breakout_factor.")
+    # the soil names are the keys of the one soil table (refloat.physics.soils.SOILS)
+    soil: Literal[(*SOILS, "custom")] = Field("custom", description="Soil preset of k_p (the table refloat.physics.soils.SOILS): eq. (10) sands and clay, or mud (very soft clay, k_p 1.0-1.5, NCEL R-591/R-755); 'custom' uses breakout_factor.")
     breakout_factor: float | None = Field(None, ge=0, le=2.0, description="k_p of eq. (9) [-]; omitted: mid-range of the soil preset, or [V18]'s 0.3 for 'custom'.")
     breakout_time_s: float = Field(100.0, ge=0, description="Time at which the suction lets go if the lift exceeds the wet weight [s].")
     breakout_time_origin: Literal["start", "load"] = Field("start", description="'start': t_b counted from t = 0 ([V18]); 'load': from when the lift first exceeds the wet weight.")

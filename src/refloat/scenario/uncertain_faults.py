@@ -39,7 +39,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, create_model, model_validator
 
-from refloat.physics.faults import BAG_KINDS, CHARGE_KINDS, FAULT_KINDS, FAULT_SPECS, VALVE_KINDS
+from refloat.physics.fault_table import BAG_KINDS, CHARGE_KINDS, FAULT_KINDS, FAULT_SPECS, VALVE_KINDS
 from refloat.scenario.faults import FAULT_MODELS
 from refloat.scenario.uncertainty import Distribution, support_problem
 
@@ -214,7 +214,7 @@ def _entry_sizes():
 
 
 #: One ``[[uncertainty.faults]]`` entry; its size fields, each for the kinds whose [[faults]] model has it,
-#: come from the fault table (refloat.physics.faults.FAULT_SPECS).
+#: come from the fault table (refloat.physics.fault_table.FAULT_SPECS).
 UncertainFault = create_model("UncertainFault", __base__=_UncertainFault, __module__=__name__,
                               __doc__=_UncertainFault.__doc__, **_entry_sizes())
 
