@@ -101,6 +101,11 @@ CASES = [
          edits=(("[vessel]", "[vesel]"),)),
     Case("negative-mass", "vessel.mass_kg = -9320", RUN, "vessel.mass_kg: input should be greater than 0",
          edits=(("mass_kg = 9320.0", "mass_kg = -9320.0"),)),
+    Case("absurd-mass", "vessel.mass_kg = 1e308 (finite, but no vessel weighs that)", RUN,
+         "vessel.mass_kg: 1e+308 kg is beyond any vessel; give at most 1e+09 kg",
+         edits=(("mass_kg = 9320.0", "mass_kg = 1e308"),), subprocess=True),
+    Case("set-absurd-length", "--set vessel.length_m=1e300", ("run", "case.toml", "--out", "out", "--set", "vessel.length_m=1e300"),
+         "--set vessel.length_m=1e300: 1e+300 m is beyond any vessel; give at most 1000 m"),
     # trapped air (B4): physical mode only, at most the hull's displacement, finite
     Case("trapped-air-paper", "vessel.trapped_air_m3 = 0.01 in a paper-mode file", RUN,
          "vessel.trapped_air_m3: paper mode has no trapped air", edits=((TRAPPED_AT, TRAPPED_AT + "trapped_air_m3 = 0.01\n"),)),

@@ -77,6 +77,29 @@ def _contingency(fix):
     return check
 
 
+#: The largest hull refloat takes, well beyond any vessel ever built (the heaviest, Seawise Giant, displaced about
+#: 6.6e8 kg fully laden), so that every derived force, gas volume and time stays a finite, non-zero float:
+#: a mass of 1e308 kg made the wet weight overflow to inf and the purge sizing divide by zero.
+#: field -> (largest value, unit, what the bound stands for).
+_HULL_LIMITS = {
+    "mass_kg": (1e9, "kg", "a million tonnes"),
+    "displacement_m3": (1e6, "m^3", "a million cubic metres"),
+    "length_m": (1000.0, "m", "a kilometre"),
+    "breadth_m": (1000.0, "m", "a kilometre"),
+    "height_m": (1000.0, "m", "a kilometre"),
+    "pitch_inertia_kg_m2": (1e17, "kg m^2", "a million tonnes a kilometre long"),
+}
+
+
+def _hull_limit(value, info):
+    """An ``after`` validator: a hull size no larger than :data:`_HULL_LIMITS` allows, with one line naming the fix."""
+    top, unit, words = _HULL_LIMITS[info.field_name]
+    if value > top:
+        raise ValueError(f"{value:g} {unit} is beyond any vessel; give at most {top:g} {unit} ({words}, more than the "
+                         "largest ship ever built), so that the derived forces and gas volumes stay finite")
+    return value
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
@@ -95,12 +118,12 @@ class Site(_Section):
 class Vessel(_Section):
     """The sunken body (the [V18] pontoon by default)."""
 
-    mass_kg: float = Field(gt=0, description="Dry mass of the hull [kg].")
-    length_m: float = Field(gt=0, description="Length, also the reference length l of eq. (8) [m].")
-    breadth_m: float = Field(gt=0, description="Breadth [m].")
-    height_m: float = Field(1.5, gt=0, description="Hull height H_p [m] (ASSUMED 1.5 m for the pontoon).")
-    displacement_m3: float = Field(gt=0, description="Volume of water displaced by the hull structure [m^3].")
-    pitch_inertia_kg_m2: float = Field(gt=0, description="Rigid-body pitch inertia I_yy about the origin [kg m^2].")
+    mass_kg: float = Field(gt=0, description="Dry mass of the hull [kg]. At most 1e9 kg (a million tonnes): larger sizes overflow the derived forces and gas volumes.")
+    length_m: float = Field(gt=0, description="Length, also the reference length l of eq. (8) [m]. At most 1000 m (a kilometre): larger sizes overflow the derived forces and gas volumes.")
+    breadth_m: float = Field(gt=0, description="Breadth [m]. At most 1000 m (a kilometre): larger sizes overflow the derived forces and gas volumes.")
+    height_m: float = Field(1.5, gt=0, description="Hull height H_p [m] (ASSUMED 1.5 m for the pontoon). At most 1000 m (a kilometre): larger sizes overflow the derived forces and gas volumes.")
+    displacement_m3: float = Field(gt=0, description="Volume of water displaced by the hull structure [m^3]. At most 1e6 m^3 (a million cubic metres): larger sizes overflow the derived forces and gas volumes.")
+    pitch_inertia_kg_m2: float = Field(gt=0, description="Rigid-body pitch inertia I_yy about the origin [kg m^2]. At most 1e17 kg m^2 (a million tonnes a kilometre long): larger sizes overflow the derived forces and gas volumes.")
     cg_x_m: float = Field(0.0, description="Centre of gravity, forward of the origin [m].")
     cg_z_m: float = Field(0.0, description="Centre of gravity, below the origin (z down) [m].")
     cb_x_m: float = Field(0.0, description="Hull centre of buoyancy, forward of the origin [m].")
@@ -114,6 +137,7 @@ class Vessel(_Section):
                     "checks the jolt at mass x (1 - this) (docs/plan-check.md, load cases); default 0.10, the rule for "
                     "a wreck nobody has weighed; give a smaller one for a weighed hull.")
 
+    _check_hull_limits = field_validator(*_HULL_LIMITS, mode="after")(_hull_limit)
     _check_weight_contingency = field_validator("weight_contingency", mode="before")(_contingency(
         "give how well vessel.mass_kg is known as a fraction of it, e.g. 0.1 for a wreck nobody has weighed, "
         "less for a hull that was weighed"))
