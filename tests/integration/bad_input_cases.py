@@ -235,6 +235,12 @@ CASES = [
          edits=((PHYS, PHYS + "sensors.sample_time_s = 0.15\n"),)),
     Case("montecarlo-zero-runs", "montecarlo --runs 0", ("montecarlo", "case.toml", "--runs", "0", "--out", "mc"),
          "Invalid value for '--runs'"),
+    Case("montecarlo-runs-memory", "montecarlo --runs 1000000000000 (results larger than the memory)",
+         ("montecarlo", "case.toml", "--runs", "1000000000000", "--out", "mc"),
+         "--runs 1000000000000: the results need about", subprocess=True),
+    Case("montecarlo-scheduler-unreachable", "montecarlo --scheduler of an address no Dask scheduler listens on",
+         ("montecarlo", "case.toml", "--runs", "2", "--out", "mc", "--scheduler", "tcp://127.0.0.1:9"),
+         "--scheduler tcp://127.0.0.1:9: cannot connect"),
     # --- the fault battery (refloat faults) ----------------------------------------------
     Case("faults-unknown-kind", "faults --kinds with a misspelt kind",
          ("faults", "case.toml", "--kinds", "bag_leek", "--out", "out"), "--kinds: unknown 'bag_leek'; did you mean 'bag_leak'?",

@@ -87,19 +87,25 @@ def _check_study_out(plan, out, overwrite):
 
 
 def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=False):
-    from refloat.studies.runner import StudyInterrupted, run_study
+    from refloat.studies.runner import StudyInterrupted, check_memory, open_pool, run_study
 
-    _check_study_out(plan, out, overwrite)
-    if plan.ignored_uncertainty:  # one line: the table names inputs this mode's run never reads
-        click.echo(f"warning: {plan.scenario.mode} mode does not read {len(plan.ignored_uncertainty)} of the "
-                   f"[uncertainty] inputs, left out of the study: {', '.join(plan.ignored_uncertainty)}", err=True)
+    # before anything is written (or removed by --overwrite): the results fit in memory, the cluster answers
+    check_memory(plan)
+    pool = open_pool(scheduler=scheduler) if scheduler else None
     try:
+        _check_study_out(plan, out, overwrite)
+        if plan.ignored_uncertainty:  # one line: the table names inputs this mode's run never reads
+            click.echo(f"warning: {plan.scenario.mode} mode does not read {len(plan.ignored_uncertainty)} of the "
+                       f"[uncertainty] inputs, left out of the study: {', '.join(plan.ignored_uncertainty)}", err=True)
         with Progress(f"{plan.kind} {plan.scenario.name} ({plan.scenario.mode} mode)", plan.n_runs, "run") as bar:
-            result = run_study(plan, out_dir=out, batch_size=batch_size, workers=workers, scheduler=scheduler,
+            result = run_study(plan, out_dir=out, batch_size=batch_size, workers=workers, executor=pool,
                                progress=bar, figures=not no_figures)
     except (StudyInterrupted, KeyboardInterrupt):
         click.echo("\ninterrupted; rerun the same command to resume", err=True)
         sys.exit(130)
+    finally:
+        if pool is not None:
+            pool.close()  # run_study closed it already unless something failed before it ran
     click.echo(f"{result.n_runs} runs ({result.computed} computed, {result.reused} reused) in {result.elapsed_s:.1f} s -> {out}")
     for name, f in result.failures.items():
         lo, hi = f["wilson95"]

@@ -14,6 +14,7 @@ import concurrent.futures as cf
 import logging
 import math
 import multiprocessing
+import os
 import signal
 import time
 from pathlib import Path
@@ -34,7 +35,7 @@ from refloat.studies.risk import risk_summary
 from refloat.studies.sampling import active_table, run_plant, sample_values, sweep_design
 from refloat.studies.store import MC_HINT, ChunkStore, MemoryStore, missing_ranges, require_tables
 
-__all__ = ["run_study", "run_chunk", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH", "FAULT_KEYS"]
+__all__ = ["run_study", "run_chunk", "open_pool", "check_memory", "bytes_per_run", "available_memory", "StudyInterrupted", "FAN_POINTS", "DEFAULT_BATCH", "FAULT_KEYS"]
 
 logger = logging.getLogger(__name__)
 
@@ -163,6 +164,7 @@ class _InProcess:
 class _Pool:
     def __init__(self, executor, owned, closer=None, n_workers=1):
         self.executor, self.owned, self.closer, self.n_workers = executor, owned, closer, n_workers
+        self.closed = False
 
     def map_completed(self, fn, tasks):
         futures = [self.executor.submit(fn, t) for t in tasks]
@@ -178,6 +180,9 @@ class _Pool:
                 fut.cancel()
 
     def close(self, interrupted=False):
+        if self.closed:
+            return
+        self.closed = True
         if self.owned:
             if interrupted:  # do not wait for running chunks: stop the processes we started
                 for proc in list(getattr(self.executor, "_processes", {}).values()):
@@ -188,6 +193,8 @@ class _Pool:
 
 
 def _make_executor(executor=None, scheduler=None, workers=1):
+    if isinstance(executor, (_Pool, _InProcess)):  # opened already (open_pool)
+        return executor
     if executor is not None:
         return _Pool(executor, owned=False)
     if scheduler:
@@ -211,6 +218,116 @@ def _make_executor(executor=None, scheduler=None, workers=1):
         return _Pool(cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=context),
                      owned=True, n_workers=workers)
     return _InProcess()
+
+
+def open_pool(executor=None, scheduler=None, workers=1):
+    """Where the chunks of a study will run, opened now: a Dask cluster is connected to here.
+
+    ``refloat montecarlo --scheduler`` opens it before anything is written, so that an
+    unreachable cluster leaves no folder behind; :func:`run_study` takes the result as its
+    ``executor`` and closes it when the study ends.
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor, optional
+        As :func:`run_study`'s.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``).
+    workers : int
+        Local worker processes when neither is given (1 = in this process).
+
+    Returns
+    -------
+    object
+        The pool, with ``close()``.
+
+    Raises
+    ------
+    RefloatError
+        ``--scheduler ADDRESS: cannot connect ...``, or dask.distributed is not installed.
+    """
+    return _make_executor(executor, scheduler, max(1, int(workers or 1)))
+
+
+# --- memory --------------------------------------------------------------------------------------
+
+#: Copies of the run table a study holds at once at its end: the chunks' Arrow tables, the
+#: depth fan flattened and then put in run order, and the pandas frame (StoreXXX.collect).
+_COPIES = 3
+
+
+def bytes_per_run(plan):
+    """Memory one run of ``plan`` takes when the study is collected [bytes] (an estimate from what is preallocated).
+
+    A run is one row of the run table (8 bytes for each of its columns: the summary keys, the
+    sampled inputs, the drawn faults, the swept fields) and its depth fan (``FAN_POINTS``
+    float32), held :data:`_COPIES` times while the chunks are collected, plus one byte of the
+    bookkeeping of which runs are done.
+    """
+    columns = (3 + len(plan.swept) + len(plan.active_uncertainty) + 4 * len(plan.uncertain_faults)
+               + len(SUMMARY_KEYS) + len(SURFACE_KEYS) + len(FAULT_KEYS))
+    return _COPIES * (8 * columns + 4 * FAN_POINTS) + 1
+
+
+def available_memory():
+    """Memory this process may still take [bytes]: the system's available memory, capped by the
+    cgroup's limit (a container); None where neither can be read."""
+    found = []
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    found.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    if not found:
+        try:
+            found.append(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (AttributeError, OSError, ValueError):
+            pass
+    try:
+        with open("/sys/fs/cgroup/memory.max", encoding="ascii") as fh:
+            limit = fh.read().strip()
+        if limit.isdigit():
+            found.append(int(limit))
+    except OSError:
+        pass
+    return min(found) if found else None
+
+
+def _size(n_bytes):
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes / 2**10:.3g} KiB"
+
+
+def check_memory(plan, available=None):
+    """Refuse a study whose results cannot fit in memory, before anything is written or run.
+
+    Parameters
+    ----------
+    plan : refloat.studies.plan.StudyPlan
+        The study.
+    available : int, optional
+        Memory to fit in [bytes] (default :func:`available_memory`; unknown: no check).
+
+    Raises
+    ------
+    RefloatError
+        One line naming --runs (a Monte Carlo study) or the sweep's size, the memory needed and
+        the largest number of runs that fits.
+    """
+    available = available_memory() if available is None else available
+    per_run = bytes_per_run(plan)
+    if available is None or plan.n_runs * per_run <= available:
+        return
+    fits = max(1, available // per_run)
+    what = (f"--runs {plan.n_runs}" if plan.kind == "montecarlo"
+            else f"--set/--runs-per-point: the sweep's {plan.n_runs} runs")
+    raise RefloatError(f"{what}: the results need about {_size(plan.n_runs * per_run)} of memory (about "
+                       f"{_size(per_run)} a run) but {_size(available)} is available; give at most {fits} runs, "
+                       "or split the study into several with other --seed values")
 
 
 # --- the study ---------------------------------------------------------------------------------
@@ -267,7 +384,8 @@ def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_
         Local worker processes when neither ``executor`` nor ``scheduler`` is given
         (1 = in this process).
     executor : concurrent.futures.Executor, optional
-        Where chunks run (e.g. ``distributed.Client(...).get_executor()``).
+        Where chunks run (e.g. ``distributed.Client(...).get_executor()``), or a pool from
+        :func:`open_pool` (closed when the study ends).
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:port``).
     progress : callable, optional
@@ -298,13 +416,22 @@ def run_study(study, n_runs=None, *, seed=None, mode=None, controller=None, out_
     if batch_size is not None and int(batch_size) < 1:
         raise RefloatError(f"--batch-size: must be at least 1 (got {batch_size})")
     t0 = time.perf_counter()
+    check_memory(plan)
     built = [_plan_for(plan.design(gi), built) for gi in range(len(plan.groups))]  # each design's plan, once
     for group in built:  # every design's plan check, before anything is written
         group.enforce(plan.force)
-    store = (ChunkStore(out_dir, plan) if out_dir is not None else MemoryStore(plan)).open(plan.describe())
-    done = store.done()
+    # a cluster is connected to before anything is written: an unreachable one leaves no folder behind
+    pool = _make_executor(executor, scheduler) if executor is not None or scheduler else None
+    try:
+        store = (ChunkStore(out_dir, plan) if out_dir is not None else MemoryStore(plan)).open(plan.describe())
+        done = store.done()
+    except BaseException:
+        if pool is not None and hasattr(pool, "close"):
+            pool.close()
+        raise
     reused = sum(b - a for a, b, _ in done)
-    pool = _make_executor(executor, scheduler, max(1, int(workers or 1))) if reused < plan.n_runs else _InProcess()
+    if pool is None:
+        pool = _make_executor(None, None, max(1, int(workers or 1))) if reused < plan.n_runs else _InProcess()
     n_workers = max(1, int(workers or 1), pool.n_workers)
     if batch_size is None:
         # a compiled loop cannot be interrupted: Ctrl-C waits for the chunk in flight (and
