@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["RefloatError", "ScenarioError", "SimulationError", "lazy_import"]
+__all__ = ["RefloatError", "ScenarioError", "SimulationError", "lazy_import", "nul_byte_problem"]
 
 
 class RefloatError(ValueError):
@@ -39,6 +39,31 @@ class ScenarioError(RefloatError):
 
 class SimulationError(RefloatError):
     """A simulation could not continue (non-finite state, diverging solution)."""
+
+
+def nul_byte_problem(text):
+    """Where the first NUL character of ``text`` is, as a one-line problem; None when it has none.
+
+    A NUL byte marks a binary file (or a text file saved as UTF-16) given where a text file
+    belongs; a parser would report it as an invisible syntax error at that place.
+
+    Parameters
+    ----------
+    text : str
+        The decoded file.
+
+    Returns
+    -------
+    str or None
+        ``"contains a NUL byte at line L, column C: not a text file; ..."``.
+    """
+    at = text.find("\0")
+    if at < 0:
+        return None
+    line = text.count("\n", 0, at) + 1
+    column = at - (text.rfind("\n", 0, at) + 1) + 1
+    return (f"contains a NUL byte at line {line}, column {column}: not a text file; save it as plain text "
+            "(UTF-8) or give the right file")
 
 
 def lazy_import(name, needed_for=None, hint=None):

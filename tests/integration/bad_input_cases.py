@@ -27,7 +27,7 @@ class Case:
     args : the command line after ``refloat`` (files relative to the scratch folder).
     expect : text the one output line must contain (it names the field at fault).
     edits : (old, new) text replacements making ``case.toml`` from the packaged scenario.
-    setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``,
+    setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``, ``"fis-no-rules"``, ``"fis-nul"``, ``"toml-nul"``,
         ``"old-result"`` (a non-empty ``old/``), ``"a-file"`` (a plain file ``afile``),
         ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``, ``"not-a-result"``
         (``notres/``, a folder of other files), ``"old-version-result"`` (``run/``, a run result whose
@@ -172,6 +172,8 @@ CASES = [
     Case("duplicate-key", "mass_kg given twice", VALIDATE, "Cannot overwrite a value (at line 17, column 17) in 'mass_kg = 9400.0'",
          edits=(("mass_kg = 9320.0\n", "mass_kg = 9320.0\nmass_kg = 9400.0\n"),)),
     Case("not-utf8", "a Latin-1 byte in the file", VALIDATE, "cannot read the file (UnicodeDecodeError)", setup=("latin1",)),
+    Case("toml-nul", "a NUL byte in the scenario file", VALIDATE,
+         "case.toml: contains a NUL byte at line 15, column 5: not a text file", setup=("toml-nul",)),
     Case("missing-file", "a scenario file that does not exist", ("run", "nope.toml", "--out", "out"), "nope.toml: file not found"),
     Case("unknown-scenario", "a packaged name with a typo", ("run", "velayudhan2018-25m", "--out", "out"),
          "no packaged scenario named 'velayudhan2018-25m'; did you mean 'velayudhan2018-250m'?", subprocess=True),
@@ -325,6 +327,10 @@ CASES = [
          "unknown membership function type 'foomf'", setup=("fis-corrupt",), subprocess=True),
     Case("fis-truncated", "a .fis holding 5 of its 49 rules", ("fis", "eval", "sup.fis", "0.2", "-0.1"),
          "NumRules=49 but [Rules] holds 5 rule lines", setup=("fis-truncated",)),
+    Case("fis-no-rules", "a .fis with NumRules=0 and no rule lines", ("fis", "eval", "sup.fis", "0.2", "-0.1"),
+         "sup.fis: the system has no rules (NumRules=0 and an empty [Rules] section)", setup=("fis-no-rules",), subprocess=True),
+    Case("fis-nul", "a NUL byte in a .fis file", ("fis", "show", "sup.fis"),
+         "sup.fis: contains a NUL byte at line 14, column 5: not a text file", setup=("fis-nul",)),
     Case("fis-input-count", "fis eval with one input for a two-input system", ("fis", "eval", "velayudhan2018", "0.2"),
          "inputs: velayudhan2018 has 2 input(s), got 1 value(s)"),
     Case("fis-input-nan", "fis eval at NaN", ("fis", "eval", "velayudhan2018", "nan", "0"), "inputs: nan 0.0: every input must be a finite number"),
@@ -394,7 +400,9 @@ def prepare(case, folder):
     for item in case.setup:
         if item == "latin1":
             (folder / "case.toml").write_bytes(_base_text().replace("Velayudhan", "Velayudh\xe1n").encode("latin-1"))
-        elif item in ("fis-corrupt", "fis-truncated", "fis-txt"):
+        elif item == "toml-nul":
+            (folder / "case.toml").write_bytes(_base_text().replace("[vessel]", "[ves\0sel]").encode())
+        elif item in ("fis-corrupt", "fis-truncated", "fis-txt", "fis-no-rules", "fis-nul"):
             text = _fis_text()
             if item == "fis-corrupt":
                 text = text.replace("gaussmf", "foomf", 1)
@@ -403,6 +411,11 @@ def prepare(case, folder):
                 kept = [line for line in rules.splitlines() if line.strip()][:5]
                 assert "NumRules=49" in head
                 text = head + "[Rules]\n" + "\n".join(kept) + "\n"
+            elif item == "fis-no-rules":
+                head = text.split("[Rules]\n")[0]
+                text = head.replace("NumRules=49", "NumRules=0") + "[Rules]\n"
+            elif item == "fis-nul":
+                text = text.replace("[Input1]", "[Inp\0ut1]")
             (folder / ("sup.txt" if item == "fis-txt" else "sup.fis")).write_text(text, encoding="utf-8")
         elif item == "old-result":
             (folder / "old").mkdir()

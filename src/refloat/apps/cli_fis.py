@@ -40,7 +40,7 @@ def _read_fis(file, lenient=False):
     if file == "velayudhan2018-min-max":
         return fuzzy.paper_supervisor("min-max")
     if str(file).lower().endswith(".fis"):
-        return fuzzy.read_fis(file, lenient=lenient)
+        return fuzzy.require_rules(fuzzy.read_fis(file, lenient=lenient), file)
     return fuzzy.read_any(file)
 
 

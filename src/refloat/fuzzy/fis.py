@@ -25,6 +25,7 @@ import re
 from pathlib import Path
 
 from refloat._io import atomic_write as atomic_write_with
+from refloat.errors import nul_byte_problem
 
 from .errors import FisFormatError
 from .mf import MF_FUNCTIONS, MF_N_PARAMS, SUGENO_TYPES, check_params
@@ -56,6 +57,15 @@ def decode_text(data: bytes) -> str:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
         return data.decode("latin-1")
+
+
+def _plain_text(text: str, source: str) -> str:
+    """``text`` without a leading byte-order mark (Windows editors write one); a NUL byte is refused, naming where it is."""
+    text = text.removeprefix("\ufeff")
+    nul = nul_byte_problem(text)
+    if nul:
+        raise FisFormatError(source, None, nul)
+    return text
 
 
 def atomic_write(path, text: str) -> None:
@@ -104,7 +114,8 @@ def rule_count_tolerance(num_rules: int) -> int:
     45 rule lines under NumRules=44 and 42 under NumRules=54 (rules deleted), so the
     tolerance is one rule or a quarter of the stated count, whichever is larger. A file
     holding 5 of 49 stated rules is cut short, not edited, and is refused.
-    ``NumRules=0`` means the count was never filled in and is not checked.
+    ``NumRules=0`` means the count was never filled in and is not checked (a file without
+    rule lines reads as ``readfis`` reads it; :func:`refloat.fuzzy.read_any` and the commands refuse it).
     """
     return max(1, num_rules // 4)
 
@@ -162,6 +173,7 @@ def parse_fis(text: str, source: str = "<fis>", lenient: bool = False) -> FuzzyS
     -------
     FuzzySystem
     """
+    text = _plain_text(text, source)
     sections: list[dict] = []  # {"kind", "index", "line", "entries": [(line, text)]}
     options: dict = {}  # refloat's own settings, from a '% refloat:' comment
     current = None

@@ -9,7 +9,7 @@ from .fis import read_fis, write_fis
 from .fll import read_fll, write_fll
 from .system import FuzzySystem
 
-__all__ = ["read_any", "write_any", "describe"]
+__all__ = ["read_any", "write_any", "describe", "require_rules"]
 
 _READERS = {".fis": read_fis, ".fll": read_fll}
 _WRITERS = {".fis": write_fis, ".fll": write_fll}
@@ -23,8 +23,37 @@ def _suffix(path, table):
     return table[suffix]
 
 
+def require_rules(system: FuzzySystem, source) -> FuzzySystem:
+    """``system``, refused when it has no rules: whatever the inputs, its output is then a constant.
+
+    The parsers read such a file as MATLAB's ``readfis`` does (a ``NumRules=0`` file with an
+    empty ``[Rules]`` section is a valid FIS object there); a system refloat is to run or to
+    convert must have rules.
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The system read.
+    source : str or pathlib.Path
+        Its file, for the message.
+
+    Returns
+    -------
+    FuzzySystem
+
+    Raises
+    ------
+    FisFormatError
+        ``"<file>: the system has no rules ..."``.
+    """
+    if not system.rules:
+        raise FisFormatError(Path(source).name, None, "the system has no rules (NumRules=0 and an empty [Rules] section), "
+                                                      "so its output is the same whatever the inputs; add the rule lines")
+    return system
+
+
 def read_any(path) -> FuzzySystem:
-    """Read a ``.fis`` (MATLAB) or ``.fll`` (fuzzylite) file, chosen by extension.
+    """Read a ``.fis`` (MATLAB) or ``.fll`` (fuzzylite) file, chosen by extension; a system without rules is refused.
 
     Parameters
     ----------
@@ -34,8 +63,13 @@ def read_any(path) -> FuzzySystem:
     Returns
     -------
     FuzzySystem
+
+    Raises
+    ------
+    FisFormatError
+        A malformed file, or one without rules (:func:`require_rules`).
     """
-    return _suffix(path, _READERS)(path)
+    return require_rules(_suffix(path, _READERS)(path), path)
 
 
 def write_any(system: FuzzySystem, path) -> None:

@@ -16,7 +16,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from refloat.errors import ScenarioError
+from refloat.errors import ScenarioError, nul_byte_problem
 from refloat.scenario.schema import Scenario
 
 __all__ = ["load_scenario", "list_packaged", "packaged_text", "validate_file", "with_mode", "scenario_hash"]
@@ -31,6 +31,10 @@ def _read_toml(path: Path):
         raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError([f"cannot read the file ({exc.__class__.__name__}); check it is a UTF-8 TOML text file"], str(path)) from None
+    text = text.removeprefix("\ufeff")  # the byte-order mark Windows editors (Notepad) write; TOML has none
+    nul = nul_byte_problem(text)
+    if nul:
+        raise ScenarioError([nul], str(path))
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

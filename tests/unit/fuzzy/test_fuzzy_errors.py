@@ -203,3 +203,43 @@ def test_mutated_fll_raise_only_format_errors(text):
     lo = np.array([v.range[0] for v in system.inputs])
     hi = np.array([v.range[1] for v in system.inputs])
     assert system.evaluate(lo + (hi - lo) * np.linspace(0, 1, 5)[:, None]).shape == (5, system.n_outputs)
+
+
+# --- what editors put in a file: a byte-order mark (accepted), a NUL byte (named), no rules (refused) ---------
+
+
+def test_a_byte_order_mark_is_accepted_in_fis_and_fll_files(tmp_path):
+    sup = paper_supervisor("prod-probor")
+    fis, fll = tmp_path / "sup.fis", tmp_path / "sup.fll"
+    fis.write_bytes(b"\xef\xbb\xbf" + format_fis(sup).encode())  # as Windows Notepad saves UTF-8
+    fll.write_bytes(b"\xef\xbb\xbf" + format_fll(sup).encode())
+    assert read_fis(fis).rules == sup.rules
+    from refloat.fuzzy import read_fll
+
+    assert len(read_fll(fll).rules) == len(sup.rules)
+    assert parse_fis("\ufeff" + TIPPER).name == "tipper"  # text decoded by the caller keeps its mark
+
+
+@pytest.mark.parametrize("parse, text", [(parse_fis, TIPPER), (parse_fll, format_fll(parse_fis(TIPPER)))],
+                         ids=["fis", "fll"])
+def test_a_nul_byte_is_named_with_its_place(parse, text):
+    lines = text.splitlines()
+    lines[2] = lines[2][:3] + "\0" + lines[2][3:]
+    with pytest.raises(FisFormatError, match=r"^x: contains a NUL byte at line 3, column 4: not a text file"):
+        parse("\n".join(lines), source="x")
+
+
+def test_a_system_without_rules_is_read_as_readfis_reads_it_but_refused_to_run(tmp_path):
+    from refloat.fuzzy import read_any, require_rules
+
+    head = TIPPER.split("[Rules]")[0].replace("NumRules=3", "NumRules=0")
+    assert parse_fis(head + "[Rules]\n").rules == ()  # a valid FIS object for MATLAB (the corpus has one)
+    path = tmp_path / "empty.fis"
+    path.write_text(head + "[Rules]\n", encoding="utf-8")
+    with pytest.raises(FisFormatError, match=r"^empty.fis: the system has no rules \(NumRules=0"):
+        read_any(path)
+    fll = tmp_path / "empty.fll"
+    fll.write_text(format_fll(parse_fis(head + "[Rules]\n")), encoding="utf-8")
+    with pytest.raises(FisFormatError, match=r"^empty.fll: the system has no rules"):
+        read_any(fll)
+    assert require_rules(parse_fis(TIPPER), "tipper.fis").rules

@@ -309,3 +309,15 @@ def test_scenario_package_imports_only_lower_layers_at_module_level():
         tree = ast.parse((SCENARIO_PACKAGE / name).read_text(encoding="utf-8"))
         imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
         assert not imported & {"refloat.scenario", "refloat.scenario.schema", "refloat.scenario.io"}, name
+
+
+def test_a_byte_order_mark_is_accepted_and_a_nul_byte_named(tmp_path):
+    text = packaged_text("velayudhan2018-250m")
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + text.encode())  # as Windows Notepad saves UTF-8
+    assert load_scenario(bom).model_dump(exclude={"name"}) == load_scenario("velayudhan2018-250m").model_dump(exclude={"name"})
+    nul = tmp_path / "nul.toml"
+    nul.write_bytes(text.encode().replace(b"[vessel]", b"[ves\x00sel]", 1))
+    line = text[:text.index("[vessel]")].count("\n") + 1
+    with pytest.raises(ScenarioError, match=rf"nul.toml: contains a NUL byte at line {line}, column 5: not a text file"):
+        load_scenario(nul)
