@@ -32,7 +32,7 @@ from .mf import MF_FUNCTIONS, MF_N_PARAMS, SUGENO_TYPES, check_params
 from .system import (AGG_METHODS, AND_METHODS, IMP_METHODS, MAMDANI_DEFUZZ, OR_METHODS,
                      SUGENO_DEFUZZ, FuzzySystem, MembershipFunction, Rule, Variable)
 
-__all__ = ["read_fis", "parse_fis", "format_fis", "write_fis", "decode_text", "atomic_write"]
+__all__ = ["read_fis", "parse_fis", "format_fis", "write_fis", "decode_text", "plain_text", "atomic_write"]
 
 logger = logging.getLogger(__name__)
 
@@ -59,8 +59,25 @@ def decode_text(data: bytes) -> str:
         return data.decode("latin-1")
 
 
-def _plain_text(text: str, source: str) -> str:
-    """``text`` without a leading byte-order mark (Windows editors write one); a NUL byte is refused, naming where it is."""
+def plain_text(text: str, source: str) -> str:
+    """``text`` without a leading byte-order mark (Windows editors write one); a NUL byte is refused, naming where it is.
+
+    Parameters
+    ----------
+    text : str
+        A fuzzy file's text.
+    source : str
+        Where it came from, for the message.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    FisFormatError
+        ``"<source>: contains a NUL byte at line L, column C: not a text file; ..."``.
+    """
     text = text.removeprefix("\ufeff")
     nul = nul_byte_problem(text)
     if nul:
@@ -173,7 +190,7 @@ def parse_fis(text: str, source: str = "<fis>", lenient: bool = False) -> FuzzyS
     -------
     FuzzySystem
     """
-    text = _plain_text(text, source)
+    text = plain_text(text, source)
     sections: list[dict] = []  # {"kind", "index", "line", "entries": [(line, text)]}
     options: dict = {}  # refloat's own settings, from a '% refloat:' comment
     current = None

@@ -34,7 +34,7 @@ import re
 from pathlib import Path
 
 from .errors import FisFormatError
-from .fis import _plain_text, atomic_write, decode_text
+from .fis import atomic_write, decode_text, plain_text
 from .system import FuzzySystem, MembershipFunction, Rule, Variable
 
 __all__ = ["read_fll", "parse_fll", "format_fll", "write_fll"]
@@ -291,7 +291,7 @@ def parse_fll(text: str, source: str = "<fll>") -> FuzzySystem:
     -------
     FuzzySystem
     """
-    text = _plain_text(text, source)
+    text = plain_text(text, source)
     engine_name = Path(source).stem
     integration, n_points = None, None
     variables: list[dict] = []
