@@ -220,6 +220,12 @@ CASES = [
          "--out afile/sub: afile is a file, so the folder cannot be created", setup=("a-file",)),
     Case("out-unwritable", "--out where nothing can be written (/proc)", ("run", "case.toml", "--out", "/proc/refloat-out"),
          "--out /proc/refloat-out: cannot write in /proc", subprocess=True),
+    Case("out-empty", "--out '' (an empty path, which names no folder)", ("run", "case.toml", "--out", ""),
+         "Invalid value for '--out': an empty path names no folder; give one, e.g. --out results/lift", subprocess=True),
+    Case("report-out-empty", "report --out ''", ("report", "case.toml", "--out", ""),
+         "Invalid value for '--out': an empty path names no file; give one, e.g. --out report.html"),
+    Case("montecarlo-out-empty", "montecarlo --out ''", ("montecarlo", "case.toml", "--runs", "2", "--out", ""),
+         "Invalid value for '--out': an empty path names no folder"),
     Case("compare-existing-out", "compare into an earlier result", ("compare", "case.toml", "--out", "old"),
          "--out old: folder exists and is not empty", setup=("old-result",)),
     Case("reproduce-existing-out", "reproduce into an earlier result", ("reproduce", "velayudhan2018", "--out", "old"),
@@ -451,6 +457,9 @@ def snapshot(folder):
             out[os.path.relpath(os.path.join(root, name), folder) + "/"] = None
         for name in files:
             path = os.path.join(root, name)
+            if os.path.islink(path):  # a link (a case's loop) is compared by where it points
+                out[os.path.relpath(path, folder)] = "-> " + os.readlink(path)
+                continue
             out[os.path.relpath(path, folder)] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return out
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import MODE, handle_errors, load
+from refloat.apps.common import MODE, OutPath, handle_errors, load
 
 __all__ = ["design"]
 
@@ -14,7 +14,7 @@ __all__ = ["design"]
 @click.command("design")
 @click.argument("scenario")
 @click.option("--mode", type=MODE, help="Override the scenario's mode.")
-@click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--out", "out_file", type=OutPath(dir_okay=False, path_type=Path, example="lift-design.toml"),
               help="Write the complete scenario, every derived value explicit, as TOML.")
 @click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE", help="Override a scenario field (repeatable).")
 @click.option("--weight-band/--no-weight-band", default=True, show_default=True,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import FORCE, Progress, command_line, handle_errors, load, plan_gate
+from refloat.apps.common import FORCE, OutPath, Progress, command_line, handle_errors, load, plan_gate
 
 __all__ = ["faults"]
 
@@ -20,7 +20,7 @@ def _names(text):
 
 @click.command("faults")
 @click.argument("scenario", default="velayudhan2018-250m")
-@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
+@click.option("--out", "out_dir", type=OutPath(path_type=Path), default=None,
               help="Output folder [default: results/faults-SCENARIO].")
 @click.option("--controllers", metavar="NAMES", default=None,
               help="Comma-separated controller kinds [default: every kind that lifts].")

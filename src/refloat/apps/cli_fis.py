@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import Group, handle_errors
+from refloat.apps.common import Group, OutPath, handle_errors
 from refloat.errors import RefloatError
 
 __all__ = ["fis"]
@@ -68,7 +68,7 @@ def fis_eval(file, inputs, lenient):
 
 @fis.command("surface")
 @click.argument("file")
-@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True)
+@click.option("--out", "out_path", type=OutPath(dir_okay=False, path_type=Path, example="surface.png"), required=True)
 @click.option("--inputs", "input_indices", nargs=2, type=int, default=(0, 1), show_default=True, help="Two input indices.")
 @click.option("--output", "output_index", type=int, default=0, show_default=True)
 @_LENIENT

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import MODE, Progress, command_line, fail, load, plan_gate
+from refloat.apps.common import MODE, OutPath, Progress, command_line, fail, load, plan_gate
 from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 
@@ -122,7 +122,7 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
 @click.command()
 @click.argument("scenario")
 @click.option("--runs", "n_runs", type=click.IntRange(min=1), default=1000, show_default=True, help="Number of runs N.")
-@click.option("--out", type=click.Path(), default=None,
+@click.option("--out", type=OutPath(), default=None,
               help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
 @_common
 def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, force,
@@ -151,7 +151,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
               help="Values of one scenario field (dotted path); repeat for a Cartesian product.")
 @click.option("--runs-per-point", type=click.IntRange(min=0), default=0, show_default=True,
               help="0: one nominal run per point; R > 0: a Monte Carlo study of R runs per point.")
-@click.option("--out", type=click.Path(), default=None, help="Output folder (default: sweep-<scenario>).")
+@click.option("--out", type=OutPath(), default=None, help="Output folder (default: sweep-<scenario>).")
 @_common
 def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures,
           force, overwrite):

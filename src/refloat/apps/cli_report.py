@@ -21,7 +21,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import MODE, Progress, command_line, handle_errors, load
+from refloat.apps.common import MODE, OutPath, Progress, command_line, handle_errors, load
 from refloat.errors import RefloatError
 
 __all__ = ["report", "verdict_line"]
@@ -70,12 +70,12 @@ def _plan_lines(manifest):
 
 @click.command("report")
 @click.argument("source", required=False, metavar="[SCENARIO|DIR]")
-@click.option("--out", "out", type=click.Path(path_type=Path), default=None,
+@click.option("--out", "out", type=OutPath(path_type=Path, example="report.html"), default=None,
               help="HTML file to write [default: results/report-SCENARIO.html].")
 @click.option("--runs", type=int, default=None, help="Monte Carlo runs [default: 200].")
 @click.option("--seed", type=int, default=None, help="Seed of the whole report [default: the scenario's simulation.seed].")
 @click.option("--skip", metavar="PARTS", default=None, help="Comma-separated parts to leave out: compare, faults, montecarlo, weight.")
-@click.option("--keep", type=click.Path(path_type=Path), default=None,
+@click.option("--keep", type=OutPath(path_type=Path, example="results/report-runs"), default=None,
               help="Keep the computed bundle in this folder ('refloat report DIR' reads it again).")
 @click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE",
               help="Override a scenario field, as 'run --set' (repeatable).")

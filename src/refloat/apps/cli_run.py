@@ -12,6 +12,7 @@ from refloat.apps.common import (
     FORCE,
     MODE,
     Group,
+    OutPath,
     Progress,
     check_out,
     command_line,
@@ -31,7 +32,7 @@ __all__ = ["run", "scenarios", "validate", "reproduce", "compare"]
 @click.argument("scenario", default="velayudhan2018-250m")
 @click.option("--mode", type=MODE, help="Override the scenario's mode.")
 @click.option("--controller", type=click.Choice(CONTROLLER_TYPES), help="Override the controller.")
-@click.option("--out", "out_dir", type=click.Path(path_type=Path),
+@click.option("--out", "out_dir", type=OutPath(path_type=Path),
               help="Output folder [default: results/SCENARIO-MODE-CONTROLLER, plus a short hash of the --set values "
                    "and one of the --actual values].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
@@ -245,7 +246,7 @@ def validate(file, mode, sets):
 @click.command()
 @click.argument("paper", default="velayudhan2018")
 @click.option("--mode", type=click.Choice(["paper", "physical", "both"]), default="paper", show_default=True)
-@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
+@click.option("--out", "out_dir", type=OutPath(path_type=Path), default=None,
               help="Output folder [default: results/reproduce-PAPER-MODE].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
 @handle_errors
@@ -274,7 +275,7 @@ def reproduce(paper, mode, out_dir, overwrite):
 @click.command()
 @click.argument("scenario", default="velayudhan2018-250m")
 @click.option("--mode", type=MODE, help="Override the scenario's mode.")
-@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
+@click.option("--out", "out_dir", type=OutPath(path_type=Path), default=None,
               help="Output folder [default: results/compare-SCENARIO-MODE].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
 @FORCE

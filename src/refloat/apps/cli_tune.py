@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from refloat.apps.common import MODE, Progress, fail, load
+from refloat.apps.common import MODE, OutPath, Progress, fail, load
 from refloat.errors import RefloatError
 
 __all__ = ["tune"]
@@ -48,7 +48,7 @@ def _progress(budget_s):
 
 @click.command()
 @click.argument("scenario")
-@click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder (must not exist, or be empty).")
+@click.option("--out", type=OutPath(file_okay=False), required=True, help="Output folder (must not exist, or be empty).")
 @click.option("--mode", type=MODE, default=None, help="Override the scenario's mode.")
 @click.option("--runs", "n_runs", type=int, default=200, show_default=True,
               help="Runs per evaluation: the same sampled plants and seeds for every candidate.")

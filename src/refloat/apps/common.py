@@ -20,12 +20,28 @@ import click
 from refloat.errors import RefloatError, ScenarioError
 
 __all__ = ["fail", "handle_errors", "load", "parse_sets", "blame_override", "Progress", "plan_gate", "check_out",
-           "command_line", "honour_ctrl_c", "Group", "FORCE", "MODE"]
+           "command_line", "honour_ctrl_c", "Group", "FORCE", "MODE", "OutPath"]
 
 #: --mode of the commands.
 MODE = click.Choice(["paper", "physical"])
 #: --force of the commands that simulate a plan.
 FORCE = click.option("--force", is_flag=True, help="Run even when the plan check refuses the lift (recorded in the manifest).")
+
+
+class OutPath(click.Path):
+    """click's Path for an output (--out, --keep) that refuses an empty path: ``--out ''`` reached the
+    commands as ``.``, so a run wrote into (or was refused by) the current folder."""
+
+    def __init__(self, *args, example="results/lift", **kwargs):
+        super().__init__(*args, **kwargs)
+        self.example = example
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and value == "":
+            what = "file" if self.example.rpartition("/")[2].count(".") else "folder"
+            self.fail(f"an empty path names no {what}; give one, e.g. {param.opts[0] if param else '--out'} {self.example}",
+                      param, ctx)
+        return super().convert(value, param, ctx)
 
 
 def fail(message, code=2):
