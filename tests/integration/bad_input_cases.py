@@ -27,7 +27,7 @@ class Case:
     args : the command line after ``refloat`` (files relative to the scratch folder).
     expect : text the one output line must contain (it names the field at fault).
     edits : (old, new) text replacements making ``case.toml`` from the packaged scenario.
-    setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``, ``"fis-no-rules"``, ``"fis-nul"``, ``"toml-nul"``,
+    setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``, ``"fis-no-rules"``, ``"fis-nul"``, ``"toml-nul"``, ``"symlink-loop"`` (``loop.toml``, a link to itself),
         ``"old-result"`` (a non-empty ``old/``), ``"a-file"`` (a plain file ``afile``),
         ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``, ``"not-a-result"``
         (``notres/``, a folder of other files), ``"old-version-result"`` (``run/``, a run result whose
@@ -175,6 +175,8 @@ CASES = [
     Case("toml-nul", "a NUL byte in the scenario file", VALIDATE,
          "case.toml: contains a NUL byte at line 15, column 5: not a text file", setup=("toml-nul",)),
     Case("missing-file", "a scenario file that does not exist", ("run", "nope.toml", "--out", "out"), "nope.toml: file not found"),
+    Case("scenario-symlink-loop", "a scenario path that is a symbolic link to itself", ("run", "loop.toml", "--out", "out"),
+         "loop.toml: is a symbolic-link loop", setup=("symlink-loop",)),
     Case("unknown-scenario", "a packaged name with a typo", ("run", "velayudhan2018-25m", "--out", "out"),
          "no packaged scenario named 'velayudhan2018-25m'; did you mean 'velayudhan2018-250m'?", subprocess=True),
     # --- --set ---------------------------------------------------------------------------
@@ -406,6 +408,8 @@ def prepare(case, folder):
     for item in case.setup:
         if item == "latin1":
             (folder / "case.toml").write_bytes(_base_text().replace("Velayudhan", "Velayudh\xe1n").encode("latin-1"))
+        elif item == "symlink-loop":
+            os.symlink("loop.toml", folder / "loop.toml")
         elif item == "toml-nul":
             (folder / "case.toml").write_bytes(_base_text().replace("[vessel]", "[ves\0sel]").encode())
         elif item in ("fis-corrupt", "fis-truncated", "fis-txt", "fis-no-rules", "fis-nul"):

@@ -287,6 +287,23 @@ def test_a_write_failure_names_the_users_folder_not_the_staging_one(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
+def test_a_full_disk_names_the_out_option_not_the_parameter(runner, tmp_path, monkeypatch):
+    import errno
+
+    import refloat.result
+
+    def disk_full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(refloat.result, "timeseries_table", disk_full)
+    out = tmp_path / "out"
+    res = runner.invoke(main, ["run", str(_short_file(tmp_path, duration=5.0)), "--out", str(out), "--no-figures"])
+    assert res.exit_code == 2
+    assert f"error: --out {out}: writing the results failed (No space left on device)" in res.output
+    assert "out_dir" not in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
+
+
 def test_ctrl_c_while_writing_leaves_nothing(runner, tmp_path, monkeypatch):
     import refloat.plotting.figures
 

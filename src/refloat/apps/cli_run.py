@@ -93,7 +93,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
         fail(f"simulation of {sc.name} diverged at t = {s['end_time_s']:.1f} s (non-finite state); "
               "reduce simulation.time_step_s or check the scenario's numbers", 3)
     # the folder was checked above with the command's own options; an earlier result there is --overwrite's to replace
-    result.save(out_dir, overwrite=overwrite, figures=not no_figures, command=command_line())
+    result.save(out_dir, overwrite=overwrite, figures=not no_figures, command=command_line(), option="--out")
     click.echo(_summary_text(sc, result.controller, s))
     if actual:
         click.echo(_actual_text(sc, actual))

@@ -317,7 +317,7 @@ class Result:
             [f"run {i} (seed {self.seeds[i]})" for i in range(n)] if n > 1 else [None],
             f"{self.scenario.name}: {self.scenario.mode} mode, {self.controller} controller", ax=ax)
 
-    def save(self, out_dir, run=0, overwrite=False, figures=True, command=None):
+    def save(self, out_dir, run=0, overwrite=False, figures=True, command=None, option="out_dir"):
         """Write one run as ``refloat run`` does: ``timeseries.csv``, ``summary.json``,
         ``scenario.toml``, ``figures/*.png`` and ``manifest.json``, atomically.
 
@@ -333,6 +333,8 @@ class Result:
             Also draw the figure set ([V18] Figs. 5-7 and 9-13).
         command : str, optional
             Command line recorded in the manifest.
+        option : str
+            What the messages call the folder: ``out_dir`` from Python, ``--out`` from ``refloat run``.
 
         Returns
         -------
@@ -347,8 +349,9 @@ class Result:
         """
         if isinstance(run, bool) or not isinstance(run, (int, np.integer)) or not 0 <= run < self.n_runs:
             raise RefloatError(f"run: {run!r} is not a run of this result; give an index from 0 to {self.n_runs - 1}")
-        check_output_dir(out_dir, overwrite, option="out_dir", overwrite_option="overwrite=True")
+        check_output_dir(out_dir, overwrite, option=option,
+                         overwrite_option="overwrite=True" if option == "out_dir" else "--overwrite")
         one = self.run_result if self.n_runs == 1 else _one_run(self.run_result, int(run))
         seed = self.seeds[run]
         return write_run(one, out_dir, figures=figures, command=command,
-                         seed=None if seed == self.scenario.simulation.seed else seed, option="out_dir")
+                         seed=None if seed == self.scenario.simulation.seed else seed, option=option)

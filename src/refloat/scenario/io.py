@@ -9,6 +9,7 @@ way the result is a validated :class:`refloat.scenario.schema.Scenario`, or a
 from __future__ import annotations
 
 import difflib
+import errno
 import hashlib
 import json
 import re
@@ -29,7 +30,13 @@ def _read_toml(path: Path):
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:  # the path's links lead back to themselves: there is no file to read
+            raise ScenarioError(["is a symbolic-link loop (its links lead back to themselves); point it at the "
+                                 "scenario file or give the file's own path"], str(path)) from None
+        raise ScenarioError([f"cannot read the file ({exc.strerror or exc.__class__.__name__}); check the path and "
+                             "its permissions"], str(path)) from None
+    except UnicodeDecodeError as exc:
         raise ScenarioError([f"cannot read the file ({exc.__class__.__name__}); check it is a UTF-8 TOML text file"], str(path)) from None
     text = text.removeprefix("\ufeff")  # the byte-order mark Windows editors (Notepad) write; TOML has none
     nul = nul_byte_problem(text)
@@ -114,7 +121,7 @@ def load_scenario(name_or_path, overrides=None):
     path = Path(text_name)
     if text_name in list_packaged() and not path.exists():
         data, source = tomllib.loads(packaged_text(text_name)), text_name
-    elif path.suffix == ".toml" or path.exists():
+    elif path.suffix == ".toml" or path.exists() or path.is_symlink():  # a dangling link or a loop: say what it is
         data, source = _read_toml(path), str(path)
     else:
         packaged_text(text_name)  # raises with a suggestion
