@@ -287,6 +287,18 @@ def test_a_write_failure_names_the_users_folder_not_the_staging_one(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
+def test_run_says_unsafe_and_names_the_broken_limits(runner, tmp_path):
+    # uncontrolled, the 350 m pontoon shoots up: 22.9 m/s against 0.6 and 29 deg against 15, surfacing at 126 s
+    res = runner.invoke(main, ["run", "velayudhan2018-350m", "--controller", "uncontrolled", "--no-figures",
+                               "--out", str(tmp_path / "u")])
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    verdict = next(line for line in lines if line.startswith("  verdict: "))
+    assert verdict.startswith("  verdict: UNSAFE: ascent 22.87 m/s > 0.6; pitch 29.4° > 15; broached"), verdict
+    assert "time to target not reached," in res.stdout and "—" not in res.stdout
+    assert "ended early at 126 of 2000 sim-s (surfaced)" in res.stderr and "2000/2000" not in res.stderr
+
+
 def test_a_full_disk_names_the_out_option_not_the_parameter(runner, tmp_path, monkeypatch):
     import errno
 

@@ -75,6 +75,19 @@ def test_bar_mode_redraws_in_place(monkeypatch, clock):
     assert "2000/2000 sim-s" in text and "100%|" in text
 
 
+@pytest.mark.parametrize("tty", [False, True], ids=["plain", "bar"])
+def test_work_that_ends_early_ends_the_bar_where_it_stopped(monkeypatch, clock, tty):
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    with common.Progress("run", 2000, "sim-s", tty=tty) as bar:
+        clock.t += 5.0
+        bar.fraction(1.0)  # the solver reports its end as the whole duration
+        bar.end(126, "ended early at 126 of 2000 sim-s (surfaced)")
+    last = err.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert "run, ended early at 126 of 2000 sim-s (surfaced): 100%" in last
+    assert "126/126 sim-s" in last and "2000/2000" not in last
+
+
 def test_failed_work_prints_no_final_line(monkeypatch, clock):
     err = io.StringIO()
     monkeypatch.setattr(sys, "stderr", err)

@@ -69,6 +69,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
     an existing result is never replaced unless --overwrite is given.
     """
     from refloat.simulation import Simulation
+    from refloat.studies.compare import verdict
 
     sc = load(scenario, mode, sets)
     if output_interval is not None:
@@ -88,6 +89,10 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
         click.echo(f"warning: {ignored}", err=True)
     with Progress(f"{sc.name} ({sc.mode} mode)", sc.simulation.duration_s, "sim-s") as bar:
         result = Simulation(sc, controller, force=force, actual=actual).run(progress=bar.fraction)
+        end = result.summary[0]["end_time_s"]
+        if end is not None and end < sc.simulation.duration_s:  # surfaced, resettled, ...: not the whole duration
+            bar.end(round(end), f"ended early at {end:.0f} of {sc.simulation.duration_s:g} sim-s "
+                                f"({result.summary[0]['termination_reason']})")
     s = result.summary[0]
     if s["termination_reason"] == "diverged":
         fail(f"simulation of {sc.name} diverged at t = {s['end_time_s']:.1f} s (non-finite state); "
@@ -97,6 +102,8 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
     click.echo(_summary_text(sc, result.controller, s))
     if actual:
         click.echo(_actual_text(sc, actual))
+    # the limits L1-L3 as 'refloat compare' judges them: a run past a limit is never left to be read off the numbers
+    click.echo(f"  verdict: {verdict(s, sc)}")
     if result.plan is not None and result.plan.errors:  # a forced run is never reported as a safe plan
         click.echo(f"  UNSAFE plan: run with --force past {len(result.plan.errors)} plan-check error(s) "
                    f"({', '.join(e.field for e in result.plan.errors)})")
@@ -164,7 +171,7 @@ def _summary_text(sc, controller, s):
         f"  breakout {f(s['breakout_time_s'], '.1f')} s, required lift {s['required_lift_force_n']:.2f} N",
         f"  max ascent rate {f(s['max_ascent_rate_m_s'], '.3f')} m/s (limit {sc.simulation.ascent_rate_limit_m_s:g}), "
         f"max |pitch| {f(s['max_abs_pitch_deg'], '.2f')} deg (limit {sc.simulation.pitch_limit_deg:g})",
-        f"  time to target {f(s['time_to_target_s'], '.0f')} s, overshoot {f(s['overshoot_m'], '.3f')} m, "
+        f"  time to target {'not reached' if s['time_to_target_s'] is None else format(s['time_to_target_s'], '.0f') + ' s'}, overshoot {f(s['overshoot_m'], '.3f')} m, "
         f"steady-state error {f(s['steady_state_error_m'], '.3f')} m",
     ]
     if s.get("broached"):

@@ -307,6 +307,15 @@ class Progress:
                                  unit=self.unit, bar_format=self._FORMAT)
         print(text, file=self.file, flush=True)
 
+    def end(self, done, note=None):
+        """The work ended at ``done``, short of the total (a run that stopped before its duration): the bar
+        and the final line end there (``done`` becomes the total, so no time is left to wait for), and
+        ``note`` is added to the label to say so."""
+        done = min(max(float(done), 0.0), self.total)
+        label = f"{self.label}, {note}" if note else None
+        self.done = 0.0
+        self(done, total=done, label=label)
+
     def fraction(self, fraction):
         """Progress as a fraction of the total (the solver's ``progress(fraction)``)."""
         self(fraction * self.total)
