@@ -41,8 +41,13 @@ short of the band is not feasible, however good its mean time looks.
   kept as the global alternative) had none after 56 (docs/tuning.md). The best point is
   chosen by the feasibility rules: a feasible candidate beats an infeasible one, feasible
   ones compare by the objective, infeasible ones by their violation.
-* The **budget** is wall time of the search (each candidate is checked against it before
-  it is simulated); the validation runs after it.
+* The **budget** is a number of evaluations (``max_evals``; ``refloat tune --evaluations``),
+  so that the same command finds the same controller on any machine; a wall time
+  (``budget_s``) can cap it too (each candidate is checked against it before it is
+  simulated). The validation runs after it.
+* A search whose best candidate is infeasible, or whose validation fails a target, has
+  **not met the targets** (:attr:`TuneResult.meets_targets`): its scenario is the
+  least-failing one found, marked NOT SAFE, never a tuned controller.
 
 The tunable set is the one table :data:`TUNABLE` (dotted path -> bounds relative to the
 scenario's resolved value); the resolved values are read through
@@ -486,6 +491,32 @@ class TuneResult:
     elapsed_s: float = 0.0
     table: dict = field(default_factory=lambda: dict(TUNABLE))
 
+    @property
+    def meets_targets(self):
+        """Whether the best candidate is feasible on the search sample and, when validated, within the target on the fresh one."""
+        return bool(self.search["best"]["feasible"]) and self.validation.get("meets_target", True) is not False
+
+    def shortfall(self):
+        """Why the targets were not met, in words (empty when they were).
+
+        Returns
+        -------
+        str
+            E.g. ``"the best of 3 evaluations fails ascent_above_limit (5 of 5 runs, 0 allowed)"``.
+        """
+        if self.meets_targets:
+            return ""
+        best, allowed = self.search["best"], self.search["allowed_failures"]
+        if not best["feasible"]:
+            broken = [f"{n} ({best['counts'][n]} of {self.search['n_runs']} runs, {allowed} allowed)"
+                      for n in CONSTRAINED if best["constraints"][n] > 0]
+            return f"the best of {self.search['evaluations']} evaluations fails {', '.join(broken)}"
+        target = self.validation["target"]
+        after = self.validation["after"]["failures"]
+        broken = [f"{n} ({100 * after[n]['probability']:.2f} % > {100 * target:g} %)" for n in CONSTRAINED
+                  if after[n]["probability"] > target]
+        return f"on the fresh validation sample the best controller fails {', '.join(broken)}"
+
 
 def _risk_rows(counts, n):
     rows = {}
@@ -505,8 +536,9 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
         Nominal scenario with an ``[uncertainty]`` table.
     n_runs : int
         Runs per evaluation (the CRN sample).
-    budget_s : float
-        Wall time of the search [s] (> 0).
+    budget_s : float or None
+        Wall time of the search [s] (> 0); None: no wall-time limit (``max_evals`` alone
+        ends the search, reproducibly).
     target : float
         Largest allowed probability of each constrained failure (0 < target < 1).
     seed : int
@@ -547,7 +579,7 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     NonlinearConstraint, differential_evolution = optimize.NonlinearConstraint, optimize.differential_evolution
 
     table = TUNABLE if table is None else table
-    if not (budget_s > 0 and math.isfinite(budget_s)):
+    if budget_s is not None and not (budget_s > 0 and math.isfinite(budget_s)):
         raise RefloatError(f"--budget-s: must be a positive number of seconds (got {budget_s})")
     if not 0 < target < 1:
         raise RefloatError(f"--target: must lie between 0 and 1 (got {target}); e.g. 0.01 for 1 %")
@@ -582,7 +614,7 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     history = []
     memo = {}
     state = {"best": None, "stop": None}
-    deadline = t0 + float(budget_s)
+    deadline = math.inf if budget_s is None else t0 + float(budget_s)
     notify = progress or (lambda event: None)
 
     def run(u):
@@ -613,7 +645,8 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
         history.append(row)
         memo[key] = ev
         notify({"phase": "search", "evals": len(history), "row": row, "best": state["best"],
-                "left_s": max(0.0, deadline - time.perf_counter()), "budget_s": float(budget_s)})
+                "left_s": max(0.0, deadline - time.perf_counter()), "budget_s": budget_s,
+                "max_evals": max_evals})
         return ev
 
     # the scenario's own controller first: the reference, and the optimiser's start
@@ -641,11 +674,8 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
     stop_reason = state["stop"] or "converged"
     best = state["best"]
     best_values = best["values"]
-    tuned = apply_gains(scenario, best_values)
-    tuned = tuned.model_copy(update={"name": f"{scenario.name}-tuned",
-                                     "description": (scenario.description + " -- " if scenario.description else "")
-                                     + f"controller tuned by refloat tune (seed {seed}, {len(history)} evaluations)"})
-    search = {"n_runs": int(n_runs), "seed": int(seed), "target": float(target), "budget_s": float(budget_s),
+    search = {"n_runs": int(n_runs), "seed": int(seed), "target": float(target),
+              "budget_s": None if budget_s is None else float(budget_s),
               "max_evals": max_evals, "evaluations": len(history), "method": method, "stop_reason": stop_reason,
               **({"popsize": pop} if method == "de" else {"trust_radius": list(COBYQA_RADIUS)}),
               "confidence": float(confidence), "allowed_failures": allowed, "target_shown": shown,
@@ -662,8 +692,17 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
                       "before": {"objective_s": before["objective_s"], "failures": _risk_rows(before["counts"], vcrn.n_runs)},
                       "after": {"objective_s": after["objective_s"], "failures": _risk_rows(after["counts"], vcrn.n_runs)}}
         validation["meets_target"] = all(validation["after"]["failures"][n]["probability"] <= target for n in CONSTRAINED)
-    return TuneResult(scenario, tuned, initial, best_values, bounds, history, stop_reason, search, validation,
-                      time.perf_counter() - t0, dict(table))
+    result = TuneResult(scenario, None, initial, best_values, bounds, history, stop_reason, search, validation,
+                        time.perf_counter() - t0, dict(table))
+    # a search that met no target gives the least-failing gains it saw, never a "tuned" controller
+    what = (f"controller tuned by refloat tune (seed {seed}, {len(history)} evaluations)" if result.meets_targets else
+            f"NOT SAFE: refloat tune met no controller within the targets (seed {seed}, {len(history)} evaluations; "
+            f"{result.shortfall()}); these are the least-failing gains it found")
+    result.tuned = apply_gains(scenario, best_values).model_copy(update={
+        "name": f"{scenario.name}-tuned" if result.meets_targets else f"{scenario.name}-not-safe",
+        "description": (scenario.description + " -- " if scenario.description else "") + what})
+    result.elapsed_s = time.perf_counter() - t0
+    return result
 
 
 def _cobyqa(run, x0, constraint, state, bounds, table):

@@ -101,7 +101,10 @@ def write_outputs(result, out, command=None):
     names = {"scenario": "tuned.toml", "risk_md": "risk.md", "risk_json": "risk.json",
              "convergence_png": "convergence.png", "convergence_csv": "convergence.csv", "manifest": "manifest.json"}
     with staged_output(out) as stage:
-        header = (f"# {result.tuned.name}: written by refloat tune {version('refloat')}; tuned fields are explicit\n"
+        warning = ("" if result.meets_targets else
+                   f"# NOT SAFE: the targets were not met ({result.shortfall()}); these gains are the least-failing "
+                   "ones the search found, not a tuned controller: do not lift with them\n")
+        header = (warning + f"# {result.tuned.name}: written by refloat tune {version('refloat')}; tuned fields are explicit\n"
                   + "".join(f"# {p} = {result.best[p]:.6g} (was {result.initial[p]:.6g})\n" for p in result.best))
         atomic_write_text(stage / names["scenario"], header + result.tuned.to_toml())
         reloaded = load_scenario(stage / names["scenario"])  # complete and valid, or this raises
@@ -125,6 +128,7 @@ def write_outputs(result, out, command=None):
                         for p in result.best},
             "search": {k: v for k, v in result.search.items() if k not in ("initial", "best")},
             "validation": {k: result.validation.get(k) for k in ("n_runs", "seed", "meets_target")},
+            "meets_targets": result.meets_targets,
             "elapsed_s": result.elapsed_s}))
     return {k: str(out / v) for k, v in names.items()}
 

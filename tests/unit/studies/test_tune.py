@@ -242,12 +242,31 @@ def test_cli_end_to_end(tmp_path):
     assert text.count("150.0") >= 1 and "duration_s = 600.0" in text
     short.write_text(text)
     out = tmp_path / "t"
-    r = _cli([str(short), "--out", str(out), "--runs", "5", "--max-evals", "3", "--validation-runs", "5", "--seed", "2"])
-    assert r.exit_code == 0, r.output
+    r = _cli([str(short), "--out", str(out), "--runs", "5", "--evaluations", "3", "--validation-runs", "5", "--seed", "2"])
+    # 3 evaluations find nothing within 1 % on this lift: the command ran, and says it did not meet the targets
+    assert r.exit_code == 1, r.output
     assert r.stdout.startswith("Validation on a fresh sample: 5 runs, seed 3")
     assert "| ascent_above_limit |" in r.stdout and "tune:" not in r.stdout
-    assert "tune: eval 3," in r.stderr and "evaluations in" in r.stderr
-    assert (out / "tuned.toml").exists()
+    assert "tune: eval 3," in r.stderr and "evaluations in" in r.stderr and "(max_evals)" in r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: tune: the targets were not met: the best of 3 evaluations fails ascent_above_limit"), last
+    text = (out / "tuned.toml").read_text()
+    assert text.startswith("# NOT SAFE: the targets were not met") and "controller tuned by refloat tune" not in text
+    assert load_scenario(out / "tuned.toml").description.split(" -- ")[-1].startswith("NOT SAFE: ")
+    search = json.loads((out / "risk.json").read_text())["search"]
+    assert search["budget_s"] is None and search["max_evals"] == 3  # an evaluation budget: reproducible
+
+
+def test_the_tuned_file_says_whether_the_targets_were_met(tuned):
+    scen, result, out, files = tuned
+    text = Path(files["scenario"]).read_text()
+    assert result.meets_targets == (result.search["best"]["feasible"] and result.validation["meets_target"])
+    if result.meets_targets:
+        assert "controller tuned by refloat tune" in result.tuned.description and "NOT SAFE" not in text
+        assert result.shortfall() == ""
+    else:
+        assert text.startswith("# NOT SAFE: ") and "controller tuned by refloat tune" not in text
+        assert result.shortfall() in text
 
 
 @pytest.mark.parametrize("extra, field", [
@@ -328,9 +347,11 @@ def test_ctrl_c_writes_the_best_so_far(tmp_path):
             break
     os.kill(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 0, "".join(lines) + stderr
     assert "interrupted; writing the best found so far" in stderr
     manifest = json.loads((out / "manifest.json").read_text())
+    # what was found so far is written; exit 1 (and NOT SAFE) unless it already meets the targets
+    met = manifest["meets_targets"]
+    assert proc.returncode == (0 if met else 1), "".join(lines) + stderr
     assert manifest["search"]["stop_reason"] == "interrupted" and manifest["search"]["evaluations"] >= 3
     assert stdout.startswith("Validation on a fresh sample: 4 runs")
-    assert load_scenario(out / "tuned.toml").name.endswith("-tuned")
+    assert load_scenario(out / "tuned.toml").name.endswith("-tuned" if met else "-not-safe")
