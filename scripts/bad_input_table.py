@@ -13,6 +13,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from unittest import mock
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "integration"))
@@ -20,6 +21,9 @@ sys.path.insert(0, str(ROOT / "tests" / "integration"))
 from bad_input_cases import CASES, command_text, prepare
 
 DOC = ROOT / "docs" / "bad-input.md"
+#: The memory the table's answers are given on [bytes], whatever this machine has: the answer to a
+#: study too large for the memory names it, and the table must not change from machine to machine.
+SHOWN_MEMORY = 16 * 2**30
 
 HEAD = """# Bad input: what refloat answers
 
@@ -31,7 +35,9 @@ checked by `tests/integration/test_bad_input.py`; this table is generated from t
 in the commands live in a scratch folder: `case.toml` is the `velayudhan2018-250m`
 scenario cut to 5 s with the one edit of the "input" column, `sup.fis` the packaged
 supervisor (`refloat fis convert velayudhan2018 sup.fis`) edited, `old/` an earlier
-result, `afile` a plain file, `mc/` the folder of another Monte Carlo study.
+result, `afile` a plain file, `mc/` the folder of another Monte Carlo study. The answers are
+those of a machine with 16 GiB of memory available (a study is refused when its results would
+not fit in the memory of the machine it runs on).
 
 Problems of a scenario *file* are prefixed by the file (`case.toml: ...`); problems
 caused by a command-line override are put on the `--set` (or `--mode`) that caused
@@ -53,8 +59,11 @@ def answer(case):
 
     from refloat.apps.cli import main
 
+    import refloat.studies.runner
+
     here = os.getcwd()
-    with tempfile.TemporaryDirectory() as folder:
+    with tempfile.TemporaryDirectory() as folder, mock.patch.object(refloat.studies.runner, "available_memory",
+                                                                     lambda: SHOWN_MEMORY):
         prepare(case, folder)
         os.chdir(folder)
         try:
