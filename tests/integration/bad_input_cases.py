@@ -27,7 +27,7 @@ class Case:
     args : the command line after ``refloat`` (files relative to the scratch folder).
     expect : text the one output line must contain (it names the field at fault).
     edits : (old, new) text replacements making ``case.toml`` from the packaged scenario.
-    setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``,
+    setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``, ``"fis-no-rules"``, ``"fis-nul"``, ``"toml-nul"``, ``"symlink-loop"`` (``loop.toml``, a link to itself),
         ``"old-result"`` (a non-empty ``old/``), ``"a-file"`` (a plain file ``afile``),
         ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``, ``"not-a-result"``
         (``notres/``, a folder of other files), ``"old-version-result"`` (``run/``, a run result whose
@@ -101,6 +101,11 @@ CASES = [
          edits=(("[vessel]", "[vesel]"),)),
     Case("negative-mass", "vessel.mass_kg = -9320", RUN, "vessel.mass_kg: input should be greater than 0",
          edits=(("mass_kg = 9320.0", "mass_kg = -9320.0"),)),
+    Case("absurd-mass", "vessel.mass_kg = 1e308 (finite, but no vessel weighs that)", RUN,
+         "vessel.mass_kg: 1e+308 kg is beyond any vessel; give at most 1e+09 kg",
+         edits=(("mass_kg = 9320.0", "mass_kg = 1e308"),), subprocess=True),
+    Case("set-absurd-length", "--set vessel.length_m=1e300", ("run", "case.toml", "--out", "out", "--set", "vessel.length_m=1e300"),
+         "--set vessel.length_m=1e300: 1e+300 m is beyond any vessel; give at most 1000 m"),
     # trapped air (B4): physical mode only, at most the hull's displacement, finite
     Case("trapped-air-paper", "vessel.trapped_air_m3 = 0.01 in a paper-mode file", RUN,
          "vessel.trapped_air_m3: paper mode has no trapped air", edits=((TRAPPED_AT, TRAPPED_AT + "trapped_air_m3 = 0.01\n"),)),
@@ -167,7 +172,11 @@ CASES = [
     Case("duplicate-key", "mass_kg given twice", VALIDATE, "Cannot overwrite a value (at line 17, column 17) in 'mass_kg = 9400.0'",
          edits=(("mass_kg = 9320.0\n", "mass_kg = 9320.0\nmass_kg = 9400.0\n"),)),
     Case("not-utf8", "a Latin-1 byte in the file", VALIDATE, "cannot read the file (UnicodeDecodeError)", setup=("latin1",)),
+    Case("toml-nul", "a NUL byte in the scenario file", VALIDATE,
+         "case.toml: contains a NUL byte at line 15, column 5: not a text file", setup=("toml-nul",)),
     Case("missing-file", "a scenario file that does not exist", ("run", "nope.toml", "--out", "out"), "nope.toml: file not found"),
+    Case("scenario-symlink-loop", "a scenario path that is a symbolic link to itself", ("run", "loop.toml", "--out", "out"),
+         "loop.toml: is a symbolic-link loop", setup=("symlink-loop",)),
     Case("unknown-scenario", "a packaged name with a typo", ("run", "velayudhan2018-25m", "--out", "out"),
          "no packaged scenario named 'velayudhan2018-25m'; did you mean 'velayudhan2018-250m'?", subprocess=True),
     # --- --set ---------------------------------------------------------------------------
@@ -213,6 +222,12 @@ CASES = [
          "--out afile/sub: afile is a file, so the folder cannot be created", setup=("a-file",)),
     Case("out-unwritable", "--out where nothing can be written (/proc)", ("run", "case.toml", "--out", "/proc/refloat-out"),
          "--out /proc/refloat-out: cannot write in /proc", subprocess=True),
+    Case("out-empty", "--out '' (an empty path, which names no folder)", ("run", "case.toml", "--out", ""),
+         "Invalid value for '--out': an empty path names no folder; give one, e.g. --out results/lift", subprocess=True),
+    Case("report-out-empty", "report --out ''", ("report", "case.toml", "--out", ""),
+         "Invalid value for '--out': an empty path names no file; give one, e.g. --out report.html"),
+    Case("montecarlo-out-empty", "montecarlo --out ''", ("montecarlo", "case.toml", "--runs", "2", "--out", ""),
+         "Invalid value for '--out': an empty path names no folder"),
     Case("compare-existing-out", "compare into an earlier result", ("compare", "case.toml", "--out", "old"),
          "--out old: folder exists and is not empty", setup=("old-result",)),
     Case("reproduce-existing-out", "reproduce into an earlier result", ("reproduce", "velayudhan2018", "--out", "old"),
@@ -230,6 +245,12 @@ CASES = [
          edits=((PHYS, PHYS + "sensors.sample_time_s = 0.15\n"),)),
     Case("montecarlo-zero-runs", "montecarlo --runs 0", ("montecarlo", "case.toml", "--runs", "0", "--out", "mc"),
          "Invalid value for '--runs'"),
+    Case("montecarlo-runs-memory", "montecarlo --runs 1000000000000 (results larger than the memory)",
+         ("montecarlo", "case.toml", "--runs", "1000000000000", "--out", "mc"),
+         "--runs 1000000000000: the results need about", subprocess=True),
+    Case("montecarlo-scheduler-unreachable", "montecarlo --scheduler of an address no Dask scheduler listens on",
+         ("montecarlo", "case.toml", "--runs", "2", "--out", "mc", "--scheduler", "tcp://127.0.0.1:9"),
+         "--scheduler tcp://127.0.0.1:9: cannot connect"),
     # --- the fault battery (refloat faults) ----------------------------------------------
     Case("faults-unknown-kind", "faults --kinds with a misspelt kind",
          ("faults", "case.toml", "--kinds", "bag_leek", "--out", "out"), "--kinds: unknown 'bag_leek'; did you mean 'bag_leak'?",
@@ -314,6 +335,10 @@ CASES = [
          "unknown membership function type 'foomf'", setup=("fis-corrupt",), subprocess=True),
     Case("fis-truncated", "a .fis holding 5 of its 49 rules", ("fis", "eval", "sup.fis", "0.2", "-0.1"),
          "NumRules=49 but [Rules] holds 5 rule lines", setup=("fis-truncated",)),
+    Case("fis-no-rules", "a .fis with NumRules=0 and no rule lines", ("fis", "eval", "sup.fis", "0.2", "-0.1"),
+         "sup.fis: the system has no rules (NumRules=0 and an empty [Rules] section)", setup=("fis-no-rules",), subprocess=True),
+    Case("fis-nul", "a NUL byte in a .fis file", ("fis", "show", "sup.fis"),
+         "sup.fis: contains a NUL byte at line 14, column 5: not a text file", setup=("fis-nul",)),
     Case("fis-input-count", "fis eval with one input for a two-input system", ("fis", "eval", "velayudhan2018", "0.2"),
          "inputs: velayudhan2018 has 2 input(s), got 1 value(s)"),
     Case("fis-input-nan", "fis eval at NaN", ("fis", "eval", "velayudhan2018", "nan", "0"), "inputs: nan 0.0: every input must be a finite number"),
@@ -383,7 +408,11 @@ def prepare(case, folder):
     for item in case.setup:
         if item == "latin1":
             (folder / "case.toml").write_bytes(_base_text().replace("Velayudhan", "Velayudh\xe1n").encode("latin-1"))
-        elif item in ("fis-corrupt", "fis-truncated", "fis-txt"):
+        elif item == "symlink-loop":
+            os.symlink("loop.toml", folder / "loop.toml")
+        elif item == "toml-nul":
+            (folder / "case.toml").write_bytes(_base_text().replace("[vessel]", "[ves\0sel]").encode())
+        elif item in ("fis-corrupt", "fis-truncated", "fis-txt", "fis-no-rules", "fis-nul"):
             text = _fis_text()
             if item == "fis-corrupt":
                 text = text.replace("gaussmf", "foomf", 1)
@@ -392,6 +421,11 @@ def prepare(case, folder):
                 kept = [line for line in rules.splitlines() if line.strip()][:5]
                 assert "NumRules=49" in head
                 text = head + "[Rules]\n" + "\n".join(kept) + "\n"
+            elif item == "fis-no-rules":
+                head = text.split("[Rules]\n")[0]
+                text = head.replace("NumRules=49", "NumRules=0") + "[Rules]\n"
+            elif item == "fis-nul":
+                text = text.replace("[Input1]", "[Inp\0ut1]")
             (folder / ("sup.txt" if item == "fis-txt" else "sup.fis")).write_text(text, encoding="utf-8")
         elif item == "old-result":
             (folder / "old").mkdir()
@@ -427,6 +461,9 @@ def snapshot(folder):
             out[os.path.relpath(os.path.join(root, name), folder) + "/"] = None
         for name in files:
             path = os.path.join(root, name)
+            if os.path.islink(path):  # a link (a case's loop) is compared by where it points
+                out[os.path.relpath(path, folder)] = "-> " + os.readlink(path)
+                continue
             out[os.path.relpath(path, folder)] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return out
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import MODE, Progress, command_line, fail, load, plan_gate
+from refloat.apps.common import MODE, OutPath, Progress, command_line, fail, load, plan_gate
 from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 
@@ -87,19 +87,25 @@ def _check_study_out(plan, out, overwrite):
 
 
 def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=False):
-    from refloat.studies.runner import StudyInterrupted, run_study
+    from refloat.studies.runner import StudyInterrupted, check_memory, open_pool, run_study
 
-    _check_study_out(plan, out, overwrite)
-    if plan.ignored_uncertainty:  # one line: the table names inputs this mode's run never reads
-        click.echo(f"warning: {plan.scenario.mode} mode does not read {len(plan.ignored_uncertainty)} of the "
-                   f"[uncertainty] inputs, left out of the study: {', '.join(plan.ignored_uncertainty)}", err=True)
+    # before anything is written (or removed by --overwrite): the results fit in memory, the cluster answers
+    check_memory(plan)
+    pool = open_pool(scheduler=scheduler) if scheduler else None
     try:
+        _check_study_out(plan, out, overwrite)
+        if plan.ignored_uncertainty:  # one line: the table names inputs this mode's run never reads
+            click.echo(f"warning: {plan.scenario.mode} mode does not read {len(plan.ignored_uncertainty)} of the "
+                       f"[uncertainty] inputs, left out of the study: {', '.join(plan.ignored_uncertainty)}", err=True)
         with Progress(f"{plan.kind} {plan.scenario.name} ({plan.scenario.mode} mode)", plan.n_runs, "run") as bar:
-            result = run_study(plan, out_dir=out, batch_size=batch_size, workers=workers, scheduler=scheduler,
+            result = run_study(plan, out_dir=out, batch_size=batch_size, workers=workers, executor=pool,
                                progress=bar, figures=not no_figures)
     except (StudyInterrupted, KeyboardInterrupt):
         click.echo("\ninterrupted; rerun the same command to resume", err=True)
         sys.exit(130)
+    finally:
+        if pool is not None:
+            pool.close()  # run_study closed it already unless something failed before it ran
     click.echo(f"{result.n_runs} runs ({result.computed} computed, {result.reused} reused) in {result.elapsed_s:.1f} s -> {out}")
     for name, f in result.failures.items():
         lo, hi = f["wilson95"]
@@ -116,7 +122,7 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
 @click.command()
 @click.argument("scenario")
 @click.option("--runs", "n_runs", type=click.IntRange(min=1), default=1000, show_default=True, help="Number of runs N.")
-@click.option("--out", type=click.Path(), default=None,
+@click.option("--out", type=OutPath(), default=None,
               help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
 @_common
 def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, force,
@@ -145,7 +151,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
               help="Values of one scenario field (dotted path); repeat for a Cartesian product.")
 @click.option("--runs-per-point", type=click.IntRange(min=0), default=0, show_default=True,
               help="0: one nominal run per point; R > 0: a Monte Carlo study of R runs per point.")
-@click.option("--out", type=click.Path(), default=None, help="Output folder (default: sweep-<scenario>).")
+@click.option("--out", type=OutPath(), default=None, help="Output folder (default: sweep-<scenario>).")
 @_common
 def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures,
           force, overwrite):

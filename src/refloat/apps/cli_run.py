@@ -12,6 +12,7 @@ from refloat.apps.common import (
     FORCE,
     MODE,
     Group,
+    OutPath,
     Progress,
     check_out,
     command_line,
@@ -31,7 +32,7 @@ __all__ = ["run", "scenarios", "validate", "reproduce", "compare"]
 @click.argument("scenario", default="velayudhan2018-250m")
 @click.option("--mode", type=MODE, help="Override the scenario's mode.")
 @click.option("--controller", type=click.Choice(CONTROLLER_TYPES), help="Override the controller.")
-@click.option("--out", "out_dir", type=click.Path(path_type=Path),
+@click.option("--out", "out_dir", type=OutPath(path_type=Path),
               help="Output folder [default: results/SCENARIO-MODE-CONTROLLER, plus a short hash of the --set values "
                    "and one of the --actual values].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
@@ -68,6 +69,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
     an existing result is never replaced unless --overwrite is given.
     """
     from refloat.simulation import Simulation
+    from refloat.studies.compare import verdict
 
     sc = load(scenario, mode, sets)
     if output_interval is not None:
@@ -87,15 +89,21 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
         click.echo(f"warning: {ignored}", err=True)
     with Progress(f"{sc.name} ({sc.mode} mode)", sc.simulation.duration_s, "sim-s") as bar:
         result = Simulation(sc, controller, force=force, actual=actual).run(progress=bar.fraction)
+        end = result.summary[0]["end_time_s"]
+        if end is not None and end < sc.simulation.duration_s:  # surfaced, resettled, ...: not the whole duration
+            bar.end(round(end), f"ended early at {end:.0f} of {sc.simulation.duration_s:g} sim-s "
+                                f"({result.summary[0]['termination_reason']})")
     s = result.summary[0]
     if s["termination_reason"] == "diverged":
         fail(f"simulation of {sc.name} diverged at t = {s['end_time_s']:.1f} s (non-finite state); "
               "reduce simulation.time_step_s or check the scenario's numbers", 3)
     # the folder was checked above with the command's own options; an earlier result there is --overwrite's to replace
-    result.save(out_dir, overwrite=overwrite, figures=not no_figures, command=command_line())
+    result.save(out_dir, overwrite=overwrite, figures=not no_figures, command=command_line(), option="--out")
     click.echo(_summary_text(sc, result.controller, s))
     if actual:
         click.echo(_actual_text(sc, actual))
+    # the limits L1-L3 as 'refloat compare' judges them: a run past a limit is never left to be read off the numbers
+    click.echo(f"  verdict: {verdict(s, sc)}")
     if result.plan is not None and result.plan.errors:  # a forced run is never reported as a safe plan
         click.echo(f"  UNSAFE plan: run with --force past {len(result.plan.errors)} plan-check error(s) "
                    f"({', '.join(e.field for e in result.plan.errors)})")
@@ -163,7 +171,7 @@ def _summary_text(sc, controller, s):
         f"  breakout {f(s['breakout_time_s'], '.1f')} s, required lift {s['required_lift_force_n']:.2f} N",
         f"  max ascent rate {f(s['max_ascent_rate_m_s'], '.3f')} m/s (limit {sc.simulation.ascent_rate_limit_m_s:g}), "
         f"max |pitch| {f(s['max_abs_pitch_deg'], '.2f')} deg (limit {sc.simulation.pitch_limit_deg:g})",
-        f"  time to target {f(s['time_to_target_s'], '.0f')} s, overshoot {f(s['overshoot_m'], '.3f')} m, "
+        f"  time to target {'not reached' if s['time_to_target_s'] is None else format(s['time_to_target_s'], '.0f') + ' s'}, overshoot {f(s['overshoot_m'], '.3f')} m, "
         f"steady-state error {f(s['steady_state_error_m'], '.3f')} m",
     ]
     if s.get("broached"):
@@ -245,7 +253,7 @@ def validate(file, mode, sets):
 @click.command()
 @click.argument("paper", default="velayudhan2018")
 @click.option("--mode", type=click.Choice(["paper", "physical", "both"]), default="paper", show_default=True)
-@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
+@click.option("--out", "out_dir", type=OutPath(path_type=Path), default=None,
               help="Output folder [default: results/reproduce-PAPER-MODE].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
 @handle_errors
@@ -274,7 +282,7 @@ def reproduce(paper, mode, out_dir, overwrite):
 @click.command()
 @click.argument("scenario", default="velayudhan2018-250m")
 @click.option("--mode", type=MODE, help="Override the scenario's mode.")
-@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
+@click.option("--out", "out_dir", type=OutPath(path_type=Path), default=None,
               help="Output folder [default: results/compare-SCENARIO-MODE].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
 @FORCE
