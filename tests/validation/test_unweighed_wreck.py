@@ -94,3 +94,39 @@ def test_fault_aware_vents_a_light_hull_to_its_estimated_demand(mode):
     for x, summary in zip(errors, result.summaries):
         assert summary["termination_reason"] == "end_time", (x, summary["termination_reason"])
         assert summary["time_to_target_s"] is not None, (x, summary["final_depth_m"])
+
+
+#: Pockets of trapped air, % of the hull's displacement at the seabed (physical mode, B4).
+AIR_FRACTIONS = (0.5, 1.0, 2.0)
+AIR_GROWS = ("the pocket's lift grows as 1/p on the way up (25x from 250 m) and the observer's one constant force "
+             "lags it: the hull broaches")
+#: (lift) -> {pocket [%]: what fails}: measured, not yet held.
+KNOWN_AIR: dict = {
+    "velayudhan2018-250m": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
+    "examples/lifts/barge-150t-80m-sand.toml": {1.0: AIR_GROWS},
+    "examples/lifts/box-2t5-40m-sand.toml": {0.5: "peak ascent 0.60 m/s at breakout"},
+    "examples/lifts/pontoon-600m.toml": {2.0: AIR_GROWS},
+    "examples/lifts/section-200t-300m-clay.toml": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
+    "examples/lifts/section-80t-200m-finesand.toml": {0.5: AIR_GROWS + " (peak ascent 0.71 m/s)", 1.0: AIR_GROWS,
+                                                      2.0: AIR_GROWS + " and sinks back"},
+}
+
+
+@pytest.mark.parametrize("lift", LIFTS)
+def test_the_lift_holds_its_target_with_air_trapped_in_the_hull(lift):
+    """The plan knows of no trapped air; the plant has a pocket of 0.5, 1 and 2 % of the displacement."""
+    source = lift if lift.startswith("velayudhan") else str(ROOT / lift)
+    design = load_scenario(source, {"mode": "physical", **ON})
+    volume = design.vessel.displacement_m3
+    plants = [design.with_values({"vessel.trapped_air_m3": f / 100.0 * volume}) for f in AIR_FRACTIONS]
+    result = run_batch(design, plants, force=True)
+    known = KNOWN_AIR.get(lift, {})
+    unexpected, stale = {}, []
+    for f, summary in zip(AIR_FRACTIONS, result.summaries):
+        failures = _failures(summary, design)
+        if failures and f not in known:
+            unexpected[f] = failures
+        elif not failures and f in known:
+            stale.append(f)
+    assert not unexpected, f"{lift}: {unexpected}"
+    assert not stale, f"{lift}: listed in KNOWN_AIR but now holds at {stale} %: update the table"
