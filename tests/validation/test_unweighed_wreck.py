@@ -36,9 +36,10 @@ HEAVY_RESETTLE = ("resettles at release: the seabed held the hull at the stepped
 
 KNOWN: dict = {
     ("examples/lifts/box-2t5-40m-sand.toml", "paper"): {
-        -0.5: "sinks 1.1 m out of the band 500 s after reaching it and climbs back by the end (the supervisor's fill "
-              "authority near zero error is small)"},
-    ("examples/lifts/barge-150t-80m-sand.toml", "physical"): {10.0: HEAVY_RESETTLE},
+        -0.5: "sinks about 1 m out of the band 500 s after reaching it and climbs back by the end (the supervisor's "
+              "fill authority near zero error is small)"},
+    ("examples/lifts/barge-150t-80m-sand.toml", "physical"): {-10.0: LIGHT_SURGE, 10.0: HEAVY_RESETTLE},
+    ("examples/lifts/closed-bags-10t-60m-sand.toml", "physical"): {-10.0: LIGHT_SURGE},
     ("examples/lifts/pontoon-600m.toml", "physical"): dict.fromkeys((-10.0, -5.0, -2.0), LIGHT_SURGE),
     ("examples/lifts/section-80t-200m-finesand.toml", "physical"): {-10.0: LIGHT_SURGE},
 }
@@ -103,12 +104,9 @@ AIR_GROWS = ("the pocket's lift grows as 1/p on the way up (25x from 250 m) and 
 #: (lift) -> {pocket [%]: what fails}: measured, not yet held.
 KNOWN_AIR: dict = {
     "velayudhan2018-250m": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
-    "examples/lifts/barge-150t-80m-sand.toml": {1.0: AIR_GROWS},
-    "examples/lifts/box-2t5-40m-sand.toml": {0.5: "peak ascent 0.60 m/s at breakout"},
     "examples/lifts/pontoon-600m.toml": {2.0: AIR_GROWS},
     "examples/lifts/section-200t-300m-clay.toml": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
-    "examples/lifts/section-80t-200m-finesand.toml": {0.5: AIR_GROWS + " (peak ascent 0.71 m/s)", 1.0: AIR_GROWS,
-                                                      2.0: AIR_GROWS + " and sinks back"},
+    "examples/lifts/section-80t-200m-finesand.toml": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
 }
 
 

@@ -50,7 +50,7 @@ from refloat._jit import jitable
 from refloat.models.paper import neutral_gas_volume
 
 __all__ = ["OBSERVER_FIELDS", "N_OBSERVER_STATE", "INITIAL_STATE", "OFF_VALUES", "observer_update",
-           "estimated_load", "suction_allowance", "releasing", "mark_saturation", "lift_per_m3", "EST_F", "EST_STAGE"]
+           "estimated_load", "suction_allowance", "releasing", "observer_bandwidth", "mark_saturation", "lift_per_m3", "EST_F", "EST_STAGE"]
 
 #: The observer's and the stepped breakout's record fields (appended to the lift controller's record).
 OBSERVER_FIELDS = [
@@ -184,6 +184,26 @@ def mark_saturation(saturated, cs, i0):
 
 
 @jitable
+def observer_bandwidth(since_release, cp):
+    """The observer's w [rad/s] ``since_release`` [s] after the hull let go: w_fast while the suction
+    allowance ramps out, then swept geometrically down to w_slow by ``est_t_fast``, then w_slow.
+
+    A step from w_fast to w_slow would hand the slow phase whatever the fast estimate's noise was at
+    that sample (measured: +-3 % of G on the packaged pontoon, kept as a bias for minutes and turned
+    into an overshoot); the sweep averages it out as the bandwidth falls.
+    """
+    w_fast = cp["est_w_fast"]
+    w_slow = cp["est_w_slow"]
+    start = cp["est_ramp"]
+    end = cp["est_t_fast"]
+    if since_release < start:
+        return w_fast
+    if since_release >= end or end <= start:
+        return w_slow
+    return w_fast * (w_slow / w_fast) ** ((since_release - start) / (end - start))
+
+
+@jitable
 def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
     """One sample of the observer (module docstring); returns F^ [N]. Does nothing when off.
 
@@ -227,7 +247,7 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
     m_e = cp["est_mass"]
     c = cp["est_damping"]
     a = -c / m_e
-    w = cp["est_w_fast"] if t - cs[i0 + EST_T_RELEASE] < cp["est_t_fast"] else cp["est_w_slow"]
+    w = observer_bandwidth(t - cs[i0 + EST_T_RELEASE], cp)
     l1 = 3.0 * w + a
     l2 = 3.0 * w * w + a * l1
     l3 = m_e * w * w * w
