@@ -267,9 +267,10 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
             f_new = -limit
         cs[i0 + EST_F] = f_new
         # in the hold window the slow phase also integrates the depth error: whatever the noise and the
-        # valves' dither leave as a standing offset is read as load (a hull too deep needs more gas)
+        # valves' dither leave as a standing offset is read as load (a hull too deep needs more gas);
+        # not while the hull is closing on the target, or the approach winds it up into an overshoot
         offset = depth - cp["target_depth"]
-        if w == cp["est_w_slow"] and abs(offset) < cp["est_window"]:
+        if w == cp["est_w_slow"] and abs(offset) < cp["est_window"] and offset * v_hat <= 0.0:
             f_new = cs[i0 + EST_F] + dt * cp["est_integral"] * offset
             cs[i0 + EST_F] = f_new if f_new < limit else (limit if f_new > -limit else -limit)
     return cs[i0 + EST_F]
