@@ -28,7 +28,7 @@ class Case:
     expect : text the one output line must contain (it names the field at fault).
     edits : (old, new) text replacements making ``case.toml`` from the packaged scenario.
     setup : extra files: ``"fis"`` (sup.fis), ``"fis-corrupt"``, ``"fis-truncated"``, ``"fis-no-rules"``, ``"fis-nul"``, ``"toml-nul"``, ``"symlink-loop"`` (``loop.toml``, a link to itself),
-        ``"old-result"`` (a non-empty ``old/``), ``"a-file"`` (a plain file ``afile``),
+        ``"no-uncertainty"`` (``case.toml`` without its ``[uncertainty]`` table), ``"old-result"`` (a non-empty ``old/``), ``"a-file"`` (a plain file ``afile``),
         ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``, ``"not-a-result"``
         (``notres/``, a folder of other files), ``"old-version-result"`` (``run/``, a run result whose
         manifest names refloat 0.0.1), ``"unmanifested-result"`` (``run/`` without a manifest), ``"report-html"`` (an earlier ``r.html``).
@@ -243,6 +243,9 @@ CASES = [
          ("montecarlo", "case.toml", "--mode", "physical", "--runs", "2", "--out", "mc"),
          "--mode physical: physical.sensors.sample_time_s: 0.15 s must be a whole multiple",
          edits=((PHYS, PHYS + "sensors.sample_time_s = 0.15\n"),)),
+    Case("montecarlo-nothing-uncertain", "montecarlo of a plan without an [uncertainty] table (every run the nominal lift)",
+         ("montecarlo", "case.toml", "--runs", "4", "--out", "mc"),
+         "nothing in the study is uncertain (it has no [uncertainty] table", setup=("no-uncertainty",)),
     Case("montecarlo-zero-runs", "montecarlo --runs 0", ("montecarlo", "case.toml", "--runs", "0", "--out", "mc"),
          "Invalid value for '--runs'"),
     Case("montecarlo-runs-memory", "montecarlo --runs 1000000000000 (results larger than the memory)",
@@ -406,7 +409,11 @@ def prepare(case, folder):
             text = text.replace(old, new)
         (folder / "case.toml").write_text(text, encoding="utf-8")
     for item in case.setup:
-        if item == "latin1":
+        if item == "no-uncertainty":  # the table runs from its header to the [physical] section's comment
+            text = (folder / "case.toml").read_text(encoding="utf-8")
+            head, rest = text.split("[uncertainty]\n")
+            (folder / "case.toml").write_text(head + rest[rest.index("# Physical mode"):], encoding="utf-8")
+        elif item == "latin1":
             (folder / "case.toml").write_bytes(_base_text().replace("Velayudhan", "Velayudh\xe1n").encode("latin-1"))
         elif item == "symlink-loop":
             os.symlink("loop.toml", folder / "loop.toml")

@@ -36,12 +36,35 @@ def _common(f):
                      help="Run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 (needs refloat[mc])."),
         click.option("--no-figures", is_flag=True, help="Skip the PNG figures."),
         click.option("--force", is_flag=True, help="Run even when the plan check refuses the lift (recorded in study.json)."),
+        click.option("--allow-certain", is_flag=True,
+                     help="Run even when nothing in the study is uncertain (every run the nominal lift, so its "
+                          "intervals are no evidence of safety)."),
         click.option("--overwrite", is_flag=True,
                      help="Start afresh in an --out folder that holds another study or other files."),
     ]
     for option in reversed(options):  # click lists options in decorator order
         f = option(f)
     return f
+
+
+def _check_uncertain(plan, allow_certain):
+    """Refuse a study whose runs draw nothing (``StudyPlan.certain``) unless ``--allow-certain``.
+
+    A separate flag rather than ``--force``: ``--force`` overrides the plan check's judgement
+    of the lift, and one should not have to accept a refused lift to run a certain study,
+    nor get a certain study by forcing past the plan check.
+    """
+    if not plan.certain or allow_certain:
+        return
+    sc = plan.scenario
+    ignored = plan.ignored_uncertainty
+    what = (f"its [uncertainty] inputs are all ones {sc.mode} mode does not read ({', '.join(ignored)})" if ignored
+            else "it has no [uncertainty] table and no [[uncertainty.faults]]")
+    runs = ("would differ only in sensor noise and current turbulence" if sc.mode == "physical"
+            else "would all be the nominal lift")
+    raise RefloatError(f"{sc.name}: nothing in the study is uncertain ({what}), so its {plan.n_runs} runs {runs} and "
+                       "their failure intervals would be no evidence; give the plan an [uncertainty] table, or add "
+                       "--allow-certain to run it anyway")
 
 
 def _check_plans(plan, force):
@@ -126,19 +149,21 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
               help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
 @_common
 def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, force,
-               overwrite):
+               allow_certain, overwrite):
     """Monte Carlo risk study of SCENARIO over its [uncertainty] table.
 
     Writes OUT/runs.parquet and runs.csv (one row per run), risk.json and report.md
     (probability of each failure with Wilson 95 % intervals) and fan, histogram and
     sensitivity figures. Results depend only on the scenario, --runs, --seed and
-    --mode, never on --batch-size, --workers or --scheduler.
+    --mode, never on --batch-size, --workers or --scheduler. A plan with nothing
+    uncertain is refused (its runs would repeat the nominal lift) unless --allow-certain.
     """
     from refloat.studies.plan import montecarlo_plan
 
     try:
         scen = load(scenario, mode)
         plan = montecarlo_plan(scen, n_runs, scen.simulation.seed if seed is None else seed, mode, controller)
+        _check_uncertain(plan, allow_certain)
         _check_plans(plan, force)
         _execute(plan, out or f"montecarlo-{scen.name}", batch_size, workers, scheduler, no_figures, overwrite)
     except RefloatError as exc:
@@ -154,7 +179,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
 @click.option("--out", type=OutPath(), default=None, help="Output folder (default: sweep-<scenario>).")
 @_common
 def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures,
-          force, overwrite):
+          force, allow_certain, overwrite):
     """Parameter sweep of SCENARIO over the Cartesian product of the --set values.
 
     Example: refloat sweep velayudhan2018-250m --set bags.count=5,6,7
@@ -168,6 +193,7 @@ def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_siz
     try:
         scen = load(scenario, mode)
         plan = sweep_plan(scen, list(sets), runs_per_point, scen.simulation.seed if seed is None else seed, mode, controller)
+        _check_uncertain(plan, allow_certain)
         _check_plans(plan, force)
         _execute(plan, out or f"sweep-{scen.name}", batch_size, workers, scheduler, no_figures, overwrite)
     except RefloatError as exc:

@@ -18,10 +18,11 @@ The verdict (:func:`dossier_verdict`), one sentence at the top:
   first error's message;
 * **safe**: only if the plan check passed, the nominal lift was computed and
   :func:`refloat.studies.compare.verdict` calls it safe, and the Monte Carlo study was computed with
-  the Wilson 95 % upper bound of ``any_failure`` at most the acceptable risk;
+  the Wilson 95 % upper bound of ``any_failure`` at most the acceptable risk, over runs that
+  drew some uncertain input or fault;
 * **unsafe** otherwise, with every reason: a limit broken in the nominal lift, P(failure) with
-  its interval above the acceptable risk, a part not computed ("not shown safe"), a run forced
-  past the plan check.
+  its interval above the acceptable risk, a part not computed or a study with nothing uncertain
+  (its runs repeat the nominal lift; both "not shown safe"), a run forced past the plan check.
 
 The fault battery informs and does not decide: some faults no controller survives (a purge
 valve failed closed breaks the ascent limit whatever the controller does).
@@ -183,6 +184,12 @@ def dossier_verdict(bundle, report, acceptable_risk):
     shown = ""
     if mc is None:
         reasons.append("not shown safe: the Monte Carlo study was not computed")
+    elif _certain(mc):
+        study = _study(mc)
+        reasons.append(f"not shown safe: nothing in the plan is uncertain, so the Monte Carlo study's "
+                       f"{mc.data['risk']['n_runs']} runs repeat the nominal lift"
+                       + (" (differing only in sensor noise and current)" if study.get("mode") == "physical" else "")
+                       + "; give the plan an [uncertainty] table")
     else:
         risk = mc.data["risk"]
         f = risk["failures"]["any_failure"]
@@ -203,6 +210,19 @@ def dossier_verdict(bundle, report, acceptable_risk):
             "sentence": (f"Safe: the plan check passed, the nominal lift held every limit and {shown} is within the "
                          f"acceptable risk {100 * acceptable_risk:g} %."),
             "reasons": []}
+
+
+def _study(mc):
+    """The description of the Monte Carlo study (``risk.json``'s, else ``study.json``'s)."""
+    return mc.data["risk"].get("study") or mc.data.get("study") or {}
+
+
+def _certain(mc):
+    """True when the study drew nothing (no uncertain input, no uncertain fault): no evidence of safety."""
+    study = _study(mc)
+    if "uncertain" not in study:
+        return False  # a study written before the list was recorded: judged on its numbers as before
+    return not study["uncertain"] and not study.get("uncertain_faults")
 
 
 def _runs_to_show(acceptable_risk, z=1.959963984540054):

@@ -162,6 +162,17 @@ class StudyPlan:
         return fault_labels(self.scenario) if self.samples else {}
 
     @property
+    def certain(self):
+        """True when runs are to be sampled but nothing they draw acts (no uncertain input, no uncertain fault).
+
+        Such a study runs ``N`` copies of the nominal lift (in physical mode differing only in
+        sensor noise and current turbulence): its Wilson intervals shrink with ``N`` without
+        anything unknown of the plan having been tried. A nominal sweep (``runs_per_point = 0``)
+        samples nothing and is not "certain" in this sense: it asks for nominal runs.
+        """
+        return self.samples and not self.active_uncertainty and not self.uncertain_faults
+
+    @property
     def ignored_uncertainty(self):
         """Uncertain paths the mode does not read (``physical.*`` in paper mode; :mod:`refloat.models.modes`)."""
         if not self.samples:

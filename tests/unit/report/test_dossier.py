@@ -38,9 +38,14 @@ def _bundle(root, scenario, parts, options=None):
     return load_bundle(root)
 
 
+#: The box's pitch damping +-2 %: a study that draws something (one with nothing uncertain is no evidence),
+#: and something the four runs survive (its mass is another matter: +-1 kg already loses the target)
+BOX_UNCERTAINTY = {"uncertainty": {"hydrodynamics.m_q": {"dist": "uniform", "low": -0.0115, "high": -0.0111}}}
+
+
 @pytest.fixture(scope="module")
 def box():
-    return load_scenario(LIFT)
+    return load_scenario(LIFT, BOX_UNCERTAINTY)
 
 
 @pytest.fixture(scope="module")
@@ -185,6 +190,20 @@ def test_a_single_result_folder_is_not_shown_safe(full):
     assert d["verdict"]["status"] == "unsafe"
     assert "not shown safe: the Monte Carlo study was not computed" in d["verdict"]["reasons"]
     assert "`refloat montecarlo SCENARIO`" in _section(d, "risk")["missing"]
+
+
+def test_a_study_with_nothing_uncertain_is_not_shown_safe(tmp_path):
+    """The box as written has no [uncertainty] table: its study's runs are the nominal lift four times over,
+    whose clean Wilson bound would otherwise pass a 60 % acceptable risk."""
+    sc = load_scenario(LIFT)
+    write_run(run_scenario(sc), tmp_path / "lift", figures=False)
+    run_study(sc, 4, out_dir=tmp_path / "montecarlo", figures=False)
+    d = build_dossier(_bundle(tmp_path, sc, ["lift", "montecarlo"]), acceptable_risk=0.6)
+    _check_structure(d)
+    assert d["verdict"]["status"] == "unsafe", d["verdict"]
+    assert d["verdict"]["reasons"] == ["not shown safe: nothing in the plan is uncertain, so the Monte Carlo "
+                                       "study's 4 runs repeat the nominal lift; give the plan an [uncertainty] table"]
+    assert "P(failure)" not in d["verdict"]["sentence"]
 
 
 def test_a_nominal_lift_that_breaks_a_limit_is_unsafe(tmp_path):

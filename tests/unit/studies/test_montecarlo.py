@@ -264,6 +264,38 @@ def test_cli_reports_user_errors_with_exit_2(tmp_path):
     assert r.exit_code == 2 and "did you mean 'velayudhan2018-250m'" in r.output
 
 
+def test_a_study_with_nothing_uncertain_is_refused_unless_allowed(tmp_path):
+    """No uncertain input the mode reads and no uncertain fault: N copies of the nominal lift, no evidence."""
+    from click.testing import CliRunner
+
+    from refloat.apps.cli_mc import montecarlo, sweep
+
+    assert not montecarlo_plan(_scenario(), 3, 0).certain
+    assert montecarlo_plan(_scenario({}), 3, 0).certain
+    physical_only = montecarlo_plan(_scenario({"physical.hull.drag_heave": {"dist": "uniform", "low": 1.0, "high": 1.4}}),
+                                    3, 0, mode="paper")
+    assert physical_only.certain and physical_only.ignored_uncertainty == ["physical.hull.drag_heave"]
+    assert not sweep_plan(_scenario({}), ["bags.count=5,6"], 0, seed=0).certain  # nominal points, as asked
+    assert sweep_plan(_scenario({}), ["bags.count=5,6"], 2, seed=0).certain
+
+    text = _toml(tmp_path, duration=5.0).read_text()
+    head, rest = text.split("[uncertainty]\n")
+    path = tmp_path / "certain.toml"
+    path.write_text(head + rest[rest.index("# Physical mode"):])
+    runner = CliRunner()
+    out = tmp_path / "mc"
+    for extra in ([], ["--force"]):  # --force overrides the plan check, not this
+        r = runner.invoke(montecarlo, [str(path), "--runs", "3", "--out", str(out), "--no-figures", *extra])
+        assert r.exit_code == 2, r.output
+        assert r.output.count("\n") == 1 and "nothing in the study is uncertain" in r.output
+        assert "--allow-certain" in r.output and not out.exists()
+    r = runner.invoke(sweep, [str(path), "--set", "bags.count=6,7", "--runs-per-point", "2", "--out", str(out)])
+    assert r.exit_code == 2 and "nothing in the study is uncertain" in r.output and not out.exists()
+    r = runner.invoke(montecarlo, [str(path), "--runs", "3", "--out", str(out), "--no-figures", "--allow-certain"])
+    assert r.exit_code == 0, r.output
+    assert json.loads((out / "risk.json").read_text())["study"]["uncertain"] == []
+
+
 # --- distributed -----------------------------------------------------------------------------------
 
 
