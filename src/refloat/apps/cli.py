@@ -20,7 +20,7 @@ from refloat.apps.cli_mc import montecarlo, sweep
 from refloat.apps.cli_report import report
 from refloat.apps.cli_run import compare, reproduce, run, scenarios, validate
 from refloat.apps.cli_tune import tune
-from refloat.apps.common import Group, honour_ctrl_c
+from refloat.apps.common import Group, echo_scenario_warnings, honour_ctrl_c
 
 __all__ = ["main"]
 
@@ -33,6 +33,7 @@ logger = logging.getLogger("refloat")
 def main(verbose):
     """Simulate and control raising a sunken vessel with lift bags (Velayudhan 2018 and beyond)."""
     honour_ctrl_c()
+    echo_scenario_warnings()
     if verbose:
         logging.basicConfig(level=logging.DEBUG if verbose > 1 else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
 

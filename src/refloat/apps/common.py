@@ -9,6 +9,7 @@ Every command is a module-level click command of its own module (:mod:`refloat.a
 from __future__ import annotations
 
 import functools
+import logging
 import signal
 import sys
 import threading
@@ -176,6 +177,34 @@ def blame_override(problem, sets, mode):
             return f"--set {pair}: {rest if path == set_path else problem}"
     named = [f"--set {pair}" for pair in sets] + ([f"--mode {mode}"] if mode else [])
     return f"{', '.join(named)}: {problem}"
+
+
+class _EchoWarnings(logging.Handler):
+    """The library's warnings on loading a scenario as the command's own ``warning: ...`` lines, each once."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.seen = set()
+
+    def emit(self, record):
+        message = record.getMessage()
+        if message not in self.seen:  # a command may read its file more than once (validate, then load)
+            self.seen.add(message)
+            click.echo(f"warning: {message}", err=True)
+
+
+def echo_scenario_warnings():
+    """Show what ``refloat.scenario`` warns of (a bag size left to the default) on stderr, once a command.
+
+    The records still propagate (``-v`` logs them too); with no other handler this one keeps
+    Python's last-resort handler from printing them a second time.
+    """
+    logger = logging.getLogger("refloat.scenario")
+    for handler in logger.handlers:
+        if isinstance(handler, _EchoWarnings):
+            handler.seen.clear()  # a new command (CliRunner calls main again in one process)
+            return
+    logger.addHandler(_EchoWarnings())
 
 
 def honour_ctrl_c():

@@ -139,6 +139,7 @@ CONDITIONAL = [
     (("physical",), "bags.count", _explicit_bags_unset, "physical mode uses the [[physical.bags]] list"),
     (("physical",), "bags.diameter_m", _explicit_bags_unset, "physical mode uses the [[physical.bags]] list"),
     (("physical",), "bags.length_m", _explicit_bags_unset, "physical mode uses the [[physical.bags]] list"),
+    (("physical",), "bags.rated_lift_t", _explicit_bags_unset, "physical mode uses the [[physical.bags]] list"),
     (("physical",), "bags.kind", _explicit_bags_unset, "physical mode uses the [[physical.bags]] list"),
     (("physical",), "physical.bag_centre_x_m", _explicit_bags_unset, "physical mode uses the [[physical.bags]] list"),
     # switches

@@ -7,10 +7,11 @@ branches on the codes) re-exports it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 __all__ = ["VERTICAL_CYLINDER", "HORIZONTAL_CYLINDER", "PARACHUTE", "SHAPES", "SHAPE_TABLE", "DEFAULT_SHAPE", "Shape",
-           "shape_problem"]
+           "shape_problem", "DEFAULT_BAG_DIAMETER_M", "DEFAULT_BAG_LENGTH_M", "full_volume", "size_for_volume"]
 
 # A bag shape is given by a code and two lengths, D (diameter) and L (the second length):
 #
@@ -79,6 +80,32 @@ SHAPE_TABLE = (
 SHAPES = {s.name: s.code for s in SHAPE_TABLE}
 #: The shape of a bag whose scenario names none.
 DEFAULT_SHAPE = SHAPE_TABLE[0].name
+
+
+#: The size of a bag whose scenario gives none: the [V18] pontoon's 1.129 m x 1.8 m bags (1.8 m^3) [m].
+DEFAULT_BAG_DIAMETER_M = 1.129
+DEFAULT_BAG_LENGTH_M = 1.8
+
+
+def full_volume(shape, diameter, length):
+    """Full volume of one bag [m^3], in plain Python (:func:`refloat.physics.shapes.shape_volume` on arrays)."""
+    if shape == "parachute":
+        r = 0.5 * diameter
+        return 2.0 * math.pi * r**3 / 3.0 + math.pi * r * r * max(length - r, 0.0) / 3.0
+    return math.pi / 4.0 * diameter * diameter * length
+
+
+def size_for_volume(shape, volume):
+    """Diameter and length [m] of a bag of ``shape`` with full volume ``volume`` [m^3].
+
+    The bag keeps the proportions of the default bag, L = (1.8 / 1.129) D, so a bag given
+    by its rated lift is the default bag scaled: V = pi/4 (L/D) D^3 for both cylinders,
+    pi (L/D + 1/2) D^3 / 12 for a parachute (the volume of :func:`refloat.physics.shapes.shape_volume`).
+    """
+    aspect = DEFAULT_BAG_LENGTH_M / DEFAULT_BAG_DIAMETER_M
+    per_d3 = math.pi * (aspect + 0.5) / 12.0 if shape == "parachute" else math.pi / 4.0 * aspect
+    diameter = (volume / per_d3) ** (1.0 / 3.0)
+    return diameter, aspect * diameter
 
 
 def shape_problem(shape, kind, diameter, length, where):

@@ -12,17 +12,21 @@ import difflib
 import errno
 import hashlib
 import json
+import logging
 import re
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 from refloat.errors import ScenarioError, nul_byte_problem
+from refloat.physics.shape_table import full_volume
 from refloat.scenario.schema import Scenario
 
 __all__ = ["load_scenario", "list_packaged", "packaged_text", "validate_file", "with_mode", "scenario_hash"]
 
 _LIBRARY = "library"
+
+logger = logging.getLogger(__name__)
 
 
 def _read_toml(path: Path):
@@ -126,12 +130,36 @@ def load_scenario(name_or_path, overrides=None):
     else:
         packaged_text(text_name)  # raises with a suggestion
     scenario = Scenario.from_dict(data, source)
+    _warn_default_bag_size(data, scenario, source)
     if not overrides:
         return scenario
     try:
         return scenario.with_values(overrides)
     except ScenarioError as exc:
         raise ScenarioError(exc.problems, source) from None
+
+
+def _warn_default_bag_size(data, scenario, source):
+    """Warn when the file leaves the bag size to the default (the [V18] pontoon's bag), naming what it takes.
+
+    A missing size is not refused (a plan written for the pontoon's bags stays valid), but
+    a salvor's "5 t bags" left out would otherwise become 1.8 m^3 bags without a word.
+    """
+    bags = data.get("bags") if isinstance(data.get("bags"), dict) else {}
+    if "rated_lift_t" in bags:
+        return
+    missing = [k for k in ("diameter_m", "length_m") if k not in bags]
+    if not missing:
+        return
+    b = scenario.bags
+    if len(missing) == 2:
+        logger.warning("%s: bags: no bag size given; taking the default %g m x %g m bag of the [V18] pontoon "
+                       "(%.3g m^3 each); give bags.rated_lift_t (the bags' rated lift in t), or bags.diameter_m and "
+                       "bags.length_m", source, b.diameter_m, b.length_m, full_volume(b.shape, b.diameter_m, b.length_m))
+    else:
+        logger.warning("%s: bags.%s not given; taking the default %g m of the [V18] pontoon's bag (%.3g m^3 each); "
+                       "give it, or bags.rated_lift_t instead of the size", source, missing[0],
+                       getattr(b, missing[0]), full_volume(b.shape, b.diameter_m, b.length_m))
 
 
 def validate_file(name_or_path):

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from refloat.control.kinds import CONTROLLER_TYPES, DEFAULT_KIND
 from refloat.errors import ScenarioError
 from refloat.physics.soils import SOILS, soil_kp
-from refloat.physics.shape_table import DEFAULT_SHAPE, SHAPES
+from refloat.physics.shape_table import DEFAULT_BAG_DIAMETER_M, DEFAULT_BAG_LENGTH_M, DEFAULT_SHAPE, SHAPES, size_for_volume
 from refloat.scenario.faults import Fault, fault_problems
 from refloat.scenario.paths import list_item_class, list_item_union, section_class, set_path
 from refloat.scenario.physical import PhysicalSettings, shape_problem
@@ -147,8 +147,16 @@ class Bags(_Section):
     """The lift bags, lumped as one centre of lift in paper mode."""
 
     count: int = Field(6, ge=1, le=200, description="Number of bags [-].")
-    diameter_m: float = Field(1.129, gt=0, description="Bag diameter [m].")
-    length_m: float = Field(1.8, gt=0, description="Bag length (height of the vertical cylinder) [m].")
+    rated_lift_t: float | None = Field(
+        None, gt=0, le=1000,
+        description="Rated lift of one bag [t] ('5 t bags'), instead of diameter_m and length_m: the full volume is "
+                    "rated_lift_t x 1000 / site.water_density_kg_m3 (the bag lifts its rating, less its own weight, "
+                    "in the water of the site) and the bag keeps the default bag's proportions, length = 1.594 x "
+                    "diameter (refloat.physics.shape_table.size_for_volume).")
+    diameter_m: float = Field(DEFAULT_BAG_DIAMETER_M, gt=0, description="Bag diameter [m]; omitted: from rated_lift_t, "
+                              "else the [V18] pontoon's 1.129 m (a warning says so).")
+    length_m: float = Field(DEFAULT_BAG_LENGTH_M, gt=0, description="Bag length (height of the vertical cylinder) [m]; "
+                            "omitted: from rated_lift_t, else the [V18] pontoon's 1.8 m (a warning says so).")
     kind: Literal["open", "closed"] = Field("open", description="Open-bottom (spills when full) or closed (relief valve).")
     shape: Literal[tuple(SHAPES)] = Field(DEFAULT_SHAPE, description="Bag shape (physical mode, G4): vertical cylinder (diameter x height), horizontal cylinder / pillow (closed; diameter x length, lying down), parachute (open; crown diameter x height).")
     gas: Literal["air", "nitrogen"] = "air"
@@ -158,10 +166,28 @@ class Bags(_Section):
 
     @model_validator(mode="after")
     def _check_shape(self):
+        given = sorted({"diameter_m", "length_m"} & self.model_fields_set)
+        if self.rated_lift_t is not None and given:
+            raise ValueError(f"bags.rated_lift_t: give a bag's rated lift or its size (bags.{given[0]}), not both; "
+                             f"remove one (the rated lift sizes the bag)")
         problem = shape_problem(self.shape, self.kind, self.diameter_m, self.length_m, "bags")
         if problem:
             raise ValueError(problem)
         return self
+
+    @model_serializer(mode="wrap")
+    def _size_out(self, handler):
+        # a bag given by its rated lift is written as it was given (its size is derived again
+        # on the way in, and written beside the rating would be refused as both); a file
+        # without the field dumps as before, so the hash of every earlier scenario stands
+        data = handler(self)
+        if isinstance(data, dict):
+            if data.get("rated_lift_t") is None:
+                data.pop("rated_lift_t", None)
+            else:
+                data.pop("diameter_m", None)
+                data.pop("length_m", None)
+        return data
 
 
 class Hydrodynamics(_Section):
@@ -341,6 +367,18 @@ class Scenario(_Section):
             if entries:
                 data["uncertainty"] = {**(data.get("uncertainty") or {}), "faults": entries}
         return data
+
+    @model_validator(mode="after")
+    def _size_rated_bags(self):
+        # set past validate_assignment, so the size stays unset: with_values derives it again
+        # from a changed rating or water density, as loading the changed file would
+        bags = self.bags
+        if bags.rated_lift_t is not None:
+            volume = bags.rated_lift_t * 1000.0 / self.site.water_density_kg_m3
+            diameter, length = size_for_volume(bags.shape, volume)
+            object.__setattr__(bags, "diameter_m", diameter)
+            object.__setattr__(bags, "length_m", length)
+        return self
 
     @model_validator(mode="after")
     def _check_uncertain_faults(self):

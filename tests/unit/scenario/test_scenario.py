@@ -321,3 +321,75 @@ def test_a_byte_order_mark_is_accepted_and_a_nul_byte_named(tmp_path):
     line = text[:text.index("[vessel]")].count("\n") + 1
     with pytest.raises(ScenarioError, match=rf"nul.toml: contains a NUL byte at line {line}, column 5: not a text file"):
         load_scenario(nul)
+
+
+# --- the bag size: given, rated, or the default with a warning ------------------------------------
+
+BOX = Path(__file__).resolve().parents[3] / "examples" / "lifts" / "box-2t5-40m-sand.toml"
+
+
+def _box_bags(tmp_path, bags_lines):
+    """The box lift with its [bags] size lines replaced by ``bags_lines`` [path]."""
+    text = BOX.read_text(encoding="utf-8")
+    head, rest = text.split("diameter_m = 1.1 ", 1)
+    tail = rest.split("length_m = 1.85\n", 1)[1]
+    path = tmp_path / "bags.toml"
+    path.write_text(head + bags_lines + tail, encoding="utf-8")
+    return path
+
+
+def test_a_rated_lift_sizes_the_bag_in_the_water_of_the_site(tmp_path):
+    """'5 t bags': the full volume lifts 5 t of the site's water, the bag the default one scaled."""
+    sc = load_scenario(_box_bags(tmp_path, "rated_lift_t = 5.0\n"))
+    b = sc.bags
+    assert math.pi / 4 * b.diameter_m**2 * b.length_m * sc.site.water_density_kg_m3 == pytest.approx(5000.0)
+    assert b.length_m / b.diameter_m == pytest.approx(1.8 / 1.129)
+    # written as given, read back the same, derived again from a changed rating or water
+    assert "diameter_m" not in sc.to_toml_dict()["bags"] and sc.to_toml_dict()["bags"]["rated_lift_t"] == 5.0
+    again = tmp_path / "again.toml"
+    again.write_text(sc.to_toml(), encoding="utf-8")
+    assert load_scenario(again).bags.diameter_m == b.diameter_m
+    fresh = sc.with_values({"site.water_density_kg_m3": 1000.0}).bags
+    assert math.pi / 4 * fresh.diameter_m**2 * fresh.length_m * 1000.0 == pytest.approx(5000.0)
+    assert sc.with_values({"bags.rated_lift_t": 2.5}).bags.diameter_m == pytest.approx(b.diameter_m / 2 ** (1 / 3))
+    para = sc.with_values({"bags.shape": "parachute"}).bags  # its own volume law, the same proportions
+    from refloat.physics.shape_table import full_volume
+    assert full_volume("parachute", para.diameter_m, para.length_m) * 1025.0 == pytest.approx(5000.0)
+
+
+def test_a_rated_lift_and_a_size_are_refused_together(tmp_path):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(_box_bags(tmp_path, "rated_lift_t = 5.0\ndiameter_m = 1.1\n"))
+    assert err.value.problems == ["bags.rated_lift_t: give a bag's rated lift or its size (bags.diameter_m), not "
+                                  "both; remove one (the rated lift sizes the bag)"]
+    res = CliRunner().invoke(main, ["validate", str(tmp_path / "bags.toml")])
+    assert res.exit_code == 2 and res.output.count("\n") == 1 and "bags.rated_lift_t" in res.output
+
+
+def test_a_missing_bag_size_is_the_pontoons_bag_with_a_warning(tmp_path, caplog):
+    with caplog.at_level("WARNING", logger="refloat.scenario.io"):
+        sc = load_scenario(_box_bags(tmp_path, ""))
+    assert (sc.bags.diameter_m, sc.bags.length_m) == (1.129, 1.8)
+    assert [r.getMessage() for r in caplog.records] == [
+        f"{tmp_path / 'bags.toml'}: bags: no bag size given; taking the default 1.129 m x 1.8 m bag of the [V18] "
+        "pontoon (1.8 m^3 each); give bags.rated_lift_t (the bags' rated lift in t), or bags.diameter_m and "
+        "bags.length_m"]
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="refloat.scenario.io"):
+        load_scenario(_box_bags(tmp_path, "diameter_m = 1.1\n"))
+    assert [r.getMessage() for r in caplog.records] == [
+        f"{tmp_path / 'bags.toml'}: bags.length_m not given; taking the default 1.8 m of the [V18] pontoon's bag "
+        "(1.71 m^3 each); give it, or bags.rated_lift_t instead of the size"]
+    # the command line shows it on stderr
+    res = CliRunner().invoke(main, ["validate", str(_box_bags(tmp_path, ""))])
+    assert res.exit_code == 0 and "bags: no bag size given; taking the default 1.129 m x 1.8 m bag" in res.stderr
+
+
+def test_every_shipped_scenario_gives_its_bag_size(caplog):
+    """The packaged scenarios and the example lifts size their bags: none relies on the default."""
+    root = Path(__file__).resolve().parents[3]
+    files = [*list_packaged(), *sorted(str(p) for p in (root / "examples").rglob("*.toml"))]
+    with caplog.at_level("WARNING", logger="refloat.scenario.io"):
+        for f in files:
+            load_scenario(f)
+    assert not caplog.records, [r.getMessage() for r in caplog.records]
