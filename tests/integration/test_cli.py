@@ -62,6 +62,45 @@ def test_scenarios_list_and_show(runner):
     assert res.exit_code == 0 and "water_depth_m = 350.0" in res.output
 
 
+def test_the_example_lifts_are_listed_shown_and_loaded_by_name(runner, tmp_path, monkeypatch):
+    """examples/lifts ships in the package: listed with --examples, each loadable by its name anywhere."""
+    from pathlib import Path
+
+    from refloat.scenario import list_examples, list_packaged, load_scenario
+
+    root = Path(__file__).resolve().parents[2] / "examples" / "lifts"
+    files = sorted([*root.glob("*.toml"), *root.glob("*/*.toml")], key=lambda p: p.stem)
+    assert list_examples() == [p.stem for p in files] and "box-2t5-40m-sand" in list_examples()
+    assert not set(list_examples()) & set(list_packaged())
+    res = runner.invoke(main, ["scenarios"])
+    assert res.output.splitlines()[-1] == f"({len(files)} example lifts more: refloat scenarios --examples)"
+    res = runner.invoke(main, ["scenarios", "--examples"])
+    assert res.exit_code == 0 and [line.split()[0] for line in res.output.splitlines()] == list_examples()
+    assert "2.5 t steel box raised from 40 m to 10 m" in res.output
+    res = runner.invoke(main, ["scenarios", "show", "box-2t5-40m-sand"])
+    assert res.exit_code == 0 and res.output == (root / "box-2t5-40m-sand.toml").read_text(encoding="utf-8")
+    monkeypatch.chdir(tmp_path)  # not a path: the packaged copy
+    assert load_scenario("section-200t-300m-mud-jetted") == load_scenario(root / "mud" / "section-200t-300m-mud-jetted.toml")
+    res = runner.invoke(main, ["validate", "box-2t5-40m-snd"])
+    assert res.exit_code == 2 and "did you mean 'box-2t5-40m-sand'?" in res.output
+
+
+def test_the_package_data_holds_every_example_lift():
+    """A wheel carries only what [tool.setuptools.package-data] names: every example lift must match it."""
+    import fnmatch
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    patterns = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["refloat"]
+    package = root / "src" / "refloat"
+    lifts = [*(package / "scenario" / "examples").glob("*.toml"), *(package / "scenario" / "examples").glob("*/*.toml")]
+    assert len(lifts) == len(list((root / "examples" / "lifts").rglob("*.toml")))
+    for f in lifts:
+        rel = f.relative_to(package).as_posix()
+        assert any(fnmatch.fnmatchcase(rel, p) and rel.count("/") == p.count("/") for p in patterns), rel
+
+
 def test_validate_ok_and_all_problems(runner, tmp_path):
     good = _short_file(tmp_path)
     assert runner.invoke(main, ["validate", str(good)]).exit_code == 0

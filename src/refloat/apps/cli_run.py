@@ -194,21 +194,35 @@ def _summary_text(sc, controller, s):
 
 
 @click.group(cls=Group, invoke_without_command=True)
+@click.option("--examples", is_flag=True,
+              help="List the example lifts shipped with refloat (examples/lifts: 2.5-200 t, 30-600 m, and mud/, "
+                   "plans the check refuses with their fixes); each loads by its name.")
 @click.pass_context
-def scenarios(ctx):
-    """List the packaged scenarios (or 'show NAME')."""
+def scenarios(ctx, examples):
+    """List the packaged scenarios (or the example lifts, --examples; or 'show NAME')."""
     if ctx.invoked_subcommand is None:
-        from refloat.scenario import list_packaged, load_scenario
+        from refloat.scenario import list_examples, list_packaged, packaged_text
 
-        for name in list_packaged():
-            click.echo(f"{name:24s} {load_scenario(name).description}")
+        names = list_examples() if examples else list_packaged()
+        width = max([22, *map(len, names)]) + 2
+        for name in names:
+            click.echo(f"{name:{width}s} {_description(packaged_text(name))}")
+        if not examples:
+            click.echo(f"({len(list_examples())} example lifts more: refloat scenarios --examples)")
+
+
+def _description(text):
+    """The ``description`` of a scenario's TOML text (read, not validated: a list need not load each plan)."""
+    import tomllib
+
+    return str(tomllib.loads(text).get("description", ""))
 
 
 @scenarios.command("show")
 @click.argument("name")
 @handle_errors
 def scenarios_show(name):
-    """Print a packaged scenario as TOML (a starting point for your own file)."""
+    """Print a packaged scenario or example lift as TOML (a starting point for your own file)."""
     from refloat.scenario import packaged_text
 
     click.echo(packaged_text(name), nl=False)

@@ -6,7 +6,7 @@
 0.35
 """
 
-from refloat.scenario.io import list_packaged, load_scenario, packaged_text, scenario_hash, validate_file, with_mode
+from refloat.scenario.io import list_examples, list_packaged, load_scenario, packaged_text, scenario_hash, validate_file, with_mode
 from refloat.scenario.paths import leaf_paths
 from refloat.scenario.schema import Scenario, validation_problems
 from refloat.scenario.uncertainty import Distribution, check_uncertainty, numeric_paths
@@ -15,6 +15,7 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "list_packaged",
+    "list_examples",
     "packaged_text",
     "validate_file",
     "with_mode",

@@ -22,9 +22,13 @@ from refloat.errors import ScenarioError, nul_byte_problem
 from refloat.physics.shape_table import full_volume
 from refloat.scenario.schema import Scenario
 
-__all__ = ["load_scenario", "list_packaged", "packaged_text", "validate_file", "with_mode", "scenario_hash"]
+__all__ = ["load_scenario", "list_packaged", "list_examples", "packaged_text", "validate_file", "with_mode",
+           "scenario_hash"]
 
 _LIBRARY = "library"
+#: The example lifts of the checkout's examples/lifts, shipped in the package (a link to that
+#: folder in the source tree, so there is one copy of each file; a wheel holds the files).
+_EXAMPLES = "examples"
 
 logger = logging.getLogger(__name__)
 
@@ -67,6 +71,33 @@ def list_packaged():
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def _example_files():
+    """``{name: resource}`` of the example lifts: the folder's files and those one folder down (``mud/``)."""
+    folder = resources.files("refloat.scenario") / _EXAMPLES
+    if not folder.is_dir():
+        return {}
+    found = {}
+    for entry in folder.iterdir():
+        for f in (entry.iterdir() if entry.is_dir() else [entry]):
+            if f.name.endswith(".toml"):
+                found[f.name[:-5]] = f
+    return dict(sorted(found.items()))
+
+
+def list_examples():
+    """Names of the example lifts shipped with refloat (sorted): ``examples/lifts`` of the source.
+
+    Each loads by its name like a packaged scenario (``load_scenario("box-2t5-40m-sand")``);
+    ``refloat scenarios --examples`` lists them. The ones of ``mud/`` are plans the plan
+    check refuses, with their fixed versions.
+
+    Returns
+    -------
+    list of str
+    """
+    return list(_example_files())
+
+
 def packaged_text(name):
     """TOML text of a packaged scenario.
 
@@ -85,11 +116,14 @@ def packaged_text(name):
         For an unknown name, suggesting the closest packaged one.
     """
     names = list_packaged()
-    if name not in names:
-        close = difflib.get_close_matches(name, names, n=1)
-        hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(names)}"
-        raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
-    return (resources.files("refloat.scenario") / _LIBRARY / f"{name}.toml").read_text(encoding="utf-8")
+    if name in names:
+        return (resources.files("refloat.scenario") / _LIBRARY / f"{name}.toml").read_text(encoding="utf-8")
+    examples = _example_files()
+    if name in examples:
+        return examples[name].read_text(encoding="utf-8")
+    close = difflib.get_close_matches(name, names + list(examples), n=1)
+    hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(names)} (or 'refloat scenarios --examples')"
+    raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
 
 
 def load_scenario(name_or_path, overrides=None):
@@ -98,8 +132,9 @@ def load_scenario(name_or_path, overrides=None):
     Parameters
     ----------
     name_or_path : str or pathlib.Path
-        Packaged name (see :func:`list_packaged`) or path to a ``.toml`` file. A file of
-        that name in the working directory wins over a packaged scenario.
+        Packaged name (see :func:`list_packaged`, and the example lifts of
+        :func:`list_examples`) or path to a ``.toml`` file. A file of that name in the
+        working directory wins over a packaged scenario.
     overrides : dict, optional
         Values set on the loaded scenario by :meth:`~refloat.scenario.schema.Scenario.with_values`
         (dotted paths, or sections as nested dicts: ``{"mode": "physical"}``,
@@ -123,7 +158,7 @@ def load_scenario(name_or_path, overrides=None):
     """
     text_name = str(name_or_path)
     path = Path(text_name)
-    if text_name in list_packaged() and not path.exists():
+    if (text_name in list_packaged() or text_name in list_examples()) and not path.exists():
         data, source = tomllib.loads(packaged_text(text_name)), text_name
     elif path.suffix == ".toml" or path.exists() or path.is_symlink():  # a dangling link or a loop: say what it is
         data, source = _read_toml(path), str(path)
