@@ -10,6 +10,10 @@ The public API (``docs/api.md``; the README's "Python API" section runs as writt
 :class:`Simulation`     ``Simulation(scenario, controller, mode).run(n_runs, seeds) -> Result``
 :class:`Result`         time, named series with units, ``summary``, ``termination_reason``,
                         ``to_pandas()``, ``plot()``, ``save()``
+:func:`load_result`     read back a folder ``Result.save`` / ``refloat run`` wrote -> ``SavedResult``
+:func:`design`          every value refloat derives for a plan, with its rule (``refloat design``)
+:func:`check_plan`      the plan check before anything is simulated -> ``PlanReport``
+:func:`compare`         several controllers on one plan, written to a folder (``refloat compare``)
 :func:`run_study`       a Monte Carlo study over the scenario's uncertain inputs -> ``StudyResult``
 :mod:`fuzzy`            Mamdani inference with MATLAB semantics, ``.fis``/``.fll`` files
 
@@ -19,7 +23,8 @@ command line start without loading numpy, numba and the models.
 
 from refloat._version import __version__
 
-__all__ = ["__version__", "load_scenario", "Scenario", "Simulation", "Result", "run_study", "StudyResult", "fuzzy"]
+__all__ = ["__version__", "load_scenario", "Scenario", "Simulation", "Result", "load_result", "design", "check_plan",
+           "compare", "run_study", "StudyResult", "fuzzy"]
 
 
 def __getattr__(name):
@@ -33,6 +38,14 @@ def __getattr__(name):
         from refloat.simulation import Simulation as value
     elif name == "Result":
         from refloat.result import Result as value
+    elif name == "load_result":
+        from refloat.result.saved import load_result as value
+    elif name == "design":
+        from refloat.plan.design import design_items as value
+    elif name == "check_plan":
+        from refloat.plan.check import check_plan as value
+    elif name == "compare":
+        from refloat.studies.compare import compare as value
     elif name == "run_study":
         from refloat.studies.runner import run_study as value
     elif name == "StudyResult":

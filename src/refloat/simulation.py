@@ -370,7 +370,30 @@ class Simulation:
 
     Examples
     --------
-    The README's "Python API" section and ``docs/api.md`` (both run by ``tests/integration/test_examples.py``).
+    The paper's pontoon for 200 s (still rising) with its own supervisor, then with the
+    sliding-mode controller on a wreck 5 % heavier than planned:
+
+    >>> import refloat
+    >>> scenario = refloat.load_scenario("velayudhan2018-250m").with_values({"simulation.duration_s": 200.0})
+    >>> result = refloat.Simulation(scenario).run()
+    >>> result.termination_reason, result.depth_m.shape == result.time.shape
+    ('end_time', True)
+    >>> heavy = refloat.Simulation(scenario, "smc", actual={"vessel.mass_kg": 1.05 * scenario.vessel.mass_kg}).run()
+    >>> heavy.actual == {"vessel.mass_kg": 1.05 * scenario.vessel.mass_kg}
+    True
+
+    Three runs in one batch (paper mode has no noise, so they are the same lift), one of
+    them written as ``refloat run`` writes it and read back:
+
+    >>> batch = refloat.Simulation(scenario).run(3, seeds=[1, 2, 3])
+    >>> batch.depth_m.shape == (3, batch.time.size)
+    True
+    >>> folder = batch.save("pontoon-run-2", run=2, figures=False)
+    >>> refloat.load_result(folder).seed
+    3
+
+    The README's "Python API" section and ``docs/api.md`` have more (both run by
+    ``tests/integration/test_examples.py``).
     """
 
     def __init__(self, scenario, controller=None, mode=None, *, force=False, actual=None):

@@ -191,3 +191,64 @@ def test_physical_mode_names_each_bag_and_its_runs_differ_by_seed_only(short):
     # the seeds drive the sensor noise the supervisor reads: the same seed gives the same run
     np.testing.assert_array_equal(res.fuzzy_u[0], res.fuzzy_u[2])
     assert np.abs(res.fuzzy_u[0] - res.fuzzy_u[1]).max() > 0.0
+
+
+# --- reading a saved result back, and the plan functions at the top level ---------------------
+
+
+def test_load_result_reads_back_what_save_wrote(short, tmp_path):
+    """The summary exactly, the series of timeseries.csv to their 6 digits, the plan and the seed."""
+    res = refloat.Simulation(short).run(2, seeds=[5, 9])
+    out = res.save(tmp_path / "run", run=1, figures=False)
+    saved = refloat.load_result(out)
+    assert saved.summary == [res.summary[1]]  # every metric, None where undefined, and the run's seed
+    assert saved.seed == 9 and saved.controller == res.controller and saved.termination_reason == res.termination_reason[1]
+    assert saved.scenario == res.scenario and saved.n_runs == 1 and saved.actual == {}
+    assert saved.names == CSV_COLUMNS[1:]
+    np.testing.assert_allclose(saved.time, res.time, rtol=1e-6)
+    np.testing.assert_allclose(saved.depth_m, res.series("depth_m", 1), rtol=1e-5)
+    assert saved["pitch_deg"] is saved.pitch_deg and saved.end_time == res.end_time[1]
+    with pytest.raises(KeyError, match="did you mean 'depth_m'"):
+        saved.series("depth")
+    pd = pytest.importorskip("pandas")
+    assert list(saved.to_pandas().columns) == ["run", "time_s", *CSV_COLUMNS[1:]] and isinstance(saved.to_pandas(), pd.DataFrame)
+
+
+def test_load_result_refuses_what_is_not_one_saved_run_in_one_line(result, tmp_path):
+    out = result.save(tmp_path / "run", figures=False)
+    for path, message in [(tmp_path / "nothing", "not a folder"), (tmp_path, "no manifest.json")]:
+        with pytest.raises(RefloatError, match=message) as err:
+            refloat.load_result(path)
+        assert "\n" not in str(err.value) and "Result.save wrote" in str(err.value)
+    with (out / "timeseries.csv").open("a") as fh:  # edited since refloat wrote it
+        fh.write("1,2,3\n")
+    with pytest.raises(RefloatError, match=r"timeseries.csv: changed since refloat wrote it"):
+        refloat.load_result(out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").write_text(json.dumps({**manifest, "kind": "montecarlo"}))
+    with pytest.raises(RefloatError, match="holds a 'montecarlo' result, not one run"):
+        refloat.load_result(out)
+
+
+def test_the_plan_functions_are_the_librarys_at_the_top_level(short, tmp_path):
+    from refloat.plan.check import check_plan
+    from refloat.plan.design import design_items
+    from refloat.studies.compare import compare
+
+    assert (refloat.design, refloat.check_plan, refloat.compare) == (design_items, check_plan, compare)
+    assert {"load_result", "design", "check_plan", "compare"} <= set(refloat.__all__) <= set(dir(refloat))
+    assert [i.path for i in refloat.design(short)] == [i.path for i in design_items(short)]
+    assert refloat.check_plan(short).errors == []
+    table = refloat.compare(short, tmp_path / "cmp", controllers=("uncontrolled",))
+    assert "uncontrolled" in table and (tmp_path / "cmp" / "compare.json").is_file()
+
+
+def test_the_simulation_docstring_examples_run(monkeypatch, tmp_path):
+    import doctest
+
+    monkeypatch.chdir(tmp_path)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    for test in doctest.DocTestFinder().find(refloat.Simulation, "Simulation", globs={}):
+        runner.run(test)
+    assert runner.summarize(verbose=False).attempted > 3
+    assert runner.summarize(verbose=False).failed == 0
