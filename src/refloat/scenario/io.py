@@ -12,17 +12,25 @@ import difflib
 import errno
 import hashlib
 import json
+import logging
 import re
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 from refloat.errors import ScenarioError, nul_byte_problem
+from refloat.physics.shape_table import full_volume
 from refloat.scenario.schema import Scenario
 
-__all__ = ["load_scenario", "list_packaged", "packaged_text", "validate_file", "with_mode", "scenario_hash"]
+__all__ = ["load_scenario", "list_packaged", "list_examples", "packaged_text", "validate_file", "with_mode",
+           "scenario_hash"]
 
 _LIBRARY = "library"
+#: The example lifts of the checkout's examples/lifts, shipped in the package (a link to that
+#: folder in the source tree, so there is one copy of each file; a wheel holds the files).
+_EXAMPLES = "examples"
+
+logger = logging.getLogger(__name__)
 
 
 def _read_toml(path: Path):
@@ -63,6 +71,33 @@ def list_packaged():
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def _example_files():
+    """``{name: resource}`` of the example lifts: the folder's files and those one folder down (``mud/``)."""
+    folder = resources.files("refloat.scenario") / _EXAMPLES
+    if not folder.is_dir():
+        return {}
+    found = {}
+    for entry in folder.iterdir():
+        for f in (entry.iterdir() if entry.is_dir() else [entry]):
+            if f.name.endswith(".toml"):
+                found[f.name[:-5]] = f
+    return dict(sorted(found.items()))
+
+
+def list_examples():
+    """Names of the example lifts shipped with refloat (sorted): ``examples/lifts`` of the source.
+
+    Each loads by its name like a packaged scenario (``load_scenario("box-2t5-40m-sand")``);
+    ``refloat scenarios --examples`` lists them. The ones of ``mud/`` are plans the plan
+    check refuses, with their fixed versions.
+
+    Returns
+    -------
+    list of str
+    """
+    return list(_example_files())
+
+
 def packaged_text(name):
     """TOML text of a packaged scenario.
 
@@ -81,11 +116,14 @@ def packaged_text(name):
         For an unknown name, suggesting the closest packaged one.
     """
     names = list_packaged()
-    if name not in names:
-        close = difflib.get_close_matches(name, names, n=1)
-        hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(names)}"
-        raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
-    return (resources.files("refloat.scenario") / _LIBRARY / f"{name}.toml").read_text(encoding="utf-8")
+    if name in names:
+        return (resources.files("refloat.scenario") / _LIBRARY / f"{name}.toml").read_text(encoding="utf-8")
+    examples = _example_files()
+    if name in examples:
+        return examples[name].read_text(encoding="utf-8")
+    close = difflib.get_close_matches(name, names + list(examples), n=1)
+    hint = f"did you mean '{close[0]}'?" if close else f"choose one of {', '.join(names)} (or 'refloat scenarios --examples')"
+    raise ScenarioError([f"no packaged scenario named '{name}'; {hint}"], name)
 
 
 def load_scenario(name_or_path, overrides=None):
@@ -94,8 +132,9 @@ def load_scenario(name_or_path, overrides=None):
     Parameters
     ----------
     name_or_path : str or pathlib.Path
-        Packaged name (see :func:`list_packaged`) or path to a ``.toml`` file. A file of
-        that name in the working directory wins over a packaged scenario.
+        Packaged name (see :func:`list_packaged`, and the example lifts of
+        :func:`list_examples`) or path to a ``.toml`` file. A file of that name in the
+        working directory wins over a packaged scenario.
     overrides : dict, optional
         Values set on the loaded scenario by :meth:`~refloat.scenario.schema.Scenario.with_values`
         (dotted paths, or sections as nested dicts: ``{"mode": "physical"}``,
@@ -119,19 +158,43 @@ def load_scenario(name_or_path, overrides=None):
     """
     text_name = str(name_or_path)
     path = Path(text_name)
-    if text_name in list_packaged() and not path.exists():
+    if (text_name in list_packaged() or text_name in list_examples()) and not path.exists():
         data, source = tomllib.loads(packaged_text(text_name)), text_name
     elif path.suffix == ".toml" or path.exists() or path.is_symlink():  # a dangling link or a loop: say what it is
         data, source = _read_toml(path), str(path)
     else:
         packaged_text(text_name)  # raises with a suggestion
     scenario = Scenario.from_dict(data, source)
+    _warn_default_bag_size(data, scenario, source)
     if not overrides:
         return scenario
     try:
         return scenario.with_values(overrides)
     except ScenarioError as exc:
         raise ScenarioError(exc.problems, source) from None
+
+
+def _warn_default_bag_size(data, scenario, source):
+    """Warn when the file leaves the bag size to the default (the [V18] pontoon's bag), naming what it takes.
+
+    A missing size is not refused (a plan written for the pontoon's bags stays valid), but
+    a salvor's "5 t bags" left out would otherwise become 1.8 m^3 bags without a word.
+    """
+    bags = data.get("bags") if isinstance(data.get("bags"), dict) else {}
+    if "rated_lift_t" in bags:
+        return
+    missing = [k for k in ("diameter_m", "length_m") if k not in bags]
+    if not missing:
+        return
+    b = scenario.bags
+    if len(missing) == 2:
+        logger.warning("%s: bags: no bag size given; taking the default %g m x %g m bag of the [V18] pontoon "
+                       "(%.3g m^3 each); give bags.rated_lift_t (the bags' rated lift in t), or bags.diameter_m and "
+                       "bags.length_m", source, b.diameter_m, b.length_m, full_volume(b.shape, b.diameter_m, b.length_m))
+    else:
+        logger.warning("%s: bags.%s not given; taking the default %g m of the [V18] pontoon's bag (%.3g m^3 each); "
+                       "give it, or bags.rated_lift_t instead of the size", source, missing[0],
+                       getattr(b, missing[0]), full_volume(b.shape, b.diameter_m, b.length_m))
 
 
 def validate_file(name_or_path):
