@@ -12,7 +12,7 @@ controller options given (default: the buoyancy-error observer and the stepped b
 docs/design.md D17, D18). Writes the table of P(any failure) with its Wilson 95 % interval,
 ``target_not_held`` included, as markdown:
 
-    python scripts/unweighed_risk.py --out docs/unweighed-risk.md          # about 20 min on 2 cores
+    python scripts/unweighed_risk.py --out risk.md                         # about 20 min on 2 cores (docs/unweighed-risk.md)
     python scripts/unweighed_risk.py --runs 100 --lifts box-2t5-40m-sand    # a quick look
 """
 
