@@ -62,6 +62,19 @@ def _failures(summary, scenario):
     return out
 
 
+def _compare(case, keys, summaries, design, known):
+    """Every run holds but those ``known`` lists, and each of those still fails (else the table is stale)."""
+    unexpected, stale = {}, []
+    for key, summary in zip(keys, summaries):
+        failures = _failures(summary, design)
+        if failures and key not in known:
+            unexpected[key] = failures
+        elif not failures and key in known:
+            stale.append(key)
+    assert not unexpected, f"{case}: {unexpected}"
+    assert not stale, f"{case}: listed as not yet held but now holds at {stale} %: update the table"
+
+
 @pytest.mark.parametrize("mode", ["paper", "physical"])
 @pytest.mark.parametrize("lift", LIFTS)
 def test_the_lift_holds_its_target_whatever_the_wreck_weighs(lift, mode):
@@ -71,16 +84,7 @@ def test_the_lift_holds_its_target_whatever_the_wreck_weighs(lift, mode):
     mass = design.vessel.mass_kg
     plants = [design.with_values({"vessel.mass_kg": mass * (1.0 + x / 100.0)}) for x in MASS_ERRORS]
     result = run_batch(design, plants, force=True)
-    known = KNOWN.get((lift, mode), {})
-    unexpected, stale = {}, []
-    for x, summary in zip(MASS_ERRORS, result.summaries):
-        failures = _failures(summary, design)
-        if failures and x not in known:
-            unexpected[x] = failures
-        elif not failures and x in known:
-            stale.append(x)
-    assert not unexpected, f"{lift} {mode}: {unexpected}"
-    assert not stale, f"{lift} {mode}: listed in KNOWN but now holds at {stale} %: update the table"
+    _compare(f"{lift} {mode}", MASS_ERRORS, result.summaries, design, KNOWN.get((lift, mode), {}))
 
 
 @pytest.mark.parametrize("mode", ["paper", "physical"])
@@ -118,13 +122,4 @@ def test_the_lift_holds_its_target_with_air_trapped_in_the_hull(lift):
     volume = design.vessel.displacement_m3
     plants = [design.with_values({"vessel.trapped_air_m3": f / 100.0 * volume}) for f in AIR_FRACTIONS]
     result = run_batch(design, plants, force=True)
-    known = KNOWN_AIR.get(lift, {})
-    unexpected, stale = {}, []
-    for f, summary in zip(AIR_FRACTIONS, result.summaries):
-        failures = _failures(summary, design)
-        if failures and f not in known:
-            unexpected[f] = failures
-        elif not failures and f in known:
-            stale.append(f)
-    assert not unexpected, f"{lift}: {unexpected}"
-    assert not stale, f"{lift}: listed in KNOWN_AIR but now holds at {stale} %: update the table"
+    _compare(lift, AIR_FRACTIONS, result.summaries, design, KNOWN_AIR.get(lift, {}))
