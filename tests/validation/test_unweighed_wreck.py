@@ -103,15 +103,8 @@ def test_fault_aware_vents_a_light_hull_to_its_estimated_demand(mode):
 
 #: Pockets of trapped air, % of the hull's displacement at the seabed (physical mode, B4).
 AIR_FRACTIONS = (0.5, 1.0, 2.0)
-AIR_GROWS = ("the pocket's lift grows as 1/p on the way up (25x from 250 m) and the observer's one constant force "
-             "lags it: the hull broaches")
-#: (lift) -> {pocket [%]: what fails}: measured, not yet held.
-KNOWN_AIR: dict = {
-    "velayudhan2018-250m": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
-    "examples/lifts/pontoon-600m.toml": {2.0: AIR_GROWS},
-    "examples/lifts/section-200t-300m-clay.toml": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
-    "examples/lifts/section-80t-200m-finesand.toml": {1.0: AIR_GROWS, 2.0: AIR_GROWS + " and sinks back"},
-}
+#: (lift) -> {pocket [%]: what fails}: measured, not yet held (none: with the Boyle split of D17 every pocket here holds).
+KNOWN_AIR: dict = {}
 
 
 @pytest.mark.parametrize("lift", LIFTS)

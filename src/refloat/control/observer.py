@@ -48,9 +48,10 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.models.paper import neutral_gas_volume
+from refloat.physics.gas import ambient_pressure, gas_density
 
 __all__ = ["OBSERVER_FIELDS", "N_OBSERVER_STATE", "INITIAL_STATE", "OFF_VALUES", "observer_update",
-           "estimated_load", "suction_allowance", "releasing", "observer_bandwidth", "mark_saturation", "lift_per_m3", "EST_F", "EST_STAGE"]
+           "estimated_load", "suction_allowance", "releasing", "observer_bandwidth", "mark_saturation", "lift_per_m3", "boyle_ratio", "EST_F", "EST_STAGE", "EST_FA"]
 
 #: The observer's and the stepped breakout's record fields (appended to the lift controller's record).
 OBSERVER_FIELDS = [
@@ -72,24 +73,34 @@ OBSERVER_FIELDS = [
     ("est_window", "f8"),  # the hold window: |depth - target| below this [m]
     ("est_decay", "f8"),  # 1: the allowance decays as e^(-t / est_ramp) after release (S4); 0: linear ramp
     ("est_dump", "f8"),  # 1: after release the purge vents the gas above the demand whichever way the supervisor points (D18)
+    ("est_boyle", "f8"),  # 1: F is split into a constant part and a gas pocket's part that grows by Boyle's law
+    ("est_sigma_m", "f8"),  # prior std of the constant part [N]
+    ("est_sigma_a", "f8"),  # prior std of the pocket's part, as its lift at the seabed [N]
+    ("est_noise_gain", "f8"),  # std(F^) / w^(5/2) for the depth noise [N s^(5/2)]
+    ("est_noise_floor", "f8"),  # std(F^) at least [N]
 ]
 
 #: The per-run state: h^ [m], v^ [m/s], F^ [N], release time [s] (NaN while held), last update
 #: time [s], last command saturated (0/1), the breakout allowance [x G], the time its step was
-#: reached [s] (NaN until it is), the allowance at release [x G].
-EST_H, EST_V, EST_F, EST_T_RELEASE, EST_T_LAST, EST_SAT, EST_STAGE, EST_T_REACHED, EST_A_RELEASE = range(9)
-N_OBSERVER_STATE = 9
+#: reached [s] (NaN until it is), the allowance at release [x G]; the Boyle split: the regressor k
+#: at the last sample [-] (NaN until the first free sample), the constant part F_m [N], the pocket's
+#: part F_a [N] and their covariance P11, P12, P22 [N^2].
+(EST_H, EST_V, EST_F, EST_T_RELEASE, EST_T_LAST, EST_SAT, EST_STAGE, EST_T_REACHED, EST_A_RELEASE,
+ EST_K, EST_FM, EST_FA, EST_P11, EST_P12, EST_P22) = range(15)
+N_OBSERVER_STATE = 15
 
 #: After a gap of more than this many samples h^ restarts from the measurement (a sensor dropout).
 _GAP_SAMPLES = 5.0
 
 #: The block of a run before its first sample (the stage is set at the first sample).
-INITIAL_STATE = np.array([np.nan, 0.0, 0.0, np.nan, np.nan, 0.0, np.nan, np.nan, 0.0])
+INITIAL_STATE = np.array([np.nan, 0.0, 0.0, np.nan, np.nan, 0.0, np.nan, np.nan, 0.0,
+                          np.nan, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 #: The record values of an observer and a stepped breakout that are off.
 OFF_VALUES = dict(est_on=0.0, est_mass=1.0, est_damping=0.0, est_quadratic=0.0, est_w_fast=0.0, est_w_slow=0.0,
                   est_t_fast=0.0, est_ramp=0.0, est_limit=0.0, brk_on=0.0, brk_start=0.0, brk_step=0.0,
-                  brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0, est_dump=0.0)
+                  brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0, est_dump=0.0,
+                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0)
 
 
 @jitable
@@ -97,6 +108,75 @@ def lift_per_m3(depth, cp):
     """Net lift of one cubic metre of gas at ``depth``, (rho - rho_g) g [N/m^3], by the record's gas law."""
     return 1.0 / neutral_gas_volume(depth, cp["water_depth"], 0.0, 0.0, 0.0, cp["rho_reference"], cp["rho"],
                                     cp["gravity"], cp["p_atm"], cp["temperature"], cp["molar_mass"], 1.0)
+
+
+@jitable
+def boyle_ratio(depth, cp):
+    """The net lift of a fixed mass of gas at ``depth`` over its net lift at the seabed [-].
+
+    (rho / rho_g(z) - 1) / (rho / rho_g(seabed) - 1): about p_seabed / p(z), 1 at the seabed and
+    25 at 10 m from 250 m. A pocket of gas trapped in the hull lifts F_a times this.
+    """
+    rho = cp["rho"]
+    g = cp["gravity"]
+    here = gas_density(ambient_pressure(depth, rho, g, cp["p_atm"]), cp["temperature"], cp["molar_mass"])
+    seabed = gas_density(ambient_pressure(cp["water_depth"], rho, g, cp["p_atm"]), cp["temperature"],
+                         cp["molar_mass"])
+    return (rho / here - 1.0) / (rho / seabed - 1.0)
+
+
+@jitable
+def _boyle_feed_forward(depth, cp, cs, i0):
+    """Move F^ by the pocket's part as the hull changes depth: F_a (k(z) - k(z_last)) [N]; returns k.
+
+    Between two samples the constant part of the error stays, the pocket's lift follows Boyle's law:
+    with F_a known the controllers see the pocket's growth as it happens instead of 3 F'/w later.
+    """
+    k = boyle_ratio(depth, cp)
+    k_last = cs[i0 + EST_K]
+    if k_last == k_last:
+        limit = cp["est_limit"]
+        f = cs[i0 + EST_F] + cs[i0 + EST_FA] * (k - k_last)
+        cs[i0 + EST_F] = f if f < limit else limit
+        if cs[i0 + EST_F] < -limit:
+            cs[i0 + EST_F] = -limit
+    cs[i0 + EST_K] = k
+    return k
+
+
+@jitable
+def _boyle_split(k, w, cp, cs, i0):
+    """One Kalman update of the split F^ = F_m + F_a k, the regressor k = :func:`boyle_ratio`.
+
+    The measurement is the observer's F^ with the variance of its depth noise at the bandwidth w,
+    (g w^(5/2))^2 (at least the floor), counted once per time constant 1/w (the samples between are
+    not independent): r = var / (w T). The split is what tells a pocket from a weight: a constant
+    error is the same at every depth, a pocket's grows as k as the hull rises.
+    """
+    t_s = cp["sample_time"]
+    sigma = cp["est_noise_gain"] * w ** 2.5
+    if sigma < cp["est_noise_floor"]:
+        sigma = cp["est_noise_floor"]
+    r = sigma * sigma / max(w * t_s, 1e-12) if w * t_s < 1.0 else sigma * sigma
+    p11 = cs[i0 + EST_P11]
+    p12 = cs[i0 + EST_P12]
+    p22 = cs[i0 + EST_P22]
+    p1 = p11 + p12 * k
+    p2 = p12 + p22 * k
+    s = p1 + k * p2 + r
+    if not s > 0.0:
+        return
+    innov = cs[i0 + EST_F] - (cs[i0 + EST_FM] + cs[i0 + EST_FA] * k)
+    cs[i0 + EST_FM] += p1 / s * innov
+    cs[i0 + EST_FA] += p2 / s * innov
+    if cs[i0 + EST_FA] > 0.0:
+        # a pocket only lifts (F_a <= 0): a load that grows as the hull rises is no gas, so the
+        # constant part takes it (the fit at this depth unchanged)
+        cs[i0 + EST_FM] += cs[i0 + EST_FA] * k
+        cs[i0 + EST_FA] = 0.0
+    cs[i0 + EST_P11] = p11 - p1 * p1 / s
+    cs[i0 + EST_P12] = p12 - p1 * p2 / s
+    cs[i0 + EST_P22] = p22 - p2 * p2 / s
 
 
 @jitable
@@ -232,9 +312,22 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
         cs[i0 + EST_H] = h
         cs[i0 + EST_V] = 0.0
         cs[i0 + EST_T_RELEASE] = np.nan
+        cs[i0 + EST_K] = np.nan
         return cs[i0 + EST_F]
     if cs[i0 + EST_T_RELEASE] != cs[i0 + EST_T_RELEASE]:
         cs[i0 + EST_T_RELEASE] = t
+    # the Boyle split runs in the slow phase only: the fast phase's F^ is still converging on the
+    # weight, and a drift of F^ while k has hardly changed would be read as a pocket's
+    boyle = cp["est_boyle"] > 0.5 and t - cs[i0 + EST_T_RELEASE] >= cp["est_t_fast"]
+    k = 1.0
+    if boyle:
+        if cs[i0 + EST_K] != cs[i0 + EST_K]:  # the first slow sample: the prior, all of F^ constant
+            cs[i0 + EST_FM] = cs[i0 + EST_F]
+            cs[i0 + EST_FA] = 0.0
+            cs[i0 + EST_P11] = cp["est_sigma_m"] ** 2
+            cs[i0 + EST_P12] = 0.0
+            cs[i0 + EST_P22] = cp["est_sigma_a"] ** 2
+        k = _boyle_feed_forward(depth, cp, cs, i0)
     if last != last or cs[i0 + EST_H] != cs[i0 + EST_H] or dt > _GAP_SAMPLES * cp["sample_time"]:
         cs[i0 + EST_H] = h  # first free sample, or after a gap: start from the measurement
         if last != last:
@@ -272,5 +365,7 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
         offset = depth - cp["target_depth"]
         if w == cp["est_w_slow"] and abs(offset) < cp["est_window"] and offset * v_hat <= 0.0:
             f_new = cs[i0 + EST_F] + dt * cp["est_integral"] * offset
-            cs[i0 + EST_F] = f_new if f_new < limit else (limit if f_new > -limit else -limit)
+            cs[i0 + EST_F] = min(max(f_new, -limit), limit)
+        if boyle:
+            _boyle_split(k, w, cp, cs, i0)
     return cs[i0 + EST_F]

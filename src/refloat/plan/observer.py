@@ -12,11 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from refloat.control.observer import boyle_ratio
 from refloat.plan.plants import physical_params
 
 __all__ = ["ObserverGains", "observer_gains", "depth_noise_m", "FAST_STEP", "FAST_NOISE", "SLOW_FACTOR",
            "NOISE_BUDGET", "RAMP_TIME_CONSTANTS", "FAST_HOLD", "STEP_SPEED_FRACTION",
-           "HOLD_TIME_CONSTANTS", "MAX_STEPS", "INTEGRAL_FACTOR", "WINDOW_BANDS"]
+           "HOLD_TIME_CONSTANTS", "MAX_STEPS", "INTEGRAL_FACTOR", "WINDOW_BANDS", "BOYLE_NOISE_FLOOR"]
 
 #: D17. w_fast <= FAST_STEP / T: the fastest the Euler-stepped observer follows accurately (w T = 0.5;
 #: the (s + w)^3 error dynamics stepped at T are stable to w T < 2) [-].
@@ -49,6 +50,9 @@ INTEGRAL_FACTOR = 0.5
 #: D17. The hold window, x the target band: the integral acts only this close to the target, so the
 #: approach (hundreds of metres of error) never winds it up [-].
 WINDOW_BANDS = 2.0
+#: D17. The Boyle split's measurement noise is at least this x G: F^'s resolution where the depth
+#: sensor has no noise (it keeps the split's covariance from collapsing in one sample) [-].
+BOYLE_NOISE_FLOOR = 1e-4
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,11 @@ class ObserverGains:
     window: float = 0.0
     decay: bool = False
     dump: bool = False
+    boyle: bool = False
+    sigma_m: float = 0.0
+    sigma_a: float = 0.0
+    noise_gain: float = 0.0
+    noise_floor: float = 0.0
 
     def record_values(self, estimate=True):
         """The record's observer fields (:data:`refloat.control.observer.OBSERVER_FIELDS`)."""
@@ -81,7 +90,9 @@ class ObserverGains:
                     brk_on=1.0 if self.stepped else 0.0, brk_start=self.start, brk_step=self.step,
                     brk_hold=self.hold, brk_cap=self.cap, est_integral=self.integral if estimate else 0.0,
                     est_window=self.window, est_decay=1.0 if self.decay else 0.0,
-                    est_dump=1.0 if self.dump else 0.0)
+                    est_dump=1.0 if self.dump else 0.0, est_boyle=1.0 if (self.boyle and estimate) else 0.0,
+                    est_sigma_m=self.sigma_m, est_sigma_a=self.sigma_a, est_noise_gain=self.noise_gain,
+                    est_noise_floor=self.noise_floor)
 
 
 def depth_noise_m(scenario):
@@ -175,7 +186,18 @@ def observer_gains(scenario, plant, a_w, b_w, rho_g, heave_pole, eta, boundary_l
     # only a noisy depth sensor leaves such an offset (paper mode has none: there the integral would only slow the approach)
     integral = INTEGRAL_FACTOR * (eta / boundary_layer) * stiffness if sigma_z > 0 else 0.0
     window = WINDOW_BANDS * float(scenario.simulation.target_band_m)
+    # the Boyle split (physical mode: only there can the hull hold a pocket of gas): the prior takes the
+    # constant part as large as the weight contingency (at least the fast noise budget), and lets a pocket
+    # carry as much by the time the hull reaches its target, so at the seabed nearly all of F^ is weight
+    boyle = scenario.mode == "physical"
+    contingency = float(scenario.vessel.weight_contingency) * float(scenario.vessel.mass_kg) * float(plant.gravity)
+    sigma_m = max(contingency, FAST_NOISE * g_wet)
+    site = dict(rho=float(plant.rho), gravity=float(plant.gravity), p_atm=float(plant.p_atm),
+                temperature=float(plant.temperature), molar_mass=float(plant.molar_mass),
+                water_depth=float(plant.water_depth))
+    sigma_a = sigma_m / boyle_ratio(float(scenario.site.target_depth_m), site)
     return ObserverGains(effective_mass=m_e, damping=damping, quadratic=quadratic, w_fast=w_fast, w_slow=w_slow,
                          t_fast=t_fast, ramp=ramp, limit=g_wet, stepped=stepped, start=start, step=step,
                          hold=hold, cap=cap, integral=integral, window=window, decay=decay,
-                         dump=decay)
+                         dump=decay, boyle=boyle, sigma_m=sigma_m, sigma_a=sigma_a,
+                         noise_gain=m_e * noise_gain, noise_floor=BOYLE_NOISE_FLOOR * g_wet)

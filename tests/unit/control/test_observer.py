@@ -9,7 +9,8 @@ import pytest
 from scipy.signal import place_poles
 
 from refloat.control.kinds import build_controller
-from refloat.control.observer import EST_F, INITIAL_STATE, N_OBSERVER_STATE, lift_per_m3, observer_update
+from refloat.control.observer import (EST_F, EST_FA, INITIAL_STATE, N_OBSERVER_STATE, boyle_ratio, lift_per_m3,
+                                     observer_update)
 from refloat.control.supervisor import LIFT_RECORD, OBSERVER_OFFSET
 from refloat.models.paper import neutral_gas_volume
 from refloat.plan.build import build_plan
@@ -106,3 +107,76 @@ def test_the_observer_and_the_stepped_breakout_are_opt_in():
     plan = build_plan(load_scenario(box))
     record = build_controller(plan.controller_scenario, plan.design_plant).record(1)[0]
     assert record["est_on"] == 0.0 and record["brk_on"] == 0.0
+
+
+def _boyle_record(boyle):
+    cp = _record()
+    for name, value in dict(est_boyle=1.0 if boyle else 0.0, est_sigma_m=5000.0, est_sigma_a=5000.0 / 5.0,
+                            est_noise_gain=0.0, est_noise_floor=1.0, est_t_fast=0.0).items():
+        cp[name] = value
+    return cp
+
+
+def test_boyle_ratio_is_the_lift_of_a_fixed_mass_of_gas_over_its_lift_at_the_seabed():
+    """k(z) = (rho / rho_g(z) - 1) / (rho / rho_g(seabed) - 1) with the ideal gas law, written out here."""
+    cp = _record()
+    gas_constant = 8.314462618
+    rho, g, p_atm, temp, molar = 1025.0, 9.81, 101325.0, 288.15, 0.029
+
+    def density(depth):
+        return (p_atm + rho * g * depth) * molar / (gas_constant * temp)
+
+    for depth in (100.0, 50.0, 10.0, 0.0):
+        expected = (rho / density(depth) - 1.0) / (rho / density(100.0) - 1.0)
+        assert boyle_ratio(depth, cp) == pytest.approx(expected, rel=1e-9)
+        # about the pressure ratio: the gas's own weight is rho_g / rho of its lift, under 1.5 % at 100 m
+        assert boyle_ratio(depth, cp) == pytest.approx((p_atm + rho * g * 100.0) / (p_atm + rho * g * depth), rel=0.015)
+    assert boyle_ratio(100.0, cp) == pytest.approx(1.0, rel=1e-12)
+
+
+def _rise(cp, weight, pocket, speed=0.3, duration=280.0):
+    """A hull rising at ``speed`` from 100 m with a constant error ``weight`` and a pocket lifting
+    ``pocket`` at the seabed [N]; the gas is what holds the speed. Returns (depths, F, F^, state)."""
+    cs = np.zeros(OBSERVER_OFFSET + N_OBSERVER_STATE)
+    cs[OBSERVER_OFFSET:] = INITIAL_STATE
+    args = [cp[n] for n in ("water_depth", "mass", "displacement", "compressibility", "rho_reference", "rho",
+                            "gravity", "p_atm", "temperature", "molar_mass")]
+    out = []
+    depth = 100.0
+    t = 0.0
+    while t <= duration:
+        force = weight - pocket * boyle_ratio(depth, cp)  # F: positive heavier than planned
+        # lift - F - c v = 0 at the constant speed: the gas above the plan's neutral volume gives F + c v
+        volume = neutral_gas_volume(depth, *args, 0.0) + (force + C * speed) / lift_per_m3(depth, cp)
+        f_hat = observer_update(t, depth, volume, False, 0.0, cp, cs, OBSERVER_OFFSET)
+        out.append((depth, force, f_hat))
+        depth -= T * speed
+        t += T
+    return np.array(out), cs
+
+
+def test_the_boyle_split_follows_a_pocket_as_it_grows_and_learns_its_size():
+    """A 1 kN weight error and a pocket lifting 200 N at 100 m (1.3 kN at 16 m): with the split F^
+    follows F as the pocket grows, and F_a converges on the pocket; one constant F^ lags it."""
+    weight, pocket = 1000.0, 200.0
+    split, cs = _rise(_boyle_record(True), weight, pocket)
+    single, _ = _rise(_boyle_record(False), weight, pocket)
+    lag_split = np.abs(split[-1000:, 1] - split[-1000:, 2]).max()
+    lag_single = np.abs(single[-1000:, 1] - single[-1000:, 2]).max()
+    assert lag_split < 0.1 * lag_single, (lag_split, lag_single)
+    assert -cs[OBSERVER_OFFSET + EST_FA] == pytest.approx(pocket, rel=0.05)
+
+
+def test_a_load_that_grows_as_the_hull_rises_is_no_pocket():
+    """F_a <= 0: a pocket only lifts; an error that grows heavier with k stays in the constant part."""
+    _, cs = _rise(_boyle_record(True), 1000.0, -200.0)
+    assert cs[OBSERVER_OFFSET + EST_FA] == 0.0
+
+
+def test_without_the_split_the_estimate_is_the_single_force_observers():
+    """est_boyle = 0 (paper mode, or the observer off): F^ is exactly the one-force observer's."""
+    cp_off = _boyle_record(False)
+    cp_plain = _record()
+    a, _ = _rise(cp_off, 1000.0, 200.0, duration=30.0)
+    b, _ = _rise(cp_plain, 1000.0, 200.0, duration=30.0)
+    assert np.array_equal(a[:, 2], b[:, 2])
