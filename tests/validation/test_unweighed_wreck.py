@@ -28,20 +28,10 @@ MASS_ERRORS = (-10.0, -5.0, -2.0, -0.5, 0.5, 2.0, 5.0, 10.0)
 ON = {"controller": {"estimator": "observer", "breakout": "stepped"}}
 
 #: (lift, mode) -> {mass error [%]: what fails}: measured, not yet held (docs/design.md "Unweighed wrecks").
-LIGHT_SURGE = ("peak ascent 0.60-0.65 m/s in the breakout surge of a hull lighter than planned: the residual suction "
-               "lets go of its excess in tau_s = 2 s, and the observer needs about as long to learn the lighter weight")
-HEAVY_RESETTLE = ("resettles at release: the seabed held the hull at the stepped fill's cap k_p + c, so its excess at "
-                  "release was k_p G, not the allowance; the demand vents the allowance as the residual suction decays "
-                  "and the hull, 1 cm off the seabed, sinks back before the observer has learnt the weight")
-
 KNOWN: dict = {
     ("examples/lifts/box-2t5-40m-sand.toml", "paper"): {
         -0.5: "sinks about 1 m out of the band 500 s after reaching it and climbs back by the end (the supervisor's "
               "fill authority near zero error is small)"},
-    ("examples/lifts/barge-150t-80m-sand.toml", "physical"): {-10.0: LIGHT_SURGE, 10.0: HEAVY_RESETTLE},
-    ("examples/lifts/closed-bags-10t-60m-sand.toml", "physical"): {-10.0: LIGHT_SURGE},
-    ("examples/lifts/pontoon-600m.toml", "physical"): dict.fromkeys((-10.0, -5.0, -2.0), LIGHT_SURGE),
-    ("examples/lifts/section-80t-200m-finesand.toml", "physical"): {-10.0: LIGHT_SURGE},
 }
 
 

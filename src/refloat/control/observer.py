@@ -51,7 +51,7 @@ from refloat.models.paper import neutral_gas_volume
 from refloat.physics.gas import ambient_pressure, gas_density
 
 __all__ = ["OBSERVER_FIELDS", "N_OBSERVER_STATE", "INITIAL_STATE", "OFF_VALUES", "observer_update",
-           "estimated_load", "suction_allowance", "releasing", "observer_bandwidth", "mark_saturation", "lift_per_m3", "boyle_ratio", "EST_F", "EST_STAGE", "EST_FA"]
+           "estimated_load", "suction_allowance", "releasing", "observer_bandwidth", "mark_saturation", "lift_per_m3", "release_vent_opening", "boyle_ratio", "EST_F", "EST_STAGE", "EST_FA"]
 
 #: The observer's and the stepped breakout's record fields (appended to the lift controller's record).
 OBSERVER_FIELDS = [
@@ -78,29 +78,31 @@ OBSERVER_FIELDS = [
     ("est_sigma_a", "f8"),  # prior std of the pocket's part, as its lift at the seabed [N]
     ("est_noise_gain", "f8"),  # std(F^) / w^(5/2) for the depth noise [N s^(5/2)]
     ("est_noise_floor", "f8"),  # std(F^) at least [N]
+    ("est_vent_rate", "f8"),  # the purge's capacity, every valve open, at the seabed at the breakout fill [m^3/s]
 ]
 
 #: The per-run state: h^ [m], v^ [m/s], F^ [N], release time [s] (NaN while held), last update
 #: time [s], last command saturated (0/1), the breakout allowance [x G], the time its step was
 #: reached [s] (NaN until it is), the allowance at release [x G]; the Boyle split: the regressor k
 #: at the last sample [-] (NaN until the first free sample), the constant part F_m [N], the pocket's
-#: part F_a [N] and their covariance P11, P12, P22 [N^2].
+#: part F_a [N] and their covariance P11, P12, P22 [N^2]; the measured uplift over the plan's wet
+#: weight at release [N].
 (EST_H, EST_V, EST_F, EST_T_RELEASE, EST_T_LAST, EST_SAT, EST_STAGE, EST_T_REACHED, EST_A_RELEASE,
- EST_K, EST_FM, EST_FA, EST_P11, EST_P12, EST_P22) = range(15)
-N_OBSERVER_STATE = 15
+ EST_K, EST_FM, EST_FA, EST_P11, EST_P12, EST_P22, EST_S_RELEASE) = range(16)
+N_OBSERVER_STATE = 16
 
 #: After a gap of more than this many samples h^ restarts from the measurement (a sensor dropout).
 _GAP_SAMPLES = 5.0
 
 #: The block of a run before its first sample (the stage is set at the first sample).
 INITIAL_STATE = np.array([np.nan, 0.0, 0.0, np.nan, np.nan, 0.0, np.nan, np.nan, 0.0,
-                          np.nan, 0.0, 0.0, 0.0, 0.0, 0.0])
+                          np.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 #: The record values of an observer and a stepped breakout that are off.
 OFF_VALUES = dict(est_on=0.0, est_mass=1.0, est_damping=0.0, est_quadratic=0.0, est_w_fast=0.0, est_w_slow=0.0,
                   est_t_fast=0.0, est_ramp=0.0, est_limit=0.0, brk_on=0.0, brk_start=0.0, brk_step=0.0,
                   brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0, est_dump=0.0,
-                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0)
+                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0, est_vent_rate=0.0)
 
 
 @jitable
@@ -219,11 +221,24 @@ def suction_allowance(t, attached, volume, wet, cp, cs, i0):
     if released != released:
         released = t  # the first free sample
         cs[i0 + EST_T_RELEASE] = t
+        # the uplift the seabed let go of, measured: the gas's net lift over the plan's wet weight
+        neutral = neutral_gas_volume(cp["water_depth"], cp["water_depth"], cp["mass"], cp["displacement"],
+                                     cp["compressibility"], cp["rho_reference"], cp["rho"], cp["gravity"],
+                                     cp["p_atm"], cp["temperature"], cp["molar_mass"], 0.0)
+        cs[i0 + EST_S_RELEASE] = lift_per_m3(cp["water_depth"], cp) * (volume - neutral)
     ramp = cp["est_ramp"]
     if ramp > 0.0:
         if cp["est_decay"] > 0.5:  # the seabed's residual suction S e^(-t / tau_s) (physical S4)
             x = (t - released) / ramp
             if x < 40.0:
+                if cp["est_on"] > 0.5:
+                    # S4's residual is the uplift at release less the weight error, (S_rel - F) e^(-x):
+                    # at release the hull held by the seabed carried exactly its lift, whatever it weighs,
+                    # and the weight shows only as the suction lets go. Taking the plan's allowance a G
+                    # as the residual read a lighter hull's extra suction as weight (F^ +5 % of G in the
+                    # first second, a fill into the surge) and a heavier hull's as lightness (a resettle)
+                    residual = cs[i0 + EST_S_RELEASE] - cs[i0 + EST_F]
+                    return (residual if residual > 0.0 else 0.0) * math.exp(-x)
                 return cs[i0 + EST_A_RELEASE] * wet * math.exp(-x)
         else:
             left = 1.0 - (t - released) / ramp
@@ -255,6 +270,20 @@ def releasing(t, attached, cp, cs, i0):
     ramp = cp["est_ramp"]
     window = ramp * math.log(1.0 / _DUMP_RESIDUAL) if cp["est_decay"] > 0.5 else ramp
     return t - released < window
+
+
+@jitable
+def release_vent_opening(residual, depth, cp):
+    """The purge opening that vents the gas the residual suction lets go of, as it lets go [-].
+
+    The residual R e^(-t / tau_s) frees lift at R / tau_s; the gas carrying it, R / (tau_s (rho - rho_g) g)
+    m^3/s, over the valves' capacity Q. The purge PI alone follows a demand falling at 1/tau_s with its
+    lag (w_n ~ 1/(5 (T + tau_v)), as slow as tau_s): the gas stayed 5-8 % of G above the demand for
+    a second and a half, and a light hull surged past the ascent limit.
+    """
+    if cp["est_vent_rate"] <= 0.0 or cp["est_ramp"] <= 0.0 or residual <= 0.0:
+        return 0.0
+    return residual / (cp["est_ramp"] * lift_per_m3(depth, cp) * cp["est_vent_rate"])
 
 
 @jitable

@@ -28,7 +28,7 @@ from refloat import fuzzy
 from refloat._jit import compiled, jitable
 from refloat.control import kinds
 from refloat.control.observer import (
-    INITIAL_STATE, N_OBSERVER_STATE, OBSERVER_FIELDS, OFF_VALUES, mark_saturation, observer_update, releasing,
+    INITIAL_STATE, N_OBSERVER_STATE, OBSERVER_FIELDS, OFF_VALUES, mark_saturation, observer_update, release_vent_opening, releasing,
     suction_allowance,
 )
 from refloat.control.pid import N_PID_STATE, PurgePID, pid_step
@@ -133,6 +133,7 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
     attached = y[M_ATTACHED] > 0.5
     volume = y[M_VOLUME]
     dump = False
+    allowance = 0.0
     # design-state error [q, theta, w, z] in [V18]'s frame (bow-down, up positive) against the
     # target [0, trim, 0, water depth - target depth]
     e0 = -y[M_Q]
@@ -182,7 +183,10 @@ def lift_step(t, y, cp, cs, cd, cw, u, sig):
         dumping = dump and excess > 0.0  # the breakout gas goes as the residual suction lets go of it
         opening = _pid(cp, excess, purging or dumping, cs)
         fill = authority * gap_fill if fuzzy_u > 0 else 0.0
-        purge = opening if dumping else (authority * opening if purging else 0.0)
+        if dumping:
+            purge = min(opening + release_vent_opening(allowance, depth, cp), cp["pid_high"])
+        else:
+            purge = authority * opening if purging else 0.0
     elif kind == SMC:
         fill = gap_fill
     elif kind == PID:

@@ -39,6 +39,7 @@ __all__ = [
     "plate_added_mass_coefficient",
     "breakout_gas",
     "purge_capacity",
+    "fill_at_breakout",
     "valve_bore_for_flow",
     "pi_gains_for_integrator",
     "design_plant",
@@ -479,7 +480,7 @@ def design_items(scenario):
     excess_lift = max(s.seabed.breakout_factor * s.wet_weight_n, 1e-9)
     v_excess = excess_lift / ((rho - _gas_density(s, s.site.water_depth_m)) * g)
     expansion_t = boyle_expansion_at(s, s.site.target_depth_m, w_lim)
-    fill_b = _fill_at_breakout(s)
+    fill_b = fill_at_breakout(s)
 
     def surge_flow(m_eff, delay):
         # the excess acts fully for `delay`, then is vented linearly over T_v = V_x / Q:
@@ -587,7 +588,7 @@ def _physical_controller_items(s0, s, trip):
     # purge PI on the real valves: capacity at the target at neutral fill, lag tau_v
     ph = s.physical
     q_top = purge_capacity(s, s.site.target_depth_m, ph.valves.diameter_m)
-    q_bottom = purge_capacity(s, s.site.water_depth_m, ph.valves.diameter_m, _fill_at_breakout(s))
+    q_bottom = purge_capacity(s, s.site.water_depth_m, ph.valves.diameter_m, fill_at_breakout(s))
     q_max = math.sqrt(q_top * q_bottom)  # the loop gain varies by q_top/q_bottom along the ascent
     wn = 1.0 / (PID_BANDWIDTH_SAMPLES * (c.sample_time_s + ph.valves.time_constant_s))
     kp, ki = pi_gains_for_integrator(q_max, wn, PID_ZETA)
@@ -621,7 +622,8 @@ def _heave_added(s):
     return heave_added_mass(s.vessel.breadth_m, s.vessel.length_m, 0.0, ca, 0.0, s.site.water_density_kg_m3)
 
 
-def _fill_at_breakout(s):
+def fill_at_breakout(s):
+    """The fraction of the bags' capacity the breakout gas fills (at most 1) [-]."""
     bags = bag_layout(s)
     capacity = sum(math.pi / 4 * b.diameter_m**2 * b.length_m for b in bags)
     return min(1.0, breakout_gas(s)[0] / capacity)

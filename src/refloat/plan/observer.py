@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from refloat.control.observer import boyle_ratio
+from refloat.plan.design import fill_at_breakout, purge_capacity
 from refloat.plan.plants import physical_params
 
 __all__ = ["ObserverGains", "observer_gains", "depth_noise_m", "FAST_STEP", "FAST_NOISE", "SLOW_FACTOR",
@@ -81,6 +82,7 @@ class ObserverGains:
     sigma_a: float = 0.0
     noise_gain: float = 0.0
     noise_floor: float = 0.0
+    vent_rate: float = 0.0
 
     def record_values(self, estimate=True):
         """The record's observer fields (:data:`refloat.control.observer.OBSERVER_FIELDS`)."""
@@ -92,7 +94,7 @@ class ObserverGains:
                     est_window=self.window, est_decay=1.0 if self.decay else 0.0,
                     est_dump=1.0 if self.dump else 0.0, est_boyle=1.0 if (self.boyle and estimate) else 0.0,
                     est_sigma_m=self.sigma_m, est_sigma_a=self.sigma_a, est_noise_gain=self.noise_gain,
-                    est_noise_floor=self.noise_floor)
+                    est_noise_floor=self.noise_floor, est_vent_rate=self.vent_rate if estimate else 0.0)
 
 
 def depth_noise_m(scenario):
@@ -196,8 +198,14 @@ def observer_gains(scenario, plant, a_w, b_w, rho_g, heave_pole, eta, boundary_l
                 temperature=float(plant.temperature), molar_mass=float(plant.molar_mass),
                 water_depth=float(plant.water_depth))
     sigma_a = sigma_m / boyle_ratio(float(scenario.site.target_depth_m), site)
+    # the vent at release follows the residual suction with every valve's capacity at the seabed (D3)
+    vent_rate = 0.0
+    if decay and scenario.physical.valves.diameter_m is not None:
+        vent_rate = purge_capacity(scenario, float(scenario.site.water_depth_m), float(scenario.physical.valves.diameter_m),
+                                   fill_at_breakout(scenario))
     return ObserverGains(effective_mass=m_e, damping=damping, quadratic=quadratic, w_fast=w_fast, w_slow=w_slow,
                          t_fast=t_fast, ramp=ramp, limit=g_wet, stepped=stepped, start=start, step=step,
                          hold=hold, cap=cap, integral=integral, window=window, decay=decay,
                          dump=decay, boyle=boyle, sigma_m=sigma_m, sigma_a=sigma_a,
-                         noise_gain=m_e * noise_gain, noise_floor=BOYLE_NOISE_FLOOR * g_wet)
+                         noise_gain=m_e * noise_gain, noise_floor=BOYLE_NOISE_FLOOR * g_wet,
+                         vent_rate=vent_rate)
