@@ -284,15 +284,15 @@ def test_run_default_folders_are_distinct_and_results_are_not_replaced(runner, t
     assert runner.invoke(main, [*base, "--set", "seabed.breakout_factor=0.25"]).exit_code == 0  # 0.45: refused
     made = sorted(p.name for p in (tmp_path / "results").iterdir())
     assert len(made) == 3
-    assert "velayudhan2018-250m-paper-supervisor" in made and "velayudhan2018-250m-paper-uncontrolled" in made
-    hashed = [m for m in made if m.startswith("velayudhan2018-250m-paper-supervisor-")]
+    assert "case-paper-supervisor" in made and "case-paper-uncontrolled" in made
+    hashed = [m for m in made if m.startswith("case-paper-supervisor-")]
     assert len(hashed) == 1 and len(hashed[0].rsplit("-", 1)[1]) == 8
-    first = tmp_path / "results" / "velayudhan2018-250m-paper-supervisor" / "summary.json"
+    first = tmp_path / "results" / "case-paper-supervisor" / "summary.json"
     before = first.read_bytes()
     again = runner.invoke(main, [*base, "--set", "simulation.duration_s=6"], prog_name="refloat")
     assert again.exit_code == 0  # another --set: another folder
     res = runner.invoke(main, base, prog_name="refloat")
-    assert res.exit_code == 2 and "--overwrite" in res.output and "velayudhan2018-250m-paper-supervisor" in res.output
+    assert res.exit_code == 2 and "--overwrite" in res.output and "case-paper-supervisor" in res.output
     assert first.read_bytes() == before
     res = runner.invoke(main, [*base, "--overwrite", "--set", "simulation.duration_s=5"])
     assert res.exit_code == 0  # (a --set: its own folder) ...
@@ -589,8 +589,8 @@ def test_actual_changes_the_plant_not_the_plan_and_is_recorded(runner, tmp_path,
     assert "plant differs from the plan: vessel.mass_kg = 9413.2 (plan 9320.0)" in heavy.output
     assert "plant differs" not in plan.output
     folders = sorted(p.name for p in (tmp_path / "results").iterdir())
-    assert folders[0] == "velayudhan2018-250m-paper-supervisor"
-    assert folders[1].startswith("velayudhan2018-250m-paper-supervisor-actual-")
+    assert folders[0] == "case-paper-supervisor"
+    assert folders[1].startswith("case-paper-supervisor-actual-")
     ran = {name: json.loads((tmp_path / "results" / name / "summary.json").read_text()) for name in folders}
     planned, actual = ran[folders[0]], ran[folders[1]]
     assert planned["termination_reason"] == "end_time" and "actual" not in planned

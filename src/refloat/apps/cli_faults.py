@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import FORCE, OutPath, Progress, command_line, handle_errors, load, plan_gate
+from refloat.apps.common import FORCE, OutPath, Progress, command_line, default_out, handle_errors, load, plan_gate
 
 __all__ = ["faults"]
 
@@ -50,7 +50,7 @@ def faults(scenario, out_dir, controllers, kinds, moments, sets, no_figures, ove
     chosen = dict(controllers=select(_names(controllers), LIFTING_CONTROLLERS, "--controllers", NOT_LIFTING),
                   kinds=select(_names(kinds), KINDS, "--kinds"), moments=select(_names(moments), MOMENTS, "--moments"))
     sc = load(scenario, None, sets)
-    out_dir = out_dir or Path("results") / f"faults-{sc.name}"
+    out_dir = out_dir or default_out(scenario, kind="faults")
     check_output_dir(out_dir, overwrite)
     plan = battery_plan(sc, **chosen)
     if plan.converted_from_paper:

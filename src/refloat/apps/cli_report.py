@@ -21,7 +21,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import MODE, OutPath, Progress, command_line, handle_errors, load
+from refloat.apps.common import MODE, OutPath, Progress, command_line, default_out, handle_errors, load
 from refloat.errors import RefloatError
 
 __all__ = ["report", "verdict_line"]
@@ -128,7 +128,8 @@ def report(source, out, runs, seed, skip, keep, sets, mode, acceptable_risk, for
                                f"change; give a SCENARIO to compute a report with {given[0]}")
         _from_folder(Path(source), out, acceptable_risk, overwrite)
         return
-    _from_scenario(load(source or _DEFAULT_SCENARIO, mode, sets), out, keep, overwrite, command,
+    source = source or _DEFAULT_SCENARIO
+    _from_scenario(source, load(source, mode, sets), out, keep, overwrite, command,
                    dict(runs=DEFAULT_RUNS if runs is None else runs, seed=seed, skip=parts, force=force,
                         acceptable_risk=DEFAULT_ACCEPTABLE_RISK if acceptable_risk is None else acceptable_risk))
 
@@ -154,8 +155,15 @@ def _given(options):
     return [name for name, value in options.items() if value is not None and value is not False and value != ()]
 
 
-def _default_out(name):
-    return Path("results") / f"report-{name}.html"
+def _default_out(source):
+    """results/report-NAME.html, NAME what the user gave: a scenario file's stem, a packaged name, a folder's name.
+
+    A folder is named by itself, not by its scenario's ``name`` field, for the reason
+    :func:`~refloat.apps.common.scenario_stem` gives (``refloat run my.toml`` wrote ``results/my-...``).
+    """
+    if Path(source).is_dir():
+        return Path("results") / f"report-{Path(source).resolve().name}.html"
+    return default_out(source, kind="report", suffix=".html")
 
 
 def _from_folder(folder, out, acceptable_risk, overwrite):
@@ -163,17 +171,17 @@ def _from_folder(folder, out, acceptable_risk, overwrite):
     from refloat._io import check_output_file
 
     bundle = load_bundle(folder)
-    path = out or _default_out(bundle.scenario.name)
+    path = out or _default_out(folder)
     check_output_file(path, overwrite, must_exist_parent=out is not None, kind="HTML file")
     _say_verdict(_write_html(bundle, path, acceptable_risk), path)
 
 
-def _from_scenario(sc, out, keep, overwrite, command, options):
+def _from_scenario(source, sc, out, keep, overwrite, command, options):
     from refloat.report.bundle import load_bundle
     from refloat.report.compute import compute_bundle
     from refloat._io import check_output_dir, check_output_file
 
-    path = out or _default_out(sc.name)
+    path = out or _default_out(source)
     check_output_file(path, overwrite, must_exist_parent=out is not None, kind="HTML file")
     if keep is not None:
         check_output_dir(keep, overwrite, option="--keep")

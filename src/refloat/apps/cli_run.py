@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import sys
 from pathlib import Path
 
@@ -16,11 +15,13 @@ from refloat.apps.common import (
     Progress,
     check_out,
     command_line,
+    default_out,
     fail,
     handle_errors,
     load,
     parse_sets,
     plan_gate,
+    short_hash,
 )
 from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.errors import RefloatError
@@ -33,7 +34,7 @@ __all__ = ["run", "scenarios", "validate", "reproduce", "compare"]
 @click.option("--mode", type=MODE, help="Override the scenario's mode.")
 @click.option("--controller", type=click.Choice(CONTROLLER_TYPES), help="Override the controller.")
 @click.option("--out", "out_dir", type=OutPath(path_type=Path),
-              help="Output folder [default: results/SCENARIO-MODE-CONTROLLER, plus a short hash of the --set values "
+              help="Output folder [default: results/SCENARIO-MODE-CONTROLLER (SCENARIO: a file's name without .toml), plus a short hash of the --set values "
                    "and one of the --actual values].")
 @click.option("--overwrite", is_flag=True, help="Replace the results in an existing, non-empty --out folder.")
 @click.option("--no-figures", is_flag=True, help="Skip the figures.")
@@ -80,7 +81,7 @@ def run(scenario, mode, controller, out_dir, overwrite, no_figures, sets, actual
     actual = parse_sets(actuals, "--actual")
     actual_plant(sc, actual, controller, option="--actual")  # refused in one line before anything is written
     # a series written at another interval is another result: its own default folder
-    out_dir = out_dir or _default_run_out(sc, controller, (*sets, f"--output-interval={output_interval}") if output_interval else sets,
+    out_dir = out_dir or _default_run_out(scenario, sc, controller, (*sets, f"--output-interval={output_interval}") if output_interval else sets,
                                           actuals)
     check_out(out_dir, overwrite)
     plan_gate(sc, force)
@@ -128,15 +129,11 @@ def _output_interval(sc, text):
     return value
 
 
-def _default_run_out(sc, controller, sets, actuals=()):
+def _default_run_out(scenario, sc, controller, sets, actuals=()):
     """results/<scenario>-<mode>-<controller>[-<hash of the --set values>][-actual-<hash of the --actual values>]:
-    one folder per distinct run."""
-    name = f"{sc.name}-{sc.mode}-{controller or sc.controller.type}"
-    if sets:
-        name += "-" + hashlib.sha256("\n".join(sets).encode()).hexdigest()[:8]
-    if actuals:
-        name += "-actual-" + hashlib.sha256("\n".join(actuals).encode()).hexdigest()[:8]
-    return Path("results") / name
+    one folder per distinct run (<scenario>: :func:`~refloat.apps.common.scenario_stem`)."""
+    return default_out(scenario, sc.mode, controller or sc.controller.type, short_hash(sets) if sets else "",
+                       f"actual-{short_hash(actuals)}" if actuals else "")
 
 
 def _actual_text(sc, actual):
@@ -306,7 +303,7 @@ def compare(scenario, mode, out_dir, overwrite, force):
     from refloat.studies.compare import compare as run_compare
 
     sc = load(scenario, mode)
-    out_dir = out_dir or Path("results") / f"compare-{sc.name}-{sc.mode}"
+    out_dir = out_dir or default_out(scenario, sc.mode, kind="compare")
     check_out(out_dir, overwrite)
     plan_gate(sc, force)
     from refloat.studies.compare import BASELINES

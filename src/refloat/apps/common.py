@@ -9,19 +9,22 @@ Every command is a module-level click command of its own module (:mod:`refloat.a
 from __future__ import annotations
 
 import functools
+import hashlib
 import logging
 import signal
 import sys
 import threading
 import time
 import tomllib
+from pathlib import Path
 
 import click
 
 from refloat.errors import RefloatError, ScenarioError
 
 __all__ = ["fail", "handle_errors", "load", "parse_sets", "blame_override", "Progress", "plan_gate", "check_out",
-           "command_line", "honour_ctrl_c", "Group", "FORCE", "MODE", "OutPath"]
+           "command_line", "honour_ctrl_c", "Group", "FORCE", "MODE", "OutPath", "scenario_stem", "default_out",
+           "short_hash"]
 
 #: --mode of the commands.
 MODE = click.Choice(["paper", "physical"])
@@ -356,7 +359,7 @@ class Progress:
             self._line(time.monotonic())  # the final line: total done, rate, elapsed
 
 
-def plan_gate(sc, force=False, prefix=""):
+def plan_gate(sc, force=False, prefix="", report=None, shown=()):
     """Run the plan check before anything is simulated: warnings one line each on stderr;
     errors one line each and exit 2 unless ``force`` (then they are shown as overridden).
 
@@ -368,6 +371,10 @@ def plan_gate(sc, force=False, prefix=""):
         Go on despite errors (each shown as a warning).
     prefix : str
         Put before every line (e.g. the sweep point).
+    report : refloat.plan.check.PlanReport, optional
+        The plan check of ``sc`` already made (default: made here).
+    shown : collection of str
+        Warning messages already shown (a sweep's warnings common to every point, shown once).
 
     Returns
     -------
@@ -375,9 +382,10 @@ def plan_gate(sc, force=False, prefix=""):
     """
     from refloat.plan.check import check_plan  # the CLI starts without numpy; a command loads it
 
-    report = check_plan(sc)
+    report = check_plan(sc) if report is None else report
     for w in report.warnings:
-        click.echo(f"warning: {prefix}{w.message}", err=True)
+        if w.message not in shown:
+            click.echo(f"warning: {prefix}{w.message}", err=True)
     if report.errors and not force:
         for e in report.errors:
             click.echo(f"error: {prefix}{e.message}", err=True)
@@ -393,6 +401,51 @@ def check_out(out_dir, overwrite):
     from refloat._io import check_output_dir  # the CLI starts without numpy; a command loads it
 
     check_output_dir(out_dir, overwrite)
+
+
+def scenario_stem(scenario):
+    """What a command's default output is named after: the stem of a scenario file (``my.toml`` -> ``my``),
+    a packaged scenario's name as it is.
+
+    Not the file's ``name`` field: a plan begun from ``refloat scenarios show velayudhan2018-300m``
+    keeps that name, so every such plan wrote into the packaged scenario's folder. The file is
+    told from a packaged name as :func:`refloat.scenario.load_scenario` tells them (a file of
+    that name in the working directory wins).
+    """
+    from refloat.scenario import list_examples, list_packaged
+
+    text = str(scenario)
+    path = Path(text)
+    if (text in list_packaged() or text in list_examples()) and not path.exists():
+        return text
+    return path.stem or path.name
+
+
+def short_hash(items):
+    """Eight hex digits naming a list of command-line values in a default folder name (``--set``, ``--actual``)."""
+    return hashlib.sha256("\n".join(items).encode()).hexdigest()[:8]
+
+
+def default_out(scenario, *parts, kind=None, suffix=""):
+    """``results/[KIND-]STEM[-PART...][SUFFIX]``: the default output of every command that runs a scenario.
+
+    Parameters
+    ----------
+    scenario : str
+        The command's SCENARIO argument (:func:`scenario_stem` names it).
+    *parts : str
+        What tells this command's results apart (the mode, the controller, a :func:`short_hash`); empty ones are left out.
+    kind : str, optional
+        The command's prefix (``montecarlo``, ``sweep``, ``compare``, ``faults``, ``report``).
+    suffix : str
+        Added to the name (``.html`` for a report).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    name = "-".join(p for p in (kind, scenario_stem(scenario), *parts) if p)
+    return Path("results") / (name + suffix)
 
 
 def command_line():
