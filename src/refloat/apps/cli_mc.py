@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from refloat.apps.common import MODE, OutPath, Progress, command_line, fail, load, plan_gate
+from refloat.apps.common import MODE, OutPath, Progress, command_line, default_out, fail, load, plan_gate, short_hash
 from refloat.control.kinds import CONTROLLER_TYPES
 from refloat.errors import RefloatError
 
@@ -68,12 +68,25 @@ def _check_uncertain(plan, allow_certain):
 
 
 def _check_plans(plan, force):
-    """The plan check of every design in the study (each sweep point is a plan) before any run."""
+    """The plan check of every design in the study (each sweep point is a plan) before any run.
+
+    A warning every point of a sweep shares (a default none of the swept fields touches) is
+    one line, not one line a point.
+    """
+    from refloat.plan.check import check_plan
+
+    designs = [plan.design(gi) for gi in range(len(plan.groups))]
+    reports = [check_plan(design) for design in designs]
+    common = []
+    if len(reports) > 1:
+        common = [w.message for w in reports[0].warnings
+                  if all(w.message in {x.message for x in r.warnings} for r in reports[1:])]
+    for message in common:
+        click.echo(f"warning: all {len(reports)} points: {message}", err=True)
     overridden = []
-    for gi, (start, stop, overrides, _) in enumerate(plan.groups):
-        design = plan.design(gi)
+    for (start, stop, overrides, _), design, report in zip(plan.groups, designs, reports):
         label = ("point " + ", ".join(f"{k}={v}" for k, v in overrides.items()) + ": ") if overrides else ""
-        report = plan_gate(design, force, prefix=label)
+        plan_gate(design, force, prefix=label, report=report, shown=common)
         overridden += [label + e.message for e in report.errors]
     plan.force = bool(force)
     plan.plan_errors_overridden = overridden
@@ -129,7 +142,12 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
     finally:
         if pool is not None:
             pool.close()  # run_study closed it already unless something failed before it ran
-    click.echo(f"{result.n_runs} runs ({result.computed} computed, {result.reused} reused) in {result.elapsed_s:.1f} s -> {out}")
+    click.echo(f"{result.n_runs} runs ({result.computed} computed, {result.reused} reused) -> {out}")
+    click.echo(f"  {_timing_text(result)}")
+    if plan.kind == "sweep":
+        # the points are different plans: a failure count pooled over them is no one plan's risk
+        click.echo("\n".join(_points_table(result.risk)))
+        return
     for name, f in result.failures.items():
         lo, hi = f["wilson95"]
         click.echo(f"  {name:<20} {f['count']:>7}  {100 * f['probability']:6.2f} %  [{100 * lo:.2f}, {100 * hi:.2f}] %")
@@ -142,11 +160,49 @@ def _execute(plan, out, batch_size, workers, scheduler, no_figures, overwrite=Fa
                    f"  {f['faults_drawn']} faults, expected {100 * f['expected_fraction']:.2f} %")
 
 
+def _timing_text(result):
+    """The study's time, measured once (risk.json's ``timing``, which report.md quotes), and the writing after it.
+
+    ``timing.elapsed_s`` ends when the last run is in: report.md is written after it, so
+    it cannot hold the time its own writing (and the figures') takes; that is said apart.
+    """
+    timing = result.risk.get("timing") or {}
+    written = max(0.0, result.elapsed_s - timing.get("elapsed_s", 0.0))
+    if not timing.get("runs_per_s"):
+        return f"all {result.reused} runs reused; wrote the tables and figures in {written:.1f} s"
+    return (f"computed {timing['runs_computed']} runs in {timing['elapsed_s']:.1f} s ({timing['runs_per_s']:.3g} runs/s), "
+            f"then wrote the tables and figures in {written:.1f} s")
+
+
+def _points_table(risk):
+    """Lines of a sweep's per-point table: the swept values, runs, failed runs, P(any failure) with its
+    Wilson 95 % interval, and which failures they were."""
+    swept = risk["study"]["swept"]
+    header = ["point", *swept, "runs", "failed", "P(failure)", "Wilson 95 %", "failures"]
+    rows = []
+    for p in risk["points"]:
+        f = p["failures"]["any_failure"]
+        lo, hi = f["wilson95"]
+        which = ", ".join(f"{name} {g['count']}" for name, g in p["failures"].items() if name != "any_failure" and g["count"])
+        rows.append([str(p["point"]), *(f"{p['values'][k]:g}" if isinstance(p["values"][k], float) else str(p["values"][k])
+                                        for k in swept),
+                     str(p["n_runs"]), str(f["count"]), f"{100 * f['probability']:.1f} %",
+                     f"[{100 * lo:.1f}, {100 * hi:.1f}] %", which or "-"])
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+    right = set(range(1 + len(swept), len(header) - 1))  # numbers to the right, names and the list to the left
+
+    def line(cells):
+        return "  " + "  ".join(c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+
+    return ["  per point (each point is a plan of its own; failed: runs with any failure):", line(header), *map(line, rows)]
+
+
 @click.command()
 @click.argument("scenario")
 @click.option("--runs", "n_runs", type=click.IntRange(min=1), default=1000, show_default=True, help="Number of runs N.")
 @click.option("--out", type=OutPath(), default=None,
-              help="Output folder (default: montecarlo-<scenario>); rerun with the same arguments to resume.")
+              help="Output folder (default: results/montecarlo-SCENARIO-MODE, SCENARIO a file's name without .toml); "
+                   "rerun with the same arguments to resume.")
 @_common
 def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, workers, scheduler, no_figures, force,
                allow_certain, overwrite):
@@ -165,7 +221,7 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
         plan = montecarlo_plan(scen, n_runs, scen.simulation.seed if seed is None else seed, mode, controller)
         _check_uncertain(plan, allow_certain)
         _check_plans(plan, force)
-        _execute(plan, out or f"montecarlo-{scen.name}", batch_size, workers, scheduler, no_figures, overwrite)
+        _execute(plan, out or default_out(scenario, scen.mode, kind="montecarlo"), batch_size, workers, scheduler, no_figures, overwrite)
     except RefloatError as exc:
         fail(exc)
 
@@ -176,7 +232,9 @@ def montecarlo(scenario, n_runs, out, seed, mode, controller, batch_size, worker
               help="Values of one scenario field (dotted path); repeat for a Cartesian product.")
 @click.option("--runs-per-point", type=click.IntRange(min=0), default=0, show_default=True,
               help="0: one nominal run per point; R > 0: a Monte Carlo study of R runs per point.")
-@click.option("--out", type=OutPath(), default=None, help="Output folder (default: sweep-<scenario>).")
+@click.option("--out", type=OutPath(), default=None,
+              help="Output folder (default: results/sweep-SCENARIO-MODE-HASH, HASH naming the --set values); rerun "
+                   "with the same arguments to resume.")
 @_common
 def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_size, workers, scheduler, no_figures,
           force, allow_certain, overwrite):
@@ -195,6 +253,6 @@ def sweep(scenario, sets, runs_per_point, out, seed, mode, controller, batch_siz
         plan = sweep_plan(scen, list(sets), runs_per_point, scen.simulation.seed if seed is None else seed, mode, controller)
         _check_uncertain(plan, allow_certain)
         _check_plans(plan, force)
-        _execute(plan, out or f"sweep-{scen.name}", batch_size, workers, scheduler, no_figures, overwrite)
+        _execute(plan, out or default_out(scenario, scen.mode, short_hash(sets), kind="sweep"), batch_size, workers, scheduler, no_figures, overwrite)
     except RefloatError as exc:
         fail(exc)
