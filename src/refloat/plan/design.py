@@ -246,6 +246,11 @@ def pi_gains_for_integrator(plant_gain, natural_frequency, damping_ratio):
     return 2.0 * damping_ratio * natural_frequency / plant_gain, natural_frequency**2 / plant_gain
 
 
+#: Bore of the [V18] pontoon's purge valve [m] (docs/PHYSICS.md section 12), whose lag the default
+#: ``physical.valves.time_constant_s`` is.
+PONTOON_VALVE_DIAMETER_M = 0.2
+
+
 def _trip(s):
     return s.site.water_depth_m - s.site.target_depth_m
 
@@ -269,8 +274,15 @@ def underivable_defaults(scenario):
     v = s.vessel
     aspect = max(v.length_m, v.breadth_m) / min(v.length_m, v.breadth_m)
     if "hydrodynamics" not in s.model_fields_set and abs(aspect - 2.0) > 0.2:
-        out.append(f"hydrodynamics: the paper-mode derivatives are the [V18] pontoon's (L/B = 2) scaled by L, "
-                   f"this hull has L/B = {aspect:.2g}; give the hull's own [hydrodynamics] or use physical mode")
+        # physical mode's plant has its own added mass and drag; it reads [hydrodynamics] only where
+        # the SMC is designed on the paper model (design_model = "paper")
+        if s.mode == "paper":
+            out.append(f"hydrodynamics: the paper-mode derivatives are the [V18] pontoon's (L/B = 2) scaled by L, "
+                       f"this hull has L/B = {aspect:.2g}; give the hull's own [hydrodynamics] or use physical mode")
+        elif s.physical.controller.design_model == "paper":
+            out.append(f"hydrodynamics: physical.controller.design_model = 'paper' designs the SMC on the [V18] pontoon's "
+                       f"derivatives (L/B = 2) scaled by L, this hull has L/B = {aspect:.2g}; give the hull's own "
+                       "[hydrodynamics] or leave design_model out (the physical plant)")
     ph = s.physical
     if "pressure_pa" not in ph.supply.model_fields_set:
         p_sea = _pressure(s, s.site.water_depth_m)
@@ -278,8 +290,14 @@ def underivable_defaults(scenario):
             out.append(f"physical.supply.pressure_pa: the default {ph.supply.pressure_pa / 1e5:g} bar is less than twice "
                        f"the seabed pressure ({p_sea / 1e5:.0f} bar), so half the gas cannot reach the bags; give the real "
                        "supply's pressure")
-    if s.mode == "physical" and "time_constant_s" not in ph.valves.model_fields_set:
-        out.append("physical.valves.time_constant_s: the 0.2 s lag is the pontoon's 20 cm valve's (ASSUMED); "
+    # the default lag is documented as the 20 cm valve's (docs/PHYSICS.md V6): on that valve it is the
+    # stated assumption, on another size (a sweep of the bore, a derived bore) nobody chose it
+    bore = ph.valves.diameter_m
+    if (s.mode == "physical" and "time_constant_s" not in ph.valves.model_fields_set
+            and (bore is None or abs(bore - PONTOON_VALVE_DIAMETER_M) > 1e-9)):
+        size = "sized from the purge demand (D13)" if bore is None else f"{100 * bore:g} cm"
+        out.append(f"physical.valves.time_constant_s: the {ph.valves.time_constant_s:g} s lag is the pontoon's "
+                   f"{100 * PONTOON_VALVE_DIAMETER_M:g} cm valve's (ASSUMED), these valves are {size}; "
                    "give the lag of the valves you rig")
     return out
 

@@ -118,6 +118,16 @@ def test_underivable_defaults_are_named():
     from refloat.plan.design import underivable_defaults
 
     lines = underivable_defaults(load_scenario(BOX, {"mode": "physical", "site": {"water_depth_m": 1500.0}}))
-    assert any(line.startswith("hydrodynamics:") for line in lines)  # L/B 1.67, pontoon derivatives
     assert any(line.startswith("physical.supply.pressure_pa:") for line in lines)  # 200 bar < 2 x 152 bar
+    # L/B 1.67 on the pontoon's derivatives: paper mode's plant, not physical mode's (its own added mass and drag) ...
+    assert not any(line.startswith("hydrodynamics:") for line in lines)
+    assert any(line.startswith("hydrodynamics:") for line in underivable_defaults(load_scenario(BOX, {"mode": "paper"})))
+    # ... unless its SMC is designed on the paper model
+    paper_design = load_scenario(BOX, {"mode": "physical", "physical.controller.design_model": "paper"})
+    assert any("design_model = 'paper'" in line for line in underivable_defaults(paper_design))
     assert underivable_defaults(load_scenario("velayudhan2018-250m")) == []
+    # the packaged pontoon's 20 cm valve is the one the default lag is documented for; 15 cm is another valve
+    assert underivable_defaults(load_scenario("velayudhan2018-250m", {"mode": "physical"})) == []
+    other = underivable_defaults(load_scenario("velayudhan2018-250m", {"mode": "physical",
+                                                                       "physical.valves.diameter_m": 0.15}))
+    assert [line.split(":")[0] for line in other] == ["physical.valves.time_constant_s"] and "15 cm" in other[0]
