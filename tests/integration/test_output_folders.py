@@ -122,11 +122,13 @@ def test_physical_runs_warn_only_where_the_warning_applies(runner, tmp_path):
     res = _ok(runner.invoke(main, ["run", "velayudhan2018-250m", "--mode", "physical", "--out", str(tmp_path / "p"),
                                    *quick]))
     assert not [w for w in _warnings(res) if "time_constant_s" in w or "hydrodynamics" in w], res.stderr
-    # ... swept to 15 cm valves, the lag is another valve's: said once, for that point only
-    res = _ok(runner.invoke(main, ["sweep", str(_my_file(tmp_path)), "--mode", "physical", "--set",
-                                   "physical.valves.diameter_m=0.15,0.2", "--out", str(tmp_path / "s"), "--no-figures"]))
+    # ... swept to 15 cm valves, the lag is another valve's: said once, for those points only
+    res = _ok(runner.invoke(main, ["sweep", str(_my_file(tmp_path)), "--mode", "physical", "--set", "bags.count=6,7",
+                                   "--set", "physical.valves.diameter_m=0.15,0.2", "--out", str(tmp_path / "s"),
+                                   "--no-figures"]))
     lag = [w for w in _warnings(res) if "time_constant_s" in w]
-    assert len(lag) == 1 and "physical.valves.diameter_m=0.15" in lag[0] and "15 cm" in lag[0], res.stderr
+    assert len(lag) == 1 and "15 cm" in lag[0], res.stderr
+    assert lag[0].startswith("warning: 2 of 4 points (physical.valves.diameter_m=0.15): "), res.stderr
     # a hull of L/B 1.67 on the pontoon's paper-mode derivatives: a paper-mode warning, not a physical-mode one
     paper = _ok(runner.invoke(main, ["run", str(BOX), "--out", str(tmp_path / "bp"), *quick]))
     assert [w for w in _warnings(paper) if w.startswith("warning: hydrodynamics:")], paper.stderr

@@ -70,27 +70,42 @@ def _check_uncertain(plan, allow_certain):
 def _check_plans(plan, force):
     """The plan check of every design in the study (each sweep point is a plan) before any run.
 
-    A warning every point of a sweep shares (a default none of the swept fields touches) is
-    one line, not one line a point.
+    A warning several points of a sweep share (a default none of the swept fields touches, or
+    one only some values of a swept field meet) is one line naming those points, not one line
+    a point.
     """
     from refloat.plan.check import check_plan
 
     designs = [plan.design(gi) for gi in range(len(plan.groups))]
     reports = [check_plan(design) for design in designs]
-    common = []
-    if len(reports) > 1:
-        common = [w.message for w in reports[0].warnings
-                  if all(w.message in {x.message for x in r.warnings} for r in reports[1:])]
-    for message in common:
-        click.echo(f"warning: all {len(reports)} points: {message}", err=True)
+    having = {}
+    for gi, report in enumerate(reports):
+        for w in report.warnings:
+            having.setdefault(w.message, []).append(gi)
+    shared = [message for message, points in having.items() if len(points) > 1]
+    for message in shared:
+        click.echo(f"warning: {_points_label(plan, having[message])}: {message}", err=True)
     overridden = []
     for (start, stop, overrides, _), design, report in zip(plan.groups, designs, reports):
         label = ("point " + ", ".join(f"{k}={v}" for k, v in overrides.items()) + ": ") if overrides else ""
-        plan_gate(design, force, prefix=label, report=report, shown=common)
+        plan_gate(design, force, prefix=label, report=report, shown=shared)
         overridden += [label + e.message for e in report.errors]
     plan.force = bool(force)
     plan.plan_errors_overridden = overridden
     plan.command = command_line()  # recorded in the manifest
+
+
+def _points_label(plan, points):
+    """``all 6 points``, ``3 of 6 points (physical.valves.diameter_m=0.15)`` (the swept values that pick out
+    exactly those points), or ``points 0, 4 of 6``."""
+    n = len(plan.groups)
+    if len(points) == n:
+        return f"all {n} points"
+    values = [{f"{k}={v}" for k, v in plan.groups[gi][2].items()} for gi in range(n)]
+    common = set.intersection(*(values[gi] for gi in points)) - set.intersection(*values)  # a one-value --set tells none apart
+    if common and [gi for gi in range(n) if common <= values[gi]] == list(points):
+        return f"{len(points)} of {n} points ({', '.join(sorted(common))})"
+    return f"points {', '.join(map(str, points))} of {n}"
 
 
 def _check_study_out(plan, out, overwrite):
