@@ -78,6 +78,7 @@ OBSERVER_FIELDS = [
     ("est_sigma_a", "f8"),  # prior std of the pocket's part, as its lift at the seabed [N]
     ("est_noise_gain", "f8"),  # std(F^) / w^(5/2) for the depth noise [N s^(5/2)]
     ("est_noise_floor", "f8"),  # std(F^) at least [N]
+    ("est_close_rate", "f8"),  # the hull closes on the target if |v| / |depth error| is at least this [1/s]
     ("est_vent_rate", "f8"),  # the purge's capacity, every valve open, at the seabed at the breakout fill [m^3/s]
 ]
 
@@ -86,23 +87,23 @@ OBSERVER_FIELDS = [
 #: reached [s] (NaN until it is), the allowance at release [x G]; the Boyle split: the regressor k
 #: at the last sample [-] (NaN until the first free sample), the constant part F_m [N], the pocket's
 #: part F_a [N] and their covariance P11, P12, P22 [N^2]; the measured uplift over the plan's wet
-#: weight at release [N].
+#: weight at release [N]; the hold window's integral of the depth error [N].
 (EST_H, EST_V, EST_F, EST_T_RELEASE, EST_T_LAST, EST_SAT, EST_STAGE, EST_T_REACHED, EST_A_RELEASE,
- EST_K, EST_FM, EST_FA, EST_P11, EST_P12, EST_P22, EST_S_RELEASE) = range(16)
-N_OBSERVER_STATE = 16
+ EST_K, EST_FM, EST_FA, EST_P11, EST_P12, EST_P22, EST_S_RELEASE, EST_I) = range(17)
+N_OBSERVER_STATE = 17
 
 #: After a gap of more than this many samples h^ restarts from the measurement (a sensor dropout).
 _GAP_SAMPLES = 5.0
 
 #: The block of a run before its first sample (the stage is set at the first sample).
 INITIAL_STATE = np.array([np.nan, 0.0, 0.0, np.nan, np.nan, 0.0, np.nan, np.nan, 0.0,
-                          np.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+                          np.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 #: The record values of an observer and a stepped breakout that are off.
 OFF_VALUES = dict(est_on=0.0, est_mass=1.0, est_damping=0.0, est_quadratic=0.0, est_w_fast=0.0, est_w_slow=0.0,
                   est_t_fast=0.0, est_ramp=0.0, est_limit=0.0, brk_on=0.0, brk_start=0.0, brk_step=0.0,
                   brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0, est_dump=0.0,
-                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0, est_vent_rate=0.0)
+                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0, est_close_rate=0.0, est_vent_rate=0.0)
 
 
 @jitable
@@ -183,9 +184,10 @@ def _boyle_split(k, w, cp, cs, i0):
 
 @jitable
 def estimated_load(cp, cs, i0):
-    """The load the neutral volume carries beyond the plan's wet weight: F^ [N] (exactly 0.0 when off)."""
+    """The load the neutral volume carries beyond the plan's wet weight: F^ plus the hold window's
+    integral [N] (exactly 0.0 when off)."""
     if cp["est_on"] > 0.5:
-        return cs[i0 + EST_F]
+        return cs[i0 + EST_F] + cs[i0 + EST_I]
     return 0.0
 
 
@@ -314,7 +316,7 @@ def observer_bandwidth(since_release, cp):
 
 @jitable
 def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
-    """One sample of the observer (module docstring); returns F^ [N]. Does nothing when off.
+    """One sample of the observer (module docstring); returns the load the demand adds, F^ plus the hold window's integral [N]. Does nothing when off.
 
     Parameters
     ----------
@@ -342,7 +344,7 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
         cs[i0 + EST_V] = 0.0
         cs[i0 + EST_T_RELEASE] = np.nan
         cs[i0 + EST_K] = np.nan
-        return cs[i0 + EST_F]
+        return cs[i0 + EST_F] + cs[i0 + EST_I]
     if cs[i0 + EST_T_RELEASE] != cs[i0 + EST_T_RELEASE]:
         cs[i0 + EST_T_RELEASE] = t
     # the Boyle split runs in the slow phase only: the fast phase's F^ is still converging on the
@@ -361,7 +363,7 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
         cs[i0 + EST_H] = h  # first free sample, or after a gap: start from the measurement
         if last != last:
             cs[i0 + EST_V] = 0.0
-        return cs[i0 + EST_F]
+        return cs[i0 + EST_F] + cs[i0 + EST_I]
     plan_neutral = neutral_gas_volume(depth, cp["water_depth"], cp["mass"], cp["displacement"], cp["compressibility"],
                                       cp["rho_reference"], cp["rho"], cp["gravity"], cp["p_atm"], cp["temperature"],
                                       cp["molar_mass"], 0.0)
@@ -390,11 +392,16 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
         cs[i0 + EST_F] = f_new
         # in the hold window the slow phase also integrates the depth error: whatever the noise and the
         # valves' dither leave as a standing offset is read as load (a hull too deep needs more gas);
-        # not while the hull is closing on the target, or the approach winds it up into an overshoot
+        # not while the hull is closing on the target at least at the integral's own rate, or the
+        # approach winds it up into an overshoot (a hull creeping at a tenth of a millimetre a second
+        # is not closing: it hung 1.05 m deep, outside the band, to the end)
         offset = depth - cp["target_depth"]
-        if w == cp["est_w_slow"] and abs(offset) < cp["est_window"] and offset * v_hat <= 0.0:
-            f_new = cs[i0 + EST_F] + dt * cp["est_integral"] * offset
-            cs[i0 + EST_F] = min(max(f_new, -limit), limit)
+        closing = offset * v_hat > 0.0 and abs(v_hat) >= cp["est_close_rate"] * abs(offset)
+        # The integral is a load of its own beside F^: written into F^ it was undone by the observer,
+        # which pulls F^ back to the force the hull's motion shows (a hull at rest 1 m deep is neutral
+        # there, and F^ is right), and the hull hung outside the band
+        if w == cp["est_w_slow"] and abs(offset) < cp["est_window"] and not closing:
+            cs[i0 + EST_I] = min(max(cs[i0 + EST_I] + dt * cp["est_integral"] * offset, -limit), limit)
         if boyle:
             _boyle_split(k, w, cp, cs, i0)
-    return cs[i0 + EST_F]
+    return cs[i0 + EST_F] + cs[i0 + EST_I]

@@ -83,6 +83,7 @@ class ObserverGains:
     noise_gain: float = 0.0
     noise_floor: float = 0.0
     vent_rate: float = 0.0
+    close_rate: float = 0.0
 
     def record_values(self, estimate=True):
         """The record's observer fields (:data:`refloat.control.observer.OBSERVER_FIELDS`)."""
@@ -94,7 +95,8 @@ class ObserverGains:
                     est_window=self.window, est_decay=1.0 if self.decay else 0.0,
                     est_dump=1.0 if self.dump else 0.0, est_boyle=1.0 if (self.boyle and estimate) else 0.0,
                     est_sigma_m=self.sigma_m, est_sigma_a=self.sigma_a, est_noise_gain=self.noise_gain,
-                    est_noise_floor=self.noise_floor, est_vent_rate=self.vent_rate if estimate else 0.0)
+                    est_noise_floor=self.noise_floor, est_vent_rate=self.vent_rate if estimate else 0.0,
+                    est_close_rate=self.close_rate)
 
 
 def depth_noise_m(scenario):
@@ -208,4 +210,4 @@ def observer_gains(scenario, plant, a_w, b_w, rho_g, heave_pole, eta, boundary_l
                          hold=hold, cap=cap, integral=integral, window=window, decay=decay,
                          dump=decay, boyle=boyle, sigma_m=sigma_m, sigma_a=sigma_a,
                          noise_gain=m_e * noise_gain, noise_floor=BOYLE_NOISE_FLOOR * g_wet,
-                         vent_rate=vent_rate)
+                         vent_rate=vent_rate, close_rate=INTEGRAL_FACTOR * eta / boundary_layer)
