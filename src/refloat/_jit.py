@@ -9,21 +9,36 @@ pvlib's ``spa.py`` decorates one source for numba or plain Python in the same wa
 (the first compile of a kernel is announced on stderr by the engine that triggers it), and
 numpy's error model, so that a division by zero gives inf/NaN, which the loop detects and reports,
 rather than an exception from inside a parallel region.
+
+numba's disk cache of refloat's functions lives in the user's cache folder
+(``~/.cache/refloat/numba/<version>-<stamp>`` on Linux, ``$XDG_CACHE_HOME`` respected; see
+:func:`cache_root`), not in the package's ``__pycache__``: reinstalling the package (``pip install
+'.[mc]'``) replaces its folder, and numba's own per-folder cache would be lost with it and not
+shared between virtual environments. The stamp is a hash of every source file of the package, so a
+change to any file (a jitable function compiled into another file's kernel, which numba's own
+per-file check would miss) gets a fresh cache. A ``NUMBA_CACHE_DIR`` set by the user wins.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
+import os
+import re
+import shutil
 import time
 from contextlib import contextmanager
 from pathlib import Path
 
 import numba
-from numba.core import event
+from numba.core import caching, event
 from numba.extending import register_jitable
+from numba.misc.appdirs import AppDirs
 
-__all__ = ["jitable", "compiled", "prange", "announce_compile"]
+from refloat._version import __version__
+
+__all__ = ["jitable", "compiled", "prange", "announce_compile", "cache_root", "package_stamp"]
 
 logger = logging.getLogger(__name__)
 
@@ -98,3 +113,112 @@ def source_stamp(*folders):
         digest.update(str(path.relative_to(root)).encode())
         digest.update(path.read_bytes())
     return int.from_bytes(digest.digest()[:7], "little")
+
+
+#: The package's folder: every function refloat compiles is defined in a file under it.
+_PACKAGE = Path(__file__).resolve().parent
+#: A cache folder of another version or other sources that no process has used for this long is
+#: removed when a process opens its own: each edit of a working copy would otherwise leave one
+#: behind (tens of MB each).
+_STALE_AFTER_S = 30 * 24 * 3600.0
+_ENTRY = re.compile(r"^[\w.+!-]+-[0-9a-f]{16}$")
+
+
+@functools.cache
+def package_stamp():
+    """A hash of every ``.py`` file of the installed package, names and contents (16 hex digits).
+
+    The same sources give the same stamp wherever they are installed; numba's own stamp is per
+    file, so the kernels that inline a jitable function of another file were not recompiled
+    when only that file changed.
+    """
+    digest = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        digest.update(path.relative_to(_PACKAGE).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(path.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()[:16]
+
+
+def cache_root():
+    """The folder numba caches this version's compiled functions in [-]: the user's cache
+    folder (numba's platform rules, as its own user-wide cache; ``$XDG_CACHE_HOME`` on Linux),
+    ``refloat/numba/<version>-<stamp>``. Not used when ``NUMBA_CACHE_DIR`` is set."""
+    base = Path(AppDirs(appname="refloat", appauthor=False).user_cache_dir) / "numba"
+    return base / f"{__version__}-{package_stamp()}"
+
+
+@functools.cache
+def _opened(root):
+    """Make ``root``, mark it used now, and remove its long-unused siblings (best effort).
+
+    Returns False when ``root`` cannot be written (numba then falls back to its own locations).
+    """
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        os.utime(root)
+    except OSError:
+        return False
+    cutoff = time.time() - _STALE_AFTER_S
+    try:
+        siblings = [p for p in root.parent.iterdir() if p != root and _ENTRY.match(p.name)]
+    except OSError:
+        siblings = []
+    for path in siblings:
+        try:
+            stale = path.is_dir() and path.stat().st_mtime < cutoff
+        except OSError:
+            continue
+        if stale:
+            logger.info("removing the unused numba cache %s", path)
+            shutil.rmtree(path, ignore_errors=True)
+    return True
+
+
+class _PackageCacheLocator(caching._CacheLocator):
+    """numba's cache locator for functions defined in refloat's own files: :func:`cache_root`,
+    one sub-folder per package folder, invalidated by :func:`package_stamp`."""
+
+    def __init__(self, py_func, py_file, relative):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = str(cache_root().joinpath(relative))
+
+    def get_cache_path(self):
+        return self._cache_path
+
+    def get_source_stamp(self):
+        return package_stamp()
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        try:
+            relative = Path(py_file).resolve().parent.relative_to(_PACKAGE)
+        except (OSError, ValueError):
+            return None  # not one of refloat's files: numba's own locators
+        if not _opened(cache_root()):
+            return None
+        self = cls(py_func, py_file, relative)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+def _register_locator():
+    """Put :class:`_PackageCacheLocator` right after numba's ``NUMBA_CACHE_DIR`` locator, so a
+    folder the user set still wins and other packages' functions are untouched."""
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # older numba: _CacheImpl
+    locators = impl._locator_classes
+    if _PackageCacheLocator in locators:
+        return
+    at = next((i + 1 for i, c in enumerate(locators) if "UserProvided" in c.__name__), 0)
+    locators.insert(at, _PackageCacheLocator)
+
+
+_register_locator()
