@@ -64,7 +64,7 @@ def _gas_balance_hook(monkeypatch):
 
 # --- the suite in parallel (pytest -n auto) ----------------------------------------------------
 #
-# Every worker reads one numba cache (the package's __pycache__ folders, or NUMBA_CACHE_DIR).
+# Every worker reads one numba cache (refloat._jit.cache_root(), or NUMBA_CACHE_DIR).
 # Left alone, each worker would compile the same closed loops side by side on a cold cache, a
 # minute of CPU each; so before the workers start, the controller process compiles the kernels
 # that nearly every test needs, one child process per kernel, all at once, and the workers load

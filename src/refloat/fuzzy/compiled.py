@@ -647,7 +647,9 @@ def _make_batches(stamp):
 
 evaluate_batch, strengths_batch = _make_batches(source_stamp(Path(__file__).resolve().parent))
 
-COMPILE_NOTICE = "refloat: compiling the fuzzy inference (first use only; about 30 s, then cached on disk)"
+#: measured from an empty cache on a shared 2-core machine (load 4.3): 11 s of CPU, 23 s of wall time
+COMPILE_NOTICE = ("refloat: compiling the fuzzy inference (first use only: about 10 s of CPU, longer on a busy "
+                  "machine; then cached on disk)")
 
 
 def run_batch(batch, pk, x, out):

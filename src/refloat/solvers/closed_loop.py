@@ -15,9 +15,11 @@ compiled with :func:`refloat._jit.compiled` (disk cache, numpy's error model). T
 closure variables of the compiled loop, not arguments, which numba caches across processes as
 long as they are plain module-level functions marked :func:`refloat._jit.jitable` (a dispatcher
 would be pickled by value and miss the cache in every new process). The first compile of a loop is
-announced on stderr (a logging warning) and takes about a minute; later processes load it from the
-cache in a second or two. A change anywhere in the package source gives new cache entries (the
-loop carries a hash of the package's files), so an edited plant is never run from a stale cache.
+announced on stderr (a logging warning) and takes 30-60 s of CPU on one core (several minutes of wall
+time on a busy machine); later processes load it from the cache in a second or two, whichever
+environment they run in (:mod:`refloat._jit` keeps the cache in the user's cache folder). A change
+anywhere in the package source gives new cache entries (the cache folder and the loop carry a hash
+of the package's files), so an edited plant is never run from a stale cache.
 
 Protocol
 --------
@@ -99,8 +101,11 @@ CONTINUE, SURFACED, RESETTLED, SUPPLY_EXHAUSTED, DIVERGED, RESANK, SUPPLY_LOST =
 EV_BREAKOUT, EV_PART = 0, 1
 N_EV = 2
 
-#: What the first compile of a loop is announced with (measured: 20-35 s for paper mode on 2 busy cores).
-COMPILE_NOTICE = "refloat: compiling the closed loop for %s (first use only; about a minute, then cached on disk)"
+#: What the first compile of a loop is announced with. The compile runs on one core: measured from an
+#: empty cache on a shared 2-core machine (load 3.5-5), 33 s of CPU for paper mode (73 s of wall time)
+#: and 52 s for physical mode (78-100 s); a busier machine has taken 6 minutes of wall time.
+COMPILE_NOTICE = ("refloat: compiling the closed loop for %s (first use only: 30-60 s of CPU, minutes on a busy "
+                  "machine; then cached on disk)")
 
 
 #: every source of the package: the loop compiles the plants, controllers and fuzzy inference
