@@ -17,12 +17,16 @@ and a lift is ``safe`` only if every one of them is. ``--set FIELD=VALUE`` (repe
 every lift's plan, e.g. ``--set controller.estimator=observer --set controller.breakout=stepped``.
 
 Usage: ``python scripts/lift_survey.py --lifts 40 --seed 1 [--mode both] [--uncertain] [--set F=V]
-[--out survey.md]``. Runs go through the compiled closed loop; a lift costs ~0.1-0.5 s per mode.
+[--out survey.md] [--json survey.json]``. Runs go through the compiled closed loop; a lift costs
+~0.1-0.5 s per mode. The table goes to stdout once, at the end; stderr gets one short progress line
+per run. ``--json`` records every row and the counts, which scripts/design_numbers.py turns into
+the survey paragraph of docs/design.md. The exit status is 1 while any lift is UNSAFE.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import tempfile
@@ -80,7 +84,9 @@ def size_lift(doc):
     plan's weight and breakout contingencies, refloat.plan.check.load_case), as the plan check
     checks them; the fill rate too, so that even that wreck gets its breakout gas in ~100 s.
     """
-    probe = _base(doc)
+    # the probe reads only the hull, the site and the soil; a placeholder bag size keeps the loader
+    # from warning, once per lift, about a default bag that the lines below replace
+    probe = _base({**doc, "bags": {**doc["bags"], "diameter_m": 1.0, "length_m": 1.0}})
     mass, kp = load_case(probe, "heavy_strong")
     g_wet = probe.with_values({"vessel.mass_kg": mass}).wet_weight_n
     depth = probe.site.water_depth_m
@@ -129,6 +135,9 @@ def classify(summary, scenario):
 #: The plants a plan runs on, (mass factor, k_p factor): the plan itself, and with ``--uncertain``
 #: also the corners of a 5 % weight estimate and a 50 % breakout prediction.
 NOMINAL = ((1.0, 1.0),)
+#: The summary numbers a row shows (and --json records).
+SUMMARY_KEYS = ("max_ascent_rate_m_s", "max_abs_pitch_deg", "overshoot_m", "time_to_target_s", "termination_reason",
+                "final_depth_m")
 UNCERTAIN_PLANTS = NOMINAL + ((0.95, 0.5), (0.95, 1.5), (1.05, 0.5), (1.05, 1.5))
 
 
@@ -163,6 +172,7 @@ def main(argv=None):
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="FIELD=VALUE",
                     help="change every lift's plan (repeatable)")
     ap.add_argument("--out", help="write the table as markdown here")
+    ap.add_argument("--json", help="write every row and the counts as JSON here (scripts/design_numbers.py reads it)")
     args = ap.parse_args(argv)
     try:
         sets = parse_sets(args.sets)
@@ -171,8 +181,10 @@ def main(argv=None):
     rng = np.random.default_rng(args.seed)
     modes = ("paper", "physical") if args.mode == "both" else (args.mode,)
     rows = []
+    records = []
     counts = {}
     t0 = time.perf_counter()
+    total = args.lifts * len(modes)
     for i in range(args.lifts):
         doc = {**size_lift(random_lift(rng, i)), "_sets": sets}
         v = doc["vessel"]
@@ -180,22 +192,34 @@ def main(argv=None):
             verdict, why, s = run_one(doc, mode, UNCERTAIN_PLANTS if args.uncertain else NOMINAL)
             key = verdict.split(":")[0]
             counts[key] = counts.get(key, 0) + 1
+            records.append({"lift": doc["name"], "mode": mode, "shape": doc["_shape"],
+                            "mass_kg": v["mass_kg"], "length_m": v["length_m"], "breadth_m": v["breadth_m"],
+                            "water_depth_m": doc["site"]["water_depth_m"],
+                            "target_depth_m": doc["site"]["target_depth_m"], "soil": doc["seabed"]["soil"],
+                            "bags": doc["bags"]["count"], "outcome": key, "verdict": verdict, "why": why,
+                            "summary": None if s is None else {k: s.get(k) for k in SUMMARY_KEYS}})
             peak = "" if s is None else f"{s['max_ascent_rate_m_s']:.2f} | {s['max_abs_pitch_deg']:.1f} | " \
                 f"{(s.get('overshoot_m') or 0):.2f} | {s.get('time_to_target_s')}"
             rows.append(f"| {doc['name']} | {mode} | {v['mass_kg'] / 1000:.1f} t {v['length_m']:.1f}x{v['breadth_m']:.1f} m "
                         f"({doc['_shape']}) | {doc['site']['water_depth_m']:.0f} m | {doc['seabed']['soil']} | "
                         f"{doc['bags']['count']} | {verdict} {why} | {peak} |")
-            print(rows[-1], file=sys.stderr, flush=True)
+            # progress only: the row itself is printed once, in the table on stdout
+            print(f"[{len(rows)}/{total}] {doc['name']} {mode}: {verdict}", file=sys.stderr, flush=True)
     header = ("| lift | mode | hull | depth | soil | bags | verdict | max ascent m/s \\| pitch deg \\| above target m "
               "\\| time to target s |\n|---|---|---|---|---|---|---|---|")
     options = "".join([" --uncertain" * args.uncertain, *(f" --set {item}" for item in args.sets)])
-    text = "\n".join([header, *rows, "", f"{counts} in {time.perf_counter() - t0:.0f} s "
-                      f"(`python scripts/lift_survey.py --lifts {args.lifts} --seed {args.seed} --mode {args.mode}"
-                      f"{options}`)"])
+    command = f"python scripts/lift_survey.py --lifts {args.lifts} --seed {args.seed} --mode {args.mode}{options}"
+    elapsed = time.perf_counter() - t0
+    text = "\n".join([header, *rows, "", f"{counts} in {elapsed:.0f} s (`{command}`)"])
     print(text)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             fh.write(text + "\n")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({"command": command, "counts": counts, "elapsed_s": round(elapsed, 1), "rows": records},
+                      fh, indent=1, default=float)
+            fh.write("\n")
     return 1 if counts.get("UNSAFE") else 0
 
 
