@@ -12,7 +12,8 @@ which :func:`refloat.report.html.render_html` renders. ``numbers`` is every repr
 the dossier shows, flat (no timings, dates, paths or versions): ``refloat report --rerun``
 recomputes the bundle and compares them key by key.
 
-The verdict (:func:`dossier_verdict`), one sentence at the top:
+The verdict (:func:`dossier_verdict`), one sentence in plain words at the top, and under it the
+statistics behind it (``reasons``: P(failure) with its Wilson interval, Spearman ρ, field paths):
 
 * **refused**: the plan check found errors and the run was not forced; the sentence is the
   first error's message;
@@ -170,26 +171,34 @@ def dossier_verdict(bundle, report, acceptable_risk):
         more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
         return {"status": "refused", "sentence": f"Refused by the plan check: {reasons[0].rstrip('.')}{more}.",
                 "reasons": reasons}
-    reasons = []
+    # each reason twice: in plain words for the sentence, and as the numbers behind it for the list
+    # under it (an engineer reads the sentence; the statistics are there to check it)
+    plain, reasons = [], []
     if report.errors:
+        plain.append("it was forced past the plan check, which refused it")
         reasons.append(f"forced past the plan check, which refused it: {report.errors[0].message}")
     lift = bundle.part("lift")
     if lift is None:
+        plain.append("the planned lift was not simulated, so it is not shown safe")
         reasons.append("not shown safe: the nominal lift was not computed")
     else:
         said = run_verdict(lift.data["summary"], scenario)
         if said != "safe":
+            plain.append(f"the planned lift itself breaks a limit ({said.removeprefix('UNSAFE: ')})")
             reasons.append(f"the nominal lift is unsafe ({said.removeprefix('UNSAFE: ')})")
     mc = bundle.part("montecarlo")
     shown = ""
     if mc is None:
+        plain.append("the lift was not simulated with its uncertain inputs, so its risk is not shown")
         reasons.append("not shown safe: the Monte Carlo study was not computed")
     elif _certain(mc):
         study = _study(mc)
-        reasons.append(f"not shown safe: nothing in the plan is uncertain, so the Monte Carlo study's "
-                       f"{mc.data['risk']['n_runs']} runs repeat the nominal lift"
-                       + (" (differing only in sensor noise and current)" if study.get("mode") == "physical" else "")
-                       + "; give the plan an [uncertainty] table")
+        said = (f"not shown safe: nothing in the plan is uncertain, so the Monte Carlo study's "
+                f"{mc.data['risk']['n_runs']} runs repeat the nominal lift"
+                + (" (differing only in sensor noise and current)" if study.get("mode") == "physical" else "")
+                + "; give the plan an [uncertainty] table")
+        plain.append(said)
+        reasons.append(said)
     else:
         risk = mc.data["risk"]
         f = risk["failures"]["any_failure"]
@@ -201,15 +210,96 @@ def dossier_verdict(bundle, report, acceptable_risk):
                     f"{_dominant(risk)}")
             if f["count"] == 0 and acceptable_risk > 0:
                 said += f"; with no failure, {_runs_to_show(acceptable_risk)} runs would show it"
+            plain.append(_plain_risk(risk, acceptable_risk))
             reasons.append(said)
         shown = interval
     if reasons:
-        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(r.rstrip(".") for r in reasons) + ".",
+        return {"status": "unsafe", "sentence": "Unsafe: " + "; ".join(r.rstrip(".") for r in plain) + ".",
                 "reasons": reasons}
+    f = mc.data["risk"]["failures"]["any_failure"]
     return {"status": "safe",
-            "sentence": (f"Safe: the plan check passed, the nominal lift held every limit and {shown} is within the "
-                         f"acceptable risk {100 * acceptable_risk:g} %."),
-            "reasons": []}
+            "sentence": (f"Safe: the plan passed its checks, the planned lift kept every limit, and "
+                         f"{_failed(f['count'], mc.data['risk']['n_runs'])} with the plan's uncertain inputs, "
+                         f"a risk within the acceptable {100 * acceptable_risk:g} %."),
+            "reasons": [f"{shown}, within the acceptable risk {100 * acceptable_risk:g} %"]}
+
+
+#: Each failure of the risk table in a few plain words ("... mostly by <words>").
+FAILURE_WORDS = {
+    "ascent_above_limit": "rising faster than the ascent-rate limit",
+    "pitch_above_limit": "pitching past the pitch limit",
+    "overshoot_over_limit": "rising more than 0.5 m above the target",
+    "broached": "reaching the surface",
+    "resank": "sinking back to the seabed",
+    "impact_above_limit": "landing back too hard",
+    "no_breakout": "never breaking out of the seabed",
+    "re_landing": "landing back on the seabed",
+    "supply_exhausted": "running out of gas",
+    "diverged": "a numerical failure of the simulation",
+    "target_not_held": "not holding the target depth",
+}
+#: Plain words of the inputs a plan's [uncertainty] table usually draws; others read their schema description.
+INPUT_WORDS = {
+    "vessel.mass_kg": "the wreck's weight",
+    "seabed.breakout_factor": "the seabed's suction (breakout factor)",
+    "seabed.breakout_time_s": "when the seabed lets go",
+    "bags.lift_x_m": "where along the hull the bags lift",
+    "bags.lift_z_m": "how high on the hull the bags lift",
+    "hydrodynamics.z_w": "the heave damping",
+    "hydrodynamics.m_q": "the pitch damping",
+    "physical.current.speed_m_s": "the current",
+    "physical.hull.drag_heave": "the hull's drag",
+    "physical.hull.drag_bag": "the bags' drag",
+    "physical.valves.discharge_coefficient": "how freely the purge valves vent",
+    "actuators.max_purge_rate_m3_s": "how fast the bags can vent",
+    "actuators.max_fill_rate_m3_s": "how fast the bags can fill",
+    "physical.supply.max_inflow_kg_s": "how fast the gas supply delivers",
+    "site.water_temperature_k": "the water temperature",
+}
+
+
+def _failed(count, n):
+    """``"none of the 200 simulated lifts failed"`` / ``"72 of the 200 simulated lifts failed"``."""
+    return f"{'none' if count == 0 else count} of the {n} simulated lifts failed"
+
+
+def _input_words(path):
+    """A plan field in words: :data:`INPUT_WORDS`, else the first clause of its schema description."""
+    if path in INPUT_WORDS:
+        return INPUT_WORDS[path]
+    from refloat.scenario.schema import Scenario
+
+    model, field = Scenario, None
+    for part in path.split("."):
+        fields = getattr(model, "model_fields", {})
+        if part not in fields:
+            return path
+        field = fields[part]
+        model = field.annotation
+    text = (field.description or "").split(" [")[0].split(";")[0].strip().rstrip(".")
+    return text[:1].lower() + text[1:] if text else path
+
+
+def _plain_risk(risk, acceptable_risk):
+    """The Monte Carlo risk in words, for the verdict's sentence (the statistics go in its reasons)."""
+    f = risk["failures"]["any_failure"]
+    n = risk["n_runs"]
+    if f["count"] == 0:
+        return (f"none of the {n} simulated lifts with the plan's uncertain inputs failed, but {n} runs are too few "
+                f"to show a risk within the acceptable {100 * acceptable_risk:g} % "
+                f"({_runs_to_show(acceptable_risk)} would)")
+    text = f"{_failed(f['count'], n)} with the plan's uncertain inputs"
+    failures = {k: v for k, v in risk["failures"].items() if k != "any_failure" and v["count"] > 0}
+    if failures:
+        name = max(failures, key=lambda k: failures[k]["count"])
+        text += f", mostly by {FAILURE_WORDS.get(name, name.replace('_', ' '))}"
+        margin = FAILURE_MARGINS.get(name)
+        sens = {inp: by.get(margin) for inp, by in (risk.get("sensitivity") or {}).items()}
+        sens = {inp: rho for inp, rho in sens.items() if rho is not None}
+        if sens:
+            top = max(sens, key=lambda k: abs(sens[k]))
+            text += f", and {_input_words(top)} ({top}) decides it most"
+    return text + f": more risk than the acceptable {100 * acceptable_risk:g} %"
 
 
 def _study(mc):

@@ -316,4 +316,39 @@ def test_target_not_held_makes_the_verdict_unsafe(tmp_path):
     assert verdict["status"] == "safe", verdict  # 2 of 20 within a 90 % acceptable risk
     verdict = dossier.dossier_verdict(bundle, build_plan(sc).report, 0.05)
     assert verdict["status"] == "unsafe"
-    assert "P(failure) = 10.0 % (2 of 20 runs" in verdict["sentence"] and "mostly target not held" in verdict["sentence"]
+    assert "2 of the 20 simulated lifts failed" in verdict["sentence"]
+    assert "mostly by not holding the target depth" in verdict["sentence"]
+    assert any(r.startswith("P(failure) = 10.0 % (2 of 20 runs") and "mostly target not held" in r
+               for r in verdict["reasons"]), verdict["reasons"]
+
+
+def test_the_verdict_says_it_in_plain_words_first_and_the_statistics_after(tmp_path):
+    """The sentence at the top names what fails and what decides it in words; P(failure), Wilson,
+    Spearman rho and the margin's field name are in the reasons listed under it."""
+    from refloat.report.bundle import Bundle, Part
+    from refloat.plan.build import build_plan
+    from refloat.studies.risk import risk_block
+
+    import pandas as pd
+
+    sc = load_scenario(LIFT)
+    pitch = [1.0] * 14 + [30.0] * 6
+    frame = pd.DataFrame({"termination_reason": ["end_time"] * 20, "max_ascent_rate_m_s": [0.3] * 20,
+                          "max_abs_pitch_deg": pitch, "overshoot_m": [0.0] * 20, "breakout_time_s": [50.0] * 20,
+                          "time_to_target_s": [400.0] * 20})
+    risk = {"n_runs": 20, "failures": risk_block(frame, sc),
+            "sensitivity": {"bags.lift_x_m": {"pitch_margin_deg": -0.93}, "vessel.mass_kg": {"pitch_margin_deg": 0.1},
+                            "hydrodynamics.z_w": {"pitch_margin_deg": 0.2}}}
+    parts = {"lift": Part("lift", tmp_path, {}, {"summary": run_scenario(sc).summary}),
+             "montecarlo": Part("montecarlo", tmp_path, {}, {"risk": risk})}
+    verdict = dossier.dossier_verdict(Bundle(tmp_path, sc, "", {}, parts, None, {}), build_plan(sc).report, 0.05)
+    assert verdict["status"] == "unsafe"
+    sentence = verdict["sentence"]
+    for jargon in ("Spearman", "ρ", "P(failure)", "Wilson", "pitch_margin_deg", "pitch_above_limit"):
+        assert jargon not in sentence, (jargon, sentence)
+    assert sentence.startswith("Unsafe: 6 of the 20 simulated lifts failed")
+    assert "mostly by pitching past the pitch limit" in sentence
+    assert "where along the hull the bags lift (bags.lift_x_m) decides it most" in sentence
+    (said,) = verdict["reasons"]
+    assert said.startswith("P(failure) = 30.0 % (6 of 20 runs, Wilson 95 %")
+    assert "Spearman ρ = -0.93 with pitch_margin_deg" in said
