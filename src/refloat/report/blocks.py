@@ -10,13 +10,15 @@ so the renderer and the rerun comparison see one kind of data. The fields of eac
 from __future__ import annotations
 
 import math
+import shlex
+from pathlib import PurePath
 
 import numpy as np
 
 from refloat.studies.risk import clean_json
 
 __all__ = ["DOSSIER_FORMAT", "MAX_POINTS", "column", "table", "figure", "text", "code", "section", "decimate",
-           "put_number"]
+           "put_number", "shown_command"]
 
 #: Format tag of the dossier data (``format`` at its top level), which the renderer and a rerun check.
 DOSSIER_FORMAT = "refloat-dossier/1"
@@ -126,3 +128,25 @@ def put_number(numbers, key, value):
         value = value.item()
     if isinstance(value, int | float) and math.isfinite(value):
         numbers[key] = value
+
+
+def shown_command(command):
+    """The command line as a dossier shows it: ``--out`` names the file alone.
+
+    The folder the maker wrote into (``--out /home/them/plans/lift.html``) is theirs, not part of
+    what reproduces the numbers, and a reader's copy of the page lives elsewhere. None stays None.
+    """
+    if not command:
+        return command
+    try:
+        words = shlex.split(command)
+    except ValueError:  # unbalanced quotes: shown as recorded
+        return command
+    out = []
+    for i, word in enumerate(words):
+        if i > 0 and words[i - 1] == "--out":
+            word = PurePath(word).name or word
+        elif word.startswith("--out="):
+            word = "--out=" + (PurePath(word[len("--out="):]).name or word[len("--out="):])
+        out.append(word)
+    return shlex.join(out)

@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 from refloat.plan.build import build_plan
-from refloat.report.blocks import DOSSIER_FORMAT, section
+from refloat.report.blocks import DOSSIER_FORMAT, section, shown_command
 from refloat.report.sections_plan import assumptions_section, checks_section, design_section, plan_section
 from refloat.report.sections_results import (
     FAILURE_MARGINS,
@@ -342,9 +342,12 @@ def _meta(bundle, acceptable_risk):
     m = bundle.manifest
     options = dict(bundle.options)
     options["acceptable_risk"] = acceptable_risk
+    if "command" in m:
+        m = {**m, "command": shown_command(m["command"])}
     return {"title": f"Lift-plan dossier: {s.name}", "scenario_name": s.name, "mode": s.mode,
             "controller": s.controller.type, "refloat_version": m.get("refloat_version"),
-            "created_utc": m.get("created_utc"), "command": bundle.command, "scenario_toml": bundle.scenario_toml,
+            "created_utc": m.get("created_utc"), "command": shown_command(bundle.command),
+            "scenario_toml": bundle.scenario_toml,
             "scenario_hash": m.get("scenario_hash_sha256") or scenario_hash(s),
             "seed": m.get("seed", s.simulation.seed), "options": options, "bundle_manifest": m}
 

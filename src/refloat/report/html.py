@@ -43,6 +43,9 @@ PLOTLY_CONFIG = {
 }
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
+#: Magnitudes below this print as 0: rounding noise of a quantity that is zero (the pitch of a level,
+#: symmetric hull is 1e-15 deg), far below anything the dossier measures in SI units [-].
+NOISE_FLOOR = 1e-9
 #: A table with more rows scrolls inside its own box on screen, header held [rows].
 _TALL_TABLE = 30
 #: A text cell longer than this may wrap inside words [characters].
@@ -108,7 +111,8 @@ def format_value(value, significant=SIGNIFICANT):
     -------
     str
         ``None`` -> "—", ``True`` -> "yes", ``0.39813`` -> "0.3981", ``600.0`` -> "600",
-        ``3.2e-05`` -> "3.2e-05", integers and strings as they are.
+        ``3.2e-05`` -> "3.2e-05", ``2.44e-15`` -> "0" (below :data:`NOISE_FLOOR`), integers and
+        strings as they are.
     """
     if value is None:
         return "—"
@@ -119,9 +123,9 @@ def format_value(value, significant=SIGNIFICANT):
     if isinstance(value, float):
         if not math.isfinite(value):
             return "—"
-        if value == 0.0:
-            return "0"
         magnitude = abs(value)
+        if magnitude < NOISE_FLOOR:
+            return "0"
         if magnitude >= 1e6 or magnitude < 1e-3:
             mantissa, exponent = f"{value:.{significant - 1}e}".split("e")
             mantissa = mantissa.rstrip("0").rstrip(".") if "." in mantissa else mantissa

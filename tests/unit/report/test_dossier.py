@@ -240,6 +240,25 @@ def test_a_plan_the_check_refuses_is_refused_and_a_forced_one_unsafe(tmp_path):
     assert d["verdict"]["reasons"][0].startswith("forced past the plan check")
 
 
+def test_the_manifest_names_the_out_file_not_the_makers_folder(tmp_path):
+    import dataclasses
+
+    from refloat.report.blocks import shown_command
+
+    sc = load_scenario(LIFT)
+    bundle = _bundle(tmp_path, sc, [])
+    made = "refloat report box.toml --runs 4 --out '/home/maker/plans/my lift.html' --overwrite"
+    bundle = dataclasses.replace(bundle, command=made, manifest={**bundle.manifest, "command": made})
+    d = build_dossier(bundle)
+    manifest_rows = _block(_section(d, "manifest"), "manifest-table")["rows"]
+    shown = next(r["value"] for r in manifest_rows if r["key"] == "command")
+    assert shown == "refloat report box.toml --runs 4 --out 'my lift.html' --overwrite"
+    assert d["meta"]["command"] == shown and d["meta"]["bundle_manifest"]["command"] == shown
+    assert "/home/maker" not in json.dumps(d)
+    assert shown_command("refloat report x.toml --out=/tmp/a/b.html") == "refloat report x.toml --out=b.html"
+    assert shown_command(None) is None and shown_command("refloat report x.toml") == "refloat report x.toml"
+
+
 def test_a_new_section_is_one_entry_of_the_table(tmp_path, monkeypatch):
     from refloat.report.blocks import section
 

@@ -402,6 +402,8 @@ def test_missing_libraries_give_the_install_hint(monkeypatch, dossier):
     (None, "—"), (True, "yes"), (False, "no"), (0.0, "0"), (0.398134, "0.3981"), (600.0, "600"), (12345.6, "12346"),
     (-1.23456, "-1.235"), (3.2e-5, "3.2e-05"), (2.5e7, "2.5e+07"), (7, "7"), ("smc", "smc"), (float("nan"), "—"),
     (9.99996, "10"),
+    # rounding noise of a zero (the pitch of a level hull) is 0, not 2.44e-15; a small measured value stays
+    (2.44e-15, "0"), (-3.7e-13, "0"), (-0.0, "0"), (1.5e-6, "1.5e-06"),
 ])
 def test_format_value(value, text):
     assert format_value(value) == text
