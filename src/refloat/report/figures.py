@@ -32,6 +32,8 @@ PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#0
 #: Colour of the limit lines.
 _LIMIT = "#B22222"
 _FONT = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', Arial, sans-serif"
+#: Gap between a limit line and its label [pt]: clear of the line's width.
+_LABEL_GAP_PT = 3
 #: Height of one time-series panel and of the fixed parts of a plot [px].
 _PANEL_PX = 190
 _FRAME_PX = 90
@@ -63,6 +65,20 @@ def _base_layout(height):
 def _axis(title, **extra):
     return {"title": {"text": title, "font": {"size": 12}}, "showline": True, "linecolor": "#6b7785", "mirror": True,
             "ticks": "outside", "gridcolor": "#e3e7eb", "zeroline": False, "automargin": True, **extra}
+
+
+def _label_side(value, values, inverted):
+    """A limit label's plotly anchor: off its line, towards the middle of the plot (as :func:`_limit_labels`).
+
+    plotly sets the axis range in the browser; the range of the drawn values is what it autoranges to.
+    """
+    finite = [v for v in values if v is not None and v == v]
+    lo, hi = (min(finite), max(finite)) if finite else (value, value)
+    fraction = 0.5 if hi <= lo else (value - lo) / (hi - lo)
+    below = (1.0 - fraction if inverted else fraction) > 0.5
+    return {"showarrow": False, "xanchor": "right", "yanchor": "top" if below else "bottom",
+            "yshift": -_LABEL_GAP_PT if below else _LABEL_GAP_PT, "bgcolor": "rgba(255,255,255,0.85)",
+            "font": {"size": 10, "color": _LIMIT}}
 
 
 def _colour(i):
@@ -107,9 +123,11 @@ def _timeseries_plotly(data):
             layout["shapes"].append({"type": "line", "xref": f"x{suffix} domain", "yref": f"y{suffix}", "x0": 0,
                                      "x1": 1, "y0": limit["value"], "y1": limit["value"],
                                      "line": {"color": _LIMIT, "width": 1.2, "dash": "dash"}})
+        values = [v for t in panel["traces"] for v in t["y"]] + [lim["value"] for lim in panel.get("limits", [])]
+        for limit in panel.get("limits", []):
             layout["annotations"].append({"xref": f"x{suffix} domain", "yref": f"y{suffix}", "x": 1, "y": limit["value"],
-                                          "text": limit["name"], "showarrow": False, "xanchor": "right",
-                                          "yanchor": "bottom", "font": {"size": 10, "color": _LIMIT}})
+                                          "text": limit["name"], **_label_side(limit["value"], values,
+                                                                               panel.get("invert_y", False))})
     return {"data": traces, "layout": layout}
 
 
@@ -135,9 +153,10 @@ def _fan_plotly(data):
     layout["shapes"] = [{"type": "line", "xref": "x domain", "yref": "y", "x0": 0, "x1": 1, "y0": lim["value"],
                          "y1": lim["value"], "line": {"color": _LIMIT, "width": 1.2, "dash": "dash"}}
                         for lim in data.get("limits", [])]
+    values = list(data["lo"]) + list(data["hi"]) + list(data["mid"]) + [lim["value"] for lim in data.get("limits", [])]
     layout["annotations"] = [{"xref": "x domain", "yref": "y", "x": 1, "y": lim["value"], "text": lim["name"],
-                              "showarrow": False, "xanchor": "right", "yanchor": "bottom",
-                              "font": {"size": 10, "color": _LIMIT}} for lim in data.get("limits", [])]
+                              **_label_side(lim["value"], values, data.get("invert_y", False))}
+                             for lim in data.get("limits", [])]
     return {"data": traces, "layout": layout}
 
 
@@ -270,8 +289,22 @@ def _style_axes(ax):
 
 def _limit_line(ax, limit):
     ax.axhline(limit["value"], color=_LIMIT, ls="--", lw=1.0)
-    ax.annotate(limit["name"], xy=(1.0, limit["value"]), xycoords=("axes fraction", "data"), ha="right", va="bottom",
-                fontsize=7, color=_LIMIT)
+
+
+def _limit_labels(ax, limits):
+    """Each limit's name beside its line, on the side of the line away from the nearer frame.
+
+    Called once the axis range (and its inversion) is final. A label sitting on its line was struck
+    through by it, and one above a line at the top of the plot by the frame.
+    """
+    ax.get_ylim()  # settles the autoscaled range that transLimits reads
+    for limit in limits:
+        fraction = float(ax.transLimits.transform((0.0, limit["value"]))[1])  # 0 bottom .. 1 top, as drawn
+        below = fraction > 0.5
+        ax.annotate(limit["name"], xy=(0.995, limit["value"]), xycoords=("axes fraction", "data"),
+                    xytext=(0, -_LABEL_GAP_PT if below else _LABEL_GAP_PT), textcoords="offset points",
+                    ha="right", va="top" if below else "bottom", fontsize=7, color=_LIMIT,
+                    bbox={"boxstyle": "square,pad=0.1", "facecolor": "white", "edgecolor": "none", "alpha": 0.7})
 
 
 def _timeseries_static(data):
@@ -289,6 +322,7 @@ def _timeseries_static(data):
             _limit_line(ax, limit)
         if panel.get("invert_y"):
             ax.invert_yaxis()
+        _limit_labels(ax, panel.get("limits", []))
         ax.set_ylabel(_axis_title(panel["label"], panel.get("unit", "")), fontsize=8)
         _style_axes(ax)
     axes[-1].set_xlabel(_axis_title(data["x_label"], data.get("x_unit", "")), fontsize=9)
@@ -313,6 +347,7 @@ def _fan_static(data):
         _limit_line(ax, limit)
     if data.get("invert_y"):
         ax.invert_yaxis()
+    _limit_labels(ax, data.get("limits", []))
     ax.set_xlabel(_axis_title(data["x_label"], data.get("x_unit", "")), fontsize=9)
     ax.set_ylabel(_axis_title(data["y_label"], data.get("y_unit", "")), fontsize=9)
     ax.legend(fontsize=8, loc="best")
