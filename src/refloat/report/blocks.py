@@ -26,12 +26,16 @@ DOSSIER_FORMAT = "refloat-dossier/1"
 MAX_POINTS = 2000
 
 
-def column(key, label, unit=""):
-    """A table column: ``key`` of the rows, ``label`` shown, ``unit`` (``""`` for none)."""
-    return {"key": key, "label": label, "unit": unit}
+def column(key, label, unit="", significant=None):
+    """A table column: ``key`` of the rows, ``label`` shown, ``unit`` (``""`` for none), and the
+    ``significant`` figures of its numbers (None: the renderer's default)."""
+    out = {"key": key, "label": label, "unit": unit}
+    if significant is not None:
+        out["significant"] = int(significant)
+    return out
 
 
-def table(ident, caption, columns, rows, status_key=None):
+def table(ident, caption, columns, rows, status_key=None, status_column=None):
     """A table block; every row gets every declared column (``None`` where it has no value).
 
     Parameters
@@ -45,17 +49,29 @@ def table(ident, caption, columns, rows, status_key=None):
     rows : list of dict
         Values by column key: number, str, bool or None.
     status_key : str, optional
-        Key of a column of status words (``ok``, ``warning``, ``error``, ``safe``, ``unsafe``).
+        Key of the rows' status words (``ok``, ``warning``, ``error``, ``safe``, ``unsafe``): a column,
+        or with ``status_column`` a value of each row that is not shown.
+    status_column : str, optional
+        Key of the column whose cells take the status colour (default: ``status_key``'s own), so that a
+        wide table need not spend a column on a word its outcome column already says.
 
     Returns
     -------
     dict
     """
     keys = [c["key"] for c in columns]
-    if status_key is not None and status_key not in keys:
+    if status_column is not None and status_key is None:
+        raise ValueError("status_column: give the status_key whose words colour it")
+    if status_column is not None and status_column not in keys:
+        raise ValueError(f"status_column: '{status_column}' is not one of the columns {keys}")
+    if status_key is not None and status_column is None and status_key not in keys:
         raise ValueError(f"status_key: '{status_key}' is not one of the columns {keys}")
-    return {"type": "table", "id": ident, "caption": caption, "columns": list(columns),
-            "rows": [{k: clean_json(r.get(k)) for k in keys} for r in rows], "status_key": status_key}
+    kept = keys + ([status_key] if status_key is not None and status_key not in keys else [])
+    block = {"type": "table", "id": ident, "caption": caption, "columns": list(columns),
+             "rows": [{k: clean_json(r.get(k)) for k in kept} for r in rows], "status_key": status_key}
+    if status_column is not None:
+        block["status_column"] = status_column
+    return block
 
 
 def figure(ident, caption, kind, data, interactive=True):

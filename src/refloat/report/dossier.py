@@ -48,6 +48,7 @@ from refloat.report.sections_results import (
     weight_section,
 )
 from refloat.scenario import scenario_hash
+from refloat.scenario.schema import Scenario
 from refloat.studies.compare import verdict as run_verdict
 
 __all__ = ["SECTIONS", "Section", "SECTION_IDS", "SECTION_TITLES", "DEFAULT_ACCEPTABLE_RISK", "build_dossier", "dossier_verdict"]
@@ -241,7 +242,7 @@ FAILURE_WORDS = {
 #: Plain words of the inputs a plan's [uncertainty] table usually draws; others read their schema description.
 INPUT_WORDS = {
     "vessel.mass_kg": "the wreck's weight",
-    "seabed.breakout_factor": "the seabed's suction (breakout factor)",
+    "seabed.breakout_factor": "the seabed's suction",
     "seabed.breakout_time_s": "when the seabed lets go",
     "bags.lift_x_m": "where along the hull the bags lift",
     "bags.lift_z_m": "how high on the hull the bags lift",
@@ -255,6 +256,7 @@ INPUT_WORDS = {
     "actuators.max_fill_rate_m3_s": "how fast the bags can fill",
     "physical.supply.max_inflow_kg_s": "how fast the gas supply delivers",
     "site.water_temperature_k": "the water temperature",
+    "physical.sensors.pressure_noise_pa": "the depth sensor's noise",
 }
 
 
@@ -267,8 +269,6 @@ def _input_words(path):
     """A plan field in words: :data:`INPUT_WORDS`, else the first clause of its schema description."""
     if path in INPUT_WORDS:
         return INPUT_WORDS[path]
-    from refloat.scenario.schema import Scenario
-
     model, field = Scenario, None
     for part in path.split("."):
         fields = getattr(model, "model_fields", {})

@@ -19,13 +19,14 @@ from __future__ import annotations
 import json
 import math
 import re
+from importlib import resources
 
 from refloat.errors import RefloatError, lazy_import
 from refloat.report.blocks import DOSSIER_FORMAT
 from refloat.report.figures import FIGURE_KINDS, plotly_figure, static_data_uri
 
 __all__ = ["render_html", "require_libraries", "format_value", "script_json", "REPORT_HINT", "BLOCK_TYPES",
-           "PLOTLY_CONFIG"]
+           "PLOTLY_CONFIG", "PLOTLY_JS", "PLOTLY_TRACE_TYPES", "plotly_js"]
 
 #: Install hint of the report's dependencies.
 REPORT_HINT = "pip install 'refloat[report]'"
@@ -41,6 +42,11 @@ PLOTLY_CONFIG = {
     "modeBarButtonsToRemove": ["select2d", "lasso2d"],
     "toImageButtonOptions": {"format": "png", "scale": 2},
 }
+#: The plotly.js bundle embedded in the page (refloat/report/data): npm's plotly.js-basic-dist-min 4.1.1,
+#: the plotly.js version of the plotly package's full bundle, MIT licence beside it.
+PLOTLY_JS = "plotly-basic.min.js"
+#: The trace types that bundle draws; a figure of another type would be blank on the page.
+PLOTLY_TRACE_TYPES = ("scatter", "bar", "pie")
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
 #: Magnitudes below this print as 0: rounding noise of a quantity that is zero (the pitch of a level,
@@ -63,15 +69,25 @@ _BOOT_JS = """(function () {
 
 
 def _libraries():
-    """jinja2 and plotly's offline bundle, or a one-line error with the install hint."""
+    """jinja2 and the page's plotly.js, or a one-line error with the install hint."""
     try:
         jinja2 = lazy_import("jinja2")
         markupsafe = lazy_import("markupsafe")
-        get_plotlyjs = lazy_import("plotly.offline").get_plotlyjs
+        lazy_import("plotly")  # the extra's figure code; the page embeds PLOTLY_JS, not plotly's full bundle
     except ImportError as exc:
         raise RefloatError(f"the HTML report needs jinja2 and plotly ({exc.name.split('.')[0]} is missing); "
                            f"{REPORT_HINT}") from None
-    return jinja2, markupsafe, get_plotlyjs
+    return jinja2, markupsafe, plotly_js
+
+
+def plotly_js():
+    """The plotly.js the page embeds: the basic bundle (scatter, bar, pie), :data:`PLOTLY_JS`.
+
+    The full plotly.min.js that the plotly package ships is 4.8 MB, four fifths of a page, for trace types
+    the dossier never draws; the basic bundle is 1.2 MB. Its trace types are :data:`PLOTLY_TRACE_TYPES`,
+    and tests/unit/report check that every figure uses only those.
+    """
+    return resources.files("refloat.report").joinpath("data", PLOTLY_JS).read_text(encoding="utf-8")
 
 
 def require_libraries(tables=False):
@@ -189,7 +205,9 @@ def _table(block, where):
     columns = _require(block, "columns", where)
     rows = _require(block, "rows", where)
     status_key = block.get("status_key")
+    status_column = block.get("status_column") or status_key
     keys = [_require(column, "key", f"{where} column") for column in columns]
+    significant = {column["key"]: column.get("significant", SIGNIFICANT) for column in columns}
     numeric = {key: any(_is_number(row.get(key)) for row in rows)
                and all(row.get(key) is None or _is_number(row.get(key)) for row in rows) for key in keys}
     view_rows = []
@@ -200,9 +218,9 @@ def _table(block, where):
             classes = ["num"] if numeric[key] else []
             if isinstance(value, str) and len(value) > _LONG_TEXT:
                 classes.append("long")  # may break inside a word (field names), short words never
-            if key == status_key and _status_class(value):
-                classes.append(_status_class(value))
-            cells.append({"text": format_value(value), "cls": " ".join(classes)})
+            if key == status_column and _status_class(row.get(status_key)):
+                classes.append(_status_class(row.get(status_key)))
+            cells.append({"text": format_value(value, significant[key]), "cls": " ".join(classes)})
         view_rows.append(cells)
     return {"type": "table", "id": _require(block, "id", where), "caption": block.get("caption", ""),
             "tall": len(rows) > _TALL_TABLE,
@@ -271,7 +289,7 @@ def render_html(dossier):
     ValueError
         When the dossier is malformed (an unknown format, block type or figure kind).
     """
-    jinja2, markupsafe, get_plotlyjs = _libraries()
+    jinja2, markupsafe, load_plotly_js = _libraries()
     if _require(dossier, "format", "top level") != DOSSIER_FORMAT:
         raise ValueError(f"dossier format {dossier['format']!r} is not {DOSSIER_FORMAT!r}")
     meta = _require(dossier, "meta", "top level")
@@ -323,6 +341,6 @@ def render_html(dossier):
         dossier_json=markup(script_json({"format": dossier["format"], "meta": meta, "verdict": verdict,
                                          "numbers": numbers})),
         has_plots=has_plots,
-        plotly_js=markup(_inline_script(get_plotlyjs())) if has_plots else "",
+        plotly_js=markup(_inline_script(load_plotly_js())) if has_plots else "",
         boot_js=markup(_BOOT_JS % json.dumps(PLOTLY_CONFIG)),
     )

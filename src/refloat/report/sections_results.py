@@ -239,14 +239,16 @@ def faults_section(part, scenario):
         for key in keys:
             put_number(numbers, f"faults.{label}.{r['controller']}.{key}", r.get(key))
     over_cols = [column("class", "class"), column("title", "fault")] + [column(k, k) for k in controllers]
-    # broached / resank are in the outcome's letters (B, R); the fault class is the overview's
-    full_cols = [column("fault", "fault"), column("moment", "moment"),
-                 column("controller", "controller"), column("termination_reason", "ended"),
-                 column("max_ascent_rate_m_s", "ascent", "m/s"), column("max_abs_pitch_deg", "|pitch|", "deg"),
-                 column("overshoot_m", "overshoot", "m"), column("impact_speed_m_s", "landing", "m/s"),
-                 column("gas_lost_faults_kg", "gas lost", "kg"), column("started_s", "fault at", "s"),
-                 column("depth_lost_m", "sank", "m"), column("time_to_target_s", "on target", "s"),
-                 column("outcome", "outcome"), column("status", "status")]
+    # broached / resank and how the run ended are in the outcome's letters (B, R, S, D); the fault class
+    # is the overview's. The table must fit an A4 page and a laptop screen: three figures say what a
+    # battery row has to say, and the outcome cell carries the status colour instead of a column of its own
+    full_cols = [column("fault", "fault"), column("moment", "moment"), column("controller", "controller"),
+                 *(column(key, label, unit, significant=3) for key, label, unit in (
+                     ("max_ascent_rate_m_s", "ascent", "m/s"), ("max_abs_pitch_deg", "|pitch|", "deg"),
+                     ("overshoot_m", "above target", "m"), ("impact_speed_m_s", "landing", "m/s"),
+                     ("gas_lost_faults_kg", "gas lost", "kg"), ("started_s", "fault at", "s"),
+                     ("depth_lost_m", "sank", "m"), ("time_to_target_s", "on target", "s"))),
+                 column("outcome", "outcome")]
     outcomes = "; ".join(f"{k}: {v}" for k, v in b.get("outcomes", {}).items())
     converted = (" The plan is a paper-mode plan; faults exist in physical mode only, so the battery ran it in "
                  "physical mode." if b.get("converted_from_paper") else "")
@@ -256,7 +258,8 @@ def faults_section(part, scenario):
              f"judged on its nominal lift and its Monte Carlo risk.{converted}")
     blocks = [table("faults-overview", "Runs that held every limit and the target band (outcome ok), per fault class and controller",
                     over_cols, overview),
-              table("faults-table", f"The full battery ({len(rows)} runs)", full_cols, full, "status"),
+              table("faults-table", f"The full battery ({len(rows)} runs; the outcome is green where every "
+                    "limit held)", full_cols, full, "status", status_column="outcome"),
               text(f"Outcome codes: {outcomes}.")]
     if b.get("skipped"):
         blocks.append(text("Not run: " + "; ".join(b["skipped"]) + "."))
@@ -342,7 +345,10 @@ def _sensitivity_blocks(sens, rows, numbers):
                               "categories": cats, "values": [sens[c][margin] for c in cats], "lo": None, "hi": None}))
         margins = sorted({m for v in sens.values() for m in v})
         blocks.append(table("risk-sensitivity-table", "Spearman rank correlation of every input with every margin",
-                            [column("input", "input")] + [column(m, m) for m in margins],
+                            # headings in words wrap (a field name cannot), and two figures are what a rank
+                            # correlation of a few hundred runs resolves: ten margins then fit the page
+                            [column("input", "input")] + [column(m, m.replace("_", " "), significant=2)
+                                                          for m in margins],
                             [{"input": inp, **by} for inp, by in sens.items()]))
     return blocks
 

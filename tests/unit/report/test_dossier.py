@@ -85,6 +85,8 @@ def _check_structure(d):
         for b in s["blocks"]:
             if b["type"] == "table":
                 keys = [c["key"] for c in b["columns"]]
+                if b.get("status_column") and b["status_key"] not in keys:
+                    keys.append(b["status_key"])  # the words that colour another column, not shown themselves
                 assert b["rows"], b["id"]
                 for row in b["rows"]:
                     assert list(row) == keys, b["id"]

@@ -251,6 +251,19 @@ def test_plotly_embedded_once(page):
     assert PLOTLY_CONFIG["displaylogo"] is False and PLOTLY_CONFIG["typesetMath"] is False
 
 
+def test_the_page_embeds_plotlys_basic_bundle_and_draws_only_its_trace_types(page):
+    from refloat.report.html import PLOTLY_TRACE_TYPES
+
+    (bundle,) = [s for s in re.findall(r"<script>(.*?)</script>", page, re.S) if len(s) > 1_000_000]
+    # the basic bundle (1.2 MB), not the full plotly.min.js (4.8 MB) of the plotly package
+    assert "plotly.js (basic - minified)" in bundle[:300] and len(bundle) < 1_500_000
+    specs = [json.loads(s) for s in re.findall(r'<script type="application/json" class="plot-spec"[^>]*>(.*?)</script>',
+                                                page, re.S)]
+    assert specs
+    used = {trace.get("type", "scatter") for spec in specs for trace in spec["data"]}
+    assert used <= set(PLOTLY_TRACE_TYPES), used
+
+
 def test_head_and_verdict(page, dom, dossier):
     assert dom.find("html")[0]["lang"] == "en"
     assert dom.find("meta", charset="utf-8")
@@ -481,11 +494,11 @@ def test_a_refused_plan_renders_without_figures(runs):
 
 
 def test_an_embedded_script_cannot_end_early(monkeypatch, runs):
-    import plotly.offline
+    from refloat.report import html
 
     d = make_dossier(*runs)
     d["sections"] = [dict(s, blocks=[b for b in s["blocks"] if b.get("kind") != "timeseries"]) for s in d["sections"]]
-    monkeypatch.setattr(plotly.offline, "get_plotlyjs", lambda: 'window.Plotly = {}; var a = "</script><p>";')
+    monkeypatch.setattr(html, "plotly_js", lambda: 'window.Plotly = {}; var a = "</script><p>";')
     out = render_html(d)
     assert 'var a = "<\\/script><p>";' in out
     assert out.count("</script>") == out.count("<script")
@@ -498,3 +511,21 @@ def test_a_long_table_scrolls_in_its_own_box(runs):
     out = render_html(d)
     assert '<div class="table-wrap tall">\n  <table class="dossier-table" id="tbl-assumptions">' in out
     assert out.count('<div class="table-wrap tall">') == 1
+
+
+def test_a_status_can_colour_another_column_and_a_column_sets_its_figures(runs):
+    from refloat.report.blocks import column, table
+
+    d = without_figures(make_dossier(*runs))
+    block = table("battery", "runs", [column("fault", "fault"), column("ascent", "ascent", "m/s", significant=3),
+                                      column("outcome", "outcome")],
+                  [{"fault": "bag_leak", "ascent": 0.456789, "outcome": "PT", "status": "error"},
+                   {"fault": "none", "ascent": 0.398134, "outcome": "ok", "status": "ok"}], "status", status_column="outcome")
+    d["sections"][0]["blocks"] = [block]
+    out = render_html(d)
+    body = re.search(r'<table class="dossier-table" id="tbl-battery">(.*?)</table>', out, re.S).group(1)
+    assert "<th" in body and ">status<" not in body  # the status words colour the outcome, no column of their own
+    assert '<td class="status-error">PT</td>' in body and '<td class="status-ok">ok</td>' in body
+    assert '<td class="num">0.457</td>' in body and '<td class="num">0.398</td>' in body
+    with pytest.raises(ValueError, match="status_column"):
+        table("t", "c", [column("a", "a")], [], status_column="a")
