@@ -17,13 +17,17 @@ import numpy as np
 
 from refloat.studies.risk import clean_json
 
-__all__ = ["DOSSIER_FORMAT", "MAX_POINTS", "column", "table", "figure", "text", "code", "section", "decimate",
+__all__ = ["DOSSIER_FORMAT", "MAX_POINTS", "NOISE_FLOOR", "column", "table", "figure", "text", "code", "section", "decimate",
            "put_number", "shown_command"]
 
 #: Format tag of the dossier data (``format`` at its top level), which the renderer and a rerun check.
 DOSSIER_FORMAT = "refloat-dossier/1"
 #: Most points of one trace in a time-series figure [-]; longer series are decimated (extrema kept).
 MAX_POINTS = 2000
+#: Magnitudes below this are shown as 0, in the tables and in the figures' hover values: rounding noise
+#: of a quantity that is zero (the pitch of a level, symmetric hull is 1e-15 deg), far below anything the
+#: dossier measures in SI units [-].
+NOISE_FLOOR = 1e-9
 
 
 def column(key, label, unit="", significant=None):

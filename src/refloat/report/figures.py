@@ -19,6 +19,7 @@ import base64
 import io
 
 from refloat.plotting.canvas import new_figure
+from refloat.report.blocks import NOISE_FLOOR
 from refloat.plotting.layout import plot_bag_layout
 
 __all__ = ["FIGURE_KINDS", "plotly_figure", "static_png", "static_data_uri", "STATIC_DPI", "PALETTE"]
@@ -65,6 +66,12 @@ def _base_layout(height):
 def _axis(title, **extra):
     return {"title": {"text": title, "font": {"size": 12}}, "showline": True, "linecolor": "#6b7785", "mirror": True,
             "ticks": "outside", "gridcolor": "#e3e7eb", "zeroline": False, "automargin": True, **extra}
+
+
+def _denoised(values):
+    """A series with its rounding noise of zero at 0 (NOISE_FLOOR), so that hovering a level hull's pitch
+    reads 0 deg rather than 2.44e-15."""
+    return [v if v is None or abs(v) >= NOISE_FLOOR else 0.0 for v in values]
 
 
 def _label_side(value, values, inverted):
@@ -115,7 +122,7 @@ def _timeseries_plotly(data):
             # one colour and one legend entry per trace name across the panels
             first = trace["name"] not in colours
             colour = colours.setdefault(trace["name"], _colour(len(colours)))
-            traces.append({"type": "scatter", "mode": "lines", "name": trace["name"], "x": trace["x"], "y": trace["y"],
+            traces.append({"type": "scatter", "mode": "lines", "name": trace["name"], "x": trace["x"], "y": _denoised(trace["y"]),
                            "xaxis": f"x{suffix}", "yaxis": f"y{suffix}", "line": {"color": colour, "width": 1.6},
                            "legendgroup": trace["name"], "showlegend": first,
                            "hovertemplate": f"%{{y:.4g}} {unit}<extra>{trace['name']}</extra>"})

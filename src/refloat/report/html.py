@@ -22,7 +22,7 @@ import re
 from importlib import resources
 
 from refloat.errors import RefloatError, lazy_import
-from refloat.report.blocks import DOSSIER_FORMAT
+from refloat.report.blocks import DOSSIER_FORMAT, NOISE_FLOOR
 from refloat.report.figures import FIGURE_KINDS, plotly_figure, static_data_uri
 
 __all__ = ["render_html", "require_libraries", "format_value", "script_json", "REPORT_HINT", "BLOCK_TYPES",
@@ -49,9 +49,6 @@ PLOTLY_JS = "plotly-basic.min.js"
 PLOTLY_TRACE_TYPES = ("scatter", "bar", "pie")
 #: Significant figures of the numbers in tables [-].
 SIGNIFICANT = 4
-#: Magnitudes below this print as 0: rounding noise of a quantity that is zero (the pitch of a level,
-#: symmetric hull is 1e-15 deg), far below anything the dossier measures in SI units [-].
-NOISE_FLOOR = 1e-9
 #: A table with more rows scrolls inside its own box on screen, header held [rows].
 _TALL_TABLE = 30
 #: A text cell longer than this may wrap inside words [characters].

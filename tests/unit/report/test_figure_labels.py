@@ -65,3 +65,11 @@ def test_interactive_limit_labels_face_the_middle_of_the_plot():
     fan = figures.plotly_figure("fan", _fan())
     (target,) = fan["layout"]["annotations"]
     assert target["yanchor"] == "top" and target["yshift"] < 0
+
+
+def test_hover_values_of_a_zero_are_zero_not_rounding_noise():
+    data = _timeseries()
+    data["panels"][2]["traces"][0]["y"] = [2.44e-15, -3.1e-16, 0.25, None] + [0.0] * 97
+    spec = figures.plotly_figure("timeseries", data)
+    pitch = next(t for t in spec["data"] if t["yaxis"] == "y3")
+    assert pitch["y"][:4] == [0.0, 0.0, 0.25, None]
