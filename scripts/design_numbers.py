@@ -4,8 +4,9 @@ The survey paragraph of docs/design.md sits between ``<!-- design-numbers: surve
 ``<!-- /design-numbers -->``. Its numbers come from one run of the printed survey command,
 recorded by the survey's ``--json`` in ``docs/data/lift-survey.json`` (every row: the lift, its
 mode, its outcome and the numbers it was judged on). The survey costs 80 simulated lifts
-(~100 s of one core when idle, minutes on a loaded machine), so it is run only by ``--write``
-and ``--rerun``; ``--check`` is cheap: it rebuilds the paragraph from the record and compares.
+(13-22 s measured once the closed loop is compiled, 99 s with the first compile of both modes),
+so it is run only by ``--write`` and ``--rerun``; ``--check`` simulates nothing: it rebuilds
+the paragraph from the record and compares (tests/integration/test_design_numbers.py runs it).
 
     python scripts/design_numbers.py            # print the block, from the record
     python scripts/design_numbers.py --write    # rerun the survey, rewrite the record and docs/design.md
