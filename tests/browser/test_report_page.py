@@ -33,7 +33,8 @@ def test_the_document_is_self_contained(report_page):
         scriptsWithSrc: document.querySelectorAll('script[src]').length,
         links: document.querySelectorAll('link[rel=stylesheet]').length,
         plotlyCopies: Array.from(document.querySelectorAll('script:not([src])'))
-            .filter(s => s.textContent.includes('plotly.js v')).length,
+            // the header of a plotly.js bundle: 'plotly.js v4.1.1', or 'plotly.js (basic - minified) v4.1.1'
+            .filter(s => /plotly\\.js (\\([^)]*\\) )?v\\d/.test(s.textContent.slice(0, 200))).length,
         plotly: typeof window.Plotly === 'object' && typeof window.Plotly.newPlot === 'function',
         mathjax: typeof window.MathJax !== 'undefined',
     })""")
