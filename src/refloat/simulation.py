@@ -317,6 +317,34 @@ def _check_runs(n_runs, seeds, default_seed):
     return [int(s) for s in seeds]
 
 
+def _with_run_settings(scenario, settings):
+    """``scenario`` with the ``[simulation]`` fields of ``settings`` (``{keyword: value or None}``) set.
+
+    The keywords of :meth:`Simulation.run` are the scenario's own fields, so they are set and
+    checked by :meth:`Scenario.with_values`, as ``--set simulation.duration_s=...`` would be;
+    a problem is put on the keyword. ``scenario`` itself when every value is None.
+    """
+    given = {k: v for k, v in settings.items() if v is not None}
+    for keyword, value in given.items():
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{keyword}: expected a number of seconds, got {type(value).__name__} {value!r}; "
+                            f"e.g. {keyword}=300.0")
+        if not math.isfinite(value):
+            raise RefloatError(f"{keyword}={value!r}: must be a finite number of seconds; e.g. {keyword}=300.0, "
+                               "or leave it out for the scenario's")
+    if not given:
+        return scenario
+    try:
+        return scenario.with_values({f"simulation.{k}": float(v) for k, v in given.items()})
+    except ScenarioError as exc:
+        problem = exc.problems[0]
+        for keyword, value in given.items():
+            prefix = f"simulation.{keyword}: "
+            if problem.startswith(prefix):
+                raise RefloatError(f"{keyword}={value!r}: {problem[len(prefix):]}") from None
+        raise RefloatError(f"{', '.join(f'{k}={v!r}' for k, v in given.items())}: {problem}") from None
+
+
 class Simulation:
     """One lift plan, ready to run: a scenario, the controller acting on it, the mode.
 
@@ -436,7 +464,7 @@ class Simulation:
         actual = f", actual={self.actual!r}" if self.actual else ""
         return f"Simulation({self.scenario.name!r}, controller={kind!r}, mode={self.scenario.mode!r}{actual})"
 
-    def run(self, n_runs=1, seeds=None, *, progress=None):
+    def run(self, n_runs=1, seeds=None, *, duration_s=None, output_interval_s=None, progress=None):
         """Run the plan ``n_runs`` times, in one batch.
 
         Runs differ only in their seeds, which drive the random streams of physical mode
@@ -449,8 +477,19 @@ class Simulation:
             Number of runs (>= 1).
         seeds : sequence of int, optional
             One seed (>= 0) per run; default ``simulation.seed`` of the scenario for every run.
+        duration_s : float, optional
+            End time of this run [s] (> 0, at most 1e6); default the scenario's
+            ``simulation.duration_s``.
+        output_interval_s : float, optional
+            Interval of the result's series [s]: a whole number (>= 1) of integration steps;
+            default the scenario's ``simulation.output_interval_s``.
         progress : callable, optional
             ``progress(fraction)``, called as the batch advances.
+
+        The two settings are the scenario's ``[simulation]`` fields, set for this run only
+        (:meth:`refloat.scenario.schema.Scenario.with_values`, checked as a file's are): the
+        plan is built and checked on the scenario with them, and ``Result.scenario``, the
+        saved ``scenario.toml`` and its manifest hold them. :attr:`scenario` is unchanged.
 
         Returns
         -------
@@ -462,13 +501,21 @@ class Simulation:
         refloat.plan.check.PlanError
             When the plan check refuses the plan and ``force`` is False.
         refloat.errors.RefloatError
-            For ``n_runs`` < 1, or seeds that are not one whole number >= 0 per run.
+            For ``n_runs`` < 1, seeds that are not one whole number >= 0 per run, or a
+            ``duration_s`` or ``output_interval_s`` that is NaN, infinite, zero, negative or
+            out of its bounds (one line naming the keyword).
         TypeError
-            For an ``n_runs`` or ``seeds`` of the wrong type.
+            For an ``n_runs``, ``seeds``, ``duration_s`` or ``output_interval_s`` of the wrong type.
         """
         seeds = _check_runs(n_runs, seeds, self.scenario.simulation.seed)
-        plan = self.build()
-        plant = plan.resolved if not self.actual else self.plant
+        scenario = _with_run_settings(self.scenario, {"duration_s": duration_s, "output_interval_s": output_interval_s})
+        if scenario is self.scenario:
+            plan = self.build()
+            plant = plan.resolved if not self.actual else self.plant
+        else:  # another horizon or sampling is another plan (the check judges the run's end); not kept
+            plan = build_plan(scenario)
+            kind = self.controller if self.controller is None or isinstance(self.controller, str) else None
+            plant = plan.resolved if not self.actual else actual_plant(scenario, self.actual, kind)
         run = run_batch(plan, [plant] * len(seeds), self.controller, seeds=seeds, progress=progress, force=self.force)
         run.actual = dict(self.actual)
         return Result(run, seeds)

@@ -64,7 +64,7 @@ def test_single_run_drops_the_run_axis_and_a_batch_keeps_it(short, result):
     assert len(result.summary) == 1 and result.summary[0]["seed"] == short.simulation.seed
     batch = refloat.Simulation(short).run(n_runs=3, seeds=[4, 5, 6])
     assert batch.depth_m.shape == (3, n_out) and batch.termination_reason == ("end_time",) * 3
-    assert [row["seed"] for row in batch.summary] == [4, 5, 6] and batch.seeds == (4, 5, 6)
+    assert [row["seed"] for row in batch.summaries] == [4, 5, 6] and batch.seeds == (4, 5, 6)
     # paper mode has no random streams: the seeds change nothing
     np.testing.assert_array_equal(batch.gas_volume_m3, np.broadcast_to(result.gas_volume_m3, (3, n_out)))
 
@@ -186,7 +186,7 @@ def test_physical_mode_names_each_bag_and_its_runs_differ_by_seed_only(short):
     assert set(per_bag) | {f"valve_opening_bag{j}" for j in range(1, n_bags + 1)} <= set(res.names)
     assert {"supply_gas_kg", "gas_injected_kg", "breakout_progress", "surge_velocity_m_s"} <= set(res.names)
     # the summary's gas in the bags (from the final state) is the sum of the per-bag series
-    for i, row in enumerate(res.summary):
+    for i, row in enumerate(res.summaries):
         assert row["gas_in_bags_kg"] == pytest.approx(sum(res.series(n, i)[-1] for n in per_bag), rel=1e-12)
     # the seeds drive the sensor noise the supervisor reads: the same seed gives the same run
     np.testing.assert_array_equal(res.fuzzy_u[0], res.fuzzy_u[2])
@@ -201,7 +201,7 @@ def test_load_result_reads_back_what_save_wrote(short, tmp_path):
     res = refloat.Simulation(short).run(2, seeds=[5, 9])
     out = res.save(tmp_path / "run", run=1, figures=False)
     saved = refloat.load_result(out)
-    assert saved.summary == [res.summary[1]]  # every metric, None where undefined, and the run's seed
+    assert saved.summaries == [res.summaries[1]]  # every metric, None where undefined, and the run's seed
     assert saved.seed == 9 and saved.controller == res.controller and saved.termination_reason == res.termination_reason[1]
     assert saved.scenario == res.scenario and saved.n_runs == 1 and saved.actual == {}
     assert saved.names == CSV_COLUMNS[1:]

@@ -2,7 +2,7 @@
 
 :class:`Result` is what :meth:`refloat.Simulation.run` returns: the time, every state and
 signal by a name with its unit suffix (:data:`SERIES`, :mod:`refloat.result.series`), one
-summary row per run (:mod:`refloat.result.metrics`), why each run ended, a pandas table,
+summary row per run (:mod:`refloat.result.metrics`, a table: :mod:`refloat.result.table`), why each run ended, a pandas table,
 a figure (drawn by :func:`refloat.plotting.figures.plot_result`), and :meth:`Result.save`,
 which writes the files ``refloat run`` writes, with :mod:`refloat._io`'s staged output
 folder and manifest.
@@ -25,6 +25,7 @@ from refloat.errors import RefloatError, lazy_import
 from refloat.plotting import figures as plots
 from refloat.result.metrics import SUMMARY_KEYS
 from refloat.result.series import CSV_COLUMNS, SERIES, available, timeseries_table
+from refloat.result.table import summary_table
 
 __all__ = ["Result", "SERIES", "CSV_COLUMNS", "write_run", "timeseries_table", "SUMMARY_KEYS"]
 
@@ -234,11 +235,20 @@ class Result:
     # --- per-run values ------------------------------------------------------------------
     @property
     def summary(self):
-        """The metrics of each run, one dict per run (a row: ``pandas.DataFrame(result.summary)``).
+        """The metrics of each run as a table, one row per run.
 
-        Keys: :data:`refloat.result.metrics.SUMMARY_KEYS` (names with units) plus the
-        mode's additions (physical mode: gas budget) and ``seed``.
+        Columns: :data:`refloat.result.metrics.SUMMARY_KEYS` (names with units) plus the
+        mode's additions (physical mode: gas budget, surface phase, faults) and ``seed``.
+        A ``pandas.DataFrame`` (index ``run``) where pandas is installed, else a numpy
+        record array (:func:`refloat.result.table.summary_table`): ``summary["max_ascent_rate_m_s"]``
+        is that metric for every run in both. ``summary[i]``, an integer, is run ``i``'s row as the
+        dict :attr:`summaries` holds (None where a metric is undefined).
         """
+        return summary_table(self.summaries)
+
+    @property
+    def summaries(self):
+        """The metrics of each run as a list with one dict per run (the rows of :attr:`summary`)."""
         return [{**row, "seed": seed} for row, seed in zip(self.run_result.summaries, self.seeds)]
 
     @property

@@ -2,7 +2,7 @@
 
 The folder holds ``timeseries.csv`` (the columns :data:`refloat.result.series.CSV_COLUMNS`
 at 6 significant digits, up to the run's end), ``summary.json`` (the run's metrics, undefined
-ones as null: None, as in ``Result.summary``), ``scenario.toml`` (the plan as run) and ``manifest.json`` (kind ``lift``, the
+ones as null: None, as in ``Result.summaries``), ``scenario.toml`` (the plan as run) and ``manifest.json`` (kind ``lift``, the
 SHA-256 of every file, the seed when it was not the scenario's). :func:`load_result`
 checks the manifest's hashes, so that a result edited since refloat wrote it is refused,
 and returns a :class:`SavedResult`, which reads like the single-run :class:`refloat.Result`.
@@ -19,6 +19,7 @@ import numpy as np
 
 from refloat._io import file_sha256
 from refloat.errors import RefloatError, ScenarioError, lazy_import
+from refloat.result.table import summary_table
 from refloat.scenario import load_scenario
 
 __all__ = ["SavedResult", "load_result"]
@@ -75,7 +76,7 @@ class SavedResult:
         self.controller = summary.get("controller", manifest.get("controller"))
         self.seed = int(manifest.get("seed", scenario.simulation.seed))
         self.actual = dict(summary.get("actual") or manifest.get("actual") or {})
-        # a value not defined for the run (no time to target) is null in the file and None in Result.summary
+        # a value not defined for the run (no time to target) is null in the file and None in Result.summaries
         self._summary = {k: v for k, v in summary.items() if k not in _ABOUT}
         self._time = table.pop("time_s")
         self._series = table
@@ -134,7 +135,13 @@ class SavedResult:
 
     @property
     def summary(self):
-        """The run's metrics as one row, as :attr:`refloat.Result.summary` gives them: ``[{key: value, "seed": s}]``."""
+        """The run's metrics as a one-row table, as :attr:`refloat.Result.summary` gives them (a pandas
+        DataFrame, or a numpy record array without pandas; ``summary[0]`` is the row's dict)."""
+        return summary_table(self.summaries)
+
+    @property
+    def summaries(self):
+        """The run's metrics as :attr:`refloat.Result.summaries` gives them: ``[{key: value, "seed": s}]``."""
         return [{**self._summary, "seed": self.seed}]
 
     @property
@@ -214,7 +221,7 @@ def load_result(path):
     --------
     >>> import refloat
     >>> saved = refloat.load_result("results/velayudhan2018-250m-paper-supervisor")  # doctest: +SKIP
-    >>> saved.summary[0]["max_ascent_rate_m_s"], saved.depth_m[-1]  # doctest: +SKIP
+    >>> saved.summary["max_ascent_rate_m_s"][0], saved.depth_m[-1]  # doctest: +SKIP
     """
     folder = Path(path)
     if not folder.is_dir():

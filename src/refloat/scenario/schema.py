@@ -443,6 +443,11 @@ class Scenario(_Section):
         step = (self.physical.time_step_s or sim.time_step_s) if self.mode == "physical" else sim.time_step_s
         if sim.output_interval_s < step * (1 - 1e-9):
             raise ValueError(f"simulation.output_interval_s: must be at least the integration step ({step:g} s)")
+        # the solver writes every round(interval / step) steps: any other interval would be silently changed
+        n = sim.output_interval_s / step
+        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+            raise ValueError(f"simulation.output_interval_s: {sim.output_interval_s:g} s is not a whole number of "
+                             f"integration steps ({step:g} s); give e.g. {step * max(1, round(n)):g}")
         return self
 
     # --- derived quantities (properties, not defaults: STYLE.md 2.5) -------------------

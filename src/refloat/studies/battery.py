@@ -388,7 +388,7 @@ def run_battery(plan, progress=None, force=False, built=None):
         end = np.atleast_1d(result.end_time)
         d, p = result.series("depth_m"), result.series("pitch_deg")
         d, p = np.atleast_2d(d), np.atleast_2d(p)
-        for r, (case, summary) in enumerate(zip([None, *plan.cases], result.summary)):
+        for r, (case, summary) in enumerate(zip([None, *plan.cases], result.summaries)):
             rows.append({k: _nan_none(v) for k, v in _row(summary, case, kind, sc).items()})
             key = (kind, case.label if case else "none")
             after = times > end[r] + 1e-9
