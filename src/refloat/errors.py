@@ -8,8 +8,11 @@ CLI prints ``str(exc)`` and exits with code 2.
 from __future__ import annotations
 
 import importlib
+import os
+import stat
 
-__all__ = ["RefloatError", "ScenarioError", "SimulationError", "lazy_import", "nul_byte_problem"]
+__all__ = ["RefloatError", "ScenarioError", "SimulationError", "lazy_import", "nul_byte_problem", "text_file_problem",
+           "utf16_problem", "TEXT_FILE_LIMIT"]
 
 
 class RefloatError(ValueError):
@@ -64,6 +67,58 @@ def nul_byte_problem(text):
     column = at - (text.rfind("\n", 0, at) + 1) + 1
     return (f"contains a NUL byte at line {line}, column {column}: not a text file; save it as plain text "
             "(UTF-8) or give the right file")
+
+
+#: The largest scenario or fuzzy file refloat reads [bytes]. Such files are a few kB (the packaged
+#: scenario: 7 kB, the 49-rule supervisor: 3 kB); a file of many MB is some other file given by mistake,
+#: and reading it whole would only fail later, or exhaust the memory.
+TEXT_FILE_LIMIT = 10 * 2**20
+
+
+def text_file_problem(path, what="scenario"):
+    """Why ``path`` is not a text file refloat can read, before it is opened; None when it may be.
+
+    A named pipe or a device (``/dev/zero``) would block or never end, a folder has no text,
+    and a file beyond :data:`TEXT_FILE_LIMIT` is not a ``what`` file. A path that does not
+    exist or cannot be read is left to the read, which says why.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file the user gave.
+    what : str
+        What the file should be, for the message (``"scenario"``, ``"fuzzy"``).
+
+    Returns
+    -------
+    str or None
+        One line: ``"is a named pipe, not a regular file; ..."``, ``"is 48 MiB, ..."``.
+    """
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    if stat.S_ISDIR(st.st_mode):
+        return f"is a folder, not a {what} file; give the path of the file"
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a named pipe" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
+                else "a device")
+        return f"is {kind}, not a regular file; save the {what} text to a file and give its path"
+    if st.st_size > TEXT_FILE_LIMIT:
+        return (f"is {st.st_size / 2**20:.0f} MiB, far more than any {what} file (at most "
+                f"{TEXT_FILE_LIMIT // 2**20} MiB); check that it is the right file")
+    return None
+
+
+def utf16_problem(data):
+    """A one-line problem when the bytes ``data`` are UTF-16 text (they start with its byte-order mark); else None.
+
+    Windows editors save "Unicode" text as UTF-16, which refloat's text files are not: read
+    as UTF-8 it is an invisible decoding error or a NUL byte after every character.
+    """
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return "is UTF-16 text (Windows 'Unicode'); save it as UTF-8 (e.g. Notepad: Save as, Encoding UTF-8)"
+    return None
 
 
 def lazy_import(name, needed_for=None, hint=None):

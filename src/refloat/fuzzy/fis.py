@@ -25,7 +25,7 @@ import re
 from pathlib import Path
 
 from refloat._io import atomic_write as atomic_write_with
-from refloat.errors import nul_byte_problem
+from refloat.errors import nul_byte_problem, text_file_problem, utf16_problem
 
 from .errors import FisFormatError
 from .mf import MF_FUNCTIONS, MF_N_PARAMS, SUGENO_TYPES, check_params
@@ -117,10 +117,16 @@ def read_fis(path, lenient=False) -> FuzzySystem:
         message names the file, the line and the fix.
     """
     path = Path(path)
+    problem = text_file_problem(path, "fuzzy")
+    if problem:
+        raise FisFormatError(path.name, None, problem)
     try:
         data = path.read_bytes()
     except OSError as exc:
         raise FisFormatError(path.name, None, f"cannot read file ({exc.strerror})") from None
+    problem = utf16_problem(data)
+    if problem:
+        raise FisFormatError(path.name, None, problem)
     return parse_fis(decode_text(data), source=path.name, lenient=lenient)
 
 

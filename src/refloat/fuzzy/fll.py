@@ -33,6 +33,8 @@ import math
 import re
 from pathlib import Path
 
+from refloat.errors import text_file_problem, utf16_problem
+
 from .errors import FisFormatError
 from .fis import atomic_write, decode_text, plain_text
 from .system import FuzzySystem, MembershipFunction, Rule, Variable
@@ -226,10 +228,16 @@ def read_fll(path) -> FuzzySystem:
         equivalent; the message names the file and the line.
     """
     path = Path(path)
+    problem = text_file_problem(path, "fuzzy")
+    if problem:
+        raise FisFormatError(path.name, None, problem)
     try:
         data = path.read_bytes()
     except OSError as exc:
         raise FisFormatError(path.name, None, f"cannot read file ({exc.strerror})") from None
+    problem = utf16_problem(data)
+    if problem:
+        raise FisFormatError(path.name, None, problem)
     return parse_fll(decode_text(data), source=path.name)
 
 

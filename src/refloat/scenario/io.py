@@ -18,7 +18,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from refloat.errors import ScenarioError, nul_byte_problem
+from refloat.errors import ScenarioError, nul_byte_problem, text_file_problem, utf16_problem
 from refloat.physics.shape_table import full_volume
 from refloat.scenario.schema import Scenario
 
@@ -34,8 +34,15 @@ logger = logging.getLogger(__name__)
 
 
 def _read_toml(path: Path):
+    problem = text_file_problem(path)
+    if problem:
+        raise ScenarioError([problem], str(path))
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
+        problem = utf16_problem(data)
+        if problem:
+            raise ScenarioError([problem], str(path))
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
     except OSError as exc:
@@ -45,19 +52,51 @@ def _read_toml(path: Path):
         raise ScenarioError([f"cannot read the file ({exc.strerror or exc.__class__.__name__}); check the path and "
                              "its permissions"], str(path)) from None
     except UnicodeDecodeError as exc:
-        raise ScenarioError([f"cannot read the file ({exc.__class__.__name__}); check it is a UTF-8 TOML text file"], str(path)) from None
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ScenarioError([f"cannot read the file (UnicodeDecodeError): byte 0x{data[exc.start]:02x} at line {line}, "
+                             f"column {column} is not UTF-8 (Latin-1 or Windows-1252 text?); save the file as UTF-8"],
+                            str(path)) from None
     text = text.removeprefix("\ufeff")  # the byte-order mark Windows editors (Notepad) write; TOML has none
     nul = nul_byte_problem(text)
     if nul:
         raise ScenarioError([nul], str(path))
+    if not text.strip():
+        raise ScenarioError(["the file is empty; write the scenario in it (see 'refloat scenarios show "
+                             "velayudhan2018-250m' for a complete file)"], str(path))
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         # quote the line: "Cannot overwrite a value (at line 17, ...)" alone does not say which key
         at = re.search(r"at line (\d+)", str(exc))
         lines = text.splitlines()
-        quoted = f" in '{lines[int(at.group(1)) - 1].strip()[:60]}'" if at and 0 < int(at.group(1)) <= len(lines) else ""
-        raise ScenarioError([f"malformed TOML: {exc}{quoted}; fix the syntax at that line"], str(path)) from None
+        line = lines[int(at.group(1)) - 1] if at and 0 < int(at.group(1)) <= len(lines) else ""
+        quoted = f" in '{line.strip()[:60]}'" if line else ""
+        raise ScenarioError([f"malformed TOML: {exc}{quoted}{_invisible_hint(text, line)}; fix the syntax at that line"],
+                            str(path)) from None
+    if not data:
+        raise ScenarioError(["holds no settings (only comments or blank lines); write the scenario in it (see "
+                             "'refloat scenarios show velayudhan2018-250m' for a complete file)"], str(path))
+    return data
+
+
+#: Characters a pasted or word-processed file brings that look like TOML's own but are not.
+_LOOKALIKES = {"\u00a0": "a no-break space (U+00A0)", "\u2007": "a figure space (U+2007)",
+               "\u202f": "a narrow no-break space (U+202F)", "\u200b": "a zero-width space (U+200B)",
+               "\u201c": "a typographic quote (\u201c)", "\u201d": "a typographic quote (\u201d)",
+               "\u2018": "a typographic quote (\u2018)", "\u2019": "a typographic quote (\u2019)",
+               "\u2212": "a minus sign (U+2212)", "\t": None}
+
+
+def _invisible_hint(text, line):
+    """What in the offending line only looks like TOML (a no-break space, curly quotes), or old Mac line ends."""
+    if "\r" in text and "\n" not in text:
+        return " (its lines end in a bare CR, as classic Mac OS wrote them; save it with LF or CRLF line ends)"
+    for ch, name in _LOOKALIKES.items():
+        if name and ch in line:
+            usual = {"\u2212": "-"}.get(ch, '"' if ch in "\u201c\u201d" else "'" if ch in "\u2018\u2019" else "a space")
+            return f" (the line holds {name}, which TOML does not read as {usual}; type it as {usual})"
+    return ""
 
 
 def list_packaged():
@@ -158,6 +197,9 @@ def load_scenario(name_or_path, overrides=None):
     """
     text_name = str(name_or_path)
     path = Path(text_name)
+    if text_name == "-" and not path.exists():
+        raise ScenarioError(["a scenario cannot be read from standard input; save it to a .toml file and give its "
+                             "path"], "-")
     if (text_name in list_packaged() or text_name in list_examples()) and not path.exists():
         data, source = tomllib.loads(packaged_text(text_name)), text_name
     elif path.suffix == ".toml" or path.exists() or path.is_symlink():  # a dangling link or a loop: say what it is
