@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import typing
 from typing import Literal
 
 import numpy as np
@@ -100,8 +101,28 @@ def _hull_limit(value, info):
     return value
 
 
+def _takes_bool(annotation):
+    """Whether a field's annotation admits True/False (a bool, or a union or literal holding one)."""
+    if annotation is bool:
+        return True
+    return any(_takes_bool(a) or isinstance(a, bool) for a in typing.get_args(annotation))
+
+
+#: The longest scenario name [characters]: it is part of the default result folder's name.
+NAME_LIMIT = 120
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_a_number(cls, value, info):
+        # pydantic's lax mode reads true as 1 and false as 0: "mass_kg = true" became a 1 kg hull
+        if isinstance(value, bool) and not _takes_bool(cls.model_fields[info.field_name].annotation):
+            raise ValueError(f"input should be a number, not the boolean {str(value).lower()}; give the value "
+                             "(TOML true/false are for switches only)")
+        return value
 
 
 class Site(_Section):
@@ -303,7 +324,7 @@ class Simulation(_Section):
     duration_s: float = Field(2000.0, gt=0, le=1e6, description="End time [s].")
     time_step_s: float = Field(0.1, gt=0, le=1.0, description="Fixed RK4 step [s]; must divide the controller sample time.")
     output_interval_s: float = Field(1.0, gt=0, description="Interval of the written time series [s].")
-    seed: int = Field(0, ge=0, description="Root seed of every random stream.")
+    seed: int = Field(0, ge=0, le=2**63 - 1, description="Root seed of every random stream (a 64-bit number: the run tables store it as one).")
     target_band_m: float = Field(1.0, gt=0, description="Half-width of the band used for time_to_target_s [m].")
     ascent_rate_limit_m_s: float = Field(0.6, gt=0, description="L1 safety limit [m/s].")
     pitch_limit_deg: float = Field(15.0, gt=0, description="L2 safety limit [deg].")
@@ -313,8 +334,19 @@ class Simulation(_Section):
 class Scenario(_Section):
     """A complete lift scenario."""
 
-    name: str = Field("custom", description="Scenario name.")
+    name: str = Field("custom", description=f"Scenario name (at most {NAME_LIMIT} characters: it names the result folders).")
     description: str = ""
+
+    @field_validator("name", mode="after")
+    @classmethod
+    def _short_name(cls, value):
+        # the name is part of every default result folder's name, which a file system bounds (255 bytes)
+        if len(value) > NAME_LIMIT:
+            raise ValueError(f"{len(value)} characters; give a name of at most {NAME_LIMIT} (it names the result "
+                             "folders), and put the rest in description")
+        if not value.strip() or any(ch in value for ch in "/\\\0\n\r\t"):
+            raise ValueError(f"{value[:40]!r} cannot name a folder; give a name without slashes, tabs or line breaks")
+        return value
     mode: Literal["paper", "physical"] = Field("paper", description="'paper' replicates [V18]; 'physical' closes its gaps.")
     site: Site
     vessel: Vessel
@@ -406,6 +438,9 @@ class Scenario(_Section):
                 f"site.target_depth_m: the target ({site.target_depth_m:g} m) must be shallower than the seabed "
                 f"(site.water_depth_m = {site.water_depth_m:g} m); lower target_depth_m or check water_depth_m"
             )
+        problem = floating_hull_problem(self)
+        if problem:
+            raise ValueError(problem)
         sim = self.simulation
         ratio = self.controller.sample_time_s / sim.time_step_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -552,6 +587,21 @@ class Scenario(_Section):
         return type(self).from_dict(data, self.name)
 
 
+
+
+def floating_hull_problem(scenario):
+    """Why the hull would not lie on the seabed (no heavier than the water it displaces), or None.
+
+    The wet weight G is what every lift rule sizes from; with G <= 0 (a 1 kg hull, a mass of 1e-320 kg)
+    the design took the square root of a negative gas demand.
+    """
+    v, site = scenario.vessel, scenario.site
+    water_kg = site.water_density_kg_m3 * v.displacement_m3
+    if v.mass_kg <= water_kg:
+        return (f"vessel.mass_kg: {v.mass_kg:g} kg is no heavier than the {water_kg:.4g} kg of water the hull displaces "
+                f"(vessel.displacement_m3 = {v.displacement_m3:g} m³), so it would float and needs no lift bags; "
+                "check mass_kg (the dry mass, in kg) and displacement_m3")
+    return None
 
 
 def trapped_air_problem(scenario):
