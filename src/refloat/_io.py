@@ -21,6 +21,7 @@ leaves a half-written file or folder:
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
@@ -160,14 +161,15 @@ def check_output_dir(out_dir, overwrite=False, option="--out", overwrite_option=
         file, the nearest existing folder is not writable, or the folder holds files and
         ``overwrite`` is False.
     """
+    _check_path_text(out_dir, option)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise RefloatError(f"{option} {out_dir}: is a file, not a folder; give a folder path")
     if out_dir.is_dir():
         if not overwrite and any(out_dir.iterdir()):
-            raise RefloatError(f"{option} {out_dir}: folder exists and is not empty; choose another {option} "
-                               f"or add {overwrite_option} to replace its results")
-        # results are staged next to the folder and moved into it
+            raise RefloatError(_occupied(out_dir, option, overwrite_option))
+        # results are staged next to the folder and moved into it: both must take files
+        _check_writable(out_dir, f"{option} {out_dir}", f"choose a writable {option} folder")
         parent = out_dir.parent
     else:
         parent = _nearest_existing(out_dir.parent)
@@ -175,6 +177,19 @@ def check_output_dir(out_dir, overwrite=False, option="--out", overwrite_option=
             raise RefloatError(f"{option} {out_dir}: {parent} is a file, so the folder cannot be created; "
                                "give a path under a folder")
     _check_writable(parent, f"{option} {out_dir}", f"choose a writable {option} folder")
+
+
+def _occupied(out_dir, option, overwrite_option):
+    return (f"{option} {out_dir}: folder exists and is not empty; choose another {option} "
+            f"or add {overwrite_option} to replace its results")
+
+
+def _check_path_text(path, option):
+    """Refuse a path with a control character (a line break pasted with it): legal, but never meant."""
+    bad = next((ch for ch in str(path) if ord(ch) < 32 or ord(ch) == 127), None)
+    if bad is not None:
+        raise RefloatError(f"{option} {str(path)!r}: the path holds the control character {bad!r}; give it without "
+                           "line breaks or tabs")
 
 
 def _check_writable(folder, what, fix):
@@ -208,6 +223,7 @@ def check_output_file(out, overwrite=False, must_exist_parent=True, option="--ou
     refloat.errors.RefloatError
         One line naming the path and the fix.
     """
+    _check_path_text(out, option)
     out = Path(out)
     if out.is_dir():
         raise RefloatError(f"{option} {out}: is a folder; give the path of the {kind} to write, e.g. {out / 'report.html'}")
@@ -223,28 +239,30 @@ def check_output_file(out, overwrite=False, must_exist_parent=True, option="--ou
 
 
 class _DeferInterrupt:
-    """Hold back Ctrl-C while files are moved into place, then raise it (the output is complete)."""
+    """Hold back Ctrl-C (and SIGTERM) while files are moved into place, then raise it (the output is complete)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __enter__(self):
         self.caught = False
-        self.previous = None
+        self.previous = {}
         if threading.current_thread() is threading.main_thread():
-            self.previous = signal.signal(signal.SIGINT, self._note)
+            self.previous = {s: signal.signal(s, self._note) for s in self.SIGNALS}
         return self
 
     def _note(self, signum, frame):
         self.caught = True
 
     def __exit__(self, *exc):
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        for s, handler in self.previous.items():
+            signal.signal(s, handler)
         if self.caught and exc[0] is None:
             raise KeyboardInterrupt
         return False
 
 
 @contextlib.contextmanager
-def staged_output(out_dir, option="--out"):
+def staged_output(out_dir, option="--out", overwrite=True):
     """Context manager yielding a staging folder that replaces ``out_dir``'s files on success.
 
     Files written into the staging folder are moved into ``out_dir`` (created if
@@ -259,6 +277,10 @@ def staged_output(out_dir, option="--out"):
         Final output folder.
     option : str
         Name of the option the folder came from, for the messages.
+    overwrite : bool
+        False: refuse (and write nothing) when ``out_dir`` holds files by the time the results
+        are moved, as when another process wrote a result there while this one ran; True
+        (the default) replaces its files with the same names.
 
     Yields
     ------
@@ -280,9 +302,17 @@ def staged_output(out_dir, option="--out"):
                                "check free space and permissions") from None
         try:
             with _DeferInterrupt():
-                if not out_dir.exists():
+                occupied = RefloatError(_occupied(out_dir, option, "overwrite=True" if option == "out_dir" else "--overwrite"))
+                if not overwrite and out_dir.is_dir() and any(out_dir.iterdir()):
+                    raise occupied  # checked empty before the run: another process has written there since
+                if not out_dir.exists() or not overwrite:
                     os.chmod(stage, _DIR_MODE)  # mkdtemp made it private; results get the umask's permissions
-                    os.rename(stage, out_dir)
+                    try:
+                        os.rename(stage, out_dir)  # atomic, and refused onto a folder that holds files
+                    except OSError as exc:
+                        if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
+                            raise occupied from None
+                        raise
                     return
                 files = sorted(p for p in stage.rglob("*") if p.is_file())
                 files.sort(key=lambda p: p.name == "manifest.json")

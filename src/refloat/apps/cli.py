@@ -3,12 +3,14 @@
 Every user error (bad scenario, corrupt fuzzy file, impossible plan) prints one line
 ``error: ...`` naming the field and the fix, exits with code 2, and writes nothing.
 Each command is a click command of its own module, built from :mod:`refloat.apps.common`;
-this module only makes the group and adds them.
+this module makes the group, adds them, and takes SIGTERM as a Ctrl-C.
 """
 
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 
 import click
 
@@ -24,6 +26,22 @@ from refloat.apps.common import Group, echo_scenario_warnings, honour_ctrl_c
 
 __all__ = ["main"]
 
+
+def terminate_as_interrupt():
+    """Take SIGTERM (``kill``, ``timeout``, a batch system ending a job) as Ctrl-C.
+
+    The default SIGTERM ends the process at once, and one arriving while a result was being
+    written left the hidden staging folder of :func:`refloat._io.staged_output` behind. Raised
+    as KeyboardInterrupt, it unwinds as a Ctrl-C does: the staging folder is removed, nothing
+    is written and the command says ``interrupted`` (exit 130).
+    """
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
 logger = logging.getLogger("refloat")
 
 
@@ -33,6 +51,7 @@ logger = logging.getLogger("refloat")
 def main(verbose):
     """Simulate and control raising a sunken vessel with lift bags (Velayudhan 2018 and beyond)."""
     honour_ctrl_c()
+    terminate_as_interrupt()
     echo_scenario_warnings()
     if verbose:
         logging.basicConfig(level=logging.DEBUG if verbose > 1 else logging.INFO, format="%(levelname)s %(name)s: %(message)s")

@@ -30,7 +30,7 @@ from refloat.result.table import summary_table
 __all__ = ["Result", "SERIES", "CSV_COLUMNS", "write_run", "timeseries_table", "SUMMARY_KEYS"]
 
 
-def write_run(result, out_dir, figures=True, command=None, seed=None, option="--out"):
+def write_run(result, out_dir, figures=True, command=None, seed=None, option="--out", overwrite=True):
     """Write ``timeseries.csv``, ``summary.json``, ``scenario.toml``, ``figures/*.png`` and ``manifest.json``.
 
     Parameters
@@ -47,6 +47,9 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         The run's seed, recorded in the manifest (default ``simulation.seed`` of the scenario).
     option : str
         Name of the option the folder came from, for the messages.
+    overwrite : bool
+        False: refuse, writing nothing, when ``out_dir`` holds files by the time the run is written
+        (another process wrote a result there meanwhile); True replaces their namesakes.
 
     Returns
     -------
@@ -54,7 +57,7 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         The output folder.
     """
     out_dir = Path(out_dir)
-    with staged_output(out_dir, option) as stage:
+    with staged_output(out_dir, option, overwrite=overwrite) as stage:
         (stage / "timeseries.csv").write_text(timeseries_table(result), encoding="utf-8")
         summary = {k: result.summary[k] for k in SUMMARY_KEYS}
         summary.update({k: v for k, v in result.summary.items() if k not in summary})
@@ -364,4 +367,4 @@ class Result:
         one = self.run_result if self.n_runs == 1 else _one_run(self.run_result, int(run))
         seed = self.seeds[run]
         return write_run(one, out_dir, figures=figures, command=command,
-                         seed=None if seed == self.scenario.simulation.seed else seed, option=option)
+                         seed=None if seed == self.scenario.simulation.seed else seed, option=option, overwrite=overwrite)
