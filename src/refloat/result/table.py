@@ -45,7 +45,8 @@ def _column(values):
     """One field's values as the narrowest array that keeps them all as they are."""
     if all(isinstance(v, bool | np.bool_) for v in values):
         return np.array(values, dtype=bool)
-    if all(isinstance(v, numbers.Integral) and not isinstance(v, bool | np.bool_) for v in values):
+    if all(isinstance(v, numbers.Integral) and not isinstance(v, bool | np.bool_) for v in values) and all(
+            -2**63 <= v < 2**63 for v in values):  # a seed beyond int64 stays a Python int
         return np.array(values, dtype=np.int64)
     if all(isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_) for v in values):
         return np.array(values, dtype=float)

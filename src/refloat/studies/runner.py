@@ -204,6 +204,9 @@ def _make_executor(executor=None, scheduler=None, workers=1):
             raise RefloatError(f"--scheduler needs dask.distributed; {MC_HINT}") from None
         try:
             client = Client(scheduler, timeout="10s")
+        except ValueError as exc:  # distributed's parse of the address: "missing port number in address ..."
+            raise RefloatError(f"--scheduler {scheduler}: not a scheduler address ({exc}); give it as "
+                               "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786") from None
         except (OSError, TimeoutError) as exc:
             raise RefloatError(f"--scheduler {scheduler}: cannot connect ({exc.__class__.__name__}); check the address "
                                "and that 'dask scheduler' is running") from None
