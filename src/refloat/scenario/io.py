@@ -42,7 +42,8 @@ def _read_toml(path: Path):
         problem = utf16_problem(data)
         if problem:
             raise ScenarioError([problem], str(path))
-        text = data.decode("utf-8")
+        # universal newlines, as text mode reads: CRLF (Windows) and a bare CR (classic Mac OS) end a line too
+        text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
     except FileNotFoundError:
         raise ScenarioError([f"file not found; give a path to a .toml file or a packaged name ({', '.join(list_packaged())})"], str(path)) from None
     except OSError as exc:
@@ -72,7 +73,7 @@ def _read_toml(path: Path):
         lines = text.splitlines()
         line = lines[int(at.group(1)) - 1] if at and 0 < int(at.group(1)) <= len(lines) else ""
         quoted = f" in '{line.strip()[:60]}'" if line else ""
-        raise ScenarioError([f"malformed TOML: {exc}{quoted}{_invisible_hint(text, line)}; fix the syntax at that line"],
+        raise ScenarioError([f"malformed TOML: {exc}{quoted}{_invisible_hint(line)}; fix the syntax at that line"],
                             str(path)) from None
     if not data:
         raise ScenarioError(["holds no settings (only comments or blank lines); write the scenario in it (see "
@@ -85,15 +86,13 @@ _LOOKALIKES = {"\u00a0": "a no-break space (U+00A0)", "\u2007": "a figure space 
                "\u202f": "a narrow no-break space (U+202F)", "\u200b": "a zero-width space (U+200B)",
                "\u201c": "a typographic quote (\u201c)", "\u201d": "a typographic quote (\u201d)",
                "\u2018": "a typographic quote (\u2018)", "\u2019": "a typographic quote (\u2019)",
-               "\u2212": "a minus sign (U+2212)", "\t": None}
+               "\u2212": "a minus sign (U+2212)"}
 
 
-def _invisible_hint(text, line):
-    """What in the offending line only looks like TOML (a no-break space, curly quotes), or old Mac line ends."""
-    if "\r" in text and "\n" not in text:
-        return " (its lines end in a bare CR, as classic Mac OS wrote them; save it with LF or CRLF line ends)"
+def _invisible_hint(line):
+    """What in the offending line only looks like TOML: a no-break space, curly quotes, a minus sign."""
     for ch, name in _LOOKALIKES.items():
-        if name and ch in line:
+        if ch in line:
             usual = {"\u2212": "-"}.get(ch, '"' if ch in "\u201c\u201d" else "'" if ch in "\u2018\u2019" else "a space")
             return f" (the line holds {name}, which TOML does not read as {usual}; type it as {usual})"
     return ""
