@@ -18,7 +18,7 @@ from unittest import mock
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "integration"))
 
-from bad_input_cases import CASES, command_text, prepare
+from bad_input_cases import CASES, command_text, prepare, run_apart
 
 DOC = ROOT / "docs" / "bad-input.md"
 #: The memory the table's answers are given on [bytes], whatever this machine has: the answer to a
@@ -29,7 +29,10 @@ HEAD = """# Bad input: what refloat answers
 
 Every mistake below is answered with one line naming the field, option or file at
 fault and how to fix it, exit code 2, and nothing written (no output folder, no
-half-written or staging files). Each row is a case of `tests/integration/bad_input_cases.py`,
+half-written or staging files). A run stopped by Ctrl-C (SIGINT) or SIGTERM says
+`error: interrupted` and exits with 130, leaving nothing; of two runs started together
+into one `--out`, one writes its result and the other refuses, as into any folder that
+holds a result. Each row is a case of `tests/integration/bad_input_cases.py`,
 checked by `tests/integration/test_bad_input.py`; this table is generated from the same list by
 `python scripts/bad_input_table.py` and shows refloat's actual answers. Files named
 in the commands live in a scratch folder: `case.toml` is the `velayudhan2018-250m`
@@ -37,7 +40,9 @@ scenario cut to 5 s with the one edit of the "input" column, `sup.fis` the packa
 supervisor (`refloat fis convert velayudhan2018 sup.fis`) edited, `old/` an earlier
 result, `afile` a plain file, `mc/` the folder of another Monte Carlo study. The answers are
 those of a machine with 16 GiB of memory available (a study is refused when its results would
-not fit in the memory of the machine it runs on).
+not fit in the memory of the machine it runs on). The permission cases run as a user, not
+root (root may read and write any file), and the signal and concurrent cases as processes of
+their own; the status lines a run prints on stderr (its progress) are left out of their answers.
 
 Problems of a scenario *file* are prefixed by the file (`case.toml: ...`); problems
 caused by a command-line override are put on the `--set` (or `--mode`) that caused
@@ -61,6 +66,11 @@ def answer(case):
 
     import refloat.studies.runner
 
+    if case.how != "cli":  # a process of its own (a user without root's rights, a signal, two runs at once)
+        with tempfile.TemporaryDirectory() as folder:
+            prepare(case, folder)
+            code, answer, _ = run_apart(case, folder)
+        return " / ".join(answer.strip().splitlines()), code
     here = os.getcwd()
     with tempfile.TemporaryDirectory() as folder, mock.patch.object(refloat.studies.runner, "available_memory",
                                                                      lambda: SHOWN_MEMORY):

@@ -1,10 +1,20 @@
 """The bad-input battery: one list of cases for ``tests/integration/test_bad_input.py`` and ``scripts/bad_input_table.py``.
 
 Each case is a command a user might type with one thing wrong. Every one must end with
-exit code 2, exactly one line of output that names the field (or option, or file) at
-fault, no traceback, and nothing written. Commands run in a scratch folder that holds
-the files a case needs (``case.toml``: the 250 m scenario cut to 5 s and edited; ``sup.fis``:
-the packaged supervisor, edited; ``old/``: an earlier result), all named relative to it.
+exit code 2 (a run stopped by a signal: 130), exactly one line of output that names the
+field (or option, or file) at fault, no traceback, and nothing written. Commands run in a
+scratch folder that holds the files a case needs (``case.toml``: the 250 m scenario cut to
+5 s and edited; ``sup.fis``: the packaged supervisor, edited; ``old/``: an earlier result),
+all named relative to it.
+
+Most cases run in the test's own process through click's runner. Those whose fault lies in
+the process (``Case.how``) run as their own ``python -m refloat.apps.cli`` process
+(:func:`run_apart`): ``"unprivileged"`` without root's right to read and write any file (as a
+user, not root, would run it: ``setpriv`` drops CAP_DAC_OVERRIDE when the tests run as root),
+``"sigint"`` / ``"sigterm"`` with that signal sent once the run is under way, and
+``"concurrent"`` as two processes started together on the same ``--out``, of which one must
+write its result and the other refuse (its line is the case's answer). The status lines a
+run prints on stderr (its progress, the notice that the loop compiles) are not part of the answer.
 """
 
 from __future__ import annotations
@@ -12,10 +22,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import shutil
+import signal
+import stat
+import subprocess
+import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["CASES", "Case", "command_text", "prepare", "snapshot"]
+__all__ = ["CASES", "Case", "command_text", "prepare", "snapshot", "run_apart"]
 
 
 @dataclass(frozen=True)
@@ -32,7 +49,17 @@ class Case:
         ``"other-study"`` (``mc/`` holding another Monte Carlo study), ``"latin1"``, ``"not-a-result"``
         (``notres/``, a folder of other files), ``"old-version-result"`` (``run/``, a run result whose
         manifest names refloat 0.0.1), ``"unmanifested-result"`` (``run/`` without a manifest), ``"report-html"`` (an earlier ``r.html``).
+        Encodings, sizes and kinds of file (:data:`FILE_SETUPS`): ``"utf16"``, ``"bom"``, ``"crlf"``, ``"cr-only"``,
+        ``"tabs"`` (``case.toml`` so encoded or laid out), ``"latin1-comment"``, ``"empty-toml"``, ``"comments-toml"``,
+        ``"big-toml"`` (50 MB), ``"spaced-path"`` (``case.toml`` moved to ``my lifts/läft 1.toml``), ``"fifo"``
+        (``pipe.toml``, a named pipe), ``"folder-scenario"`` (``lift.toml/``, a folder), ``"unreadable-toml"``,
+        ``"fis-bom"``, ``"fis-utf16"``, ``"fis-crlf"``, ``"fis-latin1"``, ``"fis-10k"`` (10 000 rule lines),
+        ``"fis-big"`` (20 MB), ``"fis-empty"``, ``"unreadable-fis"``, ``"ro-dir"`` (``ro/``, a folder nobody may
+        write in), ``"unicode-old-result"`` (``mes résultats/``, an earlier result).
     subprocess : also run through the installed ``refloat`` executable.
+    code : the exit code (2; 130 for a run stopped by a signal).
+    how : ``"cli"`` (in this process), or run as a process of its own: ``"unprivileged"``, ``"sigint"``,
+        ``"sigterm"``, ``"concurrent"`` (see the module's docstring).
     """
 
     id: str
@@ -42,6 +69,8 @@ class Case:
     edits: tuple = ()
     setup: tuple = ()
     subprocess: bool = False
+    code: int = 2
+    how: str = "cli"
 
 
 RUN = ("run", "case.toml", "--out", "out", "--no-figures")
@@ -171,7 +200,8 @@ CASES = [
     Case("malformed-toml", "a section header without its ']'", RUN, "malformed TOML", edits=(("[vessel]", "[vessel"),)),
     Case("duplicate-key", "mass_kg given twice", VALIDATE, "Cannot overwrite a value (at line 17, column 17) in 'mass_kg = 9400.0'",
          edits=(("mass_kg = 9320.0\n", "mass_kg = 9320.0\nmass_kg = 9400.0\n"),)),
-    Case("not-utf8", "a Latin-1 byte in the file", VALIDATE, "cannot read the file (UnicodeDecodeError)", setup=("latin1",)),
+    Case("not-utf8", "a Latin-1 byte in the file", VALIDATE,
+         "case.toml: cannot read the file (UnicodeDecodeError): byte 0xe1 at line 1, column 26 is not UTF-8", setup=("latin1",)),
     Case("toml-nul", "a NUL byte in the scenario file", VALIDATE,
          "case.toml: contains a NUL byte at line 15, column 5: not a text file", setup=("toml-nul",)),
     Case("missing-file", "a scenario file that does not exist", ("run", "nope.toml", "--out", "out"), "nope.toml: file not found"),
@@ -381,6 +411,148 @@ CASES = [
          "--rerun: also given case.toml", setup=("report-html",)),
     Case("rerun-with-runs", "report --rerun with --runs", ("report", "--rerun", "r.html", "--runs", "5"),
          "--runs: --rerun takes the report's own options", setup=("report-html",)),
+    # === a second look: what a newcomer tries on the second day ===============================
+    # --- encodings and line ends -----------------------------------------------------------
+    Case("utf16-scenario", "the scenario saved as UTF-16 (Windows Notepad's 'Unicode')", RUN,
+         "case.toml: is UTF-16 text (Windows 'Unicode'); save it as UTF-8", setup=("utf16",), subprocess=True),
+    Case("bom-scenario", "a UTF-8 byte-order mark (Notepad) and a negative mass: the BOM is read, the mass refused", RUN,
+         "case.toml: vessel.mass_kg: input should be greater than 0 (got -9320.0)",
+         edits=(("mass_kg = 9320.0", "mass_kg = -9320.0"),), setup=("bom",)),
+    Case("crlf-scenario", "Windows CRLF line ends and a key given twice: the line is counted as with LF", VALIDATE,
+         "Cannot overwrite a value (at line 17, column 17) in 'mass_kg = 9400.0'",
+         edits=(("mass_kg = 9320.0\n", "mass_kg = 9320.0\nmass_kg = 9400.0\n"),), setup=("crlf",)),
+    Case("cr-only-scenario", "classic Mac line ends (a bare CR) and a key given twice: the line is counted as with LF",
+         VALIDATE, "Cannot overwrite a value (at line 17, column 17) in 'mass_kg = 9400.0'",
+         edits=(("mass_kg = 9320.0\n", "mass_kg = 9320.0\nmass_kg = 9400.0\n"),), setup=("cr-only",)),
+    Case("tab-indented-scenario", "every line indented by a tab, and a misspelt key", RUN,
+         "case.toml: vessel.mas_kg: unknown key; did you mean 'mass_kg'?",
+         edits=(("mass_kg = 9320.0", "mas_kg = 9320.0"),), setup=("tabs",)),
+    Case("latin1-comment", "a degree sign saved in Latin-1 in a comment", VALIDATE,
+         "byte 0xb0 at line 120, column 12 is not UTF-8 (Latin-1 or Windows-1252 text?); save the file as UTF-8",
+         setup=("latin1-comment",)),
+    Case("no-break-space", "a no-break space between a key and its '=' (pasted from a web page)", VALIDATE,
+         "the line holds a no-break space (U+00A0), which TOML does not read as a space",
+         edits=(("mass_kg = 9320.0", "mass_kg\u00a0= 9320.0"),)),
+    Case("smart-quotes", "typographic quotes around a string (written in a word processor)", RUN,
+         "the line holds a typographic quote (\u201c), which TOML does not read as \"",
+         edits=(('soil = "custom"', "soil = \u201ccustom\u201d"),)),
+    Case("fis-bom", "a .fis with a UTF-8 byte-order mark, evaluated with one input for two", ("fis", "eval", "sup.fis", "0.2"),
+         "inputs: sup.fis has 2 input(s), got 1 value(s)", setup=("fis-bom",)),
+    Case("fis-utf16", "a .fis saved as UTF-16", ("fis", "show", "sup.fis"), "sup.fis: is UTF-16 text (Windows 'Unicode')",
+         setup=("fis-utf16",), subprocess=True),
+    Case("fis-crlf-truncated", "a .fis with CRLF line ends holding 5 of its 49 rules", ("fis", "show", "sup.fis"),
+         "NumRules=49 but [Rules] holds 5 rule lines", setup=("fis-crlf",)),
+    Case("fis-latin1", "a .fis in Latin-1 (older MATLAB on Windows) with an unknown membership function",
+         ("fis", "show", "sup.fis"), "unknown membership function type 'foomf'", setup=("fis-latin1",)),
+    # --- sizes -----------------------------------------------------------------------------
+    Case("empty-scenario", "an empty scenario file", VALIDATE,
+         "case.toml: the file is empty; write the scenario in it", setup=("empty-toml",)),
+    Case("comments-only-scenario", "a scenario file of comments only", RUN,
+         "case.toml: holds no settings (only comments or blank lines)", setup=("comments-toml",)),
+    Case("scenario-50mb", "a 50 MB scenario file (a log appended to it)", RUN,
+         "case.toml: is 48 MiB, far more than any scenario file (at most 10 MiB)", setup=("big-toml",)),
+    Case("scenario-dev-zero", "/dev/zero as the scenario (it never ends)", ("validate", "/dev/zero"),
+         "/dev/zero: is a device, not a regular file", subprocess=True),
+    Case("scenario-dev-null", "/dev/null as the scenario", ("run", "/dev/null", "--out", "out"),
+         "/dev/null: is a device, not a regular file"),
+    Case("name-1mb", "a name of 1 MB (the result folders are named after it)", RUN,
+         "case.toml: name: 1048576 characters; give a name of at most 120",
+         edits=(('name = "velayudhan2018-250m"', 'name = "' + "x" * 2**20 + '"'),)),
+    Case("name-with-slash", 'name = "lift/2" (it names the result folder)', VALIDATE,
+         "case.toml: name: 'lift/2' cannot name a folder", edits=(('name = "velayudhan2018-250m"', 'name = "lift/2"'),)),
+    Case("fis-10k-lines", "a .fis of 10 000 rule lines under NumRules=49", ("fis", "show", "sup.fis"),
+         "NumRules=49 but [Rules] holds 10000 rule lines", setup=("fis-10k",)),
+    Case("fis-20mb", "a 20 MB .fis", ("fis", "eval", "sup.fis", "0.2", "-0.1"),
+         "sup.fis: is 19 MiB, far more than any fuzzy file (at most 10 MiB)", setup=("fis-big",)),
+    Case("fis-empty", "an empty .fis", ("fis", "show", "sup.fis"), "sup.fis line 1: missing '[System]' section",
+         setup=("fis-empty",)),
+    # --- odd values ------------------------------------------------------------------------
+    Case("subnormal-mass", "vessel.mass_kg = 1e-320 (a subnormal float)", RUN,
+         "vessel.mass_kg: 9.99989e-321 kg is no heavier than the 1217 kg of water the hull displaces",
+         edits=(("mass_kg = 9320.0", "mass_kg = 1e-320"),)),
+    Case("floating-hull", "vessel.mass_kg = 1000 (lighter than the water it displaces)", RUN,
+         "vessel.mass_kg: 1000 kg is no heavier than the 1217 kg of water the hull displaces",
+         edits=(("mass_kg = 9320.0", "mass_kg = 1000.0"),), subprocess=True),
+    Case("negative-zero-mass", "vessel.mass_kg = -0.0", VALIDATE, "vessel.mass_kg: input should be greater than 0 (got -0.0)",
+         edits=(("mass_kg = 9320.0", "mass_kg = -0.0"),)),
+    Case("huge-int-count", "bags.count = 99999999999999999999 (beyond 64 bits)", VALIDATE,
+         "bags.count: input should be less than or equal to 200", edits=(("count = 6 ", "count = 99999999999999999999 "),)),
+    Case("huge-seed", "--set simulation.seed=99999999999999999999 (beyond 64 bits)",
+         ("run", "case.toml", "--out", "out", "--set", "simulation.seed=99999999999999999999"),
+         "--set simulation.seed=99999999999999999999: input should be less than or equal to 9223372036854775807"),
+    Case("negative-seed", "simulation.seed = -1", VALIDATE, "simulation.seed: input should be greater than or equal to 0",
+         edits=(("seed = 0\n", "seed = -1\n"),)),
+    Case("bool-mass", "vessel.mass_kg = true", RUN,
+         "case.toml: vessel.mass_kg: input should be a number, not the boolean true", edits=(("mass_kg = 9320.0", "mass_kg = true"),)),
+    Case("bool-count", "bags.count = false", VALIDATE, "bags.count: input should be a number, not the boolean false",
+         edits=(("count = 6 ", "count = false "),)),
+    Case("set-bool", "--set site.water_depth_m=true", ("run", "case.toml", "--out", "out", "--set", "site.water_depth_m=true"),
+         "--set site.water_depth_m=true: input should be a number, not the boolean true"),
+    Case("mass-with-unit", 'vessel.mass_kg = "10 t" (a unit in the value)', VALIDATE,
+         "vessel.mass_kg: input should be a valid number, unable to parse string as a number (got '10 t')",
+         edits=(("mass_kg = 9320.0", 'mass_kg = "10 t"'),)),
+    Case("set-unit-suffix", "--set site.water_depth_m=250m", ("run", "case.toml", "--out", "out", "--set", "site.water_depth_m=250m"),
+         "--set site.water_depth_m=250m: input should be a valid number"),
+    Case("set-decimal-comma", "--set vessel.mass_kg=9320,5 (a decimal comma)",
+         ("run", "case.toml", "--out", "out", "--set", "vessel.mass_kg=9320,5"),
+         "--set vessel.mass_kg=9320,5: input should be a valid number"),
+    Case("set-unicode-minus", "--set seabed.breakout_factor=\u22120.3 (a minus sign pasted from a document)",
+         ("validate", "case.toml", "--set", "seabed.breakout_factor=\u22120.3"),
+         "--set seabed.breakout_factor=\u22120.3: input should be a valid number"),
+    Case("endless-duration", "simulation.duration_s = 1e7 (four months)", VALIDATE,
+         "simulation.duration_s: input should be less than or equal to 1000000", edits=(("duration_s = 5.0", "duration_s = 1e7"),)),
+    Case("output-interval-off-grid", "simulation.output_interval_s = 0.25 with a 0.1 s step (the solver rounded it to 0.2)",
+         RUN, "simulation.output_interval_s: 0.25 s is not a whole number of integration steps (0.1 s)",
+         edits=(("output_interval_s = 1.0", "output_interval_s = 0.25"),)),
+    # --- files and folders on the disk ------------------------------------------------------
+    Case("scenario-fifo", "a named pipe as the scenario (reading it would wait for ever)", ("run", "pipe.toml", "--out", "out"),
+         "pipe.toml: is a named pipe, not a regular file", setup=("fifo",)),
+    Case("scenario-is-folder", "a folder named like a scenario file", ("validate", "lift.toml"),
+         "lift.toml: is a folder, not a scenario file", setup=("folder-scenario",)),
+    Case("scenario-spaced-unicode-path", "a scenario in 'my lifts/läft 1.toml' with a NaN mass",
+         ("run", "my lifts/l\u00e4ft 1.toml", "--out", "out"), "my lifts/l\u00e4ft 1.toml: vessel.mass_kg: must be a finite number",
+         edits=(("mass_kg = 9320.0", "mass_kg = nan"),), setup=("spaced-path",), subprocess=True),
+    Case("out-unicode-existing", "--out 'mes résultats' holding an earlier result", ("run", "case.toml", "--out", "mes r\u00e9sultats"),
+         "--out mes r\u00e9sultats: folder exists and is not empty", setup=("unicode-old-result",)),
+    Case("out-newline", "--out with a line break in it (pasted with the path)", ("run", "case.toml", "--out", "res\nults"),
+         "--out 'res\\nults': the path holds the control character '\\n'", subprocess=True),
+    Case("report-out-tab", "report --out with a tab in the file name", ("report", "case.toml", "--out", "r\t.html"),
+         "--out 'r\\t.html': the path holds the control character '\\t'"),
+    Case("out-dev-null", "--out /dev/null", ("run", "case.toml", "--out", "/dev/null"), "--out /dev/null: is a file, not a folder"),
+    Case("montecarlo-out-is-file", "montecarlo --out naming a file", ("montecarlo", "case.toml", "--runs", "2", "--out", "afile"),
+         "--out afile: is a file, not a folder", setup=("a-file",)),
+    Case("compare-out-is-file", "compare --out naming a file", ("compare", "case.toml", "--out", "afile"),
+         "--out afile: is a file, not a folder", setup=("a-file",)),
+    Case("stdin-scenario", "'-' for the scenario, meaning standard input", ("run", "-", "--out", "out"),
+         "-: a scenario cannot be read from standard input; save it to a .toml file"),
+    # --- permissions (as a user, not root) --------------------------------------------------
+    Case("unreadable-scenario", "a scenario file nobody may read (chmod 000)", RUN,
+         "case.toml: cannot read the file (Permission denied)", setup=("unreadable-toml",), how="unprivileged"),
+    Case("unreadable-fis", "a .fis nobody may read", ("fis", "show", "sup.fis"), "sup.fis: cannot read file (Permission denied)",
+         setup=("unreadable-fis",), how="unprivileged"),
+    Case("out-read-only-folder", "--out an empty folder nobody may write in", ("run", "case.toml", "--out", "ro", "--no-figures"),
+         "--out ro: cannot write in ro (Permission denied)", setup=("ro-dir",), how="unprivileged"),
+    Case("out-under-read-only", "--out a new folder inside a read-only one", ("run", "case.toml", "--out", "ro/sub"),
+         "--out ro/sub: cannot write in ro (Permission denied)", setup=("ro-dir",), how="unprivileged"),
+    Case("report-out-read-only", "report --out inside a read-only folder", ("report", "case.toml", "--out", "ro/r.html"),
+         "--out ro/r.html: cannot write in ro (Permission denied)", setup=("ro-dir",), how="unprivileged"),
+    # --- the network: a Dask scheduler ------------------------------------------------------
+    Case("scheduler-no-port", "montecarlo --scheduler without a port", MC + ("--scheduler", "not-a-url"),
+         "--scheduler not-a-url: not a scheduler address (missing port number", subprocess=True),
+    Case("scheduler-http", "montecarlo --scheduler http://... (the dashboard's address)", MC + ("--scheduler", "http://127.0.0.1:8787"),
+         "--scheduler http://127.0.0.1:8787: not a scheduler address (unknown address scheme 'http'"),
+    Case("scheduler-refused", "montecarlo --scheduler localhost:1 (nothing listens there)", MC + ("--scheduler", "localhost:1"),
+         "--scheduler localhost:1: cannot connect"),
+    Case("scheduler-unknown-host", "montecarlo --scheduler of a host name that does not resolve",
+         MC + ("--scheduler", "tcp://no-such-host.invalid:8786"), "--scheduler tcp://no-such-host.invalid:8786: cannot connect"),
+    # --- signals and concurrent runs ------------------------------------------------------
+    Case("sigint-run", "Ctrl-C (SIGINT) during a long run", ("run", "case.toml", "--out", "out", "--no-figures"),
+         "error: interrupted", edits=(("duration_s = 5.0", "duration_s = 1000000.0"),), code=130, how="sigint"),
+    Case("sigterm-run", "SIGTERM (kill, timeout, a batch system) during a long run", ("run", "case.toml", "--out", "out", "--no-figures"),
+         "error: interrupted", edits=(("duration_s = 5.0", "duration_s = 1000000.0"),), code=130, how="sigterm"),
+    Case("two-runs-one-out", "two runs started together into the same --out (the second to finish refuses)",
+         ("run", "case.toml", "--out", "same", "--no-figures"), "--out same: folder exists and is not empty",
+         edits=(("duration_s = 5.0", "duration_s = 50000.0"),), how="concurrent"),
 ]
 
 
@@ -401,7 +573,7 @@ def _fis_text():
 def prepare(case, folder):
     """Write the files ``case`` needs into ``folder`` (its scratch folder)."""
     folder = Path(folder)
-    if "case.toml" in case.args:
+    if "case.toml" in case.args or "spaced-path" in case.setup:
         text = _base_text()
         for old, new in case.edits:
             if text.count(old) != 1:
@@ -409,7 +581,9 @@ def prepare(case, folder):
             text = text.replace(old, new)
         (folder / "case.toml").write_text(text, encoding="utf-8")
     for item in case.setup:
-        if item == "no-uncertainty":  # the table runs from its header to the [physical] section's comment
+        if item in FILE_SETUPS:
+            FILE_SETUPS[item](folder)
+        elif item == "no-uncertainty":  # the table runs from its header to the [physical] section's comment
             text = (folder / "case.toml").read_text(encoding="utf-8")
             head, rest = text.split("[uncertainty]\n")
             (folder / "case.toml").write_text(head + rest[rest.index("# Physical mode"):], encoding="utf-8")
@@ -459,6 +633,165 @@ def prepare(case, folder):
             raise AssertionError(f"{case.id}: unknown setup {item!r}")
 
 
+def _recode(**kw):
+    """A setup rewriting case.toml's text with ``open(..., **kw)`` (an encoding, a line end)."""
+    def setup(folder):
+        text = (folder / "case.toml").read_text(encoding="utf-8")
+        with open(folder / "case.toml", "w", **kw) as fh:
+            fh.write(text)
+    return setup
+
+
+def _edit_toml(change):
+    def setup(folder):
+        path = folder / "case.toml"
+        path.write_text(change(path.read_text(encoding="utf-8")), encoding="utf-8")
+    return setup
+
+
+def _fis(change, **kw):
+    """A setup writing sup.fis: the packaged supervisor's text, changed, written with ``open(..., **kw)``."""
+    def setup(folder):
+        with open(folder / "sup.fis", "w", **{"encoding": "utf-8", **kw}) as fh:
+            fh.write(change(_fis_text()))
+    return setup
+
+
+def _fis_rules(count):
+    def change(text):
+        head, rules = text.split("[Rules]\n")
+        lines = [line for line in rules.splitlines() if line.strip()]
+        return head + "[Rules]\n" + "\n".join((lines * (count // len(lines) + 1))[:count]) + "\n"
+    return change
+
+
+def _move_case(folder):
+    (folder / "my lifts").mkdir()
+    (folder / "case.toml").rename(folder / "my lifts" / "l\u00e4ft 1.toml")
+
+
+def _read_only_folder(folder):
+    (folder / "ro").mkdir()
+    os.chmod(folder / "ro", 0o555)
+
+
+def _unreadable(name):
+    def setup(folder):
+        if not (folder / name).exists():
+            (folder / name).write_text(_fis_text(), encoding="utf-8")
+        os.chmod(folder / name, 0)
+    return setup
+
+
+def _old_unicode(folder):
+    (folder / "mes r\u00e9sultats").mkdir()
+    (folder / "mes r\u00e9sultats" / "summary.json").write_text('{"earlier": true}\n', encoding="utf-8")
+
+
+#: The setups of files as a newcomer's editor, shell or disk leaves them: name -> setup(folder).
+FILE_SETUPS = {
+    "utf16": _recode(encoding="utf-16"),
+    "bom": _recode(encoding="utf-8-sig"),
+    "crlf": _recode(encoding="utf-8", newline="\r\n"),
+    "cr-only": _recode(encoding="utf-8", newline="\r"),
+    "tabs": _edit_toml(lambda text: "".join("\t" + line if line.strip() else line for line in text.splitlines(True))),
+    "latin1-comment": lambda folder: (folder / "case.toml").write_bytes(
+        _base_text().replace("# Physical mode", "# Physical \xb0mode", 1).encode("latin-1")),
+    "empty-toml": lambda folder: (folder / "case.toml").write_bytes(b""),
+    "comments-toml": lambda folder: (folder / "case.toml").write_text("# my lift plan, to be written\n\n# TODO: the vessel\n",
+                                                                      encoding="utf-8"),
+    "big-toml": _edit_toml(lambda text: text + ("# " + "x" * 98 + "\n") * 500_000),
+    "spaced-path": _move_case,
+    "fifo": lambda folder: os.mkfifo(folder / "pipe.toml"),
+    "folder-scenario": lambda folder: (folder / "lift.toml").mkdir(),
+    "unreadable-toml": _unreadable("case.toml"),
+    "fis-bom": _fis(lambda text: text, encoding="utf-8-sig"),
+    "fis-utf16": _fis(lambda text: text, encoding="utf-16"),
+    "fis-crlf": _fis(_fis_rules(5), newline="\r\n"),
+    "fis-latin1": _fis(lambda text: text.replace("gaussmf", "foomf", 1).replace("Name='", "Name='Velayudh\xe1n-", 1),
+                       encoding="latin-1"),
+    "fis-10k": _fis(_fis_rules(10_000)),
+    "fis-big": _fis(lambda text: text + ("% " + "x" * 98 + "\n") * 200_000),
+    "fis-empty": _fis(lambda text: ""),
+    "unreadable-fis": _unreadable("sup.fis"),
+    "ro-dir": _read_only_folder,
+    "unicode-old-result": _old_unicode,
+}
+
+
+#: A status line a run prints on stderr, not part of a case's answer: its progress display (``<name> (<mode> mode):
+#: ...``) and, in a checkout whose compiled loop is not cached yet, the notice that it compiles.
+PROGRESS = re.compile(r"^(\S.* \((paper|physical) mode\): |refloat: compiling the closed loop )")
+
+
+def _command(case):
+    cmd = [sys.executable, "-m", "refloat.apps.cli", *case.args]
+    if case.how == "unprivileged" and os.geteuid() == 0:  # root reads and writes anything: run as a user would
+        setpriv = shutil.which("setpriv")
+        if setpriv is None:
+            raise AssertionError(f"{case.id}: running as root without setpriv, so the case cannot drop root's rights")
+        cmd = [setpriv, "--bounding-set=-dac_override,-dac_read_search", *cmd]
+    return cmd
+
+
+def _cpu_s(pid):
+    """CPU time a process has used [s] (Linux /proc); 0 where it cannot be read."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def _answer(stderr):
+    return "\n".join(line for line in stderr.splitlines() if line.strip() and not PROGRESS.match(line))
+
+
+def run_apart(case, folder, timeout=300):
+    """Run a case whose fault lies in the process, as its own process in ``folder``.
+
+    Returns
+    -------
+    (int, str, str)
+        The exit code, the answer on stderr (its progress lines dropped) and stdout; for
+        ``"concurrent"``, those of the process that refused, after checking the other wrote a
+        complete result (:func:`refloat.load_result`) and nothing else is left.
+    """
+    env = {**os.environ, "COLUMNS": "80"}
+    if case.how in ("cli", "unprivileged"):
+        proc = subprocess.run(_command(case), cwd=folder, capture_output=True, text=True, timeout=timeout, env=env,
+                              check=False)
+        return proc.returncode, _answer(proc.stderr), proc.stdout
+    if case.how in ("sigint", "sigterm"):
+        proc = subprocess.Popen(_command(case), cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        # once the interpreter and refloat are loaded (about 2 s of CPU) the command is under way
+        start = time.monotonic()
+        while proc.poll() is None and _cpu_s(proc.pid) < 3.0 and time.monotonic() - start < 120:
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT if case.how == "sigint" else signal.SIGTERM)
+        out, err = proc.communicate(timeout=timeout)
+        return proc.returncode, _answer(err), out
+    if case.how == "concurrent":
+        procs = [subprocess.Popen(_command(case), cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  env=env) for _ in range(2)]
+        done = [(p.wait(timeout=timeout), *p.communicate()) for p in procs]
+        winners = [d for d in done if d[0] == 0]
+        losers = [d for d in done if d[0] != 0]
+        if len(winners) != 1 or len(losers) != 1:
+            raise AssertionError(f"{case.id}: exit codes {[d[0] for d in done]}; expected one 0 (the result) and one "
+                                 f"refusal: {[_answer(d[2]) for d in done]}")
+        import refloat
+
+        out = case.args[case.args.index("--out") + 1]
+        refloat.load_result(Path(folder) / out)  # complete, and every file as its manifest says
+        left = sorted(p.name for p in Path(folder).iterdir() if p.name.startswith("."))
+        if left:
+            raise AssertionError(f"{case.id}: left behind {left}")
+        code, out_text, err = losers[0]
+        return code, _answer(err), out_text
+    raise AssertionError(f"{case.id}: unknown how {case.how!r}")
+
+
 def snapshot(folder):
     """Every file and folder under ``folder`` with a hash of its content (to prove nothing was written)."""
     folder = Path(folder)
@@ -471,12 +804,26 @@ def snapshot(folder):
             if os.path.islink(path):  # a link (a case's loop) is compared by where it points
                 out[os.path.relpath(path, folder)] = "-> " + os.readlink(path)
                 continue
-            out[os.path.relpath(path, folder)] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            if not stat.S_ISREG(os.stat(path).st_mode):  # a case's named pipe: reading it would wait for ever
+                out[os.path.relpath(path, folder)] = "not a regular file"
+                continue
+            try:
+                out[os.path.relpath(path, folder)] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            except PermissionError:  # a case's unreadable file (when the tests do not run as root)
+                out[os.path.relpath(path, folder)] = f"unreadable, {os.stat(path).st_size} bytes"
     return out
 
 
-def command_text(case):
-    """The command as a user types it."""
+def _quote(arg):
+    """``arg`` as bash takes it; one with a control character (a line break, a tab) in bash's ``$'...'``, on one line."""
     import shlex
 
-    return "refloat " + " ".join(shlex.quote(a) for a in case.args)
+    if not any(ord(ch) < 32 for ch in arg):
+        return shlex.quote(arg)
+    escaped = arg.replace("\\", "\\\\").replace("'", "\\'").replace("\n", "\\n").replace("\t", "\\t").replace("\r", "\\r")
+    return f"$'{escaped}'"
+
+
+def command_text(case):
+    """The command as a user types it (in bash)."""
+    return "refloat " + " ".join(_quote(a) for a in case.args)
