@@ -2,7 +2,7 @@
 
 :class:`Result` is what :meth:`refloat.Simulation.run` returns: the time, every state and
 signal by a name with its unit suffix (:data:`SERIES`, :mod:`refloat.result.series`), one
-summary row per run (:mod:`refloat.result.metrics`), why each run ended, a pandas table,
+summary row per run (:mod:`refloat.result.metrics`, a table: :mod:`refloat.result.table`), why each run ended, a pandas table,
 a figure (drawn by :func:`refloat.plotting.figures.plot_result`), and :meth:`Result.save`,
 which writes the files ``refloat run`` writes, with :mod:`refloat._io`'s staged output
 folder and manifest.
@@ -25,11 +25,12 @@ from refloat.errors import RefloatError, lazy_import
 from refloat.plotting import figures as plots
 from refloat.result.metrics import SUMMARY_KEYS
 from refloat.result.series import CSV_COLUMNS, SERIES, available, timeseries_table
+from refloat.result.table import summary_table
 
 __all__ = ["Result", "SERIES", "CSV_COLUMNS", "write_run", "timeseries_table", "SUMMARY_KEYS"]
 
 
-def write_run(result, out_dir, figures=True, command=None, seed=None, option="--out"):
+def write_run(result, out_dir, figures=True, command=None, seed=None, option="--out", overwrite=True):
     """Write ``timeseries.csv``, ``summary.json``, ``scenario.toml``, ``figures/*.png`` and ``manifest.json``.
 
     Parameters
@@ -46,6 +47,9 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         The run's seed, recorded in the manifest (default ``simulation.seed`` of the scenario).
     option : str
         Name of the option the folder came from, for the messages.
+    overwrite : bool
+        False: refuse, writing nothing, when ``out_dir`` holds files by the time the run is written
+        (another process wrote a result there meanwhile); True replaces their namesakes.
 
     Returns
     -------
@@ -53,7 +57,7 @@ def write_run(result, out_dir, figures=True, command=None, seed=None, option="--
         The output folder.
     """
     out_dir = Path(out_dir)
-    with staged_output(out_dir, option) as stage:
+    with staged_output(out_dir, option, overwrite=overwrite) as stage:
         (stage / "timeseries.csv").write_text(timeseries_table(result), encoding="utf-8")
         summary = {k: result.summary[k] for k in SUMMARY_KEYS}
         summary.update({k: v for k, v in result.summary.items() if k not in summary})
@@ -234,11 +238,20 @@ class Result:
     # --- per-run values ------------------------------------------------------------------
     @property
     def summary(self):
-        """The metrics of each run, one dict per run (a row: ``pandas.DataFrame(result.summary)``).
+        """The metrics of each run as a table, one row per run.
 
-        Keys: :data:`refloat.result.metrics.SUMMARY_KEYS` (names with units) plus the
-        mode's additions (physical mode: gas budget) and ``seed``.
+        Columns: :data:`refloat.result.metrics.SUMMARY_KEYS` (names with units) plus the
+        mode's additions (physical mode: gas budget, surface phase, faults) and ``seed``.
+        A ``pandas.DataFrame`` (index ``run``) where pandas is installed, else a numpy
+        record array (:func:`refloat.result.table.summary_table`): ``summary["max_ascent_rate_m_s"]``
+        is that metric for every run in both. ``summary[i]``, an integer, is run ``i``'s row as the
+        dict :attr:`summaries` holds (None where a metric is undefined).
         """
+        return summary_table(self.summaries)
+
+    @property
+    def summaries(self):
+        """The metrics of each run as a list with one dict per run (the rows of :attr:`summary`)."""
         return [{**row, "seed": seed} for row, seed in zip(self.run_result.summaries, self.seeds)]
 
     @property
@@ -354,4 +367,4 @@ class Result:
         one = self.run_result if self.n_runs == 1 else _one_run(self.run_result, int(run))
         seed = self.seeds[run]
         return write_run(one, out_dir, figures=figures, command=command,
-                         seed=None if seed == self.scenario.simulation.seed else seed, option=option)
+                         seed=None if seed == self.scenario.simulation.seed else seed, option=option, overwrite=overwrite)
