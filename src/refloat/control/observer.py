@@ -48,7 +48,6 @@ import numpy as np
 
 from refloat._jit import jitable
 from refloat.models.paper import neutral_gas_volume
-from refloat.physics.gas import ambient_pressure, gas_density
 
 __all__ = ["OBSERVER_FIELDS", "N_OBSERVER_STATE", "INITIAL_STATE", "OFF_VALUES", "observer_update",
            "estimated_load", "suction_allowance", "releasing", "observer_bandwidth", "mark_saturation", "lift_per_m3", "release_vent_opening", "boyle_ratio", "EST_F", "EST_STAGE", "EST_FA"]
@@ -78,6 +77,7 @@ OBSERVER_FIELDS = [
     ("est_sigma_a", "f8"),  # prior std of the pocket's part, as its lift at the seabed [N]
     ("est_noise_gain", "f8"),  # std(F^) / w^(5/2) for the depth noise [N s^(5/2)]
     ("est_noise_floor", "f8"),  # std(F^) at least [N]
+    ("est_deadband", "f8"),  # the integral holds while |depth - target| is below this [m]
     ("est_close_rate", "f8"),  # the hull closes on the target if |v| / |depth error| is at least this [1/s]
     ("est_vent_rate", "f8"),  # the purge's capacity, every valve open, at the seabed at the breakout fill [m^3/s]
 ]
@@ -103,7 +103,7 @@ INITIAL_STATE = np.array([np.nan, 0.0, 0.0, np.nan, np.nan, 0.0, np.nan, np.nan,
 OFF_VALUES = dict(est_on=0.0, est_mass=1.0, est_damping=0.0, est_quadratic=0.0, est_w_fast=0.0, est_w_slow=0.0,
                   est_t_fast=0.0, est_ramp=0.0, est_limit=0.0, brk_on=0.0, brk_start=0.0, brk_step=0.0,
                   brk_hold=0.0, brk_cap=0.0, est_integral=0.0, est_window=0.0, est_decay=0.0, est_dump=0.0,
-                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0, est_close_rate=0.0, est_vent_rate=0.0)
+                  est_boyle=0.0, est_sigma_m=0.0, est_sigma_a=0.0, est_noise_gain=0.0, est_noise_floor=0.0, est_deadband=0.0, est_close_rate=0.0, est_vent_rate=0.0)
 
 
 @jitable
@@ -120,11 +120,12 @@ def boyle_ratio(depth, cp):
     (rho / rho_g(z) - 1) / (rho / rho_g(seabed) - 1): about p_seabed / p(z), 1 at the seabed and
     25 at 10 m from 250 m. A pocket of gas trapped in the hull lifts F_a times this.
     """
+    # the gas density from the record's gas law, rho_g = rho - (rho - rho_g) g / g (the controllers
+    # evaluate no gas law of their own)
     rho = cp["rho"]
     g = cp["gravity"]
-    here = gas_density(ambient_pressure(depth, rho, g, cp["p_atm"]), cp["temperature"], cp["molar_mass"])
-    seabed = gas_density(ambient_pressure(cp["water_depth"], rho, g, cp["p_atm"]), cp["temperature"],
-                         cp["molar_mass"])
+    here = rho - lift_per_m3(depth, cp) / g
+    seabed = rho - lift_per_m3(cp["water_depth"], cp) / g
     return (rho / here - 1.0) / (rho / seabed - 1.0)
 
 
@@ -400,7 +401,10 @@ def observer_update(t, depth, volume, attached, allowance, cp, cs, i0):
         # The integral is a load of its own beside F^: written into F^ it was undone by the observer,
         # which pulls F^ back to the force the hull's motion shows (a hull at rest 1 m deep is neutral
         # there, and F^ is right), and the hull hung outside the band
-        if w == cp["est_w_slow"] and abs(offset) < cp["est_window"] and not closing:
+        # and only outside the inner half of the band: it is there to bring a standing offset into the
+        # band, not to zero it; integrating to zero against the supervisor's small authority near zero
+        # error held the packaged pontoon in a +-0.3 m, 180 s limit cycle, 0.31 m over its target
+        if w == cp["est_w_slow"] and cp["est_deadband"] < abs(offset) < cp["est_window"] and not closing:
             cs[i0 + EST_I] = min(max(cs[i0 + EST_I] + dt * cp["est_integral"] * offset, -limit), limit)
         if boyle:
             _boyle_split(k, w, cp, cs, i0)

@@ -18,7 +18,7 @@ from refloat.plan.plants import physical_params
 
 __all__ = ["ObserverGains", "observer_gains", "depth_noise_m", "FAST_STEP", "FAST_NOISE", "SLOW_FACTOR",
            "NOISE_BUDGET", "RAMP_TIME_CONSTANTS", "FAST_HOLD", "STEP_SPEED_FRACTION",
-           "HOLD_TIME_CONSTANTS", "MAX_STEPS", "INTEGRAL_FACTOR", "WINDOW_BANDS", "BOYLE_NOISE_FLOOR"]
+           "HOLD_TIME_CONSTANTS", "MAX_STEPS", "INTEGRAL_FACTOR", "WINDOW_BANDS", "DEADBAND_BANDS", "BOYLE_NOISE_FLOOR"]
 
 #: D17. w_fast <= FAST_STEP / T: the fastest the Euler-stepped observer follows accurately (w T = 0.5;
 #: the (s + w)^3 error dynamics stepped at T are stable to w T < 2) [-].
@@ -51,6 +51,9 @@ INTEGRAL_FACTOR = 0.5
 #: D17. The hold window, x the target band: the integral acts only this close to the target, so the
 #: approach (hundreds of metres of error) never winds it up [-].
 WINDOW_BANDS = 2.0
+#: D17. The integral holds inside this x the target band: it keeps the hull in the band, the overshoot
+#: limit of the risk table is half the band, and integrating to zero error limit-cycled [-].
+DEADBAND_BANDS = 0.5
 #: D17. The Boyle split's measurement noise is at least this x G: F^'s resolution where the depth
 #: sensor has no noise (it keeps the split's covariance from collapsing in one sample) [-].
 BOYLE_NOISE_FLOOR = 1e-4
@@ -84,6 +87,7 @@ class ObserverGains:
     noise_floor: float = 0.0
     vent_rate: float = 0.0
     close_rate: float = 0.0
+    deadband: float = 0.0
 
     def record_values(self, estimate=True):
         """The record's observer fields (:data:`refloat.control.observer.OBSERVER_FIELDS`)."""
@@ -96,7 +100,7 @@ class ObserverGains:
                     est_dump=1.0 if self.dump else 0.0, est_boyle=1.0 if (self.boyle and estimate) else 0.0,
                     est_sigma_m=self.sigma_m, est_sigma_a=self.sigma_a, est_noise_gain=self.noise_gain,
                     est_noise_floor=self.noise_floor, est_vent_rate=self.vent_rate if estimate else 0.0,
-                    est_close_rate=self.close_rate)
+                    est_close_rate=self.close_rate, est_deadband=self.deadband)
 
 
 def depth_noise_m(scenario):
@@ -198,7 +202,7 @@ def observer_gains(scenario, plant, a_w, b_w, rho_g, heave_pole, eta, boundary_l
     sigma_m = max(contingency, FAST_NOISE * g_wet)
     site = dict(rho=float(plant.rho), gravity=float(plant.gravity), p_atm=float(plant.p_atm),
                 temperature=float(plant.temperature), molar_mass=float(plant.molar_mass),
-                water_depth=float(plant.water_depth))
+                water_depth=float(plant.water_depth), rho_reference=float(plant.rho_reference))
     sigma_a = sigma_m / boyle_ratio(float(scenario.site.target_depth_m), site)
     # the vent at release follows the residual suction with every valve's capacity at the seabed (D3)
     vent_rate = 0.0
@@ -210,4 +214,5 @@ def observer_gains(scenario, plant, a_w, b_w, rho_g, heave_pole, eta, boundary_l
                          hold=hold, cap=cap, integral=integral, window=window, decay=decay,
                          dump=decay, boyle=boyle, sigma_m=sigma_m, sigma_a=sigma_a,
                          noise_gain=m_e * noise_gain, noise_floor=BOYLE_NOISE_FLOOR * g_wet,
-                         vent_rate=vent_rate, close_rate=INTEGRAL_FACTOR * eta / boundary_layer)
+                         vent_rate=vent_rate, close_rate=INTEGRAL_FACTOR * eta / boundary_layer,
+                         deadband=DEADBAND_BANDS * float(scenario.simulation.target_band_m))
