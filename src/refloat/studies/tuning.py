@@ -62,6 +62,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydantic_core import PydanticSerializationError
 
 from refloat.plan.build import Plan, build_plan
 from refloat.plan.design import resolve
@@ -233,6 +234,16 @@ def knob_bounds(scenario, table=None):
         own = values[path]  # the scenario's own value is always inside its range
         out[path] = (min(a, own), max(b, own))
     return out
+
+
+def _interrupted(exc):
+    """Whether ``exc`` is a Ctrl-C that landed inside pydantic's serializer.
+
+    pydantic-core calls the scenario's wrap serializer from compiled code and reports whatever it
+    raised, a KeyboardInterrupt included, as a PydanticSerializationError: a Ctrl-C at that moment of
+    an evaluation gave a traceback instead of the best found so far.
+    """
+    return isinstance(exc, PydanticSerializationError) and "KeyboardInterrupt" in str(exc)
 
 
 def _from_unit(u, bounds, table):
@@ -633,6 +644,11 @@ def tune(scenario, n_runs=200, budget_s=600.0, target=0.01, seed=0, validation_r
         try:
             ev = evaluate(scenario, crn, values, controller, allowed)
         except KeyboardInterrupt:
+            state["stop"] = "interrupted"
+            raise _Stop() from None
+        except Exception as exc:
+            if not _interrupted(exc):
+                raise
             state["stop"] = "interrupted"
             raise _Stop() from None
         ev.pop("frame")

@@ -231,6 +231,35 @@ def test_interrupt_keeps_the_best_so_far(monkeypatch):
     assert result.best in (result.history[0]["values"], result.history[1]["values"])
 
 
+def test_a_ctrl_c_inside_the_scenarios_serializer_keeps_the_best_so_far(monkeypatch):
+    """pydantic-core reports a KeyboardInterrupt raised in a wrap serializer as its own error."""
+    from pydantic_core import PydanticSerializationError
+
+    import refloat.studies.tuning as tm
+
+    calls = {"n": 0}
+    real = tm.evaluate
+
+    def interrupted_while_serializing(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise PydanticSerializationError("Error calling function `_uncertain_faults_out`: KeyboardInterrupt: ")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tm, "evaluate", interrupted_while_serializing)
+    result = tm.tune(_short(), n_runs=5, budget_s=600.0, seed=0, validation_runs=0, max_evals=50)
+    assert result.stop_reason == "interrupted" and len(result.history) == 2
+
+
+def test_another_serialization_error_is_not_taken_for_a_ctrl_c():
+    from pydantic_core import PydanticSerializationError
+
+    import refloat.studies.tuning as tm
+
+    assert not tm._interrupted(PydanticSerializationError("Unable to serialize unknown type"))
+    assert not tm._interrupted(ValueError("KeyboardInterrupt"))
+
+
 def _cli(args):
     return CliRunner().invoke(main, ["tune", *args])
 
