@@ -289,15 +289,10 @@ def _plain_risk(risk, acceptable_risk):
                 f"to show a risk within the acceptable {100 * acceptable_risk:g} % "
                 f"({_runs_to_show(acceptable_risk)} would)")
     text = f"{_failed(f['count'], n)} with the plan's uncertain inputs"
-    failures = {k: v for k, v in risk["failures"].items() if k != "any_failure" and v["count"] > 0}
-    if failures:
-        name = max(failures, key=lambda k: failures[k]["count"])
+    name, margin, top, _ = _most_failing(risk)
+    if name is not None:
         text += f", mostly by {FAILURE_WORDS.get(name, name.replace('_', ' '))}"
-        margin = FAILURE_MARGINS.get(name)
-        sens = {inp: by.get(margin) for inp, by in (risk.get("sensitivity") or {}).items()}
-        sens = {inp: rho for inp, rho in sens.items() if rho is not None}
-        if sens:
-            top = max(sens, key=lambda k: abs(sens[k]))
+        if top is not None:
             text += f", and {_input_words(top)} ({top}) decides it most"
     return text + f": more risk than the acceptable {100 * acceptable_risk:g} %"
 
@@ -320,20 +315,31 @@ def _runs_to_show(acceptable_risk, z=1.959963984540054):
     return math.ceil(z * z * (1.0 - acceptable_risk) / acceptable_risk - 1e-9)
 
 
-def _dominant(risk):
-    """``", mostly <failure> (p %), most sensitive to <input> (Spearman rho with <margin>)"`` or ``""``."""
+def _most_failing(risk):
+    """The failure most runs had, its margin, and the uncertain input with the largest Spearman rho with
+    that margin, and the rho: ``(name, margin, input, rho)``, None where there is none."""
     failures = {k: v for k, v in risk["failures"].items() if k != "any_failure" and v["count"] > 0}
     if not failures:
-        return ""
+        return None, None, None, None
     name = max(failures, key=lambda k: failures[k]["count"])
-    # the risk table's name read as words ("pitch above limit"): the verdict is read before the table
-    out = f", mostly {name.replace('_', ' ')} ({100 * failures[name]['probability']:.1f} %)"
     margin = FAILURE_MARGINS.get(name)
     sens = {inp: by.get(margin) for inp, by in (risk.get("sensitivity") or {}).items()}
     sens = {inp: rho for inp, rho in sens.items() if rho is not None}
-    if sens:
-        top = max(sens, key=lambda k: abs(sens[k]))
-        out += f", most sensitive to {top} (Spearman ρ = {sens[top]:+.2f} with {margin})"
+    if not sens:
+        return name, margin, None, None
+    top = max(sens, key=lambda k: abs(sens[k]))
+    return name, margin, top, sens[top]
+
+
+def _dominant(risk):
+    """``", mostly <failure> (p %), most sensitive to <input> (Spearman rho with <margin>)"`` or ``""``."""
+    name, margin, top, rho = _most_failing(risk)
+    if name is None:
+        return ""
+    # the risk table's name read as words ("pitch above limit"): the verdict is read before the table
+    out = f", mostly {name.replace('_', ' ')} ({100 * risk['failures'][name]['probability']:.1f} %)"
+    if top is not None:
+        out += f", most sensitive to {top} (Spearman ρ = {rho:+.2f} with {margin})"
     return out
 
 
